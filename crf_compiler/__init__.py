@@ -1,0 +1,1 @@
+"""crf_compiler"""

@@ -1,0 +1,100 @@
+"""The rules a plan is checked against: the knowledge base's rules merged with the program's
+constraints, resolved to geometry and numbers (the checker's input besides the plan)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from dsl.span import Span
+
+
+@dataclass(frozen=True, slots=True)
+class LinkRule:
+    """Whenever `a` is airborne outside the base area, `b` is airborne and within `max_m` (3-D).
+    `b` may be "base" (the base station, always up)."""
+
+    a: str
+    b: str
+    max_m: float
+    span: Span | None = None  # None: the knowledge base's rule
+    source: str = "kb"  # "kb" | "program"
+
+
+@dataclass(frozen=True, slots=True)
+class AltitudeRule:
+    """`uav` altitude `op` `limit_m` outside the base area; with over_unmapped only where the
+    ground below the UAV is not yet mapped (rule 2)."""
+
+    uav: str
+    op: str  # ">=" | "<="
+    limit_m: float
+    over_unmapped: bool = False
+    span: Span | None = None
+    source: str = "kb"
+
+
+@dataclass(frozen=True, slots=True)
+class AltitudeBand:
+    """While `task`'s scans and orbits run, `uav` flies within [low_m, high_m]."""
+
+    uav: str
+    low_m: float
+    high_m: float
+    task: str
+    span: Span | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class AvoidRule:
+    """No-fly region (2-D footprint, all altitudes), widened by margin_m."""
+
+    region: Any  # knowledge_base.geometry.Region
+    margin_m: float
+    label: str
+    span: Span | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class WindRule:
+    """Stay out of every known wind zone (sphere, widened by margin_m) from its active_s on."""
+
+    margin_m: float = 0.0
+    span: Span | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class CoverRule:
+    """Objective: by the end, `sensor` footprints cover >= fraction of the flyable part of region."""
+
+    region: Any  # knowledge_base.geometry.Region
+    sensor: str  # "scene" | "infrared"
+    fraction: float  # 0..1
+    label: str
+    span: Span | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Rules:
+    links: tuple[LinkRule, ...] = ()
+    altitudes: tuple[AltitudeRule, ...] = ()
+    bands: tuple[AltitudeBand, ...] = ()
+    separation_m: float = 1.0  # collision distance unless a program states more
+    separation_span: Span | None = None
+    clearance_m: float = 5.0
+    clearance_span: Span | None = None
+    avoids: tuple[AvoidRule, ...] = ()
+    wind: WindRule = field(default_factory=WindRule)
+    geofence: Any = None  # knowledge_base.geometry.Region; None: the scene's operating area
+    geofence_span: Span | None = None
+    ceiling_m: float = 120.0
+    deadline_s: float | None = None
+    deadline_span: Span | None = None
+    covers: tuple[CoverRule, ...] = ()
+    # From the knowledge base, copied here so checks need nothing else:
+    usable_endurance_s: float = 3240.0
+    detour_allowance_s: float = 180.0
+    tracking_margin_m: float = 3.0
+    airframe_radius_m: float = 0.5
+    base_area_radius_m: float = 50.0
+    safe_transit_altitude_m: float = 60.0
