@@ -1,0 +1,228 @@
+"""`parse(text, filename)`: source text -> Program or diagnostics. Never raises on bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import re
+import threading
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+
+import lark
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken, VisitError
+
+from dsl import ast as A
+from dsl.ast import UNITS_OF_KIND
+from dsl.diagnostics import Diagnostic
+from dsl.span import Span
+from dsl.transform import build_ast
+
+_UNIT_TERMINALS = {"M", "KM", "S", "MIN", "MPS", "PERCENT"}
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+# The quantity kind a keyword's number must have, for the missing-unit hint.
+_KIND_AFTER = {
+    "TAKEOFF": "length", "ALTITUDE": "length", "RADIUS": "length", "SPACING": "length",
+    "MARGIN": "length", "SEPARATION": "length", "CLEARANCE": "length", "LINK": "length",
+    "__ANON_1": "length", "DEADLINE": "duration", "HOLD": "duration", "TIME": "duration",
+    "SPEED": "speed", "COVER": "percentage", "COVERED": "percentage",
+}
+_UNKNOWN_UNITS = {"ft", "feet", "foot", "mi", "mph", "kn", "kt", "kts", "h", "hr", "hrs", "sec",
+                  "secs", "meter", "meters", "metre", "metres", "mins", "minute", "minutes",
+                  "kmh", "deg", "percent", "pct", "cm", "mm", "ms", "nm", "yd"}
+
+
+@dataclass(frozen=True, slots=True)
+class ParseResult:
+    program: A.Program | None
+    diagnostics: tuple[Diagnostic, ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.program is not None
+
+
+def grammar_text() -> str:
+    """The full parsing grammar (Lark), as shipped in the package."""
+    return resources.files("dsl").joinpath("grammar/mission.lark").read_text()
+
+
+class _Parser:
+    def __init__(self) -> None:
+        self._comments: list[lark.Token] = []
+        self._lock = threading.Lock()
+        self.lark = lark.Lark(
+            grammar_text(), parser="lalr", lexer="basic", propagate_positions=True,
+            lexer_callbacks={"COMMENT": self._comments.append},
+        )
+
+    def parse(self, text: str, filename: str) -> ParseResult:
+        with self._lock:
+            self._comments.clear()
+            try:
+                tree = self.lark.parse(text)
+            except (UnexpectedCharacters, UnexpectedToken, UnexpectedEOF) as exc:
+                return ParseResult(None, (self._diagnose(exc, text, filename),))
+            comments = tuple(
+                A.Comment(str(t).rstrip(), Span(t.line, t.column, t.end_line, t.end_column, filename))
+                for t in self._comments
+            )
+        try:
+            program = build_ast(tree, filename)
+        except VisitError as exc:  # a grammar rule without a builder: our bug, said plainly
+            raise exc.orig_exc from None
+        return ParseResult(dataclasses.replace(program, comments=comments), ())
+
+    # -- error messages ---------------------------------------------------------------------------
+    def _describe_terminal(self, name: str) -> str:
+        special = {"NAME": "a name", "NUMBER": "a number", "STRING": "a string", "$END": "end of file"}
+        if name in special:
+            return special[name]
+        try:
+            pattern = self.lark.get_terminal(name).pattern
+        except KeyError:
+            return name
+        return f"`{pattern.value}`" if pattern.type == "str" else name
+
+    def _keywords(self, expected: set[str]) -> list[str]:
+        out = []
+        for name in expected:
+            try:
+                pattern = self.lark.get_terminal(name).pattern
+            except KeyError:
+                continue
+            if pattern.type == "str" and _NAME_RE.match(pattern.value):
+                out.append(pattern.value)
+        return sorted(out)
+
+    def _tokens_before(self, text: str, line: int, column: int) -> list[lark.Token]:
+        toks = []
+        try:
+            for tok in self.lark.lex(text):
+                if (tok.line, tok.column) >= (line, column):
+                    break
+                toks.append(tok)
+        except (UnexpectedCharacters, UnexpectedToken):
+            pass
+        return toks
+
+    def _diagnose(self, exc: Exception, text: str, filename: str) -> Diagnostic:
+        if isinstance(exc, UnexpectedCharacters):
+            return self._lexical(exc, text, filename)
+        if isinstance(exc, UnexpectedEOF):
+            end = _end_position(text)
+            span = Span(end[0], end[1], end[0], end[1] + 1, filename)
+            return Diagnostic("CRF-E001", "unexpected end of file", span,
+                              hint="a block may be missing its closing `}`")
+        assert isinstance(exc, UnexpectedToken)
+        return self._syntax(exc, text, filename)
+
+    def _lexical(self, exc: UnexpectedCharacters, text: str, filename: str) -> Diagnostic:
+        span = Span(exc.line, exc.column, exc.line, exc.column + 1, filename)
+        char = exc.char
+        if char == '"':
+            line_text = text.splitlines()[exc.line - 1]
+            span = Span(exc.line, exc.column, exc.line, len(line_text) + 1, filename)
+            return Diagnostic("CRF-E002", "unterminated string", span,
+                              hint='close the string with `"` on the same line')
+        if char == "=":
+            toks = self._tokens_before(text, exc.line, exc.column)
+            in_fleet = _innermost_block(toks) == "FLEET"
+            hint = ("bind a role with `as`: `UAV1 as inspector`" if in_fleet
+                    else "comparisons are written `<=` or `>=`")
+            return Diagnostic("CRF-E002", "`=` is not part of the language", span, hint=hint)
+        return Diagnostic("CRF-E002", f"the character {char!r} starts no token", span)
+
+    def _syntax(self, exc: UnexpectedToken, text: str, filename: str) -> Diagnostic:
+        tok = exc.token
+        expected = set(exc.accepts or exc.expected)
+        if tok.type == "$END":
+            line, col = _end_position(text)
+            span = Span(line, col, line, col + 1, filename)
+            found = "end of file"
+        else:
+            span = Span(tok.line, tok.column, tok.end_line, tok.end_column, filename)
+            found = f"`{tok}`"
+        wanted = sorted({self._describe_terminal(e) for e in expected})
+        expected_text = ", ".join(wanted[:12]) + (", ..." if len(wanted) > 12 else "")
+        message = f"unexpected {found}, expected {expected_text}"
+        toks = self._tokens_before(text, span.line, span.column)
+        hint = None
+
+        if expected & _UNIT_TERMINALS:
+            kind = _kind_before(toks)
+            units = " or ".join(f"`{u}`" for u in UNITS_OF_KIND.get(kind, ("m", "km", "s", "min", "m/s", "%")))
+            if tok.type == "NAME":
+                return Diagnostic(
+                    "CRF-E002", f"unit `{tok}` does not exist", span,
+                    hint=f"units here: {units}" if kind else "units: m, km, s, min, m/s, %")
+            what = f"a {kind}" if kind else "a quantity"
+            if toks and toks[-1].type == "NUMBER":
+                num = toks[-1]
+                span = Span(num.line, num.column, num.end_line, num.end_column, filename)
+                found = f"`{num}` with no unit"
+            return Diagnostic("CRF-E001", f"{what} needs a unit: {found}", span,
+                              hint=f"write the unit after the number: {units}")
+        if "NAME" in expected and tok.type != "NAME" and _NAME_RE.match(str(tok)):
+            return Diagnostic("CRF-E001", f"`{tok}` is a reserved keyword and cannot be used as a name",
+                              span, hint="choose another name")
+        if "AS" in expected and tok.type == "NAME":
+            hint = "bind a role with `as`: `UAV1 as inspector`"
+        elif tok.type == "NAME" and str(tok).lower() in _UNKNOWN_UNITS and toks and toks[-1].type == "NUMBER":
+            return Diagnostic("CRF-E002", f"unit `{tok}` does not exist", span,
+                              hint="units: m, km, s, min, m/s, %")
+        elif tok.type == "NAME":
+            close = difflib.get_close_matches(str(tok), self._keywords(expected), n=1, cutoff=0.6)
+            if close:
+                hint = f"did you mean `{close[0]}`?"
+        if hint is None and "RBRACE" in expected and tok.type in {"$END", "TASK", "FLEET", "CONSTRAINTS", "MISSION"}:
+            opened = _open_brace_line(toks)
+            where = f" opened on line {opened}" if opened else ""
+            hint = f"missing `}}` closing the block{where}"
+        return Diagnostic("CRF-E001", message, span, hint=hint)
+
+
+def _end_position(text: str) -> tuple[int, int]:
+    lines = text.split("\n")
+    return len(lines), len(lines[-1]) + 1
+
+
+def _kind_before(toks: list[lark.Token]) -> str | None:
+    for tok in reversed(toks[-6:]):
+        if tok.type in _KIND_AFTER:
+            return _KIND_AFTER[tok.type]
+    return None
+
+
+def _innermost_block(toks: list[lark.Token]) -> str | None:
+    stack: list[str] = []
+    last_kw = None
+    for tok in toks:
+        if tok.type in {"FLEET", "CONSTRAINTS", "TASK"}:
+            last_kw = tok.type
+        elif tok.type == "LBRACE":
+            stack.append(last_kw or "")
+        elif tok.type == "RBRACE" and stack:
+            stack.pop()
+    return stack[-1] if stack else None
+
+
+def _open_brace_line(toks: list[lark.Token]) -> int | None:
+    stack: list[int] = []
+    for tok in toks:
+        if tok.type == "LBRACE":
+            stack.append(tok.line)
+        elif tok.type == "RBRACE" and stack:
+            stack.pop()
+    return stack[-1] if stack else None
+
+
+@lru_cache(maxsize=1)
+def _parser() -> _Parser:
+    return _Parser()
+
+
+def parse(text: str, filename: str = "<input>") -> ParseResult:
+    """Parse mission source. Syntax and lexical errors come back as CRF-E001 / CRF-E002."""
+    return _parser().parse(text, filename)

@@ -1,0 +1,109 @@
+"""The checks' shared input: plan, rules, scene and KB, with per-UAV arrays and merged breakpoints."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from dsl.span import Span
+from verifier.plan import Plan, UavTrack, Waypoint
+from verifier.rules import Rules
+
+AIRBORNE_EPS_M = 1e-6  # z above this is airborne (plans are rounded to 1 mm)
+
+
+@dataclass(frozen=True)
+class TrackArrays:
+    """One UAV's waypoints as arrays: times (N,), positions (N, 3)."""
+
+    uav: str
+    track: UavTrack
+    t: np.ndarray
+    p: np.ndarray
+
+    @classmethod
+    def of(cls, track: UavTrack) -> TrackArrays:
+        t = np.array([w.t_s for w in track.waypoints], dtype=float)
+        p = np.array([w.p for w in track.waypoints], dtype=float).reshape(-1, 3)
+        return cls(track.uav, track, t, p)
+
+    def at(self, times: np.ndarray) -> np.ndarray:
+        """Positions (M, 3) at the given times (resting before the first and after the last)."""
+        return np.stack([np.interp(times, self.t, self.p[:, i]) for i in range(3)], axis=1)
+
+    def segment_index(self, t_s: float) -> int:
+        """Index k of the segment (waypoints[k], waypoints[k+1]) flown at t_s (clamped)."""
+        n = len(self.t)
+        if n < 2:
+            return 0
+        k = int(np.searchsorted(self.t, t_s, side="right")) - 1
+        return min(max(k, 0), n - 2)
+
+    def waypoint_at(self, t_s: float) -> Waypoint:
+        """The waypoint that starts the segment flown at t_s (its span, task, action)."""
+        return self.track.waypoints[self.segment_index(t_s)]
+
+    def span_at(self, t_s: float) -> Span | None:
+        """Span of the action flown at t_s (the nearest earlier one with a span)."""
+        k = self.segment_index(t_s)
+        wps = self.track.waypoints
+        for j in range(k, -1, -1):
+            if wps[j].span is not None:
+                return wps[j].span
+        return None
+
+    @property
+    def has_provisional(self) -> bool:
+        return any(w.provisional for w in self.track.waypoints[:-1])
+
+
+@dataclass
+class Context:
+    """What every check reads. Build with `Context.build`."""
+
+    plan: Plan
+    rules: Rules
+    scene: Any
+    kb: Any = None
+    mapped: Any = None  # verifier.mapping.MappedRaster
+    tracks: dict[str, TrackArrays] = field(default_factory=dict)
+    breakpoints: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @classmethod
+    def build(cls, plan: Plan, rules: Rules, scene: Any, kb: Any = None, mapped: Any = None):
+        """Arrays per UAV and the merged breakpoints of every UAV's waypoint times."""
+        tracks = {u: TrackArrays.of(plan.uavs[u]) for u in sorted(plan.uavs) if plan.uavs[u].waypoints}
+        times = [a.t for a in tracks.values()]
+        bps = np.unique(np.concatenate(times)) if times else np.zeros(0)
+        return cls(plan, rules, scene, kb, mapped, tracks, bps)
+
+    @cached_property
+    def base_xy(self) -> np.ndarray:
+        """The base station's ground position."""
+        base = getattr(self.scene, "base", (0.0, 0.0, 0.0)) if self.scene is not None else (0, 0, 0)
+        return np.array([float(base[0]), float(base[1])])
+
+    @cached_property
+    def base_xyz(self) -> np.ndarray:
+        base = getattr(self.scene, "base", (0.0, 0.0, 0.0)) if self.scene is not None else (0, 0, 0)
+        return np.array([float(base[0]), float(base[1]), float(base[2])])
+
+    def pair_timeline(self, a: str, b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Union of two UAVs' waypoint times and both positions there: both move linearly
+        between consecutive times, so pair distances are exact quadratics per interval."""
+        ta, tb = self.tracks[a], self.tracks[b]
+        t = np.union1d(ta.t, tb.t)
+        return t, ta.at(t), tb.at(t)
+
+    def segments(self, uav: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(t0, t1, p0, p1) arrays of one UAV's segments."""
+        a = self.tracks[uav]
+        return a.t[:-1], a.t[1:], a.p[:-1], a.p[1:]
+
+
+def airborne_on(z0: np.ndarray, z1: np.ndarray) -> np.ndarray:
+    """A UAV moving linearly from z0 to z1 is airborne somewhere in the interval (z > 0)."""
+    return np.maximum(z0, z1) > AIRBORNE_EPS_M

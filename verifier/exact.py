@@ -1,0 +1,271 @@
+"""Exact geometric primitives: segment-to-solid distances (box, vertical cylinder), 2-D segment
+distances and the closed-form quadratic minima and windows that the checks and the router use."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+# Golden-section iterations for the cylinder: the bracket shrinks to 0.618**80 ~ 2e-17 of the
+# segment, so the certified lower bound is below the true minimum by < 1e-12 m per km of segment.
+_GOLDEN_ITERATIONS = 80
+_INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def solid_params(solid) -> tuple[str, np.ndarray, float, np.ndarray]:
+    """(kind, centre (x, y, z_mid), yaw_rad, half sizes) of a `knowledge_base` Solid.
+
+    Half sizes are (hx, hy, hz) for a box and (radius, radius, half_height) for a cylinder."""
+    kind = str(solid.kind)
+    center = np.asarray(solid.center, dtype=float).reshape(3)
+    yaw = float(getattr(solid, "yaw_rad", 0.0) or 0.0)
+    if kind == "box":
+        half = np.asarray(solid.half_extents, dtype=float).reshape(3)
+    elif kind == "cylinder":
+        radius = getattr(solid, "radius", None)
+        half_height = getattr(solid, "half_height", None)
+        if radius is None or half_height is None:
+            he = tuple(solid.half_extents)
+            radius, half_height = he[0], he[-1]
+        half = np.array([float(radius), float(radius), float(half_height)])
+    else:
+        raise ValueError(f"solid kind: expected 'box' or 'cylinder', got {kind!r}")
+    return kind, center, yaw, half
+
+
+def _to_local(points: np.ndarray, center: np.ndarray, yaw: float) -> np.ndarray:
+    """Points (N, 3) in the solid's frame (translated to its centre, rotated by -yaw)."""
+    rel = points - center
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = np.empty_like(rel)
+    out[:, 0] = c * rel[:, 0] + s * rel[:, 1]
+    out[:, 1] = -s * rel[:, 0] + c * rel[:, 1]
+    out[:, 2] = rel[:, 2]
+    return out
+
+
+def _box_point_distance(x: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Distance from local points (..., 3) to the centred box with half sizes `half`."""
+    excess = np.maximum(np.abs(x) - half, 0.0)
+    return np.sqrt(np.sum(excess * excess, axis=-1))
+
+
+def _segments_box(p: np.ndarray, d: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact minimum distance from local segments p + s d (s in [0, 1]) to a centred box.
+
+    The squared distance is piecewise quadratic in s with breakpoints where a coordinate
+    crosses a face plane; its minimum is at a breakpoint, an end or a piece's stationary point."""
+    n = p.shape[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bps = np.concatenate([(half - p) / d, (-half - p) / d], axis=1)  # (N, 6)
+    bps = np.where(np.isfinite(bps), np.clip(bps, 0.0, 1.0), 0.0)
+    cand = np.sort(np.concatenate([np.zeros((n, 1)), np.ones((n, 1)), bps], axis=1), axis=1)
+    lo, hi = cand[:, :-1], cand[:, 1:]  # (N, 7) pieces
+    mid = 0.5 * (lo + hi)
+    xm = p[:, None, :] + mid[:, :, None] * d[:, None, :]  # (N, 7, 3)
+    face = np.where(xm > half, half, np.where(xm < -half, -half, np.nan))
+    active = ~np.isnan(face)
+    off = np.where(active, p[:, None, :] - np.nan_to_num(face), 0.0)
+    dd = np.where(active, d[:, None, :], 0.0)
+    a = np.sum(dd * dd, axis=-1)
+    b = np.sum(off * dd, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        stat = np.where(a > 0, -b / a, lo)
+    stat = np.clip(stat, lo, hi)
+    s_all = np.concatenate([cand, stat], axis=1)
+    pts = p[:, None, :] + s_all[:, :, None] * d[:, None, :]
+    dist = _box_point_distance(pts, half)
+    k = np.argmin(dist, axis=1)
+    rows = np.arange(n)
+    return dist[rows, k], s_all[rows, k]
+
+
+def _cyl_point_distance(x: np.ndarray, half: np.ndarray) -> np.ndarray:
+    radial = np.maximum(np.hypot(x[..., 0], x[..., 1]) - half[0], 0.0)
+    vertical = np.maximum(np.abs(x[..., 2]) - half[2], 0.0)
+    return np.hypot(radial, vertical)
+
+
+def _segments_cylinder(
+    p: np.ndarray, d: np.ndarray, half: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum distance from local segments to a centred vertical cylinder, certified from below.
+
+    The distance to a convex solid is convex along a segment, so golden-section search brackets
+    the minimiser; the returned value is lowered by |d| x the final bracket width, so it never
+    exceeds the true minimum (and is below it by < 1e-12 m per km of segment)."""
+
+    def f(s: np.ndarray) -> np.ndarray:
+        return _cyl_point_distance(p + s[:, None] * d, half)
+
+    n = p.shape[0]
+    lo, hi = np.zeros(n), np.ones(n)
+    x1 = hi - _INV_PHI * (hi - lo)
+    x2 = lo + _INV_PHI * (hi - lo)
+    f1, f2 = f(x1), f(x2)
+    for _ in range(_GOLDEN_ITERATIONS):
+        left = f1 <= f2  # convex: a minimiser lies in [lo, x2], else in [x1, hi]
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        xn = np.where(left, hi - _INV_PHI * (hi - lo), lo + _INV_PHI * (hi - lo))
+        fn = f(xn)
+        x1, x2 = np.where(left, xn, x2), np.where(left, x1, xn)
+        f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
+    s_best = np.where(f1 <= f2, x1, x2)
+    cands = np.stack([np.zeros(n), np.ones(n), s_best], axis=1)
+    vals = np.stack([f(cands[:, 0]), f(cands[:, 1]), np.minimum(f1, f2)], axis=1)
+    k = np.argmin(vals, axis=1)
+    rows = np.arange(n)
+    best, s = vals[rows, k], cands[rows, k]
+    slack = np.linalg.norm(d, axis=1) * (hi - lo)
+    return np.maximum(best - np.where(k == 2, slack, 0.0), 0.0), s
+
+
+def segments_solid_distance(p, q, solid) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum distance from each segment p[i]q[i] (arrays (N, 3)) to `solid`, and its s in [0, 1].
+
+    Exact for boxes (closed form); for cylinders a certified lower bound within 1e-12 m/km."""
+    p = np.atleast_2d(np.asarray(p, dtype=float))
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    kind, center, yaw, half = solid_params(solid)
+    lp = _to_local(p, center, yaw)
+    ld = _to_local(q, center, yaw) - lp
+    if kind == "box":
+        return _segments_box(lp, ld, half)
+    return _segments_cylinder(lp, ld, half)
+
+
+def segment_solid_distance(p, q, solid) -> tuple[float, float]:
+    """Minimum distance from the 3-D segment pq to `solid` and the segment parameter s where it is."""
+    d, s = segments_solid_distance([p], [q], solid)
+    return float(d[0]), float(s[0])
+
+
+def segment_clear(p, q, solid, clearance_m: float) -> bool:
+    """True when every point of segment pq is at least clearance_m from `solid` (exact test)."""
+    return segment_solid_distance(p, q, solid)[0] >= clearance_m
+
+
+def solid_aabb(solid, grow_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned bounds (lo, hi) of `solid` grown by grow_m, for cheap pre-filtering."""
+    kind, center, yaw, half = solid_params(solid)
+    if kind == "box":
+        c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+        ext = np.array([c * half[0] + s * half[1], s * half[0] + c * half[1], half[2]])
+    else:
+        ext = half.copy()
+    return center - ext - grow_m, center + ext + grow_m
+
+
+# ---- 2-D segment helpers -------------------------------------------------------------------
+
+
+def point_segment_distance_2d(x: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
+    """Distance from the point x to the 2-D segment ab."""
+    ax, ay = a[0], a[1]
+    dx, dy = b[0] - ax, b[1] - ay
+    den = dx * dx + dy * dy
+    s = 0.0 if den <= 0 else max(0.0, min(1.0, ((x[0] - ax) * dx + (x[1] - ay) * dy) / den))
+    return math.hypot(x[0] - ax - s * dx, x[1] - ay - s * dy)
+
+
+def _cross(o, a, b) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def segments_intersect_2d(p, q, a, b) -> bool:
+    """True when the 2-D segments pq and ab share a point."""
+    d1, d2 = _cross(a, b, p), _cross(a, b, q)
+    d3, d4 = _cross(p, q, a), _cross(p, q, b)
+    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
+        return True
+    return (
+        point_segment_distance_2d(p, a, b) == 0.0
+        or point_segment_distance_2d(q, a, b) == 0.0
+        or point_segment_distance_2d(a, p, q) == 0.0
+        or point_segment_distance_2d(b, p, q) == 0.0
+    )
+
+
+def segment_segment_distance_2d(p, q, a, b) -> float:
+    """Exact minimum distance between the 2-D segments pq and ab (0 when they cross)."""
+    if segments_intersect_2d(p, q, a, b):
+        return 0.0
+    return min(
+        point_segment_distance_2d(p, a, b),
+        point_segment_distance_2d(q, a, b),
+        point_segment_distance_2d(a, p, q),
+        point_segment_distance_2d(b, p, q),
+    )
+
+
+def segment_polygon_distance(p, q, vertices: Sequence[Sequence[float]]) -> float:
+    """Exact minimum distance from the 2-D segment pq to a simple polygon (0 if it enters it)."""
+    if _polygon_contains(vertices, p) or _polygon_contains(vertices, q):
+        return 0.0
+    n = len(vertices)
+    return min(
+        segment_segment_distance_2d(p, q, vertices[i], vertices[(i + 1) % n]) for i in range(n)
+    )
+
+
+def segment_circle_distance(p, q, center, radius: float) -> float:
+    """Exact minimum distance from the 2-D segment pq to a disc (0 if it enters it)."""
+    return max(0.0, point_segment_distance_2d(center, p, q) - radius)
+
+
+def _polygon_contains(vertices, x) -> bool:
+    inside = False
+    n = len(vertices)
+    for i in range(n):
+        (x1, y1), (x2, y2) = vertices[i][:2], vertices[(i + 1) % n][:2]
+        if point_segment_distance_2d(x, (x1, y1), (x2, y2)) == 0.0:
+            return True
+        if (y1 > x[1]) != (y2 > x[1]):
+            xc = x1 + (x[1] - y1) * (x2 - x1) / (y2 - y1)
+            if x[0] < xc:
+                inside = not inside
+    return inside
+
+
+def segment_region_distance(p, q, region) -> float:
+    """Minimum distance from the 2-D segment pq to a `Region` (0 if it enters it).
+
+    Uses the region's own exact `segment_distance` when it has one; otherwise its polygonal
+    boundary (exact for polygons)."""
+    p2, q2 = (float(p[0]), float(p[1])), (float(q[0]), float(q[1]))
+    if hasattr(region, "segment_distance"):
+        return float(region.segment_distance(p2, q2))
+    return segment_polygon_distance(p2, q2, [tuple(v[:2]) for v in region.boundary()])
+
+
+# ---- quadratics along linear motion ---------------------------------------------------------
+
+
+def closest_approach(d0: np.ndarray, dd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For relative motion d0 + s dd (arrays (N, k)), s in [0, 1]: minimum distance and its s."""
+    a = np.sum(dd * dd, axis=-1)
+    b = np.sum(d0 * dd, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(a > 0, -b / a, 0.0)
+    s = np.clip(s, 0.0, 1.0)
+    dist = np.linalg.norm(d0 + s[..., None] * dd, axis=-1)
+    return dist, s
+
+
+def roots_at_distance(d0, dd, r: float) -> tuple[float, float] | None:
+    """The s values (unclipped, s1 <= s2) where |d0 + s dd| = r, or None when never."""
+    d0 = np.asarray(d0, dtype=float)
+    dd = np.asarray(dd, dtype=float)
+    a = float(dd @ dd)
+    b = 2.0 * float(d0 @ dd)
+    c = float(d0 @ d0) - r * r
+    if a <= 0.0:
+        return None
+    disc = b * b - 4 * a * c
+    if disc < 0:
+        return None
+    sq = math.sqrt(disc)
+    return (-b - sq) / (2 * a), (-b + sq) / (2 * a)

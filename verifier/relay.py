@@ -1,0 +1,157 @@
+"""Relay track synthesis: z3 over linear real arithmetic, a 16-gon inscribed in every link
+circle, imposed at all merged breakpoint times, re-verified exactly before it is returned."""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from verifier.relay_check import RelayProblem, Timed, verify_track
+from verifier.relay_encode import Encoding, static_window
+
+log = logging.getLogger(__name__)
+
+DEFAULT_RLIMIT = 50_000_000  # z3 resource count per check (deterministic, not a timer)
+CUT_ROUNDS = 8  # rounds of avoided-region / wind-zone cuts before giving up
+
+
+@dataclass(frozen=True, slots=True)
+class RelayResult:
+    """status "ok": waypoints re-verified exactly; "infeasible": window_s is where no track can
+    serve; "unknown": the solver hit its bound or said unknown (never treated as ok)."""
+
+    waypoints: tuple[Timed, ...] | None
+    status: str
+    window_s: tuple[float, float] | None = None
+    message: str = ""
+    margin_m: float | None = None  # smallest link slack of the returned track, exactly measured
+    stats: dict = field(default_factory=dict)
+
+
+def _timed_points(track: Any, uav: str) -> list[Timed]:
+    """A UavTrack (waypoints with t_s, p) or a list of (t_s, (x, y, z)), checked and sorted."""
+    raw = getattr(track, "waypoints", track)
+    out: list[Timed] = []
+    for k, w in enumerate(raw):
+        try:
+            t, p = (w.t_s, w.p) if hasattr(w, "t_s") else (w[0], w[1])
+            out.append((float(t), (float(p[0]), float(p[1]), float(p[2]))))
+        except (TypeError, ValueError, IndexError) as exc:
+            raise ValueError(f"served[{uav}].waypoints[{k}]: expected (t_s, (x, y, z)): {exc}") from exc
+    if not out:
+        raise ValueError(f"served[{uav}]: empty track")
+    if any(b[0] < a[0] for a, b in zip(out, out[1:], strict=False)):
+        raise ValueError(f"served[{uav}]: waypoint times are not increasing")
+    return out
+
+
+def _wind_discs(wind_zones: Sequence[Any], margin_m: float) -> list:
+    out = []
+    for k, w in enumerate(wind_zones):
+        try:
+            c = tuple(float(v) for v in w.center)
+            out.append((c, float(w.radius_m) + margin_m, float(w.active_s)))
+        except (AttributeError, TypeError, ValueError) as exc:
+            raise ValueError(f"wind_zones[{k}]: expected center, radius_m, active_s: {exc}") from exc
+    return out
+
+
+def _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, end_t_s,
+             max_speed_mps, accel_limit_mps, geofence, margins, avoid, winds,
+             base_area_m) -> RelayProblem:  # fmt: skip
+    margin_uav_m, margin_base_m, wind_margin_m = margins
+    tracks = {uav: _timed_points(tr, uav) for uav, tr in served}
+    missing = [u for u in tracks if u not in link_limits_m]
+    if missing:
+        raise ValueError(f"link_limits_m: no limit for served UAV(s) {', '.join(missing)}")
+    t0, p0 = float(start[0]), tuple(float(v) for v in start[1])
+    if abs(p0[2] - altitude_m) > 0.01:
+        raise ValueError(f"start: the relay must be at its altitude {altitude_m:g} m, got z={p0[2]:g}")
+    if not end_t_s > t0:
+        raise ValueError(f"end_t_s: {end_t_s:g} s is not after the start {t0:g} s")
+    xmin, ymin, xmax, ymax = (float(v) for v in geofence)
+    m = margin_base_m
+    return RelayProblem(
+        served=tracks,
+        link_m={u: float(link_limits_m[u]) - margin_uav_m for u in tracks},
+        base_xyz=tuple(float(v) for v in base_xyz),  # type: ignore[arg-type]
+        base_m=float(base_limit_m) - margin_base_m,
+        altitude_m=float(altitude_m),
+        start_t_s=t0,
+        start_xy=(p0[0], p0[1]),
+        end_t_s=float(end_t_s),
+        max_speed_mps=float(max_speed_mps),
+        accel_limit_mps=float(accel_limit_mps),
+        box=(xmin + m, ymin + m, xmax - m, ymax - m),
+        avoid=[(r, float(mm)) for r, mm in avoid],
+        winds=_wind_discs(winds, wind_margin_m),
+        base_area_m=float(base_area_m),
+    )
+
+
+def synthesise_track(
+    served: Sequence[tuple[str, Any]],
+    link_limits_m: dict[str, float],
+    base_xyz: Sequence[float],
+    base_limit_m: float,
+    altitude_m: float,
+    start: tuple[float, Sequence[float]],
+    end_t_s: float,
+    max_speed_mps: float,
+    accel_limit_mps: float,
+    geofence: Sequence[float],
+    margin_uav_m: float = 6.0,
+    margin_base_m: float = 3.0,
+    avoid: Sequence[tuple[Any, float]] = (),
+    wind_zones: Sequence[Any] = (),
+    wind_margin_m: float = 0.0,
+    ceiling_m: float | None = None,
+    rlimit: int = DEFAULT_RLIMIT,
+    knot_period_s: float = 10.0,
+    base_area_m: float = 50.0,
+) -> RelayResult:
+    """Synthesise a relay track at altitude_m from `start` = (t_s, xyz) until end_t_s.
+
+    It keeps every served UAV (while airborne outside the base area) within its link limit
+    less margin_uav_m, the base within base_limit_m less margin_base_m, the geofence box
+    (xmin, ymin, xmax, ymax) less margin_base_m, speed and velocity-change limits (hover at
+    both ends), and stays out of avoided regions (region, margin_m) and known wind zones
+    (radius + wind_margin_m, from active_s on) by cuts added until the exact check passes.
+    """
+    if ceiling_m is not None and altitude_m > ceiling_m:
+        return RelayResult(None, "infeasible", None, f"relay altitude {altitude_m:g} m is above the ceiling {ceiling_m:g} m")
+    prob = _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, end_t_s,
+                    max_speed_mps, accel_limit_mps, geofence,
+                    (margin_uav_m, margin_base_m, wind_margin_m), avoid, wind_zones, base_area_m)  # fmt: skip
+    enc = Encoding(prob, knot_period_s, rlimit)
+    stats = {"knots": len(enc.knots), "merged_times": len(enc.times), "constraints": enc.count}
+    for _round in range(CUT_ROUNDS + 1):
+        verdict = enc.check()
+        if verdict == "unknown":
+            return RelayResult(None, "unknown", None, f"z3: {enc.reason_unknown()}", stats=stats)
+        if verdict == "unsat":
+            return _infeasible(prob, enc, stats)
+        track = enc.track()
+        margin, problems = verify_track(prob, track)
+        if not problems:
+            stats["cut_rounds"] = _round
+            return RelayResult(tuple(track), "ok", None, "relay track verified", margin, stats)
+        if not enc.add_cuts(track):
+            break
+        log.debug("relay round %d: %s", _round, problems[:3])
+    return RelayResult(None, "unknown", None, f"no verified track after {CUT_ROUNDS} cut rounds: {problems[0]}", stats=stats)
+
+
+def _infeasible(prob: RelayProblem, enc: Encoding, stats: dict) -> RelayResult:
+    window = static_window(prob, enc)
+    if window is not None:
+        msg = f"no relay position at {prob.altitude_m:g} m keeps every link from t={window[0]:g} to {window[1]:g} s"
+        return RelayResult(None, "infeasible", window, msg, stats=stats)
+    core = enc.core_window()
+    if core is None:
+        return RelayResult(None, "infeasible", None, "no relay track: the speed and acceleration limits, the start or the geofence conflict", stats=stats)
+    msg = f"the relay cannot move fast enough to keep every link between t={core[0]:g} and {core[1]:g} s"
+    return RelayResult(None, "infeasible", core, msg, stats=stats)
