@@ -46,7 +46,7 @@ class Quantity:
     @property
     def si(self) -> float:
         """The value in SI (m, s, m/s) or as a fraction for %."""
-        return self.value * _SCALE[self.unit]
+        return round(self.value * _SCALE[self.unit], 9)
 
 
 # ---- points -----------------------------------------------------------------------------------

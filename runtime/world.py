@@ -79,6 +79,8 @@ def _add_quadrotor(spec: mujoco.MjSpec, uid: str, pad: tuple[float, float, float
     body.add_freejoint(name=f"free:{uid}")
     body.mass = mass_kg
     body.inertia = list(INERTIA_KGM2)
+    body.ipos = [0.0, 0.0, 0.0]
+    body.iquat = [1.0, 0.0, 0.0, 0.0]
     body.explicitinertial = True
     body.add_geom(name=f"airframe:{uid}", type=mujoco.mjtGeom.mjGEOM_BOX,
                   size=list(AIRFRAME_HALF_M), group=GROUP_UAV, rgba=[0.1, 0.2, 0.8, 1])

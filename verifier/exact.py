@@ -269,3 +269,81 @@ def roots_at_distance(d0, dd, r: float) -> tuple[float, float] | None:
         return None
     sq = math.sqrt(disc)
     return (-b - sq) / (2 * a), (-b + sq) / (2 * a)
+
+
+def solid_point_distance(points, solid) -> np.ndarray:
+    """Exact distance from points (N, 3) to `solid` (0 inside)."""
+    kind, center, yaw, half = solid_params(solid)
+    local = _to_local(np.atleast_2d(np.asarray(points, dtype=float)), center, yaw)
+    if kind == "box":
+        return _box_point_distance(local, half)
+    return _cyl_point_distance(local, half)
+
+
+def sublevel_interval(f, s_star: float, level: float, iterations: int = 60) -> tuple[float, float]:
+    """For a convex f on [0, 1] with f(s_star) < level: the interval of s where f(s) < level.
+
+    Bisection on each side of s_star (the ends are exact to 2**-iterations of the segment)."""
+
+    def edge(outer: float) -> float:
+        if f(outer) < level:
+            return outer
+        inside, outside = s_star, outer
+        for _ in range(iterations):
+            mid = 0.5 * (inside + outside)
+            if f(mid) < level:
+                inside = mid
+            else:
+                outside = mid
+        return outside
+
+    return edge(0.0), edge(1.0)
+
+
+def disc_inside_interval(p0, p1, center, radius: float) -> tuple[float, float] | None:
+    """The s in [0, 1] where the 2-D point p0 + s (p1 - p0) is inside the disc, or None."""
+    d0 = np.array([p0[0] - center[0], p0[1] - center[1]], dtype=float)
+    dd = np.array([p1[0] - p0[0], p1[1] - p0[1]], dtype=float)
+    if float(dd @ dd) <= 0.0:
+        return (0.0, 1.0) if float(d0 @ d0) <= radius * radius else None
+    roots = roots_at_distance(d0, dd, radius)
+    if roots is None:
+        return None
+    lo, hi = max(0.0, roots[0]), min(1.0, roots[1])
+    return (lo, hi) if lo <= hi else None
+
+
+def outside_disc_pieces(p0, p1, center, radius: float) -> list[tuple[float, float]]:
+    """The pieces [lo, hi] (lo < hi) of s in [0, 1] where the 2-D point is outside the disc."""
+    inside = disc_inside_interval(p0, p1, center, radius)
+    if inside is None:
+        return [(0.0, 1.0)]
+    pieces = [(0.0, inside[0]), (inside[1], 1.0)]
+    return [(lo, hi) for lo, hi in pieces if hi - lo > 1e-12]
+
+
+def linear_violation(v0: float, v1: float, op: str, limit: float, tol: float = 1e-6):
+    """For v moving linearly from v0 to v1 on s in [0, 1]: the interval where `v op limit` fails.
+
+    `op` is ">=" (fails where v < limit - tol) or "<=" (fails where v > limit + tol)."""
+    if op == ">=":
+        a, b, lim = -v0, -v1, -limit
+    elif op == "<=":
+        a, b, lim = v0, v1, limit
+    else:
+        raise ValueError(f"altitude operator: expected '>=' or '<=', got {op!r}")
+    lim += tol
+    if a <= lim and b <= lim:
+        return None
+    if a > lim and b > lim:
+        return (0.0, 1.0)
+    cross = (lim - a) / (b - a)
+    return (cross, 1.0) if b > lim else (0.0, cross)
+
+
+def intersect(a: tuple[float, float] | None, b: tuple[float, float]) -> tuple[float, float] | None:
+    """Intersection of two closed intervals (None if empty)."""
+    if a is None:
+        return None
+    lo, hi = max(a[0], b[0]), min(a[1], b[1])
+    return (lo, hi) if lo <= hi else None

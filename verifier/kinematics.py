@@ -144,28 +144,17 @@ def flyable_violations(
             out.append(Violation(int(k), float(ts[k]), kind, float(values[k]), limit))
     # Joints: rest before, each interior waypoint, rest after. Zero-duration segments are
     # skipped (a repeated point), so their neighbours are compared directly.
-    keep = np.flatnonzero(dt > 0)
-    seq_v = [vel[k] for k in keep]
-    seq_t = [float(dt[k]) for k in keep]
-    seq_i = [int(k) for k in keep]
+    seq = [(vel[k], float(dt[k]), int(k)) for k in np.flatnonzero(dt > 0)]
     if start_at_rest:
-        seq_v.insert(0, np.zeros(3))
-        seq_t.insert(0, 0.0)
-        seq_i.insert(0, 0)
+        seq.insert(0, (np.zeros(3), 0.0, 0))
     if end_at_rest:
-        seq_v.append(np.zeros(3))
-        seq_t.append(0.0)
-        seq_i.append(len(ts) - 1)
-    for j in range(len(seq_v) - 1):
-        jump = float(np.linalg.norm(seq_v[j + 1] - seq_v[j]))
-        joint = seq_i[j + 1] if j + 1 < len(seq_i) else seq_i[j]
-        joint = min(joint, len(ts) - 1)
-        if seq_i[j + 1] != seq_i[j] or j == 0:
-            joint = seq_i[j + 1] if not (end_at_rest and j + 1 == len(seq_v) - 1) else len(ts) - 1
+        seq.append((np.zeros(3), 0.0, len(ts) - 1))
+    for (v_a, t_a, _), (v_b, t_b, joint) in zip(seq[:-1], seq[1:], strict=True):
+        jump = float(np.linalg.norm(v_b - v_a))
         if jump > lim.dv_max_mps + tol:
             out.append(Violation(joint, float(ts[joint]), "dv", jump, lim.dv_max_mps))
         if check_accel:
-            allowed = lim.accel_mps2 * (seq_t[j] + seq_t[j + 1]) / 2
+            allowed = lim.accel_mps2 * (t_a + t_b) / 2
             if jump > allowed + max(tol, 1e-3):
                 out.append(Violation(joint, float(ts[joint]), "accel", jump, allowed))
     out.sort(key=lambda v: (v.index, v.kind))
@@ -227,6 +216,7 @@ def _build_path(pts: np.ndarray, src: np.ndarray, lim: FlightLimits, speed_mps) 
 # Targets sit a little inside the limits so that rounding to 1 mm / 1 ms cannot break them.
 _SPEED_MARGIN = 0.998
 _DV_MARGIN = 0.96
+_ACCEL_MARGIN = 0.98
 
 
 def _corner_speeds(path: _Path, lim: FlightLimits, dv: float) -> tuple[np.ndarray, np.ndarray]:
@@ -237,7 +227,7 @@ def _corner_speeds(path: _Path, lim: FlightLimits, dv: float) -> tuple[np.ndarra
     with np.errstate(divide="ignore"):
         by_jump = np.where(turn > _EPS, dv / np.maximum(turn, _EPS), np.inf)
         by_accel = np.where(
-            turn > _EPS, np.sqrt(lim.accel_mps2 * shorter / np.maximum(turn, _EPS)), np.inf
+            turn > _EPS, np.sqrt(lim.accel_mps2 * _ACCEL_MARGIN * shorter / np.maximum(turn, _EPS)), np.inf
         )
     caps = np.minimum(np.minimum(path.caps[:-1], path.caps[1:]), np.minimum(by_jump, by_accel))
     return caps, turn
@@ -249,46 +239,35 @@ def _corner_speeds(path: _Path, lim: FlightLimits, dv: float) -> tuple[np.ndarra
 def _knots(path: _Path, corner: np.ndarray, turn: np.ndarray, lim: FlightLimits):
     """Knot arc lengths and the speed cap of each knot interval (plateaus around corners)."""
     n_edges = len(path.lengths)
-    edge_knots: list[list[tuple[float, float]]] = [[] for _ in range(n_edges)]
-    # plateau half-length either side of interior vertex v (between edge v-1 and edge v)
+    before = np.zeros(n_edges + 1)  # plateau length before each vertex (on the edge ending there)
+    after = np.zeros(n_edges + 1)  # and after it (on the edge starting there)
+    v_corner = np.full(n_edges + 1, np.inf)
     for i in range(len(corner)):
         v_c = float(corner[i])
-        if not math.isfinite(v_c) or turn[i] <= _EPS:
-            continue
-        want = max(v_c * v_c * turn[i] / lim.accel_mps2, v_c * 0.5, 0.5)
-        d = min(want, path.lengths[i] / 2, path.lengths[i + 1] / 2)
-        edge_knots[i].append((path.lengths[i] - d, v_c))  # end of edge i
-        edge_knots[i + 1].append((-d, v_c))  # start of edge i+1 (negative: from start)
+        if math.isfinite(v_c) and turn[i] > _EPS:
+            # long enough that the jump v_c * turn stays within a * (mean piece duration)
+            want = max(2 * v_c * v_c * turn[i] / lim.accel_mps2, v_c * 0.5, 0.5)
+            before[i + 1] = min(want, path.lengths[i] / 2)
+            after[i + 1] = min(want, path.lengths[i + 1] / 2)
+            v_corner[i + 1] = v_c
     s_list: list[float] = [0.0]
     cap_list: list[float] = []
-    is_vertex: list[bool] = [True]
     for e in range(n_edges):
         base, length, cap = path.cum[e], path.lengths[e], path.caps[e]
-        start_pl = [(-off, vc) for off, vc in edge_knots[e] if off < 0]
-        end_pl = [(off, vc) for off, vc in edge_knots[e] if off >= 0]
-        cur = 0.0
-        for d, vc in start_pl:
-            s_list.append(base + d)
-            cap_list.append(min(cap, vc))
-            is_vertex.append(False)
-            cur = d
-        for off, vc in end_pl:
-            if off > cur + 1e-9:
-                s_list.append(base + off)
-                cap_list.append(cap)
-                is_vertex.append(False)
-            cur = off
-            s_list.append(base + length)
-            cap_list.append(min(cap, vc))
-            is_vertex.append(True)
-            break
-        else:
-            s_list.append(base + length)
+        d0, d1 = after[e], before[e + 1]
+        if d0 > 0:
+            s_list.append(base + d0)
+            cap_list.append(min(cap, v_corner[e]))
+        if length - d1 > d0 + 1e-9:
+            s_list.append(base + length - d1 if d1 > 0 else base + length)
             cap_list.append(cap)
-            is_vertex.append(True)
+        if d1 > 0:
+            s_list.append(base + length)
+            cap_list.append(min(cap, v_corner[e + 1]))
+        s_list[-1] = path.cum[e + 1]
     s = np.asarray(s_list)
     s[-1] = path.cum[-1]
-    return s, np.asarray(cap_list), np.asarray(is_vertex)
+    return s, np.asarray(cap_list)
 
 
 def _profile(s: np.ndarray, caps: np.ndarray, v0: float, v1: float, a: float) -> np.ndarray:
@@ -411,7 +390,7 @@ def time_polyline(
         return (single, []) if with_edges else single
     path = _build_path(pts, src, lim, speed_mps)
     dv = lim.dv_max_mps * _DV_MARGIN
-    tau = dv / lim.accel_mps2
+    tau = dv / (lim.accel_mps2 * _ACCEL_MARGIN)
     corner, turn = _corner_speeds(path, lim, dv)
     for _round in range(_MAX_REPAIR_ROUNDS):
         out, edges, bad_vertices = _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau)
@@ -426,9 +405,10 @@ def time_polyline(
 
 def _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau):
     """One profile; returns the rounded points, edge labels and corners that broke the bound."""
-    s, caps, is_vertex = _knots(path, corner, turn, lim)
-    v = _profile(s, caps, v_start, v_end, lim.accel_mps2)
-    bounds, durations = _pieces(s, caps, v, lim.accel_mps2, tau)
+    s, caps = _knots(path, corner, turn, lim)
+    accel = lim.accel_mps2 * _ACCEL_MARGIN
+    v = _profile(s, caps, v_start, v_end, accel)
+    bounds, durations = _pieces(s, caps, v, accel, tau)
     times = t0_s + np.concatenate([[0.0], np.cumsum(durations)])
     pos, edge = _locate(path, bounds)
     vertex_idx = {int(i) for i in np.flatnonzero(np.isin(bounds, path.cum))}
@@ -441,14 +421,11 @@ def _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau):
     )
     bad: set[int] = set()
     for prob in problems:
-        if prob.kind != "dv":
-            raise KinematicsError(f"time_polyline: internal limit breach: {prob}")
         at = bounds[min(prob.index, len(bounds) - 1)]
         vtx = int(np.argmin(np.abs(path.cum - at)))
-        if 0 < vtx < len(path.cum) - 1:
-            bad.add(vtx - 1)
-        elif v_start == 0 and v_end == 0:
-            raise KinematicsError(f"time_polyline: internal ramp breach: {prob}")
+        if prob.kind != "dv" or abs(path.cum[vtx] - at) > 1e-6 or not 0 < vtx < len(path.cum) - 1:
+            raise KinematicsError(f"time_polyline: internal limit breach: {prob}")
+        bad.add(vtx - 1)
     return out, seg_src, sorted(bad)
 
 

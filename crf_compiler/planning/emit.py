@@ -1,0 +1,73 @@
+"""Program emission: a draft (fleet, constraints, task blocks) as mission-language text."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from crf_compiler.context import fmt_num
+
+_SLOT = re.compile(r"\{([A-Za-z_]+)\}")
+
+
+class TemplateError(ValueError):
+    """A tactic template with a slot the planner cannot fill."""
+
+
+@dataclass
+class TaskBlock:
+    """`task NAME by UAV [after COND] { ACTION ... }`"""
+
+    name: str
+    uav: str
+    actions: list[str]
+    after: str = ""
+
+
+@dataclass
+class Draft:
+    """A program under construction."""
+
+    name: str
+    fleet: list[tuple[str, str]]  # (uav, role) in fleet order
+    constraints: list[str] = field(default_factory=list)
+    tasks: list[TaskBlock] = field(default_factory=list)
+
+
+def quantity(value: float, unit: str) -> str:
+    """`100 m`, `60 min`, `95%`."""
+    return f"{fmt_num(value)}%" if unit == "%" else f"{fmt_num(value)} {unit}"
+
+
+def duration(seconds: float) -> str:
+    """A duration in minutes when whole, else seconds."""
+    return quantity(seconds / 60.0, "min") if seconds % 60 == 0 else quantity(seconds, "s")
+
+
+def fill_template(template: str, slots: dict[str, str]) -> list[str]:
+    """A tactic template with its {SLOTS} filled, as action lines; a missing slot raises."""
+    missing = sorted({m for m in _SLOT.findall(template) if m not in slots})
+    if missing:
+        raise TemplateError(f"template slots without a value: {', '.join(missing)}")
+    text = _SLOT.sub(lambda m: slots[m.group(1)], template)
+    return [line.strip() for line in text.splitlines() if line.strip()]
+
+
+def emit_program(draft: Draft) -> str:
+    """The draft in canonical layout (2-space indentation, a blank line between blocks)."""
+    out = [f'mission "{draft.name}"', "", "fleet {"]
+    out += [f"  {uav} as {role}" for uav, role in draft.fleet]
+    out.append("}")
+    if draft.constraints:
+        out += ["", "constraints {"] + [f"  {c}" for c in draft.constraints] + ["}"]
+    for t in draft.tasks:
+        after = f" after {t.after}" if t.after else ""
+        out += ["", f"task {t.name} by {t.uav}{after} {{"]
+        out += [f"  {a}" for a in t.actions]
+        out.append("}")
+    return "\n".join(out) + "\n"
+
+
+def slug(text: str) -> str:
+    """A mission name part: lower case letters, digits and hyphens."""
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "mission"

@@ -1,0 +1,173 @@
+"""Algorithm 1's DecomposeAndAssign (a recursive task tree) and the sequencing of its leaves."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+ATOMIC = ("mapping", "search", "inspection", "relay", "return")
+DUTY_ROLE = {"mapping": "inspector", "search": "searcher", "relay": "relay"}
+DUTY_SENSOR = {"mapping": "scene", "search": "infrared", "relay": "comms"}
+
+
+class PlanningError(ValueError):
+    """The intent cannot be planned with this knowledge base (a missing role or tactic)."""
+
+
+@dataclass
+class TaskNode:
+    """A node of the task tree: a composite task, or an atomic one assigned to a UAV."""
+
+    task: str
+    duty: str
+    region: str = ""
+    sensor: str = ""
+    role: str = ""
+    uav: str = ""
+    name: str = ""
+    depends_on: list[str] = field(default_factory=list)
+    reason: str = ""
+    subtasks: list[TaskNode] = field(default_factory=list)
+
+    @property
+    def atomic(self) -> bool:
+        return self.duty in ATOMIC
+
+    def leaves(self) -> list[TaskNode]:
+        """The atomic tasks, depth first, in order."""
+        if not self.subtasks:
+            return [self]
+        return [leaf for s in self.subtasks for leaf in s.leaves()]
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"task": self.task, "duty": self.duty}
+        for key in ("region", "sensor", "role", "uav", "name", "reason"):
+            if getattr(self, key):
+                out[key] = getattr(self, key)
+        if self.depends_on:
+            out["after"] = list(self.depends_on)
+        if self.subtasks:
+            out["subtasks"] = [s.to_json() for s in self.subtasks]
+        return out
+
+
+@dataclass(frozen=True)
+class Decomposition:
+    """The choices that shape the tree: the scope, sectors for pipelining, what is known."""
+
+    task_type: str
+    region: str
+    sensor_for_inspection: str = "scene"
+    sectors: tuple[str, ...] = ()  # sector names, in scan order, when split by sector
+    pipelined: bool = False
+    ground_known: bool = False  # every obstacle known before flight: all ground counts as mapped
+    relay_needed: bool = True
+
+
+def _root_children(d: Decomposition) -> list[TaskNode]:
+    tt, region = d.task_type, d.region
+    if tt == "map_and_search":
+        return [TaskNode(f"map {region}, then search it", "map_and_search", region)]
+    if tt == "map":
+        return [TaskNode(f"map {region}", "mapping", region)]
+    if tt == "search" and not d.ground_known:
+        return [TaskNode(f"search {region} (low, over mapped ground only)", "map_and_search",
+                         region, reason="rule 2: the searcher flies low only over mapped ground, "
+                         "so the region is mapped first")]
+    if tt == "search":
+        return [TaskNode(f"search {region}", "search", region)]
+    if tt == "inspect":
+        return [TaskNode(f"inspect {region}", "inspection", region, sensor=d.sensor_for_inspection)]
+    return []
+
+
+def _split(node: TaskNode, d: Decomposition) -> list[TaskNode]:
+    """The 'Decompose' step for a composite node."""
+    if node.duty == "mission":
+        children = _root_children(d)
+        if d.relay_needed:
+            children.append(TaskNode("keep every field UAV linked to the base", "relay", "",
+                                     reason="rule 3: a relay within 400 m of every field UAV "
+                                     "outside the base area; rule 4: within 1000 m of base"))
+        return children
+    if node.duty == "map_and_search":
+        if d.pipelined and d.sectors:
+            maps = [TaskNode(f"map sector {s}", "mapping", f"sector {s}", name=f"mapping_{s}")
+                    for s in d.sectors]
+            searches = [TaskNode(f"search sector {s}", "search", f"sector {s}", name=f"search_{s}",
+                                 depends_on=[f"mapping_{s}"],
+                                 reason=f"sector {s} is low-flyable once mapping_{s} is done")
+                        for s in d.sectors]
+            return [TaskNode("map the sectors in order", "sectors", node.region, subtasks=maps),
+                    TaskNode("search each sector once mapped", "sectors", node.region,
+                             subtasks=searches)]
+        return [TaskNode(f"map {node.region}", "mapping", node.region, name="mapping"),
+                TaskNode(f"search {node.region}", "search", node.region, name="searching",
+                         depends_on=["mapping"],
+                         reason="mapping before low-altitude search (rule 2)")]
+    raise PlanningError(f"no decomposition for {node.duty!r}")
+
+
+def _assign(node: TaskNode, kb: Any) -> None:
+    """The 'Assign role' step: the first fleet UAV whose role and payload allow the duty."""
+    if node.duty == "inspection":
+        role = "inspector" if node.sensor == "scene" else "searcher"
+    else:
+        role = DUTY_ROLE[node.duty]
+    sensor = node.sensor or DUTY_SENSOR[node.duty]
+    for uid in sorted(kb.fleet):
+        spec = kb.fleet[uid]
+        if spec.role == role and spec.has(sensor):
+            node.role, node.uav, node.sensor = role, uid, sensor
+            return
+    raise PlanningError(f"the fleet has no {role} carrying {sensor} for {node.task!r}")
+
+
+def recursive_decompose(node: TaskNode, d: Decomposition, kb: Any) -> TaskNode:
+    """RecursiveDecompose: atomic nodes get a role and UAV; composite ones are split."""
+    if node.atomic:
+        _assign(node, kb)
+        return node
+    if node.duty == "sectors":
+        for child in node.subtasks:
+            recursive_decompose(child, d, kb)
+        return node
+    node.subtasks = [recursive_decompose(c, d, kb) for c in _split(node, d)]
+    return node
+
+
+def decompose_and_assign(d: Decomposition, utterance: str, kb: Any) -> TaskNode:
+    """DecomposeAndAssign(I, ...): the task tree rooted at the whole mission."""
+    root = TaskNode(utterance or d.task_type, "mission", d.region)
+    return recursive_decompose(root, d, kb)
+
+
+def sequence(tree: TaskNode, kb: Any) -> list[TaskNode]:
+    """Sequence the leaves: name them, order them by UAV (fleet order) keeping each UAV's order,
+    and split a UAV's return into a `homing` task when others wait on its last task, so that
+    they start when its work ends, not when it has landed."""
+    leaves = tree.leaves()
+    names: set[str] = set()
+    for leaf in leaves:
+        base = leaf.name or {"mapping": "mapping", "search": "searching", "inspection": "inspection",
+                             "relay": "relaying"}[leaf.duty]
+        name, k = base, 2
+        while name in names:
+            name, k = f"{base}_{k}", k + 1
+        leaf.name = name
+        names.add(name)
+    waited_on = {dep for leaf in leaves for dep in leaf.depends_on}
+    ordered: list[TaskNode] = []
+    for uid in sorted(kb.fleet):
+        own = [leaf for leaf in leaves if leaf.uav == uid]
+        if not own:
+            continue
+        ordered += own
+        if own[-1].name in waited_on:
+            homing = TaskNode(f"{uid} returns to its pad", "return", uav=uid, role=own[-1].role,
+                              name="homing" if "homing" not in names else f"homing_{uid}",
+                              depends_on=[own[-1].name],
+                              reason=f"{own[-1].name}.done must not wait for {uid}'s landing")
+            names.add(homing.name)
+            ordered.append(homing)
+    return ordered

@@ -1,0 +1,173 @@
+"""The online monitor: the mission rules checked on the TRUE simulated state."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from runtime.params import Limits
+from runtime.scene_view import SceneView
+from runtime.sensors import GroundMap
+from runtime.world import World
+
+
+@dataclass(slots=True)
+class Violation:
+    """A rule broken from t_s (to end_s, when it cleared) by a UAV."""
+
+    code: str
+    t_s: float
+    uav: str
+    message: str
+    end_s: float | None = None
+    worst: float | None = None
+
+    def to_json(self) -> dict:
+        out = {"code": self.code, "t_s": round(self.t_s, 3), "uav": self.uav, "message": self.message}
+        if self.end_s is not None:
+            out["end_s"] = round(self.end_s, 3)
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class _Link:
+    a: str
+    b: str  # a UAV id, "base", or "@relay" (any airborne relay)
+    max_m: float
+
+
+@dataclass(slots=True)
+class Monitor:
+    """Checks each tick; one Violation per episode of a (code, uav, what) condition."""
+
+    view: SceneView
+    limits: Limits
+    roles: dict[str, str]
+    ground: GroundMap
+    rules: Any = None
+    violations: list[Violation] = field(default_factory=list)
+    open: dict[tuple[str, str, str], Violation] = field(default_factory=dict)
+    link_ok: dict[str, bool] = field(default_factory=dict)
+    links: list[_Link] = field(default_factory=list)
+    geofence: Any = None
+    ceiling_m: float = 120.0
+    contact_open: set = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        self.links = self._links()
+        self.geofence = getattr(self.rules, "geofence", None)
+        self.ceiling_m = min(self.view.ceiling_m, float(getattr(self.rules, "ceiling_m", math.inf)))
+
+    def _links(self) -> list[_Link]:
+        rules = getattr(self.rules, "links", None)
+        if rules:
+            return [_Link(r.a, r.b, float(r.max_m)) for r in rules]
+        out = [_Link(u, "@relay", self.limits.link_max_m)
+               for u, r in sorted(self.roles.items()) if r in ("inspector", "searcher")]
+        out += [_Link(u, "base", self.limits.relay_base_max_m)
+                for u, r in sorted(self.roles.items()) if r == "relay"]
+        return out
+
+    def _flag(self, key: tuple[str, str, str], active: bool, t_s: float, msg: str, value: float = 0.0) -> None:
+        cur = self.open.get(key)
+        if active and cur is None:
+            v = Violation(key[0], t_s, key[1], msg, worst=value)
+            self.open[key] = v
+            self.violations.append(v)
+        elif not active and cur is not None:
+            cur.end_s = t_s
+            del self.open[key]
+
+    def outside_base(self, p) -> bool:
+        b = self.view.base
+        return math.hypot(p[0] - b[0], p[1] - b[1]) > self.limits.base_area_radius_m
+
+    def tick(self, t_s: float, pos: dict[str, tuple[float, float, float]], airborne: dict[str, bool],
+             winds_active: list) -> None:
+        """Check every state rule at t_s (positions: x, y, altitude)."""
+        lim = self.limits
+        ids = sorted(pos)
+        for u in ids:
+            p, up = pos[u], airborne[u]
+            self._flag(("CRF-E303", u, "ceiling"), p[2] > self.ceiling_m, t_s,
+                       f"{u} at {p[2]:.1f} m above the ceiling {self.ceiling_m:g} m", p[2])
+            inside = self.geofence.contains(p[0], p[1]) if self.geofence is not None else self.view.in_area(p[0], p[1])
+            self._flag(("CRF-E305", u, "fence"), not inside, t_s,
+                       f"{u} left the geofence at ({p[0]:.1f}, {p[1]:.1f})")
+            low = up and p[2] < lim.safe_transit_altitude_m and self.outside_base(p) \
+                and not self.ground.is_mapped(p[0], p[1], t_s)
+            self._flag(("CRF-E304", u, "unmapped"), low, t_s,
+                       f"{u} at {p[2]:.1f} m over unmapped ground at ({p[0]:.1f}, {p[1]:.1f}), "
+                       f"below {lim.safe_transit_altitude_m:g} m")
+            for z in winds_active:
+                c = z.center
+                d = math.dist((p[0], p[1], p[2]), c)
+                self._flag(("CRF-E307", u, z.zone_id), d < z.radius_m, t_s,
+                           f"{u} inside active wind zone {z.zone_id} ({d:.1f} m from its centre)")
+        for i, a in enumerate(ids):
+            for b in ids[i + 1:]:
+                d = math.dist(pos[a], pos[b])
+                close = airborne[a] and airborne[b] and d < max(lim.separation_m, 2 * lim.airframe_radius_m)
+                self._flag(("CRF-E302", a, b), close, t_s, f"{a} and {b} {d:.2f} m apart", d)
+        self._check_links(t_s, pos, airborne)
+
+    def _check_links(self, t_s, pos, airborne) -> None:
+        relays = [u for u, r in self.roles.items() if r == "relay" and u in pos]
+        ok = dict.fromkeys(pos, True)
+        for ln in self.links:
+            if ln.a not in pos or not airborne[ln.a]:
+                continue
+            pa = pos[ln.a]
+            if ln.b == "base":
+                d = math.dist(pa, self.view.base)
+                bad = d > ln.max_m
+                what = "the base"
+            else:
+                if not self.outside_base(pa):
+                    continue
+                cands = relays if ln.b == "@relay" else [ln.b]
+                ds = [math.dist(pa, pos[c]) for c in cands if c in pos and airborne[c]]
+                d = min(ds) if ds else math.inf
+                bad = d > ln.max_m
+                what = "a relay" if ln.b == "@relay" else ln.b
+            if bad:
+                ok[ln.a] = False
+            self._flag(("CRF-E401", ln.a, ln.b), bad, t_s,
+                       f"link {ln.a} -- {what} is {d:.1f} m, limit {ln.max_m:g} m", d)
+        self.link_ok = ok
+
+    def contacts(self, t_s: float, world: World, uav_of_geom: dict[int, str]) -> None:
+        """Collisions from MuJoCo contacts: UAV with an obstacle (E301) or with a UAV (E302)."""
+        d = world.data
+        hit: set[tuple[str, str, str]] = set()
+        if d.ncon:
+            pairs = d.contact.geom[: d.ncon]
+            for g1, g2 in np.asarray(pairs).tolist():
+                u1, u2 = uav_of_geom.get(g1), uav_of_geom.get(g2)
+                if u1 and u2:
+                    hit.add(("CRF-E302", min(u1, u2), "contact:" + max(u1, u2)))
+                elif u1 or u2:
+                    other = g2 if u1 else g1
+                    oid = world.obstacle_geoms.get(other)
+                    if oid is not None:
+                        hit.add(("CRF-E301", u1 or u2, oid))
+        for key in hit:
+            self._flag(key, True, t_s, f"{key[1]} collided with {key[2].removeprefix('contact:')}")
+        for key in self.contact_open - hit:
+            self._flag(key, False, t_s, "")
+        self.contact_open = hit
+
+    def endurance(self, t_s: float, uav: str, flown_s: float) -> None:
+        """Rule 7: flight time within the usable endurance."""
+        lim = self.limits.usable_endurance_s
+        self._flag(("CRF-E203", uav, "endurance"), flown_s > lim, t_s,
+                   f"{uav} has flown {flown_s:.0f} s, usable endurance {lim:.0f} s", flown_s)
+
+    def close(self, t_s: float) -> None:
+        """End the mission: close open episodes."""
+        for v in self.open.values():
+            v.end_s = t_s
+        self.open.clear()

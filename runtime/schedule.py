@@ -1,0 +1,170 @@
+"""Plans to actions: per-UAV schedules of timed setpoints and sensor switches, and the
+failsafe references (hold, trapezoidal legs home)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from verifier.plan import Plan, UavTrack
+
+
+@dataclass(frozen=True, slots=True)
+class SensorSwitch:
+    t_s: float
+    sensor: str
+    task: str | None
+
+
+class TrackReference:
+    """Position/velocity setpoints along a plan track: straight segments at constant speed."""
+
+    def __init__(self, track: UavTrack) -> None:
+        wps = track.waypoints
+        if not wps:
+            raise ValueError(f"uavs.{track.uav}.waypoints: empty")
+        self.t = [w.t_s for w in wps]
+        self.p = [w.p for w in wps]
+        for k in range(1, len(self.t)):
+            if self.t[k] < self.t[k - 1]:
+                raise ValueError(f"uavs.{track.uav}.waypoints[{k}].t_s: time goes backwards "
+                                 f"({self.t[k]} < {self.t[k - 1]})")
+        self.sensor = [w.sensor for w in wps]
+        self.provisional = [w.provisional for w in wps]
+        self.k = 0
+        self.end_s = self.t[-1]
+
+    def _seek(self, t_s: float) -> int:
+        t, k = self.t, self.k
+        if k > 0 and t_s < t[k]:
+            k = 0
+        while k + 1 < len(t) and t[k + 1] <= t_s:
+            k += 1
+        self.k = k
+        return k
+
+    def at(self, t_s: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """(position, velocity) commanded at t_s; at rest before the start and after the end."""
+        if t_s <= self.t[0]:
+            return self.p[0], (0.0, 0.0, 0.0)
+        if t_s >= self.end_s:
+            return self.p[-1], (0.0, 0.0, 0.0)
+        k = self._seek(t_s)
+        a, b = self.p[k], self.p[k + 1]
+        dt = self.t[k + 1] - self.t[k]
+        if dt <= 0:
+            return b, (0.0, 0.0, 0.0)
+        s = (t_s - self.t[k]) / dt
+        v = ((b[0] - a[0]) / dt, (b[1] - a[1]) / dt, (b[2] - a[2]) / dt)
+        return (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2])), v
+
+    def sensor_at(self, t_s: float) -> str:
+        """The sensor on during the segment flown at t_s ("off" outside the track)."""
+        if t_s < self.t[0] or t_s >= self.end_s:
+            return "off"
+        return self.sensor[self._seek(t_s)]
+
+
+def sensor_switches(track: UavTrack) -> list[SensorSwitch]:
+    """The times at which the track's sensor changes."""
+    out, cur = [], "off"
+    for w in track.waypoints[:-1]:
+        if w.sensor != cur:
+            out.append(SensorSwitch(w.t_s, w.sensor, w.task))
+            cur = w.sensor
+    if cur != "off" and track.waypoints:
+        out.append(SensorSwitch(track.waypoints[-1].t_s, "off", track.waypoints[-1].task))
+    return out
+
+
+def compile_schedules(plan: Plan) -> dict[str, tuple[TrackReference, list[SensorSwitch]]]:
+    """Per UAV: its setpoint reference and its sensor switches."""
+    return {uid: (TrackReference(tr), sensor_switches(tr)) for uid, tr in sorted(plan.uavs.items())}
+
+
+class HoldReference:
+    """Stay at a point."""
+
+    def __init__(self, p: tuple[float, float, float]) -> None:
+        self.p = p
+        self.end_s = math.inf
+
+    def at(self, t_s: float):
+        return self.p, (0.0, 0.0, 0.0)
+
+    def sensor_at(self, t_s: float) -> str:
+        return "off"
+
+
+@dataclass(frozen=True, slots=True)
+class _Leg:
+    t0: float
+    a: tuple[float, float, float]
+    u: tuple[float, float, float]  # unit direction
+    dist: float
+    v_max: float
+    acc: float
+    t_acc: float
+    t_cruise: float
+
+    @property
+    def duration(self) -> float:
+        return 2 * self.t_acc + self.t_cruise
+
+    def at(self, t_s: float):
+        tau = t_s - self.t0
+        ta, tc, acc = self.t_acc, self.t_cruise, self.acc
+        vp = acc * ta
+        if tau <= ta:
+            s, sd = 0.5 * acc * tau * tau, acc * tau
+        elif tau <= ta + tc:
+            s, sd = 0.5 * acc * ta * ta + vp * (tau - ta), vp
+        else:
+            r = min(tau - ta - tc, ta)
+            s = 0.5 * acc * ta * ta + vp * tc + vp * r - 0.5 * acc * r * r
+            sd = max(0.0, vp - acc * r)
+        a, u = self.a, self.u
+        return (a[0] + s * u[0], a[1] + s * u[1], a[2] + s * u[2]), (sd * u[0], sd * u[1], sd * u[2])
+
+
+def _leg(t0: float, a, b, v_max: float, acc: float) -> _Leg:
+    d = [b[i] - a[i] for i in range(3)]
+    dist = math.sqrt(sum(c * c for c in d))
+    u = tuple(c / dist for c in d) if dist > 0 else (0.0, 0.0, 0.0)
+    if dist * acc < v_max * v_max:
+        ta, tc = math.sqrt(dist / acc), 0.0
+    else:
+        ta, tc = v_max / acc, (dist - v_max * v_max / acc) / v_max
+    return _Leg(t0, tuple(a), u, dist, v_max, acc, ta, tc)  # type: ignore[arg-type]
+
+
+class LegsReference:
+    """Straight legs flown one after another, each with a trapezoidal speed profile."""
+
+    def __init__(self, t0: float, points: list[tuple[float, float, float]], speeds: list[float],
+                 acc_mps2: float) -> None:
+        self.legs: list[_Leg] = []
+        t = t0
+        for a, b, v in zip(points, points[1:], speeds, strict=False):
+            leg = _leg(t, a, b, v, acc_mps2)
+            self.legs.append(leg)
+            t += leg.duration
+        self.final = points[-1]
+        self.end_s = t
+
+    def at(self, t_s: float):
+        for leg in self.legs:
+            if t_s < leg.t0 + leg.duration:
+                return leg.at(max(t_s, leg.t0))
+        return self.final, (0.0, 0.0, 0.0)
+
+    def sensor_at(self, t_s: float) -> str:
+        return "off"
+
+
+def return_home(t0: float, p, pad, transit_m: float, limits) -> LegsReference:
+    """Climb to the transit altitude (unless already above), fly over the pad, descend, land."""
+    z = max(p[2], transit_m)
+    pts = [tuple(p), (p[0], p[1], z), (pad[0], pad[1], z), (pad[0], pad[1], pad[2])]
+    speeds = [limits.climb_rate_mps, limits.cruise_speed_mps, limits.descent_rate_mps]
+    return LegsReference(t0, pts, speeds, limits.horizontal_accel_mps2)  # type: ignore[arg-type]

@@ -1,0 +1,454 @@
+"""runtime.simulate: fly a verified plan in MuJoCo with sensors, wind, the online monitor,
+failsafes and replanning hooks; return metrics and a trace."""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from runtime.control import QuadController
+from runtime.gate import Verification, admit
+from runtime.metrics import CoverageTracker, build_metrics, objectives
+from runtime.monitor import Monitor, Violation
+from runtime.params import Limits, SimSettings, limits_from_kb
+from runtime.scene_view import SceneView, scene_view
+from runtime.schedule import HoldReference, TrackReference, compile_schedules, return_home
+from runtime.sensors import GroundMap, InfraredCamera, MappingCamera
+from runtime.world import INERTIA_KGM2, World, build_world
+from verifier.plan import Plan
+
+log = logging.getLogger(__name__)
+AIRBORNE_M = 0.3
+
+
+@dataclass(frozen=True, slots=True)
+class RefineEvent:
+    """Why the runtime asks for a refined plan: "obstacles_revealed" or "wind_alert"."""
+
+    kind: str
+    t_s: float
+    uavs: tuple[str, ...]
+    details: dict
+
+
+@dataclass(frozen=True, slots=True)
+class WorldKnowledge:
+    """What the runtime knows at t_s, for a refine hook to re-plan the remaining mission."""
+
+    t_s: float
+    plan: Plan
+    positions: dict[str, tuple[float, float, float]]
+    modes: dict[str, str]
+    discovered_obstacles: dict[str, float]  # obstacle id -> t_s first seen by mapping
+    alerted_wind_zones: tuple[str, ...]
+    ground: GroundMap
+
+
+@dataclass(slots=True)
+class SimResult:
+    """Outcome of a simulation: metrics.json's document, the trace lines, and data for plots."""
+
+    metrics: dict
+    trace_events: list[dict]
+    marks: list[str]
+    view: SceneView
+    coverage: CoverageTracker
+    ground: GroundMap
+    limits: Limits
+    roles: dict[str, str]
+
+
+@dataclass(slots=True)
+class _Uav:
+    uid: str
+    ref: Any
+    mode: str = "plan"  # plan | hold | return | landed
+    flown_s: float = 0.0
+    airborne: bool = False
+    took_off: bool = False
+    landed_s: float = 0.0
+    link_bad_since: float | None = None
+    hold_since: float | None = None
+    blocked_from_s: float = math.inf
+    max_err_m: float = 0.0
+
+
+@dataclass(slots=True)
+class _Sim:
+    plan: Plan
+    view: SceneView
+    lim: Limits
+    st: SimSettings
+    seed: int
+    replan: bool
+    refine: Callable | None
+    allow_invalid: bool
+    world: World
+    roles: dict[str, str]
+    uavs: dict[str, _Uav]
+    ground: GroundMap
+    cam: MappingCamera
+    ir: InfraredCamera
+    cov: CoverageTracker
+    monitor: Monitor
+    rng: np.random.Generator
+    trace: list[dict] = field(default_factory=list)
+    replans: int = 0
+    alerted: list[str] = field(default_factory=list)
+    reported: set = field(default_factory=set)
+    gust: dict[str, float] = field(default_factory=dict)
+    sensors_used: set = field(default_factory=set)
+
+    # -- trace -------------------------------------------------------------
+    def event(self, t_s: float, type_: str, **kw) -> None:
+        self.trace.append({"kind": "event", "t_s": round(t_s, 3), "type": type_, **kw})
+
+    def decision(self, t_s: float, type_: str, **kw) -> None:
+        self.trace.append({"kind": "decision", "t_s": round(t_s, 3), "type": type_, **kw})
+
+
+def _roles(plan: Plan, lim: Limits) -> dict[str, str]:
+    return {u: (tr.role or lim.roles.get(u, "")) for u, tr in plan.uavs.items()}
+
+
+def _setup(plan, scene, kb, seed, replan, refine, allow_invalid, settings, rules) -> _Sim:
+    view = scene_view(scene)
+    lim = limits_from_kb(kb)
+    st = settings or SimSettings()
+    st.control_substeps()
+    ids = sorted(plan.uavs)
+    world = build_world(view, st, ids)
+    rng = np.random.default_rng(seed)
+    ground = GroundMap(view, st.map_cell_m, lim.base_area_radius_m)
+    roles = _roles(plan, lim)
+    sim = _Sim(
+        plan=plan, view=view, lim=lim, st=st, seed=seed, replan=replan, refine=refine,
+        allow_invalid=allow_invalid, world=world, roles=roles,
+        uavs={u: _Uav(u, ref) for u, (ref, _) in compile_schedules(plan).items()},
+        ground=ground,
+        cam=MappingCamera(world, ground, st.mapping_rays_per_side, lim.footprint_ratio, rng),
+        ir=InfraredCamera(world, view, lim.ir_threshold, lim.footprint_ratio),
+        cov=CoverageTracker(view, st.coverage_cell_m, lim.footprint_ratio),
+        monitor=Monitor(view, lim, roles, ground, rules), rng=rng,
+    )
+    sim.gust = {z.zone_id: 1.0 for z in view.wind_zones}
+    return sim
+
+
+def simulate(plan: Plan, scene: Any, kb: Any = None, *, seed: int = 0, replan: bool = True,
+             refine: Callable | None = None, allow_invalid: bool = False, verification: Any = None,
+             abort_s: float | None = None, settings: SimSettings | None = None) -> SimResult:
+    """Fly `plan` over `scene` with the knowledge base's numbers.
+
+    The plan flies only with a `verification` record saying valid for plan.digest(); with
+    allow_invalid=True anything flies and every output is marked. `refine(event, knowledge)`
+    may return a refined verified plan (a (plan, verification) pair or an object with .plan and
+    .report) or None; `replan=False` ignores wind alerts. `abort_s` sends every UAV home then.
+    """
+    ver, marks = admit(plan, verification, allow_invalid)
+    rules = ver.rules if isinstance(ver, Verification) else None
+    sim = _setup(plan, scene, kb, seed, replan, refine, allow_invalid, settings, rules)
+    sim.trace.append({"kind": "header", "format": "crf-trace/1", "mission": plan.mission,
+                      "scene": sim.view.name, "plan_digest": plan.digest(), "seed": seed,
+                      "verified": not marks, "marks": marks, "replan": replan})
+    t_end = _run(sim, abort_s)
+    return _finish(sim, t_end, marks)
+
+
+def _state(sim: _Sim):
+    d, w = sim.world.data, sim.world
+    qp, qv = d.qpos.tolist(), d.qvel.tolist()
+    rest = w.rest_height_m
+    out = {}
+    for u, h in w.uavs.items():
+        a, b = h.qpos_adr, h.qvel_adr
+        out[u] = ((qp[a], qp[a + 1], qp[a + 2] - rest), tuple(qp[a + 3:a + 7]),
+                  (qv[b], qv[b + 1], qv[b + 2]), (qv[b + 3], qv[b + 4], qv[b + 5]))
+    return out
+
+
+def _run(sim: _Sim, abort_s: float | None) -> float:
+    st, w = sim.st, sim.world
+    n_sub = st.control_substeps()
+    dt_c = n_sub * st.physics_dt_s
+    ctl = QuadController(st.mass_kg, INERTIA_KGM2, st.drag_coef_kg_per_m)
+    every_mon, every_sen = st.every(st.monitor_rate_hz), st.every(st.sensor_rate_hz)
+    every_map, every_state = st.every(st.mapping_rate_hz), st.every(st.state_trace_rate_hz)
+    plan_end = sim.plan.duration_s
+    horizon = plan_end + st.end_slack_s
+    uav_of_geom = {h.geom_id: u for u, h in w.uavs.items()}
+    pending_alerts = sorted(sim.view.wind_zones, key=lambda z: z.alert_s)
+    ctrl = w.data.ctrl
+    xfrc = w.data.xfrc_applied
+    rest = w.rest_height_m
+    step = 0
+    while True:
+        t = step * dt_c
+        S = _state(sim)
+        while pending_alerts and pending_alerts[0].alert_s <= t:
+            _wind_alert(sim, pending_alerts.pop(0), t, S)
+        if abort_s is not None and t >= abort_s:
+            _send_home(sim, list(sim.uavs), t, S, "abort command")
+            abort_s = None
+        active = [z for z in sim.view.wind_zones if z.active_s <= t]
+        for u, h in w.uavs.items():
+            U = sim.uavs[u]
+            p, q, v, om = S[u]
+            pr, vr = U.ref.at(t)
+            i = h.act_thrust
+            if pr[2] <= 0.05 and p[2] < AIRBORNE_M and vr[2] <= 0.0 and U.mode != "hold":
+                ctrl[i:i + 4] = (0.0, 0.0, 0.0, 0.0)
+            else:
+                ctrl[i:i + 4] = ctl.command(p, v, q, om, (pr[0], pr[1], pr[2]), vr)
+            _air_force(sim, xfrc, h.body_id, p, v, active)
+            U.airborne = p[2] > AIRBORNE_M
+            if U.airborne:
+                U.flown_s += dt_c
+                U.took_off = True
+                if U.mode == "plan":
+                    e = math.dist(p, pr)
+                    if e > U.max_err_m:
+                        U.max_err_m = e
+            if step % every_sen == 0:
+                _sense(sim, u, U, p, t, step % every_map == 0)
+        if w.data.ncon:
+            sim.monitor.contacts(t, w, uav_of_geom)
+        if step % every_mon == 0:
+            _monitor(sim, S, t, active)
+        if step % every_state == 0:
+            _trace_state(sim, S, t)
+            for z in sim.view.wind_zones:
+                sim.gust[z.zone_id] = 1.0 + st.gust_fraction * float(sim.rng.uniform(-1, 1))
+        if t >= horizon or (t >= plan_end and all(_landed(sim.uavs[u], S[u]) for u in sim.uavs)):
+            break
+        mujoco.mj_step(w.model, w.data, n_sub)
+        step += 1
+    del rest
+    return t
+
+
+def _landed(U: _Uav, s) -> bool:
+    p, _, v, _ = s
+    return p[2] < AIRBORNE_M and abs(v[2]) < 0.2 and U.ref.end_s <= math.inf
+
+
+def _air_force(sim: _Sim, xfrc, bid: int, p, v, active) -> None:
+    """Drag on the air-relative velocity; wind inside active zones (with seeded gusts)."""
+    wx = wy = wz = 0.0
+    for z in active:
+        c = z.center
+        if (p[0] - c[0]) ** 2 + (p[1] - c[1]) ** 2 + (p[2] - c[2]) ** 2 < z.radius_m * z.radius_m:
+            gf = sim.gust[z.zone_id]
+            wx, wy, wz = wx + gf * z.wind_mps[0], wy + gf * z.wind_mps[1], wz + gf * z.wind_mps[2]
+    rx, ry, rz = wx - v[0], wy - v[1], wz - v[2]
+    k = sim.st.drag_coef_kg_per_m * math.sqrt(rx * rx + ry * ry + rz * rz)
+    xfrc[bid, 0:3] = (k * rx, k * ry, k * rz)
+
+
+def _sense(sim: _Sim, u: str, U: _Uav, p, t: float, map_frame: bool) -> None:
+    sensor = U.ref.sensor_at(t) if U.mode == "plan" else "off"
+    sim.cov.update(u, sensor, p, t)
+    if sensor != "off":
+        sim.sensors_used.add(sensor)
+    if sensor == "infrared":
+        for sid in sim.ir.look(u, p, t):
+            found = sim.ir.found[sid]
+            sim.event(t, "survivor_detected", survivor=sid, uav=u,
+                      position=[round(c, 3) for c in found[2]], uav_position=[round(c, 2) for c in p])
+    if sensor != "scene":
+        sim.cam.last.pop(u, None)
+    elif map_frame:
+        new = sim.cam.frame(u, p, t)
+        sim.event(t, "map_update", uav=u, mapped_cells=int(np.isfinite(sim.ground.raster.first_s).sum()))
+        if new:
+            sim.event(t, "obstacles_discovered", uav=u, obstacles=new)
+            _check_provisional(sim, t, new)
+
+
+def _monitor(sim: _Sim, S, t: float, active) -> None:
+    pos = {u: S[u][0] for u in S}
+    air = {u: sim.uavs[u].airborne for u in S}
+    before = len(sim.monitor.violations)
+    sim.monitor.tick(t, pos, air, active)
+    for u, U in sim.uavs.items():
+        sim.monitor.endurance(t, u, U.flown_s)
+        _failsafes(sim, u, U, t, S)
+        if U.mode != "landed" and U.took_off and not U.airborne and t >= U.ref.end_s:
+            U.mode, U.landed_s = "landed", t
+            sim.event(t, "landed", uav=u, position=[round(c, 2) for c in pos[u]])
+    for v in sim.monitor.violations[before:]:
+        sim.trace.append({"kind": "violation", **v.to_json()})
+
+
+def _failsafes(sim: _Sim, u: str, U: _Uav, t: float, S) -> None:
+    lim, st = sim.lim, sim.st
+    if U.mode in ("return", "landed"):
+        return
+    if U.airborne and U.flown_s >= lim.usable_endurance_s:
+        _send_home(sim, [u], t, S, "endurance reserve reached")
+        return
+    if U.mode == "plan" and t >= U.blocked_from_s:
+        _send_home(sim, [u], t, S, "provisional leg blocked by revealed obstacles, no refined plan")
+        return
+    ok = sim.monitor.link_ok.get(u, True)
+    if ok or not U.airborne:
+        U.link_bad_since = None
+    elif U.link_bad_since is None:
+        U.link_bad_since = t
+    if U.mode == "plan" and U.link_bad_since is not None and t - U.link_bad_since > st.link_grace_s:
+        U.mode, U.hold_since, U.ref = "hold", t, HoldReference(S[u][0])
+        sim.decision(t, "failsafe_hold", uavs=[u], reason=f"link lost for more than {st.link_grace_s:g} s")
+    elif U.mode == "hold" and U.hold_since is not None and t - U.hold_since > st.link_hold_s:
+        _send_home(sim, [u], t, S, "link not restored while holding")
+
+
+def _send_home(sim: _Sim, uids: list[str], t: float, S, reason: str) -> None:
+    sent = []
+    for u in uids:
+        U = sim.uavs[u]
+        if U.mode in ("return", "landed") or not U.airborne:
+            continue
+        pad = sim.view.pads[u]
+        U.mode, U.ref = "return", return_home(t, S[u][0], pad, sim.lim.safe_transit_altitude_m, sim.lim)
+        sent.append(u)
+    if sent:
+        sim.decision(t, "failsafe_return", uavs=sent, reason=reason)
+
+
+def _trace_state(sim: _Sim, S, t: float) -> None:
+    sim.trace.append({"kind": "state", "t_s": round(t, 3), "uavs": {
+        u: {"p": [round(c, 2) for c in S[u][0]], "v": [round(c, 2) for c in S[u][2]],
+            "mode": sim.uavs[u].mode, "sensor": sim.uavs[u].ref.sensor_at(t) if sim.uavs[u].mode == "plan" else "off"}
+        for u in sorted(S)}})
+
+
+# -- replanning ---------------------------------------------------------------
+
+def _knowledge(sim: _Sim, t: float, S) -> WorldKnowledge:
+    return WorldKnowledge(t, sim.plan, {u: S[u][0] for u in S} if S else {},
+                          {u: U.mode for u, U in sim.uavs.items()}, dict(sim.ground.discovered),
+                          tuple(sim.alerted), sim.ground)
+
+
+def _ask_refine(sim: _Sim, ev: RefineEvent, S) -> bool:
+    """Call the hook; swap in a verified refined plan from now. True if swapped."""
+    if sim.refine is None:
+        sim.decision(ev.t_s, "no_refine_hook", event=ev.kind, uavs=list(ev.uavs))
+        return False
+    res = sim.refine(ev, _knowledge(sim, ev.t_s, S))
+    if res is None:
+        sim.decision(ev.t_s, "refine_declined", event=ev.kind, uavs=list(ev.uavs))
+        return False
+    if isinstance(res, tuple):
+        new_plan, record = res
+    else:
+        new_plan, record = getattr(res, "plan", res), getattr(res, "verification", None) or res
+    try:
+        admit(new_plan, record, allow_invalid=False)
+    except Exception as exc:  # noqa: BLE001 - any bad hook answer is refused, and reported
+        sim.decision(ev.t_s, "refine_rejected", event=ev.kind, reason=str(exc))
+        return False
+    _swap(sim, new_plan, ev)
+    return True
+
+
+def _swap(sim: _Sim, new_plan: Plan, ev: RefineEvent) -> None:
+    for u, tr in new_plan.uavs.items():
+        U = sim.uavs.get(u)
+        if U is not None and U.mode == "plan":
+            U.ref = TrackReference(tr)
+            U.blocked_from_s = math.inf
+    sim.plan = new_plan
+    sim.replans += 1
+    sim.decision(ev.t_s, "replan", event=ev.kind, plan_digest=new_plan.digest())
+
+
+def _check_provisional(sim: _Sim, t: float, new_ids: list[str]) -> None:
+    lim = sim.lim
+    reach = lim.clearance_m + lim.airframe_radius_m + lim.tracking_margin_m
+    hits: dict[str, float] = {}
+    for u, U in sim.uavs.items():
+        ref = U.ref
+        if U.mode != "plan" or not isinstance(ref, TrackReference):
+            continue
+        for k in range(len(ref.t) - 1):
+            if not ref.provisional[k] or ref.t[k] <= t or (u, k) in sim.reported:
+                continue
+            a, b = ref.p[k], ref.p[k + 1]
+            top = sim.ground.max_height_near(a, b, reach)
+            if top > 0 and top + lim.clearance_m + lim.tracking_margin_m > min(a[2], b[2]):
+                sim.reported.add((u, k))
+                hits.setdefault(u, ref.t[k])
+    if not hits:
+        return
+    ev = RefineEvent("obstacles_revealed", t, tuple(sorted(hits)),
+                     {"obstacles": new_ids, "legs_from_s": {u: round(v, 3) for u, v in hits.items()}})
+    sim.event(t, "provisional_leg_conflict", uavs=sorted(hits), obstacles=new_ids)
+    if not _ask_refine(sim, ev, None):
+        for u, t0 in hits.items():
+            sim.uavs[u].blocked_from_s = min(sim.uavs[u].blocked_from_s, t0)
+
+
+def _wind_alert(sim: _Sim, z, t: float, S) -> None:
+    sim.alerted.append(z.zone_id)
+    sim.event(t, "wind_alert", zone=z.zone_id, center=list(z.center), radius_m=z.radius_m,
+              active_s=z.active_s)
+    if z.known_at_start:
+        return
+    if not sim.replan:
+        sim.decision(t, "alert_ignored", zone=z.zone_id, reason="replanning disabled (--no-replan)")
+        return
+    affected = tuple(u for u, U in sim.uavs.items() if U.mode == "plan" and _enters(U.ref, z, t, sim.lim))
+    ev = RefineEvent("wind_alert", t, affected, {"zone": z.zone_id})
+    if not _ask_refine(sim, ev, S) and affected:
+        _send_home(sim, list(affected), t, S, f"wind zone {z.zone_id} ahead, no refined plan")
+
+
+def _enters(ref, z, t: float, lim: Limits) -> bool:
+    """Does the rest of a plan track come within the zone (radius + tracking margin) once active?"""
+    if not isinstance(ref, TrackReference):
+        return False
+    R = z.radius_m + lim.tracking_margin_m
+    for k in range(len(ref.t) - 1):
+        if ref.t[k + 1] < max(t, z.active_s):
+            continue
+        a, b = ref.p[k], ref.p[k + 1]
+        d = [b[i] - a[i] for i in range(3)]
+        L2 = sum(c * c for c in d)
+        s = 0.0 if L2 == 0 else max(0.0, min(1.0, -sum((a[i] - z.center[i]) * d[i] for i in range(3)) / L2))
+        if math.dist([a[i] + s * d[i] for i in range(3)], z.center) < R:
+            return True
+    return False
+
+
+def _finish(sim: _Sim, t_end: float, marks: list[str]) -> SimResult:
+    sim.monitor.close(t_end)
+    returned = {}
+    for u, U in sim.uavs.items():
+        p = _state(sim)[u][0]
+        pad = sim.view.pads[u]
+        returned[u] = (not U.airborne) and math.hypot(p[0] - pad[0], p[1] - pad[1]) <= sim.lim.tracking_margin_m
+    flown = [U.landed_s if U.mode == "landed" else t_end for U in sim.uavs.values() if U.took_off]
+    extra = {
+        "verified": not marks, "marks": marks, "plan_digest": sim.plan.digest(),
+        "max_tracking_error_m": {u: round(U.max_err_m, 3) for u, U in sorted(sim.uavs.items())},
+        "flight_time_s": {u: round(U.flown_s, 3) for u, U in sorted(sim.uavs.items())},
+        "discovered_obstacles": sorted(sim.ground.discovered),
+        "failsafes": sum(1 for e in sim.trace if e.get("type", "").startswith("failsafe")),
+    }
+    goals = objectives(sim.monitor.rules, sim.sensors_used, sim.lim.coverage_fraction)
+    metrics = build_metrics(cov=sim.cov, goals=goals, survivors_total=len(sim.view.survivors),
+                            found=sim.ir.found, violations=sim.monitor.violations, replans=sim.replans,
+                            seed=sim.seed, mission_time_s=max(flown, default=0.0), returned=returned,
+                            extra=extra)
+    sim.trace.append({"kind": "end", "t_s": round(t_end, 3), "success": metrics["success"]})
+    return SimResult(metrics, sim.trace, marks, sim.view, sim.cov, sim.ground, sim.lim, sim.roles)
+
+
+__all__ = ["RefineEvent", "SimResult", "Violation", "WorldKnowledge", "simulate"]

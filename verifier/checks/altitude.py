@@ -1,0 +1,109 @@
+"""CRF-E303: altitude bounds outside the base area, altitude bands during a task's scans and orbits,
+and the ceiling (z is linear on every segment, so each check is exact)."""
+
+from __future__ import annotations
+
+from dsl.diagnostics import Diagnostic
+from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
+from verifier.checks.context import Context
+from verifier.exact import intersect, linear_violation, outside_disc_pieces
+
+CODES = ("CRF-E303",)
+BAND_ACTIONS = ("scan", "orbit")
+
+
+def check(ctx: Context) -> list[Diagnostic]:
+    """Bounds, bands and the ceiling."""
+    out: list[Diagnostic] = []
+    for i, rule in enumerate(ctx.rules.altitudes):
+        if not rule.over_unmapped and rule.uav in ctx.tracks:
+            out.extend(_bound(ctx, i, rule))
+    for i, band in enumerate(ctx.rules.bands):
+        if band.uav in ctx.tracks:
+            out.extend(_band(ctx, i, band))
+    out.extend(_ceiling(ctx))
+    return out
+
+
+def _segment_hit(key, uav, t0, t1, p0, p1, window, op: str) -> Hit:
+    s_lo, s_hi = window
+    # z is linear: the worst point of the window is one of its ends.
+    z_lo = p0[2] + s_lo * (p1[2] - p0[2])
+    z_hi = p0[2] + s_hi * (p1[2] - p0[2])
+    worse_hi = (z_hi > z_lo) if op == "<=" else (z_hi < z_lo)
+    s = s_hi if worse_hi else s_lo
+    z = z_hi if worse_hi else z_lo
+    dt = t1 - t0
+    return Hit(key=key, t_lo=t0 + s_lo * dt, t_hi=t0 + s_hi * dt, t_worst=t0 + s * dt,
+               value=float(z), badness=float(z) if op == "<=" else -float(z),
+               positions={uav: pos(p0 + s * (p1 - p0))}, uav=uav)
+
+
+def _bound(ctx: Context, i: int, rule) -> list[Diagnostic]:
+    t0s, t1s, p0s, p1s = ctx.segments(rule.uav)
+    radius = ctx.rules.base_area_radius_m
+    hits = []
+    for t0, t1, p0, p1 in zip(t0s, t1s, p0s, p1s, strict=True):
+        win = linear_violation(p0[2], p1[2], rule.op, rule.limit_m)
+        if win is None:
+            continue
+        for piece in outside_disc_pieces(p0, p1, ctx.base_xy, radius):
+            w = intersect(win, piece)
+            if w is not None and w[1] > w[0]:
+                hits.append(_segment_hit(("bound", i), rule.uav, t0, t1, p0, p1, w, rule.op))
+    word = "below" if rule.op == ">=" else "above"
+
+    def describe(h: Hit, w) -> str:
+        return (f"{rule.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
+                f"(window {w[0]:.1f}-{w[1]:.1f} s), {word} its bound {rule.op} "
+                f"{fmt_m(rule.limit_m)} outside the base area")
+
+    return diagnostics_from_hits("CRF-E303", hits, ctx, span=rule.span, limit=rule.limit_m,
+                                 describe=describe,
+                                 hint=f"keep {rule.uav} {rule.op} {fmt_m(rule.limit_m)} "
+                                      "outside the base area (change the action's altitude)")
+
+
+def _band(ctx: Context, i: int, band) -> list[Diagnostic]:
+    a = ctx.tracks[band.uav]
+    wps = a.track.waypoints
+    hits = []
+    for k in range(len(wps) - 1):
+        w = wps[k]
+        if w.action not in BAND_ACTIONS or w.task != band.task:
+            continue
+        t0, t1, p0, p1 = a.t[k], a.t[k + 1], a.p[k], a.p[k + 1]
+        for op, lim in ((">=", band.low_m), ("<=", band.high_m)):
+            win = linear_violation(p0[2], p1[2], op, lim)
+            if win is not None:
+                h = _segment_hit(("band", i, op), band.uav, t0, t1, p0, p1, win, op)
+                h.info["bound"] = lim
+                hits.append(h)
+
+    def describe(h: Hit, w) -> str:
+        return (f"{band.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
+                f"(window {w[0]:.1f}-{w[1]:.1f} s) during {band.task}'s scans and orbits, "
+                f"outside its band {fmt_m(band.low_m)} .. {fmt_m(band.high_m)}")
+
+    return diagnostics_from_hits("CRF-E303", hits, ctx, span=band.span, limit=None,
+                                 describe=describe,
+                                 hint=f"give {band.task}'s scans and orbits an altitude within "
+                                      f"{fmt_m(band.low_m)} .. {fmt_m(band.high_m)}")
+
+
+def _ceiling(ctx: Context) -> list[Diagnostic]:
+    ceiling = ctx.rules.ceiling_m
+    hits = []
+    for uav in ctx.tracks:
+        for t0, t1, p0, p1 in zip(*ctx.segments(uav), strict=True):
+            win = linear_violation(p0[2], p1[2], "<=", ceiling)
+            if win is not None:
+                hits.append(_segment_hit(("ceiling", uav), uav, t0, t1, p0, p1, win, "<="))
+
+    def describe(h: Hit, w) -> str:
+        return (f"{h.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
+                f"(window {w[0]:.1f}-{w[1]:.1f} s), above the ceiling of {fmt_m(ceiling)}")
+
+    return diagnostics_from_hits("CRF-E303", hits, ctx, span=None, limit=ceiling,
+                                 describe=describe,
+                                 hint=f"fly at most {fmt_m(ceiling)} high")

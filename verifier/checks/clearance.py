@@ -1,0 +1,85 @@
+"""CRF-E301: clearance from known obstacle solids, exact (segment vs box / vertical cylinder)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dsl.diagnostics import Diagnostic
+from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
+from verifier.checks.context import Context
+from verifier.exact import (
+    segments_solid_distance,
+    solid_aabb,
+    solid_params,
+    solid_point_distance,
+    sublevel_interval,
+)
+
+CODES = ("CRF-E301",)
+
+
+def clearance_limit_m(rules) -> float:
+    """Planned centre to obstacle: clearance + airframe radius + tracking margin."""
+    return rules.clearance_m + rules.airframe_radius_m + rules.tracking_margin_m
+
+
+def all_segments(ctx: Context):
+    """Every UAV's segments stacked: (uav index array, names, t0, t1, p0, p1)."""
+    names = list(ctx.tracks)
+    parts = [ctx.segments(u) for u in names]
+    idx = np.concatenate([np.full(len(p[0]), i) for i, p in enumerate(parts)]) if parts else []
+    cat = [np.concatenate([p[j] for p in parts]) for j in range(4)] if parts else [np.zeros(0)] * 4
+    return np.asarray(idx, dtype=int), names, *cat
+
+
+def check(ctx: Context) -> list[Diagnostic]:
+    """Every segment of every UAV against every known obstacle: distance >= limit."""
+    rules = ctx.rules
+    limit = clearance_limit_m(rules)
+    obstacles = ctx.scene.known_obstacles() if ctx.scene is not None else ()
+    idx, names, t0, t1, p0, p1 = all_segments(ctx)
+    if len(t0) == 0:
+        return []
+    seg_lo, seg_hi = np.minimum(p0, p1), np.maximum(p0, p1)
+    hits: list[Hit] = []
+    for ob in obstacles:
+        solid = ob.solid()
+        lo, hi = solid_aabb(solid, limit)
+        near = np.nonzero(np.all(seg_hi >= lo, axis=1) & np.all(seg_lo <= hi, axis=1))[0]
+        if len(near) == 0:
+            continue
+        dist, s = segments_solid_distance(p0[near], p1[near], solid)
+        for j in np.nonzero(dist < limit)[0]:
+            k = int(near[j])
+            hits.append(_hit(ob, solid, names[idx[k]], t0[k], t1[k], p0[k], p1[k], dist[j], s[j],
+                             limit))
+    span = rules.clearance_span
+
+    def describe(h: Hit, w) -> str:
+        return (f"{h.uav} comes within {h.value:.1f} m of {h.info['obstacle']} at "
+                f"t = {h.t_worst:.1f} s (window {w[0]:.1f}-{w[1]:.1f} s), limit {fmt_m(limit)} "
+                f"({fmt_m(rules.clearance_m)} clearance + {fmt_m(rules.airframe_radius_m)} "
+                f"airframe + {fmt_m(rules.tracking_margin_m)} tracking margin)")
+
+    def hint(h: Hit) -> str:
+        top = h.info["top_m"]
+        return (f"fly above {top + limit:.0f} m over {h.info['obstacle']} or route around it "
+                f"(its top is at {top:.0f} m)")
+
+    return diagnostics_from_hits("CRF-E301", hits, ctx, span=span, limit=limit,
+                                 describe=describe, hint=hint)
+
+
+def _hit(ob, solid, uav, t0, t1, p0, p1, dist, s, limit) -> Hit:
+    def f(u: float) -> float:
+        return float(solid_point_distance([p0 + u * (p1 - p0)], solid)[0])
+
+    lo, hi = sublevel_interval(f, float(s), limit) if dist < limit else (s, s)
+    dt = t1 - t0
+    label = f"{ob.id}" + (f' ("{ob.label}")' if getattr(ob, "label", None) else "")
+    return Hit(key=(uav, ob.id), t_lo=float(t0 + lo * dt), t_hi=float(t0 + hi * dt),
+               t_worst=float(t0 + s * dt), value=float(dist), badness=-float(dist),
+               positions={uav: pos(p0 + s * (p1 - p0))}, uav=uav,
+               info={"obstacle": label, "obstacle_id": ob.id,
+                     "top_m": float(solid.center[2] + solid_params(solid)[3][2])})
+

@@ -1,0 +1,107 @@
+"""CRF-E304 (rule 2): below an `over unmapped` bound outside the base area over ground that is not
+yet mapped, conservative with the tracking margin (all ground within it must be mapped)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dsl.diagnostics import Diagnostic
+from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
+from verifier.checks.context import Context
+from verifier.exact import intersect, linear_violation, outside_disc_pieces
+
+CODES = ("CRF-E304",)
+
+
+def check(ctx: Context) -> list[Diagnostic]:
+    """Every low piece of every segment: each cell near it was mapped before the UAV got near."""
+    raster = ctx.mapped
+    out: list[Diagnostic] = []
+    if raster is None or raster.all_mapped:
+        return out
+    for i, rule in enumerate(ctx.rules.altitudes):
+        if rule.over_unmapped and rule.uav in ctx.tracks:
+            out.extend(_rule(ctx, i, rule))
+    return out
+
+
+def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
+    raster = ctx.mapped
+    margin = ctx.rules.tracking_margin_m
+    hits = []
+    for t0, t1, p0, p1 in zip(*ctx.segments(rule.uav), strict=True):
+        low = linear_violation(p0[2], p1[2], ">=", rule.limit_m)
+        if low is None:
+            continue
+        for piece in outside_disc_pieces(p0, p1, ctx.base_xy, ctx.rules.base_area_radius_m):
+            w = intersect(low, piece)
+            if w is not None and w[1] > w[0]:
+                hit = _piece_hit(raster, (i,), rule.uav, t0, t1, p0, p1, w, margin)
+                if hit is not None:
+                    hits.append(hit)
+
+    def describe(h: Hit, w) -> str:
+        cx, cy = h.info["cell"]
+        when = h.info["mapped_s"]
+        state = "is never mapped" if when is None else f"is mapped only at t = {when:.1f} s"
+        return (f"{rule.uav} flies at {h.value:.1f} m over unmapped ground at t = {h.t_worst:.1f} s "
+                f"(window {w[0]:.1f}-{w[1]:.1f} s), below {fmt_m(rule.limit_m)}: the ground at "
+                f"({cx:.0f}, {cy:.0f}), within the {fmt_m(margin)} tracking margin, {state}")
+
+    return diagnostics_from_hits(
+        "CRF-E304", hits, ctx, span=rule.span, limit=rule.limit_m, describe=describe,
+        hint=f"start {rule.uav}'s low work after the mapping (`after mapping.done`) or fly "
+             f"at {fmt_m(rule.limit_m)} or higher until the ground is mapped")
+
+
+def _piece_hit(raster, key, uav, t0, t1, p0, p1, w, margin) -> Hit | None:
+    """The earliest instant on s in w where a cell within `margin` is not mapped yet."""
+    s_lo, s_hi = w
+    a = p0[:2] + s_lo * (p1[:2] - p0[:2])
+    b = p0[:2] + s_hi * (p1[:2] - p0[:2])
+    reach = margin + raster.half_diag_m  # a cell meets the margin disc if its centre is this near
+    got, partly_outside = raster.cells_near(min(a[0], b[0]) - reach, min(a[1], b[1]) - reach,
+                                            max(a[0], b[0]) + reach, max(a[1], b[1]) + reach)
+    dt = t1 - t0
+    if got is None:
+        return _hit(key, uav, t0, dt, p0, p1, s_lo, s_hi, s_lo, (a[0], a[1]), None)
+    cx, cy, tm = got
+    d = b - a
+    ex, ey = a[0] - cx, a[1] - cy
+    aa = float(d @ d)
+    if aa <= 0:
+        near = ex * ex + ey * ey <= reach * reach
+        u_first = np.where(near, 0.0, np.inf)
+        u_last = np.where(near, 1.0, -np.inf)
+    else:
+        bb = 2.0 * (ex * d[0] + ey * d[1])
+        cc = ex * ex + ey * ey - reach * reach
+        disc = bb * bb - 4 * aa * cc
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        r1, r2 = (-bb - sq) / (2 * aa), (-bb + sq) / (2 * aa)
+        near = (disc >= 0) & (r2 >= 0) & (r1 <= 1)
+        u_first = np.where(near, np.clip(r1, 0.0, 1.0), np.inf)
+        u_last = np.where(near, np.clip(r2, 0.0, 1.0), -np.inf)
+    s_first = s_lo + u_first * (s_hi - s_lo)
+    t_first = t0 + s_first * dt
+    bad = near & (tm > t_first + 1e-9)
+    if not bad.any():
+        if partly_outside:  # ground beyond the raster is never mapped
+            return _hit(key, uav, t0, dt, p0, p1, s_lo, s_hi, s_lo, (a[0], a[1]), None)
+        return None
+    j = np.unravel_index(np.argmin(np.where(bad, t_first, np.inf)), bad.shape)
+    s_bad = float(s_first[j])
+    s_last = s_lo + float(np.max(np.where(bad, u_last, -np.inf))) * (s_hi - s_lo)
+    mapped = float(tm[j])
+    cell = (float(cx[j]), float(cy[j]))
+    return _hit(key, uav, t0, dt, p0, p1, s_bad, max(s_bad, s_last), s_bad, cell,
+                None if math.isinf(mapped) else mapped)
+
+
+def _hit(key, uav, t0, dt, p0, p1, s_lo, s_hi, s_worst, cell, mapped_s) -> Hit:
+    p = p0 + s_worst * (p1 - p0)
+    return Hit(key=key, t_lo=t0 + s_lo * dt, t_hi=t0 + s_hi * dt, t_worst=t0 + s_worst * dt,
+               value=float(p[2]), badness=-(t0 + s_worst * dt), positions={uav: pos(p)}, uav=uav,
+               info={"cell": cell, "mapped_s": mapped_s})

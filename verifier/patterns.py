@@ -1,0 +1,572 @@
+"""Scan geometry: lawnmower, spiral and perimeter paths over a region, orbits, and lane overlap.
+
+Coverage rule (lawnmower): in a frame turned so that lanes run along x, the region's y-extent H
+gets n = ceil(H / spacing) lanes, centred, `spacing` apart, so the outer lanes lie at most half
+a spacing inside the extremes. Lane i owns the band |y - y_i| <= spacing / 2; its ends are
+placed so that the footprint disc (radius r) reaches every boundary point of the band:
+x_end = max over the band's boundary points p of (p.x - sqrt(r^2 - (p.y - y_i)^2)) (mirrored at
+the other end). That makes the whole band covered whenever spacing < 2r, so the region is
+covered up to its boundary; lanes reach past the boundary where the band is wider than the
+region at the lane. Lane ends and turns are kept inside the geofence when one is given.
+
+Spiral and perimeter work on convex regions: rings are inward offsets of the boundary. The
+first ring (and the perimeter loop) is inset by min(spacing / 2, r * sin(phi / 2)), phi the
+sharpest corner, so the corners are covered too; the spiral's default spacing is reduced to
+r * (1 + sin(phi / 2)) where corners need it.
+
+Candidate order (fixed): lawnmower lane directions 0, 90, 45, 135 degrees (from the x axis);
+for each, the four start corners sorted by distance from `start_xy` (ties: first lane at low y,
+heading +x first). Spiral and perimeter: counter-clockwise then clockwise, starting at the ring
+point nearest `start_xy`. Each candidate exposes its end point and length so the caller can
+prefer one that ends near the base.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+Point = tuple[float, float]
+Connector = Callable[[Point, Point], "list[Point] | None"]
+
+PATTERNS = ("lawnmower", "spiral", "perimeter")
+DEFAULT_DIRECTIONS_DEG = (0.0, 90.0, 45.0, 135.0)
+DEFAULT_OVERLAP = 0.10
+ARC_STEP_RAD = math.radians(10.0)
+_SAMPLE_STEP_M = 1.0
+
+
+class PatternError(ValueError):
+    """A scan that cannot be laid out (bad parameters, unsupported region)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ScanCandidate:
+    """One way to fly a scan: a 2-D polyline with a kind per segment ("lane", "turn",
+    "connector"), in the fixed order the caller should try."""
+
+    pattern: str
+    label: str  # e.g. "lawnmower 90 deg, start 2 of 4"
+    points: tuple[Point, ...]
+    kinds: tuple[str, ...]  # len(points) - 1
+    spacing_m: float
+
+    @property
+    def start_xy(self) -> Point:
+        return self.points[0]
+
+    @property
+    def end_xy(self) -> Point:
+        return self.points[-1]
+
+    @property
+    def length_m(self) -> float:
+        pts = np.asarray(self.points)
+        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
+
+
+# --- small geometry helpers ----------------------------------------------------------------
+
+
+def _rot(points: np.ndarray, angle_rad: float) -> np.ndarray:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return points @ np.array([[c, s], [-s, c]])
+
+
+def _boundary(region) -> np.ndarray:
+    pts = np.asarray(region.boundary(), dtype=float)
+    if len(pts) < 3:
+        raise PatternError("region boundary: needs at least 3 points")
+    if np.linalg.norm(pts[0] - pts[-1]) > 1e-9:
+        pts = np.vstack([pts, pts[:1]])
+    return pts
+
+
+def default_spacing_m(footprint_radius_m: float, overlap: float = DEFAULT_OVERLAP) -> float:
+    """Footprint width less the overlap: 2 r (1 - overlap), 1.8 x altitude for the KB's cameras."""
+    return 2.0 * footprint_radius_m * (1.0 - overlap)
+
+
+def lane_overlap(spacing_m: float, footprint_radius_m: float) -> float:
+    """Overlap of neighbouring lanes as a fraction of the footprint width (0 if they do not
+    overlap). CRF-W604 applies when it exceeds 0.5 (more than half the footprint)."""
+    width = 2.0 * footprint_radius_m
+    return max(0.0, (width - spacing_m) / width)
+
+
+def overlap_exceeds_half(spacing_m: float, footprint_radius_m: float) -> bool:
+    """True when lanes overlap by more than half the footprint (CRF-W604)."""
+    return lane_overlap(spacing_m, footprint_radius_m) > 0.5
+
+
+# --- lawnmower -----------------------------------------------------------------------------
+
+
+def _band_ends(bnd: np.ndarray, y: float, half: float, r: float) -> tuple[float, float] | None:
+    """Lane ends [x_lo, x_hi] at height y covering the band |y' - y| <= half (rotated frame)."""
+    a, b = bnd[:-1], bnd[1:]
+    d = b - a
+    lo_y, hi_y = y - half, y + half
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_lo = np.where(np.abs(d[:, 1]) > 1e-12, (lo_y - a[:, 1]) / d[:, 1], -np.inf)
+        t_hi = np.where(np.abs(d[:, 1]) > 1e-12, (hi_y - a[:, 1]) / d[:, 1], np.inf)
+    t0 = np.clip(np.minimum(t_lo, t_hi), 0.0, 1.0)
+    t1 = np.clip(np.maximum(t_lo, t_hi), 0.0, 1.0)
+    flat_in = (np.abs(d[:, 1]) <= 1e-12) & (a[:, 1] >= lo_y) & (a[:, 1] <= hi_y)
+    t0 = np.where(flat_in, 0.0, t0)
+    t1 = np.where(flat_in, 1.0, t1)
+    ok = t1 >= t0
+    if not ok.any():
+        return None
+    pts = np.vstack([a[ok] + t0[ok, None] * d[ok], a[ok] + t1[ok, None] * d[ok]])
+    inside = (pts[:, 1] >= lo_y - 1e-9) & (pts[:, 1] <= hi_y + 1e-9)
+    pts = pts[inside]
+    if len(pts) == 0:
+        return None
+    reach = np.sqrt(np.maximum(r * r - (pts[:, 1] - y) ** 2, 0.0))
+    x_hi = float(np.max(pts[:, 0] - reach))
+    x_lo = float(np.min(pts[:, 0] + reach))
+    if x_lo > x_hi:  # a narrow tip: any x in [x_hi, x_lo] covers the band
+        x_lo = x_hi = (x_lo + x_hi) / 2
+    return x_lo, x_hi
+
+
+def _lanes(bnd_rot: np.ndarray, spacing: float, r: float) -> list[tuple[float, float, float]]:
+    """(y, x_lo, x_hi) of every lane, low y first, in the rotated frame."""
+    ymin, ymax = float(bnd_rot[:, 1].min()), float(bnd_rot[:, 1].max())
+    height = ymax - ymin
+    n = max(1, math.ceil(height / spacing - 1e-9))
+    y0 = ymin + (height - (n - 1) * spacing) / 2
+    lanes = []
+    for i in range(n):
+        y = y0 + i * spacing
+        ends = _band_ends(bnd_rot, y, spacing / 2, r)
+        if ends is not None:
+            lanes.append((y, ends[0], ends[1]))
+    return lanes
+
+
+def _turn(x_t: float, y0: float, y1: float, direction: float, rho: float) -> list[Point]:
+    """Turn points after (x_t, y0) up to (x_t, y1), bulging along +x (direction 1) or -x."""
+    h = abs(y1 - y0)
+    sgn = 1.0 if y1 >= y0 else -1.0
+    rho = min(rho, h / 2)
+    if rho <= 1e-9:
+        return [(x_t, y1)]
+    n = max(2, math.ceil((math.pi / 2) / ARC_STEP_RAD))
+    pts: list[Point] = []
+    for k in range(1, n + 1):
+        th = (math.pi / 2) * k / n
+        pts.append((x_t + direction * rho * math.sin(th), y0 + sgn * rho * (1 - math.cos(th))))
+    if h - 2 * rho > 1e-9:
+        pts.append((x_t + direction * rho, y1 - sgn * rho))
+    for k in range(1, n + 1):
+        th = math.pi / 2 + (math.pi / 2) * k / n
+        pts.append((x_t + direction * rho * math.sin(th), y1 - sgn * rho * (1 + math.cos(th))))
+    pts[-1] = (x_t, y1)
+    return pts
+
+
+def _inside(geofence, pts_world: np.ndarray) -> bool:
+    if geofence is None or len(pts_world) == 0:
+        return True
+    return bool(np.all(geofence.contains_array(pts_world[:, 0], pts_world[:, 1])))
+
+
+def _clip_to_geofence(geofence, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Move b towards a until it is inside the geofence (bisection, 1 cm)."""
+    if geofence is None or geofence.contains(float(b[0]), float(b[1])):
+        return b
+    if not geofence.contains(float(a[0]), float(a[1])):
+        return b
+    lo, hi = 0.0, 1.0  # fraction from a: lo inside, hi outside
+    while (hi - lo) * np.linalg.norm(b - a) > 0.01:
+        mid = (lo + hi) / 2
+        p = a + mid * (b - a)
+        if geofence.contains(float(p[0]), float(p[1])):
+            lo = mid
+        else:
+            hi = mid
+    return a + lo * (b - a)
+
+
+def _lawnmower_variant(lanes, angle, spacing, geofence, reverse_order, first_dir):
+    """Polyline (world frame) and segment kinds for one start corner."""
+    order = list(reversed(lanes)) if reverse_order else list(lanes)
+    pts_rot: list[Point] = []
+    kinds: list[str] = []
+    direction = first_dir
+    ends = []
+    for i, (y, x_lo, x_hi) in enumerate(order):
+        start, end = (x_lo, x_hi) if direction > 0 else (x_hi, x_lo)
+        ends.append([start, end, y, direction])
+        if i + 1 < len(order):
+            direction = -direction
+    # extend lane ends so that each turn starts and ends at the same x
+    for i in range(len(ends) - 1):
+        d = ends[i][3]
+        x_t = max(ends[i][1], ends[i + 1][0]) if d > 0 else min(ends[i][1], ends[i + 1][0])
+        ends[i][1] = x_t
+        ends[i + 1][0] = x_t
+    for i, (start, end, y, d) in enumerate(ends):  # noqa: B007
+        a = _from_rot((start, y), angle)
+        b = _from_rot((end, y), angle)
+        a = _clip_to_geofence(geofence, b, a)
+        b = _clip_to_geofence(geofence, a, b)
+        if not pts_rot:
+            pts_rot.append(tuple(a))
+        else:
+            pts_rot.append(tuple(a))
+            kinds.append("turn")
+        if np.linalg.norm(b - a) > 1e-9:
+            pts_rot.append(tuple(b))
+            kinds.append("lane")
+        if i + 1 < len(ends):
+            turn = _best_turn(ends[i][1], y, ends[i + 1][2], d, spacing, angle, geofence)
+            for p in turn[:-1]:
+                pts_rot.append(p)
+                kinds.append("turn")
+    return pts_rot, kinds
+
+
+def _from_rot(p: Point, angle: float) -> np.ndarray:
+    return _rot(np.asarray([p], dtype=float), -angle)[0]
+
+
+def _best_turn(x_t, y0, y1, d, spacing, angle, geofence) -> list[Point]:
+    """The widest flyable turn (semicircle, then tighter, then square) inside the geofence."""
+    for rho in (spacing / 2, spacing / 4, 0.0):
+        pts = _turn(x_t, y0, y1, d, rho)
+        world = _rot(np.asarray(pts, dtype=float), -angle)
+        if _inside(geofence, world):
+            return [tuple(p) for p in world]
+    return [tuple(p) for p in _rot(np.asarray(_turn(x_t, y0, y1, d, 0.0)), -angle)]
+
+
+def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanCandidate]:
+    bnd = _boundary(region)
+    out: list[ScanCandidate] = []
+    for deg in directions:
+        angle = math.radians(deg)
+        lanes = _lanes(_rot(bnd, angle), spacing, r)
+        variants = []
+        for idx, (rev, first_dir) in enumerate(((False, 1.0), (False, -1.0), (True, 1.0),
+                                                 (True, -1.0))):
+            pts, kinds = _lawnmower_variant(lanes, angle, spacing, geofence, rev, first_dir)
+            dist = math.hypot(pts[0][0] - start_xy[0], pts[0][1] - start_xy[1])
+            variants.append((dist, idx, pts, kinds))
+        variants.sort(key=lambda v: (round(v[0], 6), v[1]))
+        for rank, (_, idx, pts, kinds) in enumerate(variants):
+            label = f"lawnmower {deg:g} deg, start corner {idx + 1} (rank {rank + 1} of 4)"
+            out.append(ScanCandidate("lawnmower", label, _pt_tuple(pts), tuple(kinds), spacing))
+    return out
+
+
+def _pt_tuple(pts) -> tuple[Point, ...]:
+    return tuple((float(p[0]), float(p[1])) for p in pts)
+
+
+# --- rings (spiral, perimeter) on convex regions ---------------------------------------------
+
+
+def _convex_ccw(bnd: np.ndarray) -> np.ndarray:
+    """The boundary as an open CCW vertex array; PatternError if it is not convex."""
+    v = bnd[:-1]
+    area2 = float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+    if area2 < 0:
+        v = v[::-1]
+    e1 = np.roll(v, -1, axis=0) - v
+    e2 = np.roll(e1, -1, axis=0)
+    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    if np.any(cross < -1e-9 * np.maximum(scale, 1.0)):
+        raise PatternError("spiral and perimeter scans need a convex region; use lawnmower")
+    return v
+
+
+def _min_corner_angle(v: np.ndarray) -> float:
+    e_in = v - np.roll(v, 1, axis=0)
+    e_out = np.roll(v, -1, axis=0) - v
+    cos_turn = np.sum(e_in * e_out, axis=1) / (
+        np.linalg.norm(e_in, axis=1) * np.linalg.norm(e_out, axis=1)
+    )
+    turn = np.arccos(np.clip(cos_turn, -1.0, 1.0))
+    return float(np.min(math.pi - turn))
+
+
+def _inset(v: np.ndarray, d: float) -> np.ndarray:
+    """Inward offset by d of a convex CCW polygon (half-plane clipping); may be empty."""
+    poly = v.copy()
+    n = len(v)
+    for i in range(n):
+        a, b = v[i], v[(i + 1) % n]
+        e = b - a
+        normal = np.array([-e[1], e[0]]) / np.linalg.norm(e)  # inward for CCW
+        c = float(normal @ a) + d
+        poly = _clip_halfplane(poly, normal, c)
+        if len(poly) == 0:
+            break
+    return poly
+
+
+def _clip_halfplane(poly: np.ndarray, normal: np.ndarray, c: float) -> np.ndarray:
+    """Keep the part of poly with normal . p >= c (Sutherland-Hodgman)."""
+    if len(poly) == 0:
+        return poly
+    side = poly @ normal - c
+    out = []
+    for i in range(len(poly)):
+        j = (i + 1) % len(poly)
+        if side[i] >= 0:
+            out.append(poly[i])
+        if (side[i] >= 0) != (side[j] >= 0):
+            t = side[i] / (side[i] - side[j])
+            out.append(poly[i] + t * (poly[j] - poly[i]))
+    return np.asarray(out).reshape(-1, 2)
+
+
+def _max_inset(v: np.ndarray) -> float:
+    """Largest inset that is not empty (the inscribed circle's radius), by bisection."""
+    lo, hi = 0.0, float(np.max(np.ptp(v, axis=0)))
+    for _ in range(24):
+        mid = (lo + hi) / 2
+        if len(_inset(v, mid)) >= 1:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _ring_from(ring: np.ndarray, near: Point, ccw: bool) -> list[Point]:
+    """Closed loop over the ring's vertices, starting at the point nearest `near`."""
+    pts = ring if ccw else ring[::-1]
+    k = int(np.argmin(np.hypot(pts[:, 0] - near[0], pts[:, 1] - near[1])))
+    order = np.roll(pts, -k, axis=0)
+    return [tuple(p) for p in order] + [tuple(order[0])]
+
+
+def _dense_ring(ring: np.ndarray, max_step: float) -> np.ndarray:
+    """Ring vertices with long edges left alone (corners stay corners); tiny edges merged."""
+    keep = [ring[0]]
+    for p in ring[1:]:
+        if np.linalg.norm(p - keep[-1]) > 1e-6:
+            keep.append(p)
+    return np.asarray(keep)
+
+
+def _rings(region, spacing, r, start_xy, kind) -> list[ScanCandidate]:
+    v = _convex_ccw(_boundary(region))
+    phi = _min_corner_angle(v)
+    first = min(spacing / 2, r * math.sin(phi / 2))
+    if kind == "perimeter":
+        insets = [min(r, r * math.sin(phi / 2))]
+    else:
+        e_max = _max_inset(v)
+        insets = []
+        d = first
+        while d < e_max:
+            insets.append(d)
+            d += spacing
+        if not insets:
+            insets = [e_max * 0.5]
+        elif e_max - insets[-1] > 0.5 * r:
+            insets.append(max(insets[-1], e_max - min(0.3 * r, (e_max - insets[-1]) / 2)))
+    rings = [_dense_ring(_inset(v, d), spacing) for d in insets]
+    rings = [g for g in rings if len(g) >= 1]
+    out = []
+    for ccw in (True, False):
+        pts: list[Point] = []
+        kinds: list[str] = []
+        near = start_xy
+        for g in rings:
+            loop = _ring_from(g, near, ccw) if len(g) >= 3 else [tuple(p) for p in g]
+            if pts:
+                kinds.append("turn")
+            pts.extend(loop)
+            kinds.extend(["lane"] * (len(loop) - 1))
+            near = pts[-1]
+        label = f"{kind} {'counter-clockwise' if ccw else 'clockwise'}, {len(rings)} ring(s)"
+        out.append(ScanCandidate(kind, label, _pt_tuple(pts), tuple(kinds), spacing))
+    return out
+
+
+# --- keep-outs -----------------------------------------------------------------------------
+
+
+def _in_keepout(keepouts, xs, ys) -> np.ndarray:
+    hit = np.zeros(len(xs), dtype=bool)
+    for k in keepouts:
+        hit |= k.contains_array(xs, ys)
+    return hit
+
+
+def _refine(keepouts, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The point between a (outside) and b (inside) where the path enters a keep-out (1 cm)."""
+    lo, hi = 0.0, 1.0
+    while (hi - lo) * np.linalg.norm(b - a) > 0.01:
+        mid = (lo + hi) / 2
+        p = a + mid * (b - a)
+        if _in_keepout(keepouts, np.array([p[0]]), np.array([p[1]]))[0]:
+            hi = mid
+        else:
+            lo = mid
+    return a + lo * (b - a)
+
+
+def _avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | None:
+    """Split the path where it crosses keep-outs and join the pieces with the connector."""
+    pts = np.asarray(cand.points, dtype=float)
+    new_pts: list[Point] = [tuple(pts[0])]
+    new_kinds: list[str] = []
+    if _in_keepout(keepouts, pts[:1, 0], pts[:1, 1])[0]:
+        raise PatternError(f"{cand.label}: the scan starts inside a keep-out region")
+    exit_pt = None  # where the path entered a keep-out (waiting for it to come out)
+    for k in range(len(pts) - 1):
+        a, b = pts[k], pts[k + 1]
+        n = max(2, math.ceil(np.linalg.norm(b - a) / _SAMPLE_STEP_M) + 1)
+        ts = np.linspace(0.0, 1.0, n)
+        xs, ys = a[0] + ts * (b[0] - a[0]), a[1] + ts * (b[1] - a[1])
+        hit = _in_keepout(keepouts, xs, ys)
+        for j in range(1, n):
+            p_prev, p_cur = np.array([xs[j - 1], ys[j - 1]]), np.array([xs[j], ys[j]])
+            if exit_pt is None and hit[j] and not hit[j - 1]:
+                exit_pt = _refine(keepouts, p_prev, p_cur)
+                new_pts.append(tuple(exit_pt))
+                new_kinds.append(cand.kinds[k])
+            elif exit_pt is not None and not hit[j] and hit[j - 1]:
+                back = _refine(keepouts, p_cur, p_prev)
+                if connector is None:
+                    raise PatternError(
+                        f"{cand.label}: crosses a keep-out region and no connector was given"
+                    )
+                route = connector(tuple(exit_pt), tuple(back))
+                if route is None:
+                    return None
+                for q in list(route)[1:]:
+                    new_pts.append((float(q[0]), float(q[1])))
+                    new_kinds.append("connector")
+                new_pts[-1] = tuple(back)
+                exit_pt = None
+        if exit_pt is None and (new_pts[-1] != tuple(b)):
+            new_pts.append(tuple(b))
+            new_kinds.append(cand.kinds[k])
+    if exit_pt is not None:
+        raise PatternError(f"{cand.label}: the scan ends inside a keep-out region")
+    return ScanCandidate(cand.pattern, cand.label, _pt_tuple(new_pts), tuple(new_kinds),
+                         cand.spacing_m)
+
+
+# --- entry points --------------------------------------------------------------------------
+
+
+def _check_params(pattern, altitude_m, spacing_m, footprint_radius_m) -> tuple[float, float]:
+    if pattern not in PATTERNS:
+        raise PatternError(f"pattern: expected one of {', '.join(PATTERNS)}, got {pattern!r}")
+    if not (isinstance(altitude_m, int | float) and altitude_m > 0):
+        raise PatternError(f"altitude_m: expected a positive altitude, got {altitude_m!r}")
+    r = float(altitude_m if footprint_radius_m is None else footprint_radius_m)
+    if not r > 0:
+        raise PatternError(f"footprint_radius_m: expected > 0, got {footprint_radius_m!r}")
+    s = default_spacing_m(r) if spacing_m is None else float(spacing_m)
+    if not s > 0:
+        raise PatternError(f"spacing_m: expected > 0, got {spacing_m!r}")
+    return r, s
+
+
+def scan_paths(
+    region,
+    pattern: str,
+    altitude_m: float,
+    spacing_m: float | None = None,
+    footprint_radius_m: float | None = None,
+    start_xy: Point = (0.0, 0.0),
+    geofence=None,
+    keepouts: Sequence = (),
+    connector: Connector | None = None,
+    directions_deg: Sequence[float] = DEFAULT_DIRECTIONS_DEG,
+) -> list[ScanCandidate]:
+    """Every candidate path for a scan, in the fixed order the caller should try them.
+
+    `region`: a knowledge_base.geometry Region. The footprint radius defaults to the altitude
+    (the KB's 90-degree cameras), the spacing to 2 r (1 - overlap). `keepouts`: 2-D regions
+    (already inflated) the path must not enter: the path is split where it would, and the
+    pieces are joined by `connector(a, b) -> [a, ..., b] | None` (None: no route, the candidate
+    is dropped). Spiral with no explicit spacing uses the corner-safe spacing (module doc)."""
+    r, s = _check_params(pattern, altitude_m, spacing_m, footprint_radius_m)
+    if pattern == "lawnmower":
+        cands = _lawnmower(region, s, r, start_xy, geofence, directions_deg)
+    else:
+        if pattern == "spiral" and spacing_m is None:
+            phi = _min_corner_angle(_convex_ccw(_boundary(region)))
+            s = min(s, r * (1 + math.sin(phi / 2)) * 0.99)
+        cands = _rings(region, s, r, start_xy, pattern)
+    if keepouts:
+        kept = []
+        for c in cands:
+            routed = _avoid_keepouts(c, keepouts, connector)
+            if routed is None:
+                log.info("scan candidate %s dropped: no connector route", c.label)
+            else:
+                kept.append(routed)
+        cands = kept
+    return cands
+
+
+def orbit_path(
+    center: Point,
+    radius_m: float,
+    laps: int = 1,
+    entry_from_xy: Point = (0.0, 0.0),
+    step_rad: float = math.radians(5.0),
+    ccw: bool = True,
+) -> list[Point]:
+    """Closed circle(s) around `center`, entered at the circle point nearest `entry_from_xy`
+    and ending there after `laps` laps (chords of `step_rad`)."""
+    if not (isinstance(radius_m, int | float) and radius_m > 0):
+        raise PatternError(f"orbit radius_m: expected > 0, got {radius_m!r}")
+    if not (isinstance(laps, int) and laps >= 1):
+        raise PatternError(f"orbit laps: expected an integer >= 1, got {laps!r}")
+    dx, dy = entry_from_xy[0] - center[0], entry_from_xy[1] - center[1]
+    theta0 = math.atan2(dy, dx) if math.hypot(dx, dy) > 1e-9 else 0.0
+    n = max(8, math.ceil(2 * math.pi / step_rad))
+    sign = 1.0 if ccw else -1.0
+    pts = [
+        (center[0] + radius_m * math.cos(theta0 + sign * 2 * math.pi * k / n),
+         center[1] + radius_m * math.sin(theta0 + sign * 2 * math.pi * k / n))
+        for k in range(n * laps + 1)
+    ]
+    pts[-1] = pts[0]
+    return pts
+
+
+def coverage_fraction(region, path_xy: Sequence[Point], footprint_radius_m: float,
+                      cell_m: float = 2.0, keepouts: Sequence = ()) -> float:
+    """Fraction of the region's raster cell centres (minus keep-outs) within the footprint of
+    the path (a reference measure for tests and diagnostics, not the verifier's rule check)."""
+    xmin, ymin, xmax, ymax = region.bounds()
+    xs = np.arange(xmin + cell_m / 2, xmax, cell_m)
+    ys = np.arange(ymin + cell_m / 2, ymax, cell_m)
+    gx, gy = np.meshgrid(xs, ys)
+    gx, gy = gx.ravel(), gy.ravel()
+    mask = region.contains_array(gx, gy) & ~_in_keepout(keepouts, gx, gy)
+    gx, gy = gx[mask], gy[mask]
+    if len(gx) == 0:
+        return 1.0
+    best = np.full(len(gx), np.inf)
+    pts = np.asarray(path_xy, dtype=float)
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        d = b - a
+        l2 = float(d @ d)
+        if l2 == 0:
+            dist = np.hypot(gx - a[0], gy - a[1])
+        else:
+            t = np.clip(((gx - a[0]) * d[0] + (gy - a[1]) * d[1]) / l2, 0.0, 1.0)
+            dist = np.hypot(gx - a[0] - t * d[0], gy - a[1] - t * d[1])
+        np.minimum(best, dist, out=best)
+    return float(np.mean(best <= footprint_radius_m))

@@ -1,0 +1,296 @@
+"""The relay problem as z3 linear real arithmetic (SMT-LIB text with integer coefficients):
+positions in mm at the relay's knots, inscribed 16-gons for every link, speed and velocity change."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from fractions import Fraction
+
+import z3
+
+from verifier.relay_check import (
+    RelayProblem,
+    Timed,
+    constrained_times,
+    merged_times,
+    outside_base,
+    point_segment_distance,
+    position,
+)
+
+SIDES = 16
+NORMAL_SCALE = 10_000  # normals rounded to 1e-4, as integers
+SHRINK = 2e-4  # keeps the rounded polygon inside its circle
+KINEMATIC_SHRINK = 2e-3  # room for 1 mm rounding on short segments
+NORMALS = [
+    (round(math.cos((2 * j + 1) * math.pi / SIDES) * NORMAL_SCALE),
+     round(math.sin((2 * j + 1) * math.pi / SIDES) * NORMAL_SCALE))
+    for j in range(SIDES)
+]  # fmt: skip
+APOTHEM = math.cos(math.pi / SIDES)
+
+
+def _n(v: int) -> str:
+    return str(v) if v >= 0 else f"(- {-v})"
+
+
+def _lin(terms: Sequence[tuple[int, str]]) -> str:
+    parts = [f"(* {_n(c)} {v})" for c, v in terms if c != 0]
+    return parts[0] if len(parts) == 1 else "(+ " + " ".join(parts) + ")" if parts else "0"
+
+
+def _rhs(radius_m: float, shrink: float = SHRINK) -> int:
+    """Scaled polygon offset (normal units x mm) of a 16-gon inscribed in radius_m, minus 1 mm."""
+    if radius_m <= 0:
+        return -NORMAL_SCALE
+    return math.floor(NORMAL_SCALE * (radius_m * 1000 * APOTHEM * (1 - shrink) - 1))
+
+
+def _mm(v: float) -> int:
+    return round(v * 1000)
+
+
+def knot_times(prob: RelayProblem, period_s: float) -> list[float]:
+    """Start, then every period_s, then the end (a last gap under half a period is merged)."""
+    if period_s <= 0:
+        raise ValueError(f"knot_period_s: expected > 0, got {period_s}")
+    t0, t1 = round(prob.start_t_s, 3), round(prob.end_t_s, 3)
+    out = [t0]
+    k = 1
+    while t0 + k * period_s < t1 - 0.5 * period_s:
+        out.append(round(t0 + k * period_s, 3))
+        k += 1
+    out.append(t1)
+    return out
+
+
+class Encoding:
+    """The relay problem in one incremental z3 solver; knots are (x_k, y_k) in mm."""
+
+    def __init__(self, prob: RelayProblem, period_s: float, rlimit: int):
+        self.prob = prob
+        self.knots = knot_times(prob, period_s)
+        self.ms = [_mm(t) for t in self.knots]
+        self.times = merged_times(prob, self.knots)
+        self.rlimit = rlimit
+        self.cuts: set[tuple] = set()
+        self.links = self._link_rows()  # (time index, [(coef, var)], rhs) of every link row
+        self.count = 0
+        self.solver = self._new_solver()
+        self.solver.from_string(self._hard_text() + "".join(self._assert(r) for r in self.links))
+
+    def _new_solver(self) -> z3.Solver:
+        s = z3.SolverFor("QF_LRA")
+        s.set("rlimit", self.rlimit)
+        return s
+
+    def _decls(self) -> str:
+        return "".join(f"(declare-fun x{k} () Real)(declare-fun y{k} () Real)" for k in range(len(self.knots)))
+
+    def _assert(self, row: tuple) -> str:
+        self.count += 1
+        return f"(assert (<= {_lin(row[1])} {_n(row[2])}))"
+
+    def _segment(self, t: float) -> tuple[int, int, int]:
+        """Knot k with knots[k] <= t < knots[k+1], and t as the fraction num/den along it (ms)."""
+        tm = _mm(t)
+        lo, hi = 0, len(self.ms) - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            lo, hi = (mid, hi) if self.ms[mid] <= tm else (lo, mid)
+        return lo, tm - self.ms[lo], self.ms[hi] - self.ms[lo]
+
+    def _polygon_rows(self, t: float, centre: Sequence[float], radius_m: float) -> list[tuple]:
+        """R(t) - centre inside the 16-gon of radius_m, as rows scaled by the segment length."""
+        k, num, den = self._segment(t)
+        cx, cy = _mm(centre[0]), _mm(centre[1])
+        c = _rhs(radius_m)
+        rows = []
+        for nx, ny in NORMALS:
+            if num == 0:
+                rows.append((None, [(nx, f"x{k}"), (ny, f"y{k}")], c + nx * cx + ny * cy))
+                continue
+            a, b = den - num, num
+            terms = [(nx * a, f"x{k}"), (nx * b, f"x{k + 1}"), (ny * a, f"y{k}"), (ny * b, f"y{k + 1}")]
+            rows.append((None, terms, den * (c + nx * cx + ny * cy)))
+        return rows
+
+    def horizontal_radius(self, limit_m: float, z_m: float) -> float:
+        """Radius of the link sphere's cut at the relay altitude (negative: out of reach)."""
+        dz = self.prob.altitude_m - z_m
+        return math.sqrt(limit_m * limit_m - dz * dz) if abs(dz) < limit_m else -1.0
+
+    def _link_rows(self) -> list[tuple]:
+        p = self.prob
+        rows: list[tuple] = []
+        base_r = self.horizontal_radius(p.base_m, p.base_xyz[2])
+        for i, t in enumerate(self.knots):
+            rows += [(i, r[1], r[2]) for r in self._polygon_rows(t, p.base_xyz, base_r)]
+        index = {t: i for i, t in enumerate(self.times)}
+        for uav, limit_m in p.link_m.items():
+            for t in constrained_times(p, uav, self.times):
+                s = position(p.served[uav], t)
+                radius = self.horizontal_radius(limit_m, s[2])
+                rows += [(index[t], r[1], r[2]) for r in self._polygon_rows(t, s, radius)]
+        return rows
+
+    def _hard_text(self) -> str:
+        """Declarations, start, geofence, speed and velocity-change limits (never in a core)."""
+        p = self.prob
+        out = [self._decls(), f"(assert (= x0 {_n(_mm(p.start_xy[0]))}))",
+               f"(assert (= y0 {_n(_mm(p.start_xy[1]))}))"]  # fmt: skip
+        xmin, ymin, xmax, ymax = p.box
+        for k in range(1, len(self.knots)):
+            out.append(f"(assert (and (<= {_n(math.ceil(xmin * 1000))} x{k}) (<= x{k} {_n(math.floor(xmax * 1000))})"
+                       f" (<= {_n(math.ceil(ymin * 1000))} y{k}) (<= y{k} {_n(math.floor(ymax * 1000))})))")  # fmt: skip
+        dts = [b - a for a, b in zip(self.ms, self.ms[1:], strict=False)]
+        for k, dt in enumerate(dts):
+            c = math.floor(NORMAL_SCALE * p.max_speed_mps * APOTHEM * (1 - KINEMATIC_SHRINK) * dt)
+            out += [self._assert((None, self._delta(k, nx, ny, 1), c)) for nx, ny in NORMALS]
+        out += self._accel_text(dts)
+        return "".join(out)
+
+    def _delta(self, k: int, nx: int, ny: int, w: int) -> list[tuple[int, str]]:
+        """w * n . (P_{k+1} - P_k)."""
+        return [(nx * w, f"x{k + 1}"), (-nx * w, f"x{k}"), (ny * w, f"y{k + 1}"), (-ny * w, f"y{k}")]
+
+    def _accel_text(self, dts: list[int]) -> list[str]:
+        p = self.prob
+        a = p.accel_limit_mps * APOTHEM * (1 - KINEMATIC_SHRINK) * NORMAL_SCALE
+        out = []
+        ends = [0, len(dts) - 1] if p.stop_at_end else [0]
+        for k in ends:  # from hover, and back to hover
+            out += [self._assert((None, self._delta(k, nx, ny, 1), math.floor(a * dts[k]))) for nx, ny in NORMALS]
+        for k in range(len(dts) - 1):  # n . (dP_{k+1} dt_k - dP_k dt_{k+1}) <= a dt_k dt_{k+1}
+            for nx, ny in NORMALS:
+                terms = self._delta(k + 1, nx, ny, dts[k]) + self._delta(k, nx, ny, -dts[k + 1])
+                out.append(self._assert((None, terms, math.floor(a * dts[k] * dts[k + 1]))))
+        return out
+
+    def check(self) -> str:
+        """'sat', 'unsat' or 'unknown' (the resource bound hit counts as unknown)."""
+        return str(self.solver.check())
+
+    def reason_unknown(self) -> str:
+        return self.solver.reason_unknown()
+
+    def track(self) -> list[Timed]:
+        """The model's knots, in metres, rounded to 1 mm."""
+        m = self.solver.model()
+        out = []
+        for k, t in enumerate(self.knots):
+            xy = []
+            for name in (f"x{k}", f"y{k}"):
+                v = m.eval(z3.Real(name), model_completion=True)
+                xy.append(round(float(Fraction(v.as_fraction())) / 1000, 3) + 0.0)
+            out.append((t, (xy[0], xy[1], self.prob.altitude_m)))
+        return out
+
+    def add_cuts(self, track: Sequence[Timed]) -> bool:
+        """For every relay segment inside an avoided disc or active wind disc, keep both its
+        knots beyond the tangent line facing the segment's midpoint. False if nothing new."""
+        added = []
+        for k in range(len(track) - 1):
+            for disc in self._discs(track[k][0], track[k + 1][0]):
+                cut = self._cut(track, k, *disc)
+                if cut is not None and cut not in self.cuts:
+                    self.cuts.add(cut)
+                    added.append(cut)
+        for k, ux, uy, rhs in added:
+            for j in (k, k + 1):
+                self.solver.from_string(self._decls() + self._assert((None, [(-ux, f"x{j}"), (-uy, f"y{j}")], -rhs)))
+        return bool(added)
+
+    def _discs(self, ta: float, tb: float) -> list[tuple[tuple[float, float], float]]:
+        p = self.prob
+        out = []
+        for region, margin_m in p.avoid:
+            out.append(_region_disc(region, margin_m))
+        for c, radius_m, active_s in p.winds:
+            dz = p.altitude_m - c[2]
+            if tb > active_s and radius_m > abs(dz):
+                out.append(((c[0], c[1]), math.sqrt(radius_m * radius_m - dz * dz)))
+        return out
+
+    def _cut(self, track: Sequence[Timed], k: int, c: tuple[float, float], radius_m: float):
+        a, b = track[k][1][:2], track[k + 1][1][:2]
+        if point_segment_distance(c[0], c[1], a, b) >= radius_m:
+            return None
+        mx, my = (a[0] + b[0]) / 2 - c[0], (a[1] + b[1]) / 2 - c[1]
+        if math.hypot(mx, my) < 1e-6:
+            mx, my = self.prob.start_xy[0] - c[0], self.prob.start_xy[1] - c[1]
+        norm = math.hypot(mx, my) or 1.0
+        ux, uy = round(mx / norm * NORMAL_SCALE), round(my / norm * NORMAL_SCALE)
+        rhs = math.ceil(ux * _mm(c[0]) + uy * _mm(c[1]) + NORMAL_SCALE * (radius_m * 1000 + 1) * (1 + SHRINK))
+        return (k, ux, uy, rhs)
+
+    def core_window(self) -> tuple[float, float] | None:
+        """Solve again with one guard per merged time; the unsat core's time span, or None."""
+        s = self._new_solver()
+        guards = sorted({r[0] for r in self.links if r[0] is not None})
+        text = [self._hard_text()] + [f"(declare-fun g{i} () Bool)" for i in guards]
+        text += [f"(assert (=> g{r[0]} (<= {_lin(r[1])} {_n(r[2])})))" for r in self.links]
+        s.from_string("".join(text))
+        if str(s.check(*[z3.Bool(f"g{i}") for i in guards])) != "unsat":
+            return None
+        core = sorted(int(str(g)[1:]) for g in s.unsat_core())
+        return (self.times[core[0]], self.times[core[-1]]) if core else None
+
+
+def _region_disc(region, margin_m: float) -> tuple[tuple[float, float], float]:
+    """A disc that contains the region widened by its margin (exact for circles)."""
+    centre = getattr(region, "center", None)
+    radius = getattr(region, "radius", None)
+    if centre is not None and radius is not None and not hasattr(region, "quadrant"):
+        return (float(centre[0]), float(centre[1])), float(radius) + margin_m
+    xmin, ymin, xmax, ymax = region.bounds()
+    return ((xmin + xmax) / 2, (ymin + ymax) / 2), math.hypot(xmax - xmin, ymax - ymin) / 2 + margin_m
+
+
+def _static_ok(enc: Encoding, t: float) -> bool:
+    """Is there any relay position at time t inside every link polygon and the geofence?"""
+    p = enc.prob
+    s = z3.SolverFor("QF_LRA")
+    s.set("rlimit", enc.rlimit)
+    x, y = z3.Reals("x y")
+    xmin, ymin, xmax, ymax = p.box
+    s.add(x >= xmin, x <= xmax, y >= ymin, y <= ymax)
+    centres = [(p.base_xyz, p.base_m)]
+    centres += [(position(p.served[u], t), lim) for u, lim in p.link_m.items()
+                if outside_base(p, position(p.served[u], t))]  # fmt: skip
+    for c, lim in centres:
+        c_off = _rhs(enc.horizontal_radius(lim, c[2])) / (NORMAL_SCALE * 1000)
+        for nx, ny in NORMALS:
+            s.add(nx * (x - c[0]) + ny * (y - c[1]) <= c_off * NORMAL_SCALE)
+    return str(s.check()) != "unsat"
+
+
+def static_window(prob: RelayProblem, enc: Encoding) -> tuple[float, float] | None:
+    """The first time span in which no single relay position serves every link (edges to 1 ms
+    by bisection between breakpoints), or None when every merged time alone is feasible."""
+    times = enc.times
+    bad = [i for i, t in enumerate(times) if not _static_ok(enc, t)]
+    if not bad:
+        return None
+    first = last = bad[0]
+    while last + 1 < len(times) and (last + 1) in bad:
+        last += 1
+    lo = times[first - 1] if first > 0 else None
+    hi = times[last + 1] if last + 1 < len(times) else None
+    enter = _bisect(enc, lo, times[first]) if lo is not None else times[first]
+    leave = _bisect(enc, hi, times[last]) if hi is not None else times[last]
+    return (enter, leave)
+
+
+def _bisect(enc: Encoding, good: float, bad: float) -> float:
+    """Narrow a (feasible, infeasible) pair of times to 1 ms; returns the infeasible end."""
+    while abs(bad - good) > 0.001:
+        mid = round((good + bad) / 2, 3)
+        if mid in (good, bad):
+            break
+        if _static_ok(enc, mid):
+            good = mid
+        else:
+            bad = mid
+    return bad
