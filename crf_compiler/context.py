@@ -119,7 +119,9 @@ def _parse_mark(raw: Any, index: int, problems: list[str]) -> Annotation | None:
         return None
     kind = raw.get("kind")
     if kind not in ANNOTATION_KINDS:
-        problems.append(f"{where}.kind: expected one of {', '.join(ANNOTATION_KINDS)}, got {json.dumps(kind)}")
+        problems.append(
+            f"{where}.kind: expected one of {', '.join(ANNOTATION_KINDS)}, got {json.dumps(kind)}"
+        )
         return None
     mark_id = str(raw.get("id", f"mark-{index + 1}"))
     label = raw.get("label", "")
@@ -253,7 +255,9 @@ def world_state_from_scene(scene: Any, kb: Any = None, t_s: float = 0.0) -> Worl
     alerts = []
     known_wind = getattr(scene, "known_wind_zones", None)
     for z in known_wind(t_s) if callable(known_wind) else ():
-        alerts.append(f"wind zone {z.id} at {fmt_point(tuple(z.center[:2]))} radius {fmt_num(z.radius_m)} m")
+        alerts.append(
+            f"wind zone {z.id} at {fmt_point(tuple(z.center[:2]))} radius {fmt_num(z.radius_m)} m"
+        )
     known = getattr(scene, "known", None)
     mapped = "all ground (obstacles known)" if getattr(known, "obstacles", False) else "base area"
     return WorldState(scene, tuple(uavs), tuple(alerts), mapped, t_s)

@@ -11,12 +11,23 @@ from crf_compiler.intent import Clarification, Intent, IntentConstraint
 
 UAV_RE = r"(?P<uav>uav\s?\d+|the relay|the searcher|the inspector|the mapper|relay|searcher|inspector|mapper)"
 OPS = {
-    "above": ">=", "over": ">=", "higher than": ">=", "at least": ">=", "no lower than": ">=",
-    "not below": ">=", "below": "<=", "under": "<=", "lower than": "<=", "at most": "<=",
-    "no higher than": "<=", "not above": "<=",
+    "above": ">=",
+    "over": ">=",
+    "higher than": ">=",
+    "at least": ">=",
+    "no lower than": ">=",
+    "not below": ">=",
+    "below": "<=",
+    "under": "<=",
+    "lower than": "<=",
+    "at most": "<=",
+    "no higher than": "<=",
+    "not above": "<=",
 }
 RE_ALT = re.compile(
-    UAV_RE + r"\s+(?:at\s+|flying\s+|fly\s+)?(?P<op>" + "|".join(sorted(OPS, key=len, reverse=True))
+    UAV_RE
+    + r"\s+(?:at\s+|flying\s+|fly\s+)?(?P<op>"
+    + "|".join(sorted(OPS, key=len, reverse=True))
     + r")\s+(?P<n>\d+(?:\.\d+)?)\s*(?P<u>m|metres|meters|ft|feet|foot)\b"
 )
 RE_SCAN_ALT = re.compile(
@@ -33,12 +44,27 @@ RE_DEADLINE = re.compile(
 )
 RE_PATTERN = re.compile(r"\b(spiral|lawnmower|lawn mower|zigzag|z shaped|perimeter)\b")
 RE_MARGIN = re.compile(r"\b(?:by|margin(?: of)?|with a margin of)\s+(?P<n>\d+(?:\.\d+)?)\s*m\b")
-RE_SEQUENTIAL = re.compile(r"\b(map everything first|one after the other|sequential(ly)?|"
-                           r"no pipelin\w*|do not pipeline|don't pipeline|finish mapping first)\b")
+RE_SEQUENTIAL = re.compile(
+    r"\b(map everything first|one after the other|sequential(ly)?|"
+    r"no pipelin\w*|do not pipeline|don't pipeline|finish mapping first)\b"
+)
 RE_PIPELINED = re.compile(r"\b(pipelin\w*|sector by sector|follow the mapper)\b")
-ROLE_WORDS = {"relay": "relay", "searcher": "searcher", "inspector": "inspector", "mapper": "inspector"}
-DURATION_S = {"min": 60, "mins": 60, "minutes": 60, "s": 1, "seconds": 1, "h": 3600, "hour": 3600,
-              "hours": 3600}
+ROLE_WORDS = {
+    "relay": "relay",
+    "searcher": "searcher",
+    "inspector": "inspector",
+    "mapper": "inspector",
+}
+DURATION_S = {
+    "min": 60,
+    "mins": 60,
+    "minutes": 60,
+    "s": 1,
+    "seconds": 1,
+    "h": 3600,
+    "hour": 3600,
+    "hours": 3600,
+}
 DEFAULT_OBJECT_MARGIN_M = 20.0
 
 
@@ -58,7 +84,9 @@ def _uav_id(word: str, facts) -> str | Clarification:
     if w.startswith("uav"):
         uid = "UAV" + w[3:]
         if uid not in facts.uav_ids:
-            return Clarification(f"There is no {uid}; the fleet is {', '.join(facts.uav_ids)}.", word)
+            return Clarification(
+                f"There is no {uid}; the fleet is {', '.join(facts.uav_ids)}.", word
+            )
         return uid
     role = ROLE_WORDS[w]
     uid = facts.roles.get(role)
@@ -78,10 +106,12 @@ def _avoid(clause: str, original: str, ctx, facts, source: str):
 
     norm = normalise(clause)
     m = RE_AVOID.search(norm)
-    rest = norm[m.end():]
-    orig_rest = original[m.end():] if len(original) >= m.end() else rest
+    rest = norm[m.end() :]
+    orig_rest = original[m.end() :] if len(original) >= m.end() else rest
     if re.search(r"\bwind( zones?)?\b|\bgusts?\b", rest):
-        return IntentConstraint("avoid", value="wind_zones", amount=20.0, source=source, text=clause)
+        return IntentConstraint(
+            "avoid", value="wind_zones", amount=20.0, source=source, text=clause
+        )
     r = resolve_place(orig_rest, ctx, facts, object_required=True)
     if r.question is not None:
         return r.question
@@ -89,8 +119,9 @@ def _avoid(clause: str, original: str, ctx, facts, source: str):
     amount = float(margin.group("n")) if margin else None
     if amount is None and r.target.kind == "object":
         amount = DEFAULT_OBJECT_MARGIN_M
-    return IntentConstraint("avoid", value=r.target.region, amount=amount, source=source,
-                            text=clause.strip())
+    return IntentConstraint(
+        "avoid", value=r.target.region, amount=amount, source=source, text=clause.strip()
+    )
 
 
 def _clause_constraints(clause: str, original: str, ctx, facts, source: str) -> list:
@@ -105,8 +136,11 @@ def _clause_constraints(clause: str, original: str, ctx, facts, source: str) -> 
         h = _metres(m.group("n"), m.group("u"), m.group(0))
         if isinstance(uid, Clarification) or isinstance(h, Clarification):
             return [uid if isinstance(uid, Clarification) else h]
-        out.append(IntentConstraint("altitude", uav=uid, op=OPS[m.group("op")], amount=h,
-                                    source=source, text=m.group(0)))
+        out.append(
+            IntentConstraint(
+                "altitude", uav=uid, op=OPS[m.group("op")], amount=h, source=source, text=m.group(0)
+            )
+        )
     for m in RE_SCAN_ALT.finditer(norm):
         h = _metres(m.group("n"), m.group("u"), m.group(0))
         if isinstance(h, Clarification):
@@ -114,20 +148,40 @@ def _clause_constraints(clause: str, original: str, ctx, facts, source: str) -> 
         duty = "search" if m.group("duty").startswith("search") else "map"
         if duty == "map" and m.group("duty") == "scan":
             duty = "all"
-        out.append(IntentConstraint("scan_altitude", applies_to=duty, amount=h, source=source,
-                                    text=m.group(0)))
+        out.append(
+            IntentConstraint(
+                "scan_altitude", applies_to=duty, amount=h, source=source, text=m.group(0)
+            )
+        )
     if (m := RE_CLEARANCE.search(norm)) is not None:
-        out.append(IntentConstraint("clearance", amount=float(m.group("a") or m.group("b")),
-                                    source=source, text=m.group(0)))
+        out.append(
+            IntentConstraint(
+                "clearance",
+                amount=float(m.group("a") or m.group("b")),
+                source=source,
+                text=m.group(0),
+            )
+        )
     if (m := RE_DEADLINE.search(norm)) is not None:
         seconds = float(m.group("n")) * DURATION_S[m.group("u")]
         out.append(IntentConstraint("deadline", amount=seconds, source=source, text=m.group(0)))
     if (m := RE_PATTERN.search(norm)) is not None:
         word = m.group(1)
-        pattern = {"lawn mower": "lawnmower", "zigzag": "lawnmower", "z shaped": "lawnmower"}.get(word, word)
-        scope = "search" if re.search(r"\bsearch", norm) else "map" if re.search(r"\bmap", norm) else "all"
-        out.append(IntentConstraint("pattern", value=pattern, applies_to=scope, source=source,
-                                    text=m.group(0)))
+        pattern = {"lawn mower": "lawnmower", "zigzag": "lawnmower", "z shaped": "lawnmower"}.get(
+            word, word
+        )
+        scope = (
+            "search"
+            if re.search(r"\bsearch", norm)
+            else "map"
+            if re.search(r"\bmap", norm)
+            else "all"
+        )
+        out.append(
+            IntentConstraint(
+                "pattern", value=pattern, applies_to=scope, source=source, text=m.group(0)
+            )
+        )
     if RE_SEQUENTIAL.search(norm):
         out.append(IntentConstraint("schedule", value="sequential", source=source, text=clause))
     elif RE_PIPELINED.search(norm) and source == "feedback":
@@ -169,22 +223,31 @@ def find_conflict(intent: Intent, new: list[IntentConstraint], ctx, kb) -> Feedb
         if c.kind == "altitude" and c.op == ">=" and c.amount > ceiling:
             return FeedbackConflict(
                 f"{c.describe()} cannot hold: the ceiling of the operating area is "
-                f"{fmt_num(ceiling)} m (rule 6)", "rule 6")
+                f"{fmt_num(ceiling)} m (rule 6)",
+                "rule 6",
+            )
         if c.kind == "altitude" and c.op == "<=" and c.amount < transit and not all_known:
             return FeedbackConflict(
                 f"{c.describe()} cannot hold: {c.uav} must cross unmapped ground to reach the "
                 f"zone, and no UAV may fly below the safe transit altitude ({fmt_num(transit)} m) "
-                "over unmapped ground (rule 2)", "rule 2")
+                "over unmapped ground (rule 2)",
+                "rule 2",
+            )
         if c.kind == "avoid" and c.value in ("zone", "area"):
             return FeedbackConflict(
-                f"{c.describe()} cannot hold with the mission: the task is in the {c.value}", "objective")
+                f"{c.describe()} cannot hold with the mission: the task is in the {c.value}",
+                "objective",
+            )
         if c.kind == "avoid" and c.value == intent.spatial_context.region:
             return FeedbackConflict(
                 f"{c.describe()} contradicts the task, which is about {c.value}; "
-                "say which part to keep", "intent")
+                "say which part to keep",
+                "intent",
+            )
         if c.kind == "scan_altitude" and c.amount > ceiling:
             return FeedbackConflict(
-                f"{c.describe()} is above the ceiling ({fmt_num(ceiling)} m, rule 6)", "rule 6")
+                f"{c.describe()} is above the ceiling ({fmt_num(ceiling)} m, rule 6)", "rule 6"
+            )
     return _bound_conflict(merged)
 
 
@@ -202,7 +265,8 @@ def _bound_conflict(constraints: list[IntentConstraint]) -> FeedbackConflict | N
         high = highs.get(uav)
         if high is not None and low.amount > high.amount:
             return FeedbackConflict(
-                f"{low.describe()} and {high.describe()} contradict each other", "constraints")
+                f"{low.describe()} and {high.describe()} contradict each other", "constraints"
+            )
     return None
 
 
@@ -239,7 +303,9 @@ def apply_feedback(intent: Intent, text: str, ctx, facts, kb) -> tuple[Intent, F
     if not parsed:
         q = Clarification(
             "I could not turn this feedback into a constraint; say e.g. `avoid sector B`, "
-            "`keep UAV3 above 80 m` or `use a spiral`.", text)
+            "`keep UAV3 above 80 m` or `use a spiral`.",
+            text,
+        )
         return intent, FeedbackOutcome(text, clarification=q)
     conflict = find_conflict(intent, parsed, ctx, kb)
     if conflict is not None:

@@ -29,16 +29,19 @@ KEYWORDS = frozenset(
     "area sector quadrant disaster thermal infrared heat relay link uav inspect inspection "
     "orbit circle examine check look avoid north south east west site region".split()
 )
-COMPASS = {("north", "east"): "NE", ("north", "west"): "NW", ("south", "west"): "SW",
-           ("south", "east"): "SE"}
+COMPASS = {
+    ("north", "east"): "NE",
+    ("north", "west"): "NW",
+    ("south", "west"): "SW",
+    ("south", "east"): "SE",
+}
 
 RE_MAP = re.compile(r"\b(map|maps|mapping|survey|surveying|reconnaissance|recon)\b")
 RE_SEARCH = re.compile(
     r"\b(search|searching|find|locate|look for|survivors?|victims?|casualties|people)\b"
 )
-RE_INSPECT = re.compile(
-    r"\b(inspect|inspection|orbit|circle around|examine|check on|check out|look at|assess)\b"
-)
+RE_INSPECT = re.compile(r"\b(inspect|inspection|orbit|circle around|examine|investigate)\b")
+RE_INSPECT_WEAK = re.compile(r"\b(check|look at|assess)\b")  # inspect unless a search is asked
 RE_RELAY_TASK = re.compile(r"\b(station|relay|comms|communications)\b")
 RE_THERMAL = re.compile(r"\b(thermal|infrared|ir|heat|heat signatures?)\b")
 RE_RELAY_LINK = re.compile(
@@ -116,7 +119,9 @@ def content_words(text: str) -> list[str]:
 
 def split_clauses(text: str) -> list[str]:
     """Clauses of an utterance: split at `, ; .` and at `then` / `and then`."""
-    parts = re.split(r"[,;.!?]|\band then\b|\bthen\b|\bbut\b", text)
+    verbs = r"keep|stay|avoid|use|search|map|inspect|orbit|fly|hold|return|do|don't|never|make"
+    parts = re.split(rf"[,;.!?]|\band then\b|\bthen\b|\bbut\b|\band (?=(?:{verbs})\b)", text,
+                     flags=re.I)
     return [p.strip() for p in parts if p.strip()]
 
 
@@ -135,20 +140,27 @@ def _sector_target(name: str, facts: SceneFacts, said: str) -> Resolved:
     quadrant = facts.sectors.get(name, name)
     if name not in facts.sectors and name not in ("NE", "NW", "SW", "SE"):
         options = tuple(f"sector {n}" for n in facts.sectors)
-        return Resolved(question=Clarification(
-            f"The scene has no {said!r}; which sector do you mean: {', '.join(options)}?",
-            said, options))
+        return Resolved(
+            question=Clarification(
+                f"The scene has no {said!r}; which sector do you mean: {', '.join(options)}?",
+                said,
+                options,
+            )
+        )
     scene_name = next((n for n, q in facts.sectors.items() if q == quadrant), name)
-    return Resolved(Target("sector", label=f"{scene_name} ({quadrant})",
-                           region=f"sector {scene_name}"))
+    return Resolved(
+        Target("sector", label=f"{scene_name} ({quadrant})", region=f"sector {scene_name}")
+    )
 
 
 def resolve_sector(original: str, facts: SceneFacts) -> Resolved | None:
     """`area B`, `sector B`, `the north-west quadrant` -> a sector target; None if unnamed."""
     for m in RE_SECTOR.finditer(original):
         letter = m.group(1)
-        follow = original[m.end():].lstrip()[:12].lower()
-        if letter.islower() and (letter in ("i", "a") and not re.match(r"(for|with|and|$)", follow)):
+        follow = original[m.end() :].lstrip()[:12].lower()
+        if letter.islower() and (
+            letter in ("i", "a") and not re.match(r"(for|with|and|$)", follow)
+        ):
             continue
         return _sector_target(letter.upper(), facts, m.group(0))
     text = normalise(original)
@@ -164,9 +176,13 @@ def resolve_sector(original: str, facts: SceneFacts) -> Resolved | None:
         options = tuple(
             f"sector {n} ({q})" for n, q in facts.sectors.items() if word[0].upper() in q
         )
-        return Resolved(question=Clarification(
-            f"{m.group(0)!r} covers two sectors; which one do you mean: {', '.join(options)}?",
-            m.group(0), options))
+        return Resolved(
+            question=Clarification(
+                f"{m.group(0)!r} covers two sectors; which one do you mean: {', '.join(options)}?",
+                m.group(0),
+                options,
+            )
+        )
     return None
 
 
@@ -198,11 +214,21 @@ def resolve_object(text: str, facts: SceneFacts, required: bool) -> Resolved | N
     best = [o for s, o in scored if s == scored[0][0]]
     if len(best) > 1:
         opts = tuple(f'"{o.label}"' for o in best)
-        return Resolved(question=Clarification(
-            f"That could be {' or '.join(opts)}; which one do you mean?", text, opts))
+        return Resolved(
+            question=Clarification(
+                f"That could be {' or '.join(opts)}; which one do you mean?", text, opts
+            )
+        )
     o = best[0]
-    return Resolved(Target("object", object_id=o.id, label=o.label, coordinates=o.center,
-                           region=f'object "{o.label}"'))
+    return Resolved(
+        Target(
+            "object",
+            object_id=o.id,
+            label=o.label,
+            coordinates=o.center,
+            region=f'object "{o.label}"',
+        )
+    )
 
 
 def resolve_mark(text: str, marks: tuple[Annotation, ...]) -> Resolved | None:
@@ -211,10 +237,15 @@ def resolve_mark(text: str, marks: tuple[Annotation, ...]) -> Resolved | None:
     if not RE_MARK.search(norm) and not re.search(r"\b(here|this (area|point|spot))\b", norm):
         return None
     if not marks:
-        return Resolved(question=Clarification(
-            "You refer to a mark on the map, but none came with the request; please mark it.",
-            text))
-    chosen = [m for m in marks if m.label and set(content_words(m.label)) & set(content_words(text))]
+        return Resolved(
+            question=Clarification(
+                "You refer to a mark on the map, but none came with the request; please mark it.",
+                text,
+            )
+        )
+    chosen = [
+        m for m in marks if m.label and set(content_words(m.label)) & set(content_words(text))
+    ]
     for m in marks:
         num = re.search(r"\bmark\s+(\w+)", norm)
         if num and num.group(1) in (m.id.lower(), m.id.lower().removeprefix("mark ")):
@@ -223,14 +254,17 @@ def resolve_mark(text: str, marks: tuple[Annotation, ...]) -> Resolved | None:
         chosen = list(marks) if len(marks) == 1 else []
     if len(chosen) != 1:
         opts = tuple(f"{m.id} ({m.kind}{', ' + m.label if m.label else ''})" for m in marks)
-        return Resolved(question=Clarification(
-            f"Which mark do you mean: {', '.join(opts)}?", text, opts))
+        return Resolved(
+            question=Clarification(f"Which mark do you mean: {', '.join(opts)}?", text, opts)
+        )
     m = chosen[0]
     if m.kind == "point":
-        return Resolved(Target("point", label=m.label or m.id, coordinates=m.center,
-                               region=fmt_point(m.center)))
-    return Resolved(Target("region", label=m.label or m.id, coordinates=m.center,
-                           region=m.region_text() or ""))
+        return Resolved(
+            Target("point", label=m.label or m.id, coordinates=m.center, region=fmt_point(m.center))
+        )
+    return Resolved(
+        Target("region", label=m.label or m.id, coordinates=m.center, region=m.region_text() or "")
+    )
 
 
 def resolve_point(text: str) -> Resolved | None:
@@ -243,11 +277,18 @@ def resolve_point(text: str) -> Resolved | None:
 
 
 def resolve_place(text: str, ctx: ContextPackage, facts: SceneFacts, object_required: bool):
-    """The first reference found: a mark, coordinates, a sector, an object; None if none."""
-    for r in (resolve_mark(text, ctx.annotations), resolve_point(text),
-              resolve_sector(text, facts)):
+    """The first reference found: a mark, coordinates, an object named by two or more words
+    of its label ("perimeter wall, west side" before the compass word), a sector, an object;
+    None if none."""
+    for r in (resolve_mark(text, ctx.annotations), resolve_point(text)):
         if r is not None:
             return r
+    scored = object_scores(text, facts)
+    if scored and scored[0][0] >= 2:
+        return resolve_object(text, facts, True)
+    r = resolve_sector(text, facts)
+    if r is not None:
+        return r
     return resolve_object(text, facts, object_required)
 
 
@@ -257,9 +298,11 @@ def resolve_place(text: str, ctx: ContextPackage, facts: SceneFacts, object_requ
 def task_type_of(text: str) -> str | None:
     """The task type the words ask for, or None."""
     t = normalise(text)
-    inspect = RE_INSPECT.search(t) is not None
     has_map = RE_MAP.search(t) is not None
     search = RE_SEARCH.search(t) is not None
+    inspect = RE_INSPECT.search(t) is not None or (
+        RE_INSPECT_WEAK.search(t) is not None and not search
+    )
     if inspect and not has_map:
         return "inspect"
     if has_map and search:
@@ -327,7 +370,10 @@ class RulesGrounder:
         if task_type is None:
             return Clarification(
                 "I could not tell the task: should the swarm map, search, inspect an object, "
-                "or keep a relay link?", utterance, ("map", "search", "inspect", "relay"))
+                "or keep a relay link?",
+                utterance,
+                ("map", "search", "inspect", "relay"),
+            )
         resolved = resolve_place(task_text, ctx, facts, object_required=task_type == "inspect")
         if resolved is not None and resolved.question is not None:
             return resolved.question
@@ -360,7 +406,7 @@ class RulesGrounder:
 def describe_target(target: Target) -> str:
     """A short phrase for summaries."""
     if target.kind == "object":
-        return f'the {target.label} ({target.object_id})'
+        return f"the {target.label} ({target.object_id})"
     if target.kind == "point" and target.coordinates:
         return f"the point {fmt_point(target.coordinates)}"
     if target.kind == "sector":

@@ -287,4 +287,8 @@ class Clarification:
     options: tuple[str, ...] = ()
 
     def to_json(self) -> dict:
-        return {"question": self.question, "reference": self.reference, "options": list(self.options)}
+        return {
+            "question": self.question,
+            "reference": self.reference,
+            "options": list(self.options),
+        }

@@ -155,7 +155,9 @@ class _Embedder:
     def similarities(self, query: str, texts: list[str]) -> list[float]:
         vecs = self.model.encode([query, *texts], normalize_embeddings=True)
         q = vecs[0]
-        return [float(sum(float(x) * float(y) for x, y in zip(q, v, strict=True))) for v in vecs[1:]]
+        return [
+            float(sum(float(x) * float(y) for x, y in zip(q, v, strict=True))) for v in vecs[1:]
+        ]
 
 
 _EMBEDDER: dict[str, Any] = {}
@@ -186,8 +188,12 @@ class ExemplarMatch:
         return str(field_of(self.exemplar, "id", "")) if self.exemplar is not None else ""
 
     def to_json(self) -> dict:
-        return {"id": self.id, "score": round(self.score, 4), "method": self.method,
-                "scores": {k: round(v, 4) for k, v in self.scores.items()}}
+        return {
+            "id": self.id,
+            "score": round(self.score, 4),
+            "method": self.method,
+            "scores": {k: round(v, 4) for k, v in self.scores.items()},
+        }
 
 
 def exemplar_text(e: Any) -> str:
@@ -210,5 +216,7 @@ def find_most_similar_exemplar(
     else:
         scores, method = [lexical_similarity(task, t) for t in texts], "lexical"
     best = max(range(len(items)), key=lambda i: (scores[i], -i))
-    by_id = {str(field_of(e, "id", i)): s for i, (e, s) in enumerate(zip(items, scores, strict=True))}
+    by_id = {
+        str(field_of(e, "id", i)): s for i, (e, s) in enumerate(zip(items, scores, strict=True))
+    }
     return ExemplarMatch(items[best], float(scores[best]), method, by_id)

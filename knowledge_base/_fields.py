@@ -12,10 +12,19 @@ _MISSING = object()
 def show(value: Any) -> str:
     """A value as the user wrote it, for messages: JSON where possible."""
     try:
-        text = json.dumps(value, ensure_ascii=False)
+        text = json.dumps(_tidy(value), ensure_ascii=False)
     except (TypeError, ValueError):
         text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _tidy(value: Any) -> Any:
+    """Integral floats as ints (5.0 -> 5), so messages echo what people write."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    if isinstance(value, list | tuple):
+        return [_tidy(v) for v in value]
+    return value
 
 
 def join(path: str, key: str | int) -> str:

@@ -48,12 +48,12 @@ class QuadController:
         self.c = drag_coef
         self.g = gains or Gains()
 
-    def accel_command(self, p, v, pr, vr) -> tuple[float, float, float]:
-        """Desired acceleration from position and velocity errors plus drag feed-forward."""
+    def accel_command(self, p, v, pr, vr, ar=(0.0, 0.0, 0.0)) -> tuple[float, float, float]:
+        """Desired acceleration: feed-forward ar, position and velocity errors, still-air drag."""
         g = self.g
-        ax = g.kp * (pr[0] - p[0]) + g.kd * (vr[0] - v[0])
-        ay = g.kp * (pr[1] - p[1]) + g.kd * (vr[1] - v[1])
-        az = g.kp_z * (pr[2] - p[2]) + g.kd_z * (vr[2] - v[2])
+        ax = ar[0] + g.kp * (pr[0] - p[0]) + g.kd * (vr[0] - v[0])
+        ay = ar[1] + g.kp * (pr[1] - p[1]) + g.kd * (vr[1] - v[1])
+        az = ar[2] + g.kp_z * (pr[2] - p[2]) + g.kd_z * (vr[2] - v[2])
         h = math.hypot(ax, ay)
         if h > g.max_accel_h_mps2:
             ax, ay = ax * g.max_accel_h_mps2 / h, ay * g.max_accel_h_mps2 / h
@@ -62,9 +62,10 @@ class QuadController:
         k = self.c * sp / self.m  # cancel the still-air drag on the current velocity
         return ax + k * v[0], ay + k * v[1], az + k * v[2]
 
-    def command(self, p, v, quat, omega, pr, vr, yaw_ref: float = 0.0) -> tuple[float, float, float, float]:
+    def command(self, p, v, quat, omega, pr, vr, ar=(0.0, 0.0, 0.0),
+                yaw_ref: float = 0.0) -> tuple[float, float, float, float]:
         """One control step: thrust along body z and three body torques."""
-        ax, ay, az = self.accel_command(p, v, pr, vr)
+        ax, ay, az = self.accel_command(p, v, pr, vr, ar)
         fx, fy, fz = self.m * ax, self.m * ay, self.m * (az + G_MPS2)
         fz = max(fz, 0.2 * self.m * G_MPS2)
         fh = math.hypot(fx, fy)

@@ -26,14 +26,16 @@ class CoverageTracker:
         """The UAV at p (x, y, altitude) with `sensor` on (or "off") at t_s."""
         for s in ("scene", "infrared"):
             key = (uav, s)
-            if s != sensor:
-                self.last.pop(key, None)
+            if s != sensor and key not in self.last:
                 continue
             prev = self.last.get(key, p)
             r = min(prev[2], p[2]) * self.ratio
             if r > 0:
                 self.rasters[s].mark_capsule(prev, p, r, t_s, whole_cell=False)
-            self.last[key] = tuple(p)
+            if s == sensor:
+                self.last[key] = tuple(p)
+            else:  # switched off here: the sweep up to this point counted, then stop
+                del self.last[key]
 
     def zone_mask(self) -> np.ndarray:
         r = self.rasters["scene"]

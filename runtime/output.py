@@ -6,7 +6,7 @@ import json
 import logging
 from pathlib import Path
 
-from runtime.simulate import SimResult
+from runtime.flight import SimResult
 
 log = logging.getLogger(__name__)
 

@@ -50,6 +50,7 @@ class SimSettings:
     monitor_rate_hz: float = 10.0
     sensor_rate_hz: float = 10.0
     mapping_rate_hz: float = 1.0
+    coverage_rate_hz: float = 1.0  # footprints swept as capsules between samples
     state_trace_rate_hz: float = 1.0
     mapping_rays_per_side: int = 24
     map_cell_m: float = 2.0
@@ -85,15 +86,15 @@ _NAMES: dict[str, tuple[str, ...]] = {
     "horizontal_accel_mps2": ("horizontal_accel_mps2", "accel_mps2", "acceleration_mps2"),
     "endurance_s": ("endurance_s",),
     "reserve_fraction": ("reserve_fraction", "endurance_reserve_fraction", "reserve"),
-    "ir_threshold": ("ir_threshold", "infrared_threshold", "thermal_threshold"),
+    "ir_threshold": ("detection_threshold", "ir_threshold", "infrared_threshold"),
     "airframe_radius_m": ("airframe_radius_m", "collision_radius_m"),
     "tracking_margin_m": ("tracking_margin_m", "tracking_error_margin_m"),
     "separation_m": ("separation_m", "collision_distance_m"),
     "clearance_m": ("clearance_m", "default_clearance_m", "obstacle_clearance_m"),
     "safe_transit_altitude_m": ("safe_transit_altitude_m", "transit_altitude_m"),
     "base_area_radius_m": ("base_area_radius_m", "base_radius_m"),
-    "link_max_m": ("link_max_m", "link_range_m", "relay_link_m"),
-    "relay_base_max_m": ("relay_base_max_m", "relay_base_range_m", "base_link_m"),
+    "link_max_m": ("relay_link_m", "link_max_m", "link_range_m"),
+    "relay_base_max_m": ("relay_base_m", "relay_base_max_m", "base_link_m"),
 }
 
 
@@ -123,11 +124,12 @@ def limits_from_kb(kb: Any) -> Limits:
             log.debug("knowledge base states no %s; using the default", attr)
         else:
             found[attr] = val
-    fov = _lookup(sources, ("fov_deg", "field_of_view_deg"))
-    if fov is not None:
-        import math
-
-        found["footprint_ratio"] = math.tan(math.radians(fov) / 2.0)
+    ratio = _footprint_ratio(_get(kb, "limits"))
+    if ratio is not None:
+        found["footprint_ratio"] = ratio
+    cover = _coverage_fraction(_get(kb, "objectives"))
+    if cover is not None:
+        found["coverage_fraction"] = cover
     roles = {}
     if isinstance(fleet, dict):
         for uid, spec in fleet.items():
@@ -141,3 +143,20 @@ def limits_from_kb(kb: Any) -> Limits:
 
 def _get(obj: Any, name: str) -> Any:
     return obj.get(name) if isinstance(obj, dict) else getattr(obj, name, None)
+
+
+def _footprint_ratio(limits: Any) -> float | None:
+    """The cameras' footprint radius per metre of altitude (the smallest, to be conservative)."""
+    sensors = _get(limits, "sensors") if limits is not None else None
+    if not isinstance(sensors, dict):
+        return None
+    ratios = [float(r) for r in (_get(s, "footprint_ratio") for s in sensors.values())
+              if isinstance(r, (int, float))]
+    return min(ratios) if ratios else None
+
+
+def _coverage_fraction(objectives: Any) -> float | None:
+    """The smallest coverage threshold of the KB's coverage objectives."""
+    vals = [float(_get(o, "min_coverage")) for o in (objectives or ())
+            if _get(o, "kind") == "coverage" and isinstance(_get(o, "min_coverage"), (int, float))]
+    return min(vals) if vals else None

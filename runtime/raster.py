@@ -20,6 +20,7 @@ class Raster:
         self.first_s = np.full((self.ny, self.nx), np.inf)
         self.xc = self.x0 + (np.arange(self.nx) + 0.5) * cell_m
         self.yc = self.y0 + (np.arange(self.ny) + 0.5) * cell_m
+        self.covered_cells = 0
 
     def index(self, x: float, y: float) -> tuple[int, int] | None:
         """(i, j) of the cell holding (x, y), None outside."""
@@ -34,18 +35,19 @@ class Raster:
         ij = self.index(x, y)
         return math.inf if ij is None else float(self.first_s[ij[1], ij[0]])
 
-    def mark_capsule(self, a, b, radius_m: float, t_s: float, whole_cell: bool) -> None:
+    def mark_capsule(self, a, b, radius_m: float, t_s: float, whole_cell: bool) -> int:
         """Mark cells within radius_m of the 2-D segment ab. With whole_cell only cells that lie
-        wholly inside (conservative, for 'mapped'); else cells whose centre is inside."""
+        wholly inside (conservative, for 'mapped'); else cells whose centre is inside.
+        Returns how many cells were covered for the first time."""
         r = radius_m - (self.cell * math.sqrt(0.5) if whole_cell else 0.0)
         if r <= 0:
-            return
+            return 0
         i0 = max(0, int((min(a[0], b[0]) - r - self.x0) // self.cell))
         i1 = min(self.nx, int((max(a[0], b[0]) + r - self.x0) // self.cell) + 1)
         j0 = max(0, int((min(a[1], b[1]) - r - self.y0) // self.cell))
         j1 = min(self.ny, int((max(a[1], b[1]) + r - self.y0) // self.cell) + 1)
         if i0 >= i1 or j0 >= j1:
-            return
+            return 0
         xs = self.xc[i0:i1][None, :]
         ys = self.yc[j0:j1][:, None]
         dx, dy = b[0] - a[0], b[1] - a[1]
@@ -57,7 +59,10 @@ class Raster:
         d2 = (xs - a[0] - s * dx) ** 2 + (ys - a[1] - s * dy) ** 2
         block = self.first_s[j0:j1, i0:i1]
         hit = (d2 <= r * r) & (block > t_s)
+        fresh = int(np.count_nonzero(hit & np.isinf(block)))
         block[hit] = t_s
+        self.covered_cells += fresh
+        return fresh
 
     def disc_mask(self, cx: float, cy: float, radius_m: float) -> np.ndarray:
         """Cells whose centre lies in the disc."""

@@ -130,7 +130,9 @@ def scene_view(scene: Any) -> SceneView:
     all_known = bool(_get(known, "obstacles", False)) if known is not None else False
     wind_known = bool(_get(known, "wind_zones", False)) if known is not None else False
     zone = _get(scene, "zone")
-    base = _get(_get(scene, "base"), "position", (0.0, 0.0, 0.0))
+    base = _get(scene, "base", (0.0, 0.0, 0.0))
+    if not isinstance(base, (tuple, list)):
+        base = _get(base, "position", (0.0, 0.0, 0.0))
     pads = {
         str(_get(u, "id")): _vec(_get(u, "position"), 3, f"uavs[{i}].position")
         for i, u in enumerate(_get(scene, "uavs", ()) or ())

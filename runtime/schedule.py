@@ -33,6 +33,7 @@ class TrackReference:
         self.provisional = [w.provisional for w in wps]
         self.k = 0
         self.end_s = self.t[-1]
+        self.v = [self._seg_vel(k) for k in range(len(self.t))]
 
     def _seek(self, t_s: float) -> int:
         t, k = self.t, self.k
@@ -43,20 +44,48 @@ class TrackReference:
         self.k = k
         return k
 
-    def at(self, t_s: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """(position, velocity) commanded at t_s; at rest before the start and after the end."""
+    def _vel(self, k: int) -> tuple[float, float, float]:
+        return self.v[k] if 0 <= k < len(self.v) else (0.0, 0.0, 0.0)
+
+    def _seg_vel(self, k: int) -> tuple[float, float, float]:
+        if k < 0 or k + 1 >= len(self.t) or self.t[k + 1] <= self.t[k]:
+            return (0.0, 0.0, 0.0)
+        a, b, dt = self.p[k], self.p[k + 1], self.t[k + 1] - self.t[k]
+        return ((b[0] - a[0]) / dt, (b[1] - a[1]) / dt, (b[2] - a[2]) / dt)
+
+    def at(self, t_s: float):
+        """(position, velocity, acceleration) commanded at t_s: the plan's position; its velocity
+        blended linearly across each waypoint over half the shorter adjacent segment, which gives
+        an acceleration feed-forward; at rest before the start and after the end."""
+        zero = (0.0, 0.0, 0.0)
         if t_s <= self.t[0]:
-            return self.p[0], (0.0, 0.0, 0.0)
+            return self.p[0], zero, zero
         if t_s >= self.end_s:
-            return self.p[-1], (0.0, 0.0, 0.0)
+            return self.p[-1], zero, zero
         k = self._seek(t_s)
         a, b = self.p[k], self.p[k + 1]
         dt = self.t[k + 1] - self.t[k]
         if dt <= 0:
-            return b, (0.0, 0.0, 0.0)
+            return b, zero, zero
         s = (t_s - self.t[k]) / dt
-        v = ((b[0] - a[0]) / dt, (b[1] - a[1]) / dt, (b[2] - a[2]) / dt)
-        return (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2])), v
+        pos = (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2]))
+        v = self._vel(k)
+        # blend with the neighbouring segment near the nearer waypoint
+        if t_s - self.t[k] < self.t[k + 1] - t_s:
+            j, tw = k - 1, self.t[k]
+            other = self.t[k] - self.t[k - 1] if k > 0 else 0.0
+        else:
+            j, tw = k + 1, self.t[k + 1]
+            other = self.t[k + 2] - self.t[k + 1] if k + 2 < len(self.t) else 0.0
+        h = 0.5 * min(dt, other) if other > 0 else 0.0
+        if h <= 0 or abs(t_s - tw) >= h:
+            return pos, v, zero
+        u = self._vel(j)
+        w = 0.5 * (1.0 - abs(t_s - tw) / h)  # weight of the neighbour: 0.5 at the waypoint
+        vb = tuple(v[i] + w * (u[i] - v[i]) for i in range(3))
+        sign = 1.0 if j > k else -1.0
+        acc = tuple(sign * (u[i] - v[i]) / (2 * h) for i in range(3))
+        return pos, vb, acc
 
     def sensor_at(self, t_s: float) -> str:
         """The sensor on during the segment flown at t_s ("off" outside the track)."""
@@ -90,7 +119,7 @@ class HoldReference:
         self.end_s = math.inf
 
     def at(self, t_s: float):
-        return self.p, (0.0, 0.0, 0.0)
+        return self.p, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
 
     def sensor_at(self, t_s: float) -> str:
         return "off"
@@ -116,15 +145,16 @@ class _Leg:
         ta, tc, acc = self.t_acc, self.t_cruise, self.acc
         vp = acc * ta
         if tau <= ta:
-            s, sd = 0.5 * acc * tau * tau, acc * tau
+            s, sd, sdd = 0.5 * acc * tau * tau, acc * tau, acc
         elif tau <= ta + tc:
-            s, sd = 0.5 * acc * ta * ta + vp * (tau - ta), vp
+            s, sd, sdd = 0.5 * acc * ta * ta + vp * (tau - ta), vp, 0.0
         else:
             r = min(tau - ta - tc, ta)
             s = 0.5 * acc * ta * ta + vp * tc + vp * r - 0.5 * acc * r * r
-            sd = max(0.0, vp - acc * r)
+            sd, sdd = max(0.0, vp - acc * r), -acc if r < ta else 0.0
         a, u = self.a, self.u
-        return (a[0] + s * u[0], a[1] + s * u[1], a[2] + s * u[2]), (sd * u[0], sd * u[1], sd * u[2])
+        return ((a[0] + s * u[0], a[1] + s * u[1], a[2] + s * u[2]), (sd * u[0], sd * u[1], sd * u[2]),
+                (sdd * u[0], sdd * u[1], sdd * u[2]))
 
 
 def _leg(t0: float, a, b, v_max: float, acc: float) -> _Leg:
@@ -156,15 +186,45 @@ class LegsReference:
         for leg in self.legs:
             if t_s < leg.t0 + leg.duration:
                 return leg.at(max(t_s, leg.t0))
-        return self.final, (0.0, 0.0, 0.0)
+        return self.final, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
 
     def sensor_at(self, t_s: float) -> str:
         return "off"
 
 
-def return_home(t0: float, p, pad, transit_m: float, limits) -> LegsReference:
-    """Climb to the transit altitude (unless already above), fly over the pad, descend, land."""
-    z = max(p[2], transit_m)
-    pts = [tuple(p), (p[0], p[1], z), (pad[0], pad[1], z), (pad[0], pad[1], pad[2])]
-    speeds = [limits.climb_rate_mps, limits.cruise_speed_mps, limits.descent_rate_mps]
-    return LegsReference(t0, pts, speeds, limits.horizontal_accel_mps2)  # type: ignore[arg-type]
+class BrakeThen:
+    """Brake from velocity v0 at a constant deceleration to a stop, then follow `then`
+    (built from the stop point and time)."""
+
+    def __init__(self, t0: float, p0, v0, acc_mps2: float, then) -> None:
+        sp = math.sqrt(sum(c * c for c in v0))
+        self.t0, self.p0, self.v0 = t0, tuple(p0), tuple(v0)
+        self.tb = sp / acc_mps2 if sp > 0 else 0.0
+        self.dec = tuple(-acc_mps2 * c / sp for c in v0) if sp > 0 else (0.0, 0.0, 0.0)
+        stop = tuple(self.p0[i] + 0.5 * self.v0[i] * self.tb for i in range(3))
+        self.then = then(t0 + self.tb, stop)
+        self.end_s = self.then.end_s
+
+    def at(self, t_s: float):
+        tau = t_s - self.t0
+        if tau >= self.tb:
+            return self.then.at(t_s)
+        tau = max(0.0, tau)
+        p = tuple(self.p0[i] + self.v0[i] * tau + 0.5 * self.dec[i] * tau * tau for i in range(3))
+        v = tuple(self.v0[i] + self.dec[i] * tau for i in range(3))
+        return p, v, self.dec
+
+    def sensor_at(self, t_s: float) -> str:
+        return "off"
+
+
+def return_home(t0: float, p, pad, transit_m: float, limits, v=(0.0, 0.0, 0.0)) -> BrakeThen:
+    """Brake to a stop, climb to the transit altitude (unless above), fly over the pad, land."""
+
+    def legs(t1: float, q) -> LegsReference:
+        z = max(q[2], transit_m)
+        pts = [tuple(q), (q[0], q[1], z), (pad[0], pad[1], z), (pad[0], pad[1], pad[2])]
+        speeds = [limits.climb_rate_mps, limits.cruise_speed_mps, limits.descent_rate_mps]
+        return LegsReference(t1, pts, speeds, limits.horizontal_accel_mps2)  # type: ignore[arg-type]
+
+    return BrakeThen(t0, p, v, limits.horizontal_accel_mps2, legs)

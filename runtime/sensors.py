@@ -69,9 +69,13 @@ class MappingCamera:
         self.dist = np.zeros(self.n)
         self.group = np.array([1 if g == GROUP_WORLD else 0 for g in range(6)], dtype=np.uint8)
         self.last: dict[str, tuple[float, float]] = {}
+        self.raised: tuple | None = None
 
     def frame(self, uav: str, p, t_s: float) -> list[str]:
-        """One camera frame from UAV `uav` at p: update the map, return newly found obstacle ids."""
+        """One camera frame from UAV `uav` at p: update the map, return newly found obstacle ids.
+        `self.raised` is then the (xmin, ymin, xmax, ymax, obstacle ids) where known heights
+        grew in this frame, or None."""
+        self.raised = None
         alt = p[2]
         r = alt * self.ratio
         prev = self.last.get(uav, (p[0], p[1]))
@@ -94,18 +98,24 @@ class MappingCamera:
         hits = np.nonzero(self.geomid >= 0)[0]
         new: list[str] = []
         obst = self.w.obstacle_geoms
+        box = [math.inf, math.inf, -math.inf, -math.inf]
+        grew: set[str] = set()
         for k in hits:
             gid = int(self.geomid[k])
             if gid not in obst:
                 continue
             hx, hy, hz = pnt + self.dist[k] * d[k]
             ij = self.map.raster.index(hx, hy)
-            if ij is not None and hz > self.map.height_m[ij[1], ij[0]]:
-                self.map.height_m[ij[1], ij[0]] = hz
             oid = obst[gid]
+            if ij is not None and hz > self.map.height_m[ij[1], ij[0]] + 0.5:
+                self.map.height_m[ij[1], ij[0]] = hz
+                box = [min(box[0], hx), min(box[1], hy), max(box[2], hx), max(box[3], hy)]
+                grew.add(oid)
             if oid not in self.map.discovered:
                 self.map.discovered[oid] = t_s
                 new.append(oid)
+        if grew:
+            self.raised = (*box, tuple(sorted(grew)))
         return new
 
 

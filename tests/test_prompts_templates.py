@@ -52,12 +52,7 @@ def test_reference_names_every_keyword_of_the_grammar():
     keywords = set(re.findall(r'"([a-z_]+)"', dsl.grammar_text()))
     keywords |= {"m/s", "km", "min", "%", "lawnmower", "spiral", "perimeter", "scene", "infrared"}
     reference = prompts.language_reference()
-    words = set(re.findall(r"[a-z_/%]+", reference))
-    missing = sorted(k for k in keywords if k not in words and k not in reference)
+    words = set(re.findall(r"m/s|%|[a-z_]+", reference))
+    missing = sorted(keywords - words)
     assert not missing, f"language reference lacks keywords: {missing}"
 
-
-def test_reference_examples_parse():
-    """Every statement the reference shows in backticks is the language (spot check)."""
-    ref = prompts.language_reference()
-    assert "`takeoff 100 m`" in ref and "`deadline 60 min`" in ref

@@ -60,11 +60,19 @@ class FlightLimits:
     dv_max_mps: float = 2.0  # max velocity jump between consecutive segments
 
     def __post_init__(self) -> None:
-        for name in ("cruise_mps", "max_horizontal_mps", "climb_mps", "descent_mps",
-                     "accel_mps2", "dv_max_mps"):
+        for name in (
+            "cruise_mps",
+            "max_horizontal_mps",
+            "climb_mps",
+            "descent_mps",
+            "accel_mps2",
+            "dv_max_mps",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise KinematicsError(f"FlightLimits.{name}: expected a positive number, got {value!r}")
+                raise KinematicsError(
+                    f"FlightLimits.{name}: expected a positive number, got {value!r}"
+                )
         if self.cruise_mps > self.max_horizontal_mps:
             raise KinematicsError(
                 f"FlightLimits.cruise_mps ({self.cruise_mps}) exceeds max_horizontal_mps "
@@ -83,8 +91,10 @@ class Violation:
     limit: float
 
     def __str__(self) -> str:
-        return (f"{self.kind} at waypoint {self.index} (t={self.t_s:.3f} s): "
-                f"{self.value:.3f} > {self.limit:.3f}")
+        return (
+            f"{self.kind} at waypoint {self.index} (t={self.t_s:.3f} s): "
+            f"{self.value:.3f} > {self.limit:.3f}"
+        )
 
 
 # --- the checker -----------------------------------------------------------------------------
@@ -227,7 +237,9 @@ def _corner_speeds(path: _Path, lim: FlightLimits, dv: float) -> tuple[np.ndarra
     with np.errstate(divide="ignore"):
         by_jump = np.where(turn > _EPS, dv / np.maximum(turn, _EPS), np.inf)
         by_accel = np.where(
-            turn > _EPS, np.sqrt(lim.accel_mps2 * _ACCEL_MARGIN * shorter / np.maximum(turn, _EPS)), np.inf
+            turn > _EPS,
+            np.sqrt(lim.accel_mps2 * _ACCEL_MARGIN * shorter / np.maximum(turn, _EPS)),
+            np.inf,
         )
     caps = np.minimum(np.minimum(path.caps[:-1], path.caps[1:]), np.minimum(by_jump, by_accel))
     return caps, turn
@@ -300,6 +312,22 @@ def _ramp(v_from: float, v_to: float, a: float, tau: float, out_ds: list, out_dt
         out_dt.append(h)
 
 
+def _merge_short(ds: list, dt: list, min_dt: float = 0.1) -> tuple[list, list]:
+    """Fold pieces shorter than min_dt into a neighbour (1 ms rounding would distort them)."""
+    ds, dt = list(ds), list(dt)
+    k = 0
+    while len(dt) > 1 and k < len(dt):
+        if dt[k] < min_dt:
+            j = k + 1 if k + 1 < len(dt) else k - 1
+            ds[j] += ds[k]
+            dt[j] += dt[k]
+            del ds[k], dt[k]
+            k = 0
+        else:
+            k += 1
+    return ds, dt
+
+
 def _pieces(s: np.ndarray, caps: np.ndarray, v: np.ndarray, a: float, tau: float):
     """Piece boundaries (arc length) and durations of the whole profile."""
     bounds: list[float] = [0.0]
@@ -319,6 +347,7 @@ def _pieces(s: np.ndarray, caps: np.ndarray, v: np.ndarray, a: float, tau: float
             ds.append(cruise)
             dt.append(cruise / peak)
         _ramp(peak, vf, a, tau, ds, dt)
+        ds, dt = _merge_short(ds, dt)
         total = sum(ds)
         scale = length / total if total > 0 else 1.0
         acc = s[j]
@@ -416,9 +445,7 @@ def _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau):
     pos, times, edge, bounds = pos[keep], times[keep], edge[keep], bounds[keep]
     out = [(_r3(t), _rp(p)) for t, p in zip(times, pos, strict=True)]
     seg_src = [int(path.src_edge[e]) for e in edge[:-1]]
-    problems = flyable_violations(
-        out, lim, start_at_rest=v_start == 0, end_at_rest=v_end == 0
-    )
+    problems = flyable_violations(out, lim, start_at_rest=v_start == 0, end_at_rest=v_end == 0)
     bad: set[int] = set()
     for prob in problems:
         at = bounds[min(prob.index, len(bounds) - 1)]

@@ -23,8 +23,15 @@ class MappedRaster:
     known ground from t = 0; with `all_mapped` (a scene with every obstacle known) every
     point counts as mapped from the start."""
 
-    def __init__(self, xmin: float, ymin: float, nx: int, ny: int, cell_m: float = CELL_M,
-                 all_mapped: bool = False) -> None:
+    def __init__(
+        self,
+        xmin: float,
+        ymin: float,
+        nx: int,
+        ny: int,
+        cell_m: float = CELL_M,
+        all_mapped: bool = False,
+    ) -> None:
         self.xmin, self.ymin, self.cell_m = float(xmin), float(ymin), float(cell_m)
         self.nx, self.ny = int(nx), int(ny)
         self.t_mapped = np.full((self.ny, self.nx), np.inf)
@@ -33,8 +40,15 @@ class MappedRaster:
     # --- building ---
 
     @classmethod
-    def from_plan(cls, plan: Plan, scene=None, *, cell_m: float = CELL_M,
-                  base_radius_m: float = 50.0, bounds=None) -> MappedRaster:
+    def from_plan(
+        cls,
+        plan: Plan,
+        scene=None,
+        *,
+        cell_m: float = CELL_M,
+        base_radius_m: float = 50.0,
+        bounds=None,
+    ) -> MappedRaster:
         """The raster of everything the plan's `scene`-sensor segments map."""
         if bounds is None:
             bounds = _default_bounds(plan, scene)
@@ -57,8 +71,9 @@ class MappedRaster:
 
     def add_known_disc(self, center, radius_m: float, t_s: float) -> None:
         """Mark every cell wholly inside the disc as mapped at t_s."""
-        sl = self._window(center[0] - radius_m, center[1] - radius_m,
-                          center[0] + radius_m, center[1] + radius_m)
+        sl = self._window(
+            center[0] - radius_m, center[1] - radius_m, center[0] + radius_m, center[1] + radius_m
+        )
         if sl is None:
             return
         (i0, i1), (j0, j1) = sl
@@ -71,34 +86,48 @@ class MappedRaster:
         np.minimum(block, np.where(far <= radius_m, t_s, np.inf), out=block)
 
     def add_segment(self, t0: float, t1: float, p0, p1) -> None:
-        """Map the cells wholly inside the footprint somewhere along one straight segment."""
+        """Map the cells wholly inside the footprint somewhere along one straight segment.
+
+        A corner is inside the disc for s in one interval (a quadratic); a cell is wholly
+        inside where its four corners' intervals meet. Corners are shared by neighbouring
+        cells, so the intervals are computed once on the corner grid."""
         r = min(float(p0[2]), float(p1[2]))
         if r <= 0.0:
             return
-        sl = self._window(min(p0[0], p1[0]) - r, min(p0[1], p1[1]) - r,
-                          max(p0[0], p1[0]) + r, max(p0[1], p1[1]) + r)
+        sl = self._window(
+            min(p0[0], p1[0]) - r,
+            min(p0[1], p1[1]) - r,
+            max(p0[0], p1[0]) + r,
+            max(p0[1], p1[1]) + r,
+        )
         if sl is None:
             return
         (i0, i1), (j0, j1) = sl
-        cx0, cy0 = self._corner_grids(i0, i1, j0, j1)
+        xs = self.xmin + np.arange(i0, i1 + 1) * self.cell_m
+        ys = self.ymin + np.arange(j0, j1 + 1) * self.cell_m
+        ex = float(p0[0]) - xs[None, :]
+        ey = float(p0[1]) - ys[:, None]
         dx, dy = float(p1[0] - p0[0]), float(p1[1] - p0[1])
         a = dx * dx + dy * dy
-        lo = np.zeros_like(cx0)
-        hi = np.ones_like(cx0)
-        for ox in (0.0, self.cell_m):
-            for oy in (0.0, self.cell_m):
-                ex, ey = p0[0] - (cx0 + ox), p0[1] - (cy0 + oy)
-                c = ex * ex + ey * ey - r * r
-                if a <= 0.0:
-                    lo = np.where(c <= 0, lo, 2.0)
-                    continue
-                b = 2.0 * (ex * dx + ey * dy)
-                disc = b * b - 4 * a * c
-                sq = np.sqrt(np.maximum(disc, 0.0))
-                lo = np.maximum(lo, np.where(disc >= 0, (-b - sq) / (2 * a), 2.0))
-                hi = np.minimum(hi, np.where(disc >= 0, (-b + sq) / (2 * a), -1.0))
-        ok = lo <= hi
-        t = np.where(ok, t0 + np.clip(lo, 0.0, 1.0) * (t1 - t0), np.inf)
+        c = ex * ex + ey * ey - r * r
+        if a <= 0.0:
+            lo_c = np.where(c <= 0, 0.0, 2.0)
+            hi_c = np.where(c <= 0, 1.0, -1.0)
+        else:
+            b = 2.0 * (ex * dx + ey * dy)
+            disc = b * b - 4 * a * c
+            sq = np.sqrt(np.maximum(disc, 0.0))
+            lo_c = np.where(disc >= 0, (-b - sq) / (2 * a), 2.0)
+            hi_c = np.where(disc >= 0, (-b + sq) / (2 * a), -1.0)
+        lo = np.maximum(
+            np.maximum(lo_c[:-1, :-1], lo_c[1:, :-1]), np.maximum(lo_c[:-1, 1:], lo_c[1:, 1:])
+        )
+        hi = np.minimum(
+            np.minimum(hi_c[:-1, :-1], hi_c[1:, :-1]), np.minimum(hi_c[:-1, 1:], hi_c[1:, 1:])
+        )
+        lo = np.maximum(lo, 0.0)
+        hi = np.minimum(hi, 1.0)
+        t = np.where(lo <= hi, t0 + lo * (t1 - t0), np.inf)
         block = self.t_mapped[j0:j1, i0:i1]
         np.minimum(block, t, out=block)
 
@@ -122,9 +151,12 @@ class MappedRaster:
     def cells_near(self, xmin, ymin, xmax, ymax):
         """((i0, i1), (j0, j1), centres x, centres y, mapped times) of the cells meeting a box;
         the part of the box outside the raster is reported as `outside` (never mapped)."""
-        inside = (xmin >= self.xmin and ymin >= self.ymin
-                  and xmax <= self.xmin + self.nx * self.cell_m
-                  and ymax <= self.ymin + self.ny * self.cell_m)
+        inside = (
+            xmin >= self.xmin
+            and ymin >= self.ymin
+            and xmax <= self.xmin + self.nx * self.cell_m
+            and ymax <= self.ymin + self.ny * self.cell_m
+        )
         sl = self._window(xmin, ymin, xmax, ymax)
         if sl is None:
             return None, not inside
@@ -165,17 +197,24 @@ class MappedRaster:
 
 
 def _default_bounds(plan: Plan, scene) -> tuple[float, float, float, float]:
-    """The scene's operating area, grown to hold every planned position (and 2 cells)."""
-    if scene is not None and getattr(scene, "area", None) is not None:
-        xmin, ymin = scene.area.min
-        xmax, ymax = scene.area.max
-    else:
-        xmin = ymin = -1000.0
-        xmax = ymax = 1000.0
-    for track in plan.uavs.values():
-        for w in track.waypoints:
-            xmin, xmax = min(xmin, w.p[0]), max(xmax, w.p[0])
-            ymin, ymax = min(ymin, w.p[1]), max(ymax, w.p[1])
-    pad = 2 * CELL_M
-    return (math.floor(xmin - pad), math.floor(ymin - pad), math.ceil(xmax + pad),
-            math.ceil(ymax + pad))
+    """The planned positions' extent, grown by the largest footprint radius (the highest
+    scene-sensor altitude) and a margin: every mapped cell and every queried cell fits."""
+    xs = [w.p[0] for t in plan.uavs.values() for w in t.waypoints]
+    ys = [w.p[1] for t in plan.uavs.values() for w in t.waypoints]
+    if not xs:
+        return (-CELL_M, -CELL_M, CELL_M, CELL_M)
+    reach = max(
+        (w.p[2] for t in plan.uavs.values() for w in t.waypoints if w.sensor == "scene"),
+        default=0.0,
+    )
+    pad = reach + 10.0  # beyond the footprints, more than the tracking margin plus a cell
+    base = getattr(scene, "base", (0.0, 0.0, 0.0)) if scene is not None else (0.0, 0.0, 0.0)
+    xmin, xmax = min(min(xs), base[0]) - pad, max(max(xs), base[0]) + pad
+    ymin, ymax = min(min(ys), base[1]) - pad, max(max(ys), base[1]) + pad
+    # align to the cell grid so that rasters of similar plans share cells
+    return (
+        math.floor(xmin / CELL_M) * CELL_M,
+        math.floor(ymin / CELL_M) * CELL_M,
+        math.ceil(xmax / CELL_M) * CELL_M,
+        math.ceil(ymax / CELL_M) * CELL_M,
+    )

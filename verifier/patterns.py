@@ -214,24 +214,32 @@ def _lawnmower_variant(lanes, angle, spacing, geofence, reverse_order, first_dir
         x_t = max(ends[i][1], ends[i + 1][0]) if d > 0 else min(ends[i][1], ends[i + 1][0])
         ends[i][1] = x_t
         ends[i + 1][0] = x_t
-    for i, (start, end, y, d) in enumerate(ends):  # noqa: B007
-        a = _from_rot((start, y), angle)
-        b = _from_rot((end, y), angle)
-        a = _clip_to_geofence(geofence, b, a)
-        b = _clip_to_geofence(geofence, a, b)
-        if not pts_rot:
-            pts_rot.append(tuple(a))
-        else:
-            pts_rot.append(tuple(a))
+    world = []
+    for start, end, y, _d in ends:
+        mid = _from_rot(((start + end) / 2, y), angle)
+        world.append(
+            (
+                _clip_to_geofence(geofence, mid, _from_rot((start, y), angle)),
+                _clip_to_geofence(geofence, mid, _from_rot((end, y), angle)),
+            )
+        )
+    for i, (a, b) in enumerate(world):
+        pts_rot.append(tuple(a))
+        if i > 0:
             kinds.append("turn")
         if np.linalg.norm(b - a) > 1e-9:
             pts_rot.append(tuple(b))
             kinds.append("lane")
         if i + 1 < len(ends):
-            turn = _best_turn(ends[i][1], y, ends[i + 1][2], d, spacing, angle, geofence)
-            for p in turn[:-1]:
-                pts_rot.append(p)
-                kinds.append("turn")
+            x_t, y, d = ends[i][1], ends[i][2], ends[i][3]
+            unclipped = np.allclose(b, _from_rot((x_t, y), angle)) and np.allclose(
+                world[i + 1][0], _from_rot((x_t, ends[i + 1][2]), angle)
+            )
+            if unclipped:
+                turn = _best_turn(x_t, y, ends[i + 1][2], d, spacing, angle, geofence)
+                for p in turn[:-1]:
+                    pts_rot.append(p)
+                    kinds.append("turn")
     return pts_rot, kinds
 
 
@@ -256,8 +264,9 @@ def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanC
         angle = math.radians(deg)
         lanes = _lanes(_rot(bnd, angle), spacing, r)
         variants = []
-        for idx, (rev, first_dir) in enumerate(((False, 1.0), (False, -1.0), (True, 1.0),
-                                                 (True, -1.0))):
+        for idx, (rev, first_dir) in enumerate(
+            ((False, 1.0), (False, -1.0), (True, 1.0), (True, -1.0))
+        ):
             pts, kinds = _lawnmower_variant(lanes, angle, spacing, geofence, rev, first_dir)
             dist = math.hypot(pts[0][0] - start_xy[0], pts[0][1] - start_xy[1])
             variants.append((dist, idx, pts, kinds))
@@ -458,8 +467,9 @@ def _avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate |
             new_kinds.append(cand.kinds[k])
     if exit_pt is not None:
         raise PatternError(f"{cand.label}: the scan ends inside a keep-out region")
-    return ScanCandidate(cand.pattern, cand.label, _pt_tuple(new_pts), tuple(new_kinds),
-                         cand.spacing_m)
+    return ScanCandidate(
+        cand.pattern, cand.label, _pt_tuple(new_pts), tuple(new_kinds), cand.spacing_m
+    )
 
 
 # --- entry points --------------------------------------------------------------------------
@@ -537,16 +547,23 @@ def orbit_path(
     n = max(8, math.ceil(2 * math.pi / step_rad))
     sign = 1.0 if ccw else -1.0
     pts = [
-        (center[0] + radius_m * math.cos(theta0 + sign * 2 * math.pi * k / n),
-         center[1] + radius_m * math.sin(theta0 + sign * 2 * math.pi * k / n))
+        (
+            center[0] + radius_m * math.cos(theta0 + sign * 2 * math.pi * k / n),
+            center[1] + radius_m * math.sin(theta0 + sign * 2 * math.pi * k / n),
+        )
         for k in range(n * laps + 1)
     ]
     pts[-1] = pts[0]
     return pts
 
 
-def coverage_fraction(region, path_xy: Sequence[Point], footprint_radius_m: float,
-                      cell_m: float = 2.0, keepouts: Sequence = ()) -> float:
+def coverage_fraction(
+    region,
+    path_xy: Sequence[Point],
+    footprint_radius_m: float,
+    cell_m: float = 2.0,
+    keepouts: Sequence = (),
+) -> float:
     """Fraction of the region's raster cell centres (minus keep-outs) within the footprint of
     the path (a reference measure for tests and diagnostics, not the verifier's rule check)."""
     xmin, ymin, xmax, ymax = region.bounds()

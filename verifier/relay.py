@@ -4,17 +4,17 @@ circle, imposed at all merged breakpoint times, re-verified exactly before it is
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from verifier.relay_check import RelayProblem, Timed, verify_track
-from verifier.relay_encode import Encoding, static_window
+from verifier.relay_encode import Encoding, knot_times, static_window
+from verifier.relay_follow import follow_track
 
 log = logging.getLogger(__name__)
 
-DEFAULT_RLIMIT = 50_000_000  # z3 resource count per check (deterministic, not a timer)
+DEFAULT_RLIMIT = 5_000_000  # z3 resource count per check (deterministic, not a timer)
 CUT_ROUNDS = 8  # rounds of avoided-region / wind-zone cuts before giving up
 
 
@@ -110,7 +110,7 @@ def synthesise_track(
     wind_margin_m: float = 0.0,
     ceiling_m: float | None = None,
     rlimit: int = DEFAULT_RLIMIT,
-    knot_period_s: float = 10.0,
+    knot_period_s: float = 5.0,
     base_area_m: float = 50.0,
 ) -> RelayResult:
     """Synthesise a relay track at altitude_m from `start` = (t_s, xyz) until end_t_s.
@@ -126,9 +126,27 @@ def synthesise_track(
     prob = _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, end_t_s,
                     max_speed_mps, accel_limit_mps, geofence,
                     (margin_uav_m, margin_base_m, wind_margin_m), avoid, wind_zones, base_area_m)  # fmt: skip
+    knots = knot_times(prob, knot_period_s)
+    candidate = follow_track(prob, knots)
+    margin, problems = verify_track(prob, candidate)
+    if not problems:
+        stats = {"knots": len(knots), "method": "follow"}
+        return RelayResult(tuple(candidate), "ok", None, "relay track verified", margin, stats)
+    log.debug("relay follow candidate rejected: %s", problems[:3])
     enc = Encoding(prob, knot_period_s, rlimit)
-    stats = {"knots": len(enc.knots), "merged_times": len(enc.times), "constraints": enc.count}
-    for _round in range(CUT_ROUNDS + 1):
+    stats = {"knots": len(enc.knots), "merged_times": len(enc.times), "constraints": enc.count,
+             "method": "z3"}  # fmt: skip
+    window = static_window(prob, enc)
+    if window is not None:
+        msg = f"no relay position at {prob.altitude_m:g} m keeps every link from t={window[0]:g} to {window[1]:g} s"
+        return RelayResult(None, "infeasible", window, msg, stats=stats)
+    return _solve(prob, enc, stats)
+
+
+def _solve(prob: RelayProblem, enc: Encoding, stats: dict) -> RelayResult:
+    """z3 over the whole horizon, with avoidance cuts added until the exact check passes."""
+    problems = ["no solve"]
+    for rnd in range(CUT_ROUNDS + 1):
         verdict = enc.check()
         if verdict == "unknown":
             return RelayResult(None, "unknown", None, f"z3: {enc.reason_unknown()}", stats=stats)
@@ -137,19 +155,19 @@ def synthesise_track(
         track = enc.track()
         margin, problems = verify_track(prob, track)
         if not problems:
-            stats["cut_rounds"] = _round
+            stats["cut_rounds"] = rnd
             return RelayResult(tuple(track), "ok", None, "relay track verified", margin, stats)
         if not enc.add_cuts(track):
             break
-        log.debug("relay round %d: %s", _round, problems[:3])
-    return RelayResult(None, "unknown", None, f"no verified track after {CUT_ROUNDS} cut rounds: {problems[0]}", stats=stats)
+        log.debug("relay round %d: %s", rnd, problems[:3])
+    msg = f"no verified relay track (after {CUT_ROUNDS} rounds of avoidance cuts): {problems[0]}"
+    return RelayResult(None, "unknown", None, msg, stats=stats)
 
 
 def _infeasible(prob: RelayProblem, enc: Encoding, stats: dict) -> RelayResult:
-    window = static_window(prob, enc)
-    if window is not None:
-        msg = f"no relay position at {prob.altitude_m:g} m keeps every link from t={window[0]:g} to {window[1]:g} s"
-        return RelayResult(None, "infeasible", window, msg, stats=stats)
+    if enc.cuts:
+        msg = "no relay track found with the avoidance cuts chosen (not a proof that none exists)"
+        return RelayResult(None, "unknown", None, msg, stats=stats)
     core = enc.core_window()
     if core is None:
         return RelayResult(None, "infeasible", None, "no relay track: the speed and acceleration limits, the start or the geofence conflict", stats=stats)

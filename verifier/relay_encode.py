@@ -20,15 +20,27 @@ from verifier.relay_check import (
 )
 
 SIDES = 16
-NORMAL_SCALE = 10_000  # normals rounded to 1e-4, as integers
-SHRINK = 2e-4  # keeps the rounded polygon inside its circle
+NORMAL_SCALE = 20  # normals rounded to small integers: z3's simplex is far faster on them
+SHRINK = 2e-4  # room for rounding: every bound is tightened by this fraction
 KINEMATIC_SHRINK = 2e-3  # room for 1 mm rounding on short segments
 NORMALS = [
     (round(math.cos((2 * j + 1) * math.pi / SIDES) * NORMAL_SCALE),
      round(math.sin((2 * j + 1) * math.pi / SIDES) * NORMAL_SCALE))
     for j in range(SIDES)
 ]  # fmt: skip
-APOTHEM = math.cos(math.pi / SIDES)
+NORMS = [math.hypot(nx, ny) for nx, ny in NORMALS]
+
+
+def _apothem() -> float:
+    """cos(half the widest angle between neighbouring normals): then {n_j . x <= |n_j| r cos}
+    lies inside the disc of radius r, whatever the rounding did to the normals."""
+    angles = sorted(math.atan2(ny, nx) for nx, ny in NORMALS)
+    gaps = [b - a for a, b in zip(angles, angles[1:], strict=False)]
+    gaps.append(angles[0] + 2 * math.pi - angles[-1])
+    return math.cos(max(gaps) / 2)
+
+
+APOTHEM = _apothem()
 
 
 def _n(v: int) -> str:
@@ -40,11 +52,11 @@ def _lin(terms: Sequence[tuple[int, str]]) -> str:
     return parts[0] if len(parts) == 1 else "(+ " + " ".join(parts) + ")" if parts else "0"
 
 
-def _rhs(radius_m: float, shrink: float = SHRINK) -> int:
-    """Scaled polygon offset (normal units x mm) of a 16-gon inscribed in radius_m, minus 1 mm."""
+def _rhs(radius_m: float, j: int, shrink: float = SHRINK) -> int:
+    """Offset (normal units x mm) of side j of the 16-gon inscribed in radius_m, less 1 mm."""
     if radius_m <= 0:
         return -NORMAL_SCALE
-    return math.floor(NORMAL_SCALE * (radius_m * 1000 * APOTHEM * (1 - shrink) - 1))
+    return math.floor(NORMS[j] * (radius_m * 1000 * APOTHEM * (1 - shrink) - 1))
 
 
 def _mm(v: float) -> int:
@@ -105,9 +117,9 @@ class Encoding:
         """R(t) - centre inside the 16-gon of radius_m, as rows scaled by the segment length."""
         k, num, den = self._segment(t)
         cx, cy = _mm(centre[0]), _mm(centre[1])
-        c = _rhs(radius_m)
         rows = []
-        for nx, ny in NORMALS:
+        for j, (nx, ny) in enumerate(NORMALS):
+            c = _rhs(radius_m, j)
             if num == 0:
                 rows.append((None, [(nx, f"x{k}"), (ny, f"y{k}")], c + nx * cx + ny * cy))
                 continue
@@ -146,8 +158,9 @@ class Encoding:
                        f" (<= {_n(math.ceil(ymin * 1000))} y{k}) (<= y{k} {_n(math.floor(ymax * 1000))})))")  # fmt: skip
         dts = [b - a for a, b in zip(self.ms, self.ms[1:], strict=False)]
         for k, dt in enumerate(dts):
-            c = math.floor(NORMAL_SCALE * p.max_speed_mps * APOTHEM * (1 - KINEMATIC_SHRINK) * dt)
-            out += [self._assert((None, self._delta(k, nx, ny, 1), c)) for nx, ny in NORMALS]
+            c = p.max_speed_mps * APOTHEM * (1 - KINEMATIC_SHRINK) * dt
+            out += [self._assert((None, self._delta(k, nx, ny, 1), math.floor(c * NORMS[j])))
+                    for j, (nx, ny) in enumerate(NORMALS)]  # fmt: skip
         out += self._accel_text(dts)
         return "".join(out)
 
@@ -157,15 +170,16 @@ class Encoding:
 
     def _accel_text(self, dts: list[int]) -> list[str]:
         p = self.prob
-        a = p.accel_limit_mps * APOTHEM * (1 - KINEMATIC_SHRINK) * NORMAL_SCALE
+        a = p.accel_limit_mps * APOTHEM * (1 - KINEMATIC_SHRINK)
         out = []
         ends = [0, len(dts) - 1] if p.stop_at_end else [0]
         for k in ends:  # from hover, and back to hover
-            out += [self._assert((None, self._delta(k, nx, ny, 1), math.floor(a * dts[k]))) for nx, ny in NORMALS]
+            out += [self._assert((None, self._delta(k, nx, ny, 1), math.floor(a * dts[k] * NORMS[j])))
+                    for j, (nx, ny) in enumerate(NORMALS)]  # fmt: skip
         for k in range(len(dts) - 1):  # n . (dP_{k+1} dt_k - dP_k dt_{k+1}) <= a dt_k dt_{k+1}
-            for nx, ny in NORMALS:
+            for j, (nx, ny) in enumerate(NORMALS):
                 terms = self._delta(k + 1, nx, ny, dts[k]) + self._delta(k, nx, ny, -dts[k + 1])
-                out.append(self._assert((None, terms, math.floor(a * dts[k] * dts[k + 1]))))
+                out.append(self._assert((None, terms, math.floor(a * dts[k] * dts[k + 1] * NORMS[j]))))
         return out
 
     def check(self) -> str:
@@ -222,7 +236,7 @@ class Encoding:
             mx, my = self.prob.start_xy[0] - c[0], self.prob.start_xy[1] - c[1]
         norm = math.hypot(mx, my) or 1.0
         ux, uy = round(mx / norm * NORMAL_SCALE), round(my / norm * NORMAL_SCALE)
-        rhs = math.ceil(ux * _mm(c[0]) + uy * _mm(c[1]) + NORMAL_SCALE * (radius_m * 1000 + 1) * (1 + SHRINK))
+        rhs = math.ceil(ux * _mm(c[0]) + uy * _mm(c[1]) + math.hypot(ux, uy) * (radius_m * 1000 + 1) * (1 + SHRINK))
         return (k, ux, uy, rhs)
 
     def core_window(self) -> tuple[float, float] | None:
@@ -260,9 +274,10 @@ def _static_ok(enc: Encoding, t: float) -> bool:
     centres += [(position(p.served[u], t), lim) for u, lim in p.link_m.items()
                 if outside_base(p, position(p.served[u], t))]  # fmt: skip
     for c, lim in centres:
-        c_off = _rhs(enc.horizontal_radius(lim, c[2])) / (NORMAL_SCALE * 1000)
-        for nx, ny in NORMALS:
-            s.add(nx * (x - c[0]) + ny * (y - c[1]) <= c_off * NORMAL_SCALE)
+        radius = enc.horizontal_radius(lim, c[2])
+        for j, (nx, ny) in enumerate(NORMALS):
+            off = Fraction(_rhs(radius, j), 1000) + Fraction(nx * _mm(c[0]) + ny * _mm(c[1]), 1000)
+            s.add(nx * x + ny * y <= z3.Q(off.numerator, off.denominator))
     return str(s.check()) != "unsat"
 
 

@@ -20,8 +20,10 @@ class ProvisionalLeg:
     span: Span | None = None
 
     def to_json(self) -> dict:
-        out: dict[str, Any] = {"uav": self.uav, "window_s": [round(self.start_s, 3),
-                                                             round(self.end_s, 3)]}
+        out: dict[str, Any] = {
+            "uav": self.uav,
+            "window_s": [round(self.start_s, 3), round(self.end_s, 3)],
+        }
         if self.span is not None:
             out["span"] = self.span.to_json()
         return out
@@ -47,8 +49,11 @@ class CoverageResult:
 
     def to_json(self) -> dict:
         return {
-            "region": self.label, "sensor": self.sensor, "required": round(self.required, 4),
-            "achieved": round(self.achieved, 4), "region_area_m2": round(self.region_area_m2, 1),
+            "region": self.label,
+            "sensor": self.sensor,
+            "required": round(self.required, 4),
+            "achieved": round(self.achieved, 4),
+            "region_area_m2": round(self.region_area_m2, 1),
             "flyable_area_m2": round(self.flyable_area_m2, 1),
             "excluded_area_m2": round(self.excluded_area_m2, 1),
             "excluded": {k: round(v, 1) for k, v in sorted(self.excluded.items())},
@@ -78,8 +83,9 @@ class Report:
     def make(cls, diagnostics, stats, mission="", provisional=(), coverage=()) -> Report:
         """Sort the diagnostics deterministically and derive the verdict."""
         diags = tuple(sorted(diagnostics, key=_full_key))
-        return cls(verdict_of(diags), diags, dict(stats), mission, tuple(provisional),
-                   tuple(coverage))
+        return cls(
+            verdict_of(diags), diags, dict(stats), mission, tuple(provisional), tuple(coverage)
+        )
 
     @property
     def errors(self) -> tuple[Diagnostic, ...]:
@@ -95,8 +101,9 @@ class Report:
             "verdict": self.verdict,
             "mission": self.mission,
             "diagnostics": [d.to_json() for d in self.diagnostics],
-            "stats": {k: (round(v, 3) if isinstance(v, float) else v)
-                      for k, v in self.stats.items()},
+            "stats": {
+                k: (round(v, 3) if isinstance(v, float) else v) for k, v in self.stats.items()
+            },
             "provisional": [p.to_json() for p in self.provisional],
             "coverage": [c.to_json() for c in self.coverage],
         }

@@ -64,18 +64,29 @@ class Decomposition:
     relay_needed: bool = True
 
 
+def scope(d: Decomposition) -> str:
+    """What the duty leaves scan: the region, or its remaining sectors (`;`-separated)."""
+    return ";".join(f"sector {s}" for s in d.sectors) if d.sectors else d.region
+
+
 def _root_children(d: Decomposition) -> list[TaskNode]:
     tt, region = d.task_type, d.region
     if tt == "map_and_search":
         return [TaskNode(f"map {region}, then search it", "map_and_search", region)]
     if tt == "map":
-        return [TaskNode(f"map {region}", "mapping", region)]
+        return [TaskNode(f"map {region}", "mapping", scope(d))]
     if tt == "search" and not d.ground_known:
-        return [TaskNode(f"search {region} (low, over mapped ground only)", "map_and_search",
-                         region, reason="rule 2: the searcher flies low only over mapped ground, "
-                         "so the region is mapped first")]
+        return [
+            TaskNode(
+                f"search {region} (low, over mapped ground only)",
+                "map_and_search",
+                region,
+                reason="rule 2: the searcher flies low only over mapped ground, "
+                "so the region is mapped first",
+            )
+        ]
     if tt == "search":
-        return [TaskNode(f"search {region}", "search", region)]
+        return [TaskNode(f"search {region}", "search", scope(d))]
     if tt == "inspect":
         return [TaskNode(f"inspect {region}", "inspection", region, sensor=d.sensor_for_inspection)]
     return []
@@ -86,25 +97,50 @@ def _split(node: TaskNode, d: Decomposition) -> list[TaskNode]:
     if node.duty == "mission":
         children = _root_children(d)
         if d.relay_needed:
-            children.append(TaskNode("keep every field UAV linked to the base", "relay", "",
-                                     reason="rule 3: a relay within 400 m of every field UAV "
-                                     "outside the base area; rule 4: within 1000 m of base"))
+            children.append(
+                TaskNode(
+                    "keep every field UAV linked to the base",
+                    "relay",
+                    "",
+                    reason="rule 3: a relay within 400 m of every field UAV "
+                    "outside the base area; rule 4: within 1000 m of base",
+                )
+            )
         return children
     if node.duty == "map_and_search":
         if d.pipelined and d.sectors:
-            maps = [TaskNode(f"map sector {s}", "mapping", f"sector {s}", name=f"mapping_{s}")
-                    for s in d.sectors]
-            searches = [TaskNode(f"search sector {s}", "search", f"sector {s}", name=f"search_{s}",
-                                 depends_on=[f"mapping_{s}"],
-                                 reason=f"sector {s} is low-flyable once mapping_{s} is done")
-                        for s in d.sectors]
-            return [TaskNode("map the sectors in order", "sectors", node.region, subtasks=maps),
-                    TaskNode("search each sector once mapped", "sectors", node.region,
-                             subtasks=searches)]
-        return [TaskNode(f"map {node.region}", "mapping", node.region, name="mapping"),
-                TaskNode(f"search {node.region}", "search", node.region, name="searching",
-                         depends_on=["mapping"],
-                         reason="mapping before low-altitude search (rule 2)")]
+            maps = [
+                TaskNode(f"map sector {s}", "mapping", f"sector {s}", name=f"mapping_{s}")
+                for s in d.sectors
+            ]
+            searches = [
+                TaskNode(
+                    f"search sector {s}",
+                    "search",
+                    f"sector {s}",
+                    name=f"search_{s}",
+                    depends_on=[f"mapping_{s}"],
+                    reason=f"sector {s} is low-flyable once mapping_{s} is done",
+                )
+                for s in d.sectors
+            ]
+            return [
+                TaskNode("map the sectors in order", "sectors", node.region, subtasks=maps),
+                TaskNode(
+                    "search each sector once mapped", "sectors", node.region, subtasks=searches
+                ),
+            ]
+        return [
+            TaskNode(f"map {node.region}", "mapping", scope(d), name="mapping"),
+            TaskNode(
+                f"search {node.region}",
+                "search",
+                scope(d),
+                name="searching",
+                depends_on=["mapping"],
+                reason="mapping before low-altitude search (rule 2)",
+            ),
+        ]
     raise PlanningError(f"no decomposition for {node.duty!r}")
 
 
@@ -149,8 +185,15 @@ def sequence(tree: TaskNode, kb: Any) -> list[TaskNode]:
     leaves = tree.leaves()
     names: set[str] = set()
     for leaf in leaves:
-        base = leaf.name or {"mapping": "mapping", "search": "searching", "inspection": "inspection",
-                             "relay": "relaying"}[leaf.duty]
+        base = (
+            leaf.name
+            or {
+                "mapping": "mapping",
+                "search": "searching",
+                "inspection": "inspection",
+                "relay": "relaying",
+            }[leaf.duty]
+        )
         name, k = base, 2
         while name in names:
             name, k = f"{base}_{k}", k + 1
@@ -164,10 +207,15 @@ def sequence(tree: TaskNode, kb: Any) -> list[TaskNode]:
             continue
         ordered += own
         if own[-1].name in waited_on:
-            homing = TaskNode(f"{uid} returns to its pad", "return", uav=uid, role=own[-1].role,
-                              name="homing" if "homing" not in names else f"homing_{uid}",
-                              depends_on=[own[-1].name],
-                              reason=f"{own[-1].name}.done must not wait for {uid}'s landing")
+            homing = TaskNode(
+                f"{uid} returns to its pad",
+                "return",
+                uav=uid,
+                role=own[-1].role,
+                name="homing" if "homing" not in names else f"homing_{uid}",
+                depends_on=[own[-1].name],
+                reason=f"{own[-1].name}.done must not wait for {uid}'s landing",
+            )
             names.add(homing.name)
             ordered.append(homing)
     return ordered

@@ -34,9 +34,16 @@ def _segment_hit(key, uav, t0, t1, p0, p1, window, op: str) -> Hit:
     s = s_hi if worse_hi else s_lo
     z = z_hi if worse_hi else z_lo
     dt = t1 - t0
-    return Hit(key=key, t_lo=t0 + s_lo * dt, t_hi=t0 + s_hi * dt, t_worst=t0 + s * dt,
-               value=float(z), badness=float(z) if op == "<=" else -float(z),
-               positions={uav: pos(p0 + s * (p1 - p0))}, uav=uav)
+    return Hit(
+        key=key,
+        t_lo=t0 + s_lo * dt,
+        t_hi=t0 + s_hi * dt,
+        t_worst=t0 + s * dt,
+        value=float(z),
+        badness=float(z) if op == "<=" else -float(z),
+        positions={uav: pos(p0 + s * (p1 - p0))},
+        uav=uav,
+    )
 
 
 def _bound(ctx: Context, i: int, rule) -> list[Diagnostic]:
@@ -54,14 +61,22 @@ def _bound(ctx: Context, i: int, rule) -> list[Diagnostic]:
     word = "below" if rule.op == ">=" else "above"
 
     def describe(h: Hit, w) -> str:
-        return (f"{rule.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
-                f"(window {w[0]:.1f}-{w[1]:.1f} s), {word} its bound {rule.op} "
-                f"{fmt_m(rule.limit_m)} outside the base area")
+        return (
+            f"{rule.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s), {word} its bound {rule.op} "
+            f"{fmt_m(rule.limit_m)} outside the base area"
+        )
 
-    return diagnostics_from_hits("CRF-E303", hits, ctx, span=rule.span, limit=rule.limit_m,
-                                 describe=describe,
-                                 hint=f"keep {rule.uav} {rule.op} {fmt_m(rule.limit_m)} "
-                                      "outside the base area (change the action's altitude)")
+    return diagnostics_from_hits(
+        "CRF-E303",
+        hits,
+        ctx,
+        span=rule.span,
+        limit=rule.limit_m,
+        describe=describe,
+        hint=f"keep {rule.uav} {rule.op} {fmt_m(rule.limit_m)} "
+        "outside the base area (change the action's altitude)",
+    )
 
 
 def _band(ctx: Context, i: int, band) -> list[Diagnostic]:
@@ -81,14 +96,22 @@ def _band(ctx: Context, i: int, band) -> list[Diagnostic]:
                 hits.append(h)
 
     def describe(h: Hit, w) -> str:
-        return (f"{band.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
-                f"(window {w[0]:.1f}-{w[1]:.1f} s) during {band.task}'s scans and orbits, "
-                f"outside its band {fmt_m(band.low_m)} .. {fmt_m(band.high_m)}")
+        return (
+            f"{band.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s) during {band.task}'s scans and orbits, "
+            f"outside its band {fmt_m(band.low_m)} .. {fmt_m(band.high_m)}"
+        )
 
-    return diagnostics_from_hits("CRF-E303", hits, ctx, span=band.span, limit=None,
-                                 describe=describe,
-                                 hint=f"give {band.task}'s scans and orbits an altitude within "
-                                      f"{fmt_m(band.low_m)} .. {fmt_m(band.high_m)}")
+    return diagnostics_from_hits(
+        "CRF-E303",
+        hits,
+        ctx,
+        span=band.span,
+        limit=None,
+        describe=describe,
+        hint=f"give {band.task}'s scans and orbits an altitude within "
+        f"{fmt_m(band.low_m)} .. {fmt_m(band.high_m)}",
+    )
 
 
 def _ceiling(ctx: Context) -> list[Diagnostic]:
@@ -101,9 +124,17 @@ def _ceiling(ctx: Context) -> list[Diagnostic]:
                 hits.append(_segment_hit(("ceiling", uav), uav, t0, t1, p0, p1, win, "<="))
 
     def describe(h: Hit, w) -> str:
-        return (f"{h.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
-                f"(window {w[0]:.1f}-{w[1]:.1f} s), above the ceiling of {fmt_m(ceiling)}")
+        return (
+            f"{h.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s), above the ceiling of {fmt_m(ceiling)}"
+        )
 
-    return diagnostics_from_hits("CRF-E303", hits, ctx, span=None, limit=ceiling,
-                                 describe=describe,
-                                 hint=f"fly at most {fmt_m(ceiling)} high")
+    return diagnostics_from_hits(
+        "CRF-E303",
+        hits,
+        ctx,
+        span=None,
+        limit=ceiling,
+        describe=describe,
+        hint=f"fly at most {fmt_m(ceiling)} high",
+    )

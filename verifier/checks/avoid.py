@@ -30,8 +30,12 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
     for uav in ctx.tracks:
         t0s, t1s, p0s, p1s = ctx.segments(uav)
         lo, hi = np.minimum(p0s, p1s), np.maximum(p0s, p1s)
-        near = ((hi[:, 0] >= xmin - limit) & (lo[:, 0] <= xmax + limit)
-                & (hi[:, 1] >= ymin - limit) & (lo[:, 1] <= ymax + limit))
+        near = (
+            (hi[:, 0] >= xmin - limit)
+            & (lo[:, 0] <= xmax + limit)
+            & (hi[:, 1] >= ymin - limit)
+            & (lo[:, 1] <= ymax + limit)
+        )
         for k in np.nonzero(near)[0]:
             p0, p1 = p0s[k], p1s[k]
             d = segment_region_distance(p0[:2], p1[:2], rule.region)
@@ -40,14 +44,22 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
 
     def describe(h: Hit, w) -> str:
         where = "inside it" if h.value <= 0 else f"{h.value:.1f} m from it"
-        return (f"{h.uav} enters the avoided region {rule.label} at t = {h.t_worst:.1f} s "
-                f"(window {w[0]:.1f}-{w[1]:.1f} s): {where}, limit {fmt_m(limit)} "
-                f"({fmt_m(rule.margin_m)} margin + {fmt_m(tracking)} tracking margin)")
+        return (
+            f"{h.uav} enters the avoided region {rule.label} at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s): {where}, limit {fmt_m(limit)} "
+            f"({fmt_m(rule.margin_m)} margin + {fmt_m(tracking)} tracking margin)"
+        )
 
     return diagnostics_from_hits(
-        "CRF-E306", hits, ctx, span=rule.span, limit=limit, describe=describe,
+        "CRF-E306",
+        hits,
+        ctx,
+        span=rule.span,
+        limit=limit,
+        describe=describe,
         hint=f"keep the task out of {rule.label} (scan only the part that may be flown, or "
-             "route around it)")
+        "route around it)",
+    )
 
 
 def _hit(key, uav, t0, t1, p0, p1, region, limit, d_exact) -> Hit:
@@ -60,9 +72,16 @@ def _hit(key, uav, t0, t1, p0, p1, region, limit, d_exact) -> Hit:
         s = 0.0 if f(0.0) <= f(1.0) else 1.0
     w = sublevel_interval(f, s, limit) if f(s) < limit else (s, s)
     dt = t1 - t0
-    return Hit(key=key, t_lo=t0 + w[0] * dt, t_hi=t0 + w[1] * dt, t_worst=t0 + s * dt,
-               value=float(d_exact), badness=-float(d_exact),
-               positions={uav: pos(p0 + s * (p1 - p0))}, uav=uav)
+    return Hit(
+        key=key,
+        t_lo=t0 + w[0] * dt,
+        t_hi=t0 + w[1] * dt,
+        t_worst=t0 + s * dt,
+        value=float(d_exact),
+        badness=-float(d_exact),
+        positions={uav: pos(p0 + s * (p1 - p0))},
+        uav=uav,
+    )
 
 
 def _argmin(f, iterations: int = 60) -> float:

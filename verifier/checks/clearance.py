@@ -51,23 +51,29 @@ def check(ctx: Context) -> list[Diagnostic]:
         dist, s = segments_solid_distance(p0[near], p1[near], solid)
         for j in np.nonzero(dist < limit)[0]:
             k = int(near[j])
-            hits.append(_hit(ob, solid, names[idx[k]], t0[k], t1[k], p0[k], p1[k], dist[j], s[j],
-                             limit))
+            hits.append(
+                _hit(ob, solid, names[idx[k]], t0[k], t1[k], p0[k], p1[k], dist[j], s[j], limit)
+            )
     span = rules.clearance_span
 
     def describe(h: Hit, w) -> str:
-        return (f"{h.uav} comes within {h.value:.1f} m of {h.info['obstacle']} at "
-                f"t = {h.t_worst:.1f} s (window {w[0]:.1f}-{w[1]:.1f} s), limit {fmt_m(limit)} "
-                f"({fmt_m(rules.clearance_m)} clearance + {fmt_m(rules.airframe_radius_m)} "
-                f"airframe + {fmt_m(rules.tracking_margin_m)} tracking margin)")
+        return (
+            f"{h.uav} comes within {h.value:.1f} m of {h.info['obstacle']} at "
+            f"t = {h.t_worst:.1f} s (window {w[0]:.1f}-{w[1]:.1f} s), limit {fmt_m(limit)} "
+            f"({fmt_m(rules.clearance_m)} clearance + {fmt_m(rules.airframe_radius_m)} "
+            f"airframe + {fmt_m(rules.tracking_margin_m)} tracking margin)"
+        )
 
     def hint(h: Hit) -> str:
         top = h.info["top_m"]
-        return (f"fly above {top + limit:.0f} m over {h.info['obstacle']} or route around it "
-                f"(its top is at {top:.0f} m)")
+        return (
+            f"fly above {top + limit:.0f} m over {h.info['obstacle']} or route around it "
+            f"(its top is at {top:.0f} m)"
+        )
 
-    return diagnostics_from_hits("CRF-E301", hits, ctx, span=span, limit=limit,
-                                 describe=describe, hint=hint)
+    return diagnostics_from_hits(
+        "CRF-E301", hits, ctx, span=span, limit=limit, describe=describe, hint=hint
+    )
 
 
 def _hit(ob, solid, uav, t0, t1, p0, p1, dist, s, limit) -> Hit:
@@ -77,9 +83,18 @@ def _hit(ob, solid, uav, t0, t1, p0, p1, dist, s, limit) -> Hit:
     lo, hi = sublevel_interval(f, float(s), limit) if dist < limit else (s, s)
     dt = t1 - t0
     label = f"{ob.id}" + (f' ("{ob.label}")' if getattr(ob, "label", None) else "")
-    return Hit(key=(uav, ob.id), t_lo=float(t0 + lo * dt), t_hi=float(t0 + hi * dt),
-               t_worst=float(t0 + s * dt), value=float(dist), badness=-float(dist),
-               positions={uav: pos(p0 + s * (p1 - p0))}, uav=uav,
-               info={"obstacle": label, "obstacle_id": ob.id,
-                     "top_m": float(solid.center[2] + solid_params(solid)[3][2])})
-
+    return Hit(
+        key=(uav, ob.id),
+        t_lo=float(t0 + lo * dt),
+        t_hi=float(t0 + hi * dt),
+        t_worst=float(t0 + s * dt),
+        value=float(dist),
+        badness=-float(dist),
+        positions={uav: pos(p0 + s * (p1 - p0))},
+        uav=uav,
+        info={
+            "obstacle": label,
+            "obstacle_id": ob.id,
+            "top_m": float(solid.center[2] + solid_params(solid)[3][2]),
+        },
+    )

@@ -78,8 +78,12 @@ def diagnostics_from_hits(
             message += f" ({more} more window{'s' if more > 1 else ''} not shown)"
             extra["more_windows"] = more
         cex = Counterexample(
-            t_s=h.t_worst, window_s=window, positions=h.positions, value=h.value,
-            limit=limit, extra=extra,
+            t_s=h.t_worst,
+            window_s=window,
+            positions=h.positions,
+            value=h.value,
+            limit=limit,
+            extra=extra,
         )
         related = ()
         if h.uav and h.uav in ctx.tracks:
@@ -100,9 +104,17 @@ def _default_related(ctx, h: Hit) -> str:
 
 
 def _gerund(action: str) -> str:
-    words = {"goto": "flying to a point", "scan": "scanning", "orbit": "orbiting",
-             "station": "stationed", "relay": "relaying", "takeoff": "taking off",
-             "land": "landing", "return": "returning", "transit": "in transit"}
+    words = {
+        "goto": "flying to a point",
+        "scan": "scanning",
+        "orbit": "orbiting",
+        "station": "stationed",
+        "relay": "relaying",
+        "takeoff": "taking off",
+        "land": "landing",
+        "return": "returning",
+        "transit": "in transit",
+    }
     return words.get(action, action)
 
 
@@ -114,3 +126,7 @@ def pos(p) -> tuple[float, float, float]:
 def fmt_m(x: float) -> str:
     """A distance for messages: 612.4 m, 400 m."""
     return f"{x:.0f} m" if abs(x - round(x)) < 1e-9 else f"{x:.1f} m"
+
+
+class CheckIncomplete(Exception):
+    """A bounded computation inside a check could not finish: the verdict becomes unknown."""

@@ -71,14 +71,26 @@ class Context:
     mapped: Any = None  # verifier.mapping.MappedRaster
     tracks: dict[str, TrackArrays] = field(default_factory=dict)
     breakpoints: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    now_s: float = 0.0  # what is known: wind zones alerted by now_s (0: before flight)
+    coverage: list = field(default_factory=list)  # CoverageResult per cover rule (cover check)
 
     @classmethod
-    def build(cls, plan: Plan, rules: Rules, scene: Any, kb: Any = None, mapped: Any = None):
+    def build(
+        cls,
+        plan: Plan,
+        rules: Rules,
+        scene: Any,
+        kb: Any = None,
+        mapped: Any = None,
+        now_s: float = 0.0,
+    ) -> Context:
         """Arrays per UAV and the merged breakpoints of every UAV's waypoint times."""
-        tracks = {u: TrackArrays.of(plan.uavs[u]) for u in sorted(plan.uavs) if plan.uavs[u].waypoints}
+        tracks = {
+            u: TrackArrays.of(plan.uavs[u]) for u in sorted(plan.uavs) if plan.uavs[u].waypoints
+        }
         times = [a.t for a in tracks.values()]
         bps = np.unique(np.concatenate(times)) if times else np.zeros(0)
-        return cls(plan, rules, scene, kb, mapped, tracks, bps)
+        return cls(plan, rules, scene, kb, mapped, tracks, bps, now_s)
 
     @cached_property
     def base_xy(self) -> np.ndarray:

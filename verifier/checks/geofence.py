@@ -36,23 +36,42 @@ def check(ctx: Context) -> list[Diagnostic]:
         return []
     margin = ctx.rules.tracking_margin_m
     depth_fn, pieces_fn = _strategy(fence, margin)
+    concave = _has_concave_depth(fence)
     hits = []
     for uav in ctx.tracks:
-        for t0, t1, p0, p1 in zip(*ctx.segments(uav), strict=True):
+        t0s, t1s, p0s, p1s = ctx.segments(uav)
+        todo = range(len(t0s))
+        if concave:  # depth is concave along a segment: both ends deep enough -> all of it
+            d0 = np.array([depth_fn(p) for p in p0s[:1]] + [depth_fn(p) for p in p1s])
+            ok = (d0[:-1] >= margin) & (d0[1:] >= margin)
+            todo = np.nonzero(~ok)[0]
+        for k in todo:
+            t0, t1, p0, p1 = t0s[k], t1s[k], p0s[k], p1s[k]
             for piece in outside_disc_pieces(p0, p1, ctx.base_xy, ctx.rules.base_area_radius_m):
                 for w in pieces_fn(p0, p1, piece):
                     hits.append(_hit(uav, t0, t1, p0, p1, w, depth_fn))
 
     def describe(h: Hit, w) -> str:
-        where = (f"{-h.value:.1f} m outside it" if h.value < 0
-                 else f"only {h.value:.1f} m inside its edge")
-        return (f"{h.uav} leaves the geofence at t = {h.t_worst:.1f} s "
-                f"(window {w[0]:.1f}-{w[1]:.1f} s): {where}, limit {fmt_m(margin)} inside "
-                f"with the tracking margin")
+        where = (
+            f"{-h.value:.1f} m outside it"
+            if h.value < 0
+            else f"only {h.value:.1f} m inside its edge"
+        )
+        return (
+            f"{h.uav} leaves the geofence at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s): {where}, limit {fmt_m(margin)} inside "
+            f"with the tracking margin"
+        )
 
-    return diagnostics_from_hits("CRF-E305", hits, ctx, span=ctx.rules.geofence_span,
-                                 limit=margin, describe=describe,
-                                 hint="keep every point of the task inside the geofence")
+    return diagnostics_from_hits(
+        "CRF-E305",
+        hits,
+        ctx,
+        span=ctx.rules.geofence_span,
+        limit=margin,
+        describe=describe,
+        hint="keep every point of the task inside the geofence",
+    )
 
 
 def _hit(uav, t0, t1, p0, p1, w, depth_fn) -> Hit:
@@ -60,9 +79,16 @@ def _hit(uav, t0, t1, p0, p1, w, depth_fn) -> Hit:
     depths = [depth_fn(p0 + s * (p1 - p0)) for s in ends]
     k = int(np.argmin(depths))
     s, dt = ends[k], t1 - t0
-    return Hit(key=(uav,), t_lo=t0 + w[0] * dt, t_hi=t0 + w[1] * dt, t_worst=t0 + s * dt,
-               value=float(depths[k]), badness=-float(depths[k]),
-               positions={uav: pos(p0 + s * (p1 - p0))}, uav=uav)
+    return Hit(
+        key=(uav,),
+        t_lo=t0 + w[0] * dt,
+        t_hi=t0 + w[1] * dt,
+        t_worst=t0 + s * dt,
+        value=float(depths[k]),
+        badness=-float(depths[k]),
+        positions={uav: pos(p0 + s * (p1 - p0))},
+        uav=uav,
+    )
 
 
 def _strategy(fence, margin: float):
@@ -72,6 +98,13 @@ def _strategy(fence, margin: float):
     if hasattr(fence, "edges") and _is_convex(fence.vertices):
         return _convex_strategy(fence, margin)
     return _general_strategy(fence, margin)
+
+
+def _has_concave_depth(fence) -> bool:
+    """Discs and convex polygons: the signed depth is concave along any segment."""
+    if hasattr(fence, "center") and hasattr(fence, "radius") and not hasattr(fence, "quadrant"):
+        return True
+    return hasattr(fence, "edges") and _is_convex(fence.vertices)
 
 
 def _disc_strategy(fence, margin):
@@ -127,10 +160,12 @@ def _general_strategy(fence, margin):
 
     def pieces(p0, p1, piece):
         a, b = _sub(p0, p1, piece)
-        near = min(segment_segment_distance_2d(a, b, ring[i], ring[i + 1])
-                   for i in range(len(ring) - 1))
-        inside = fence.contains(float(a[0]), float(a[1])) and fence.contains(float(b[0]),
-                                                                              float(b[1]))
+        near = min(
+            segment_segment_distance_2d(a, b, ring[i], ring[i + 1]) for i in range(len(ring) - 1)
+        )
+        inside = fence.contains(float(a[0]), float(a[1])) and fence.contains(
+            float(b[0]), float(b[1])
+        )
         return [] if inside and near >= margin else [piece]
 
     return depth, pieces

@@ -31,17 +31,26 @@ def check(ctx: Context) -> list[Diagnostic]:
         if not airborne and off <= PAD_TOLERANCE_M:
             continue
         if airborne:
-            msg = (f"{uav} ends the mission in the air at ({end[0]:.1f}, {end[1]:.1f}, "
-                   f"{end[2]:.1f}) at t = {a.t[-1]:.1f} s, not landed at its pad")
+            msg = (
+                f"{uav} ends the mission in the air at ({end[0]:.1f}, {end[1]:.1f}, "
+                f"{end[2]:.1f}) at t = {a.t[-1]:.1f} s, not landed at its pad"
+            )
             value = end[2]
         else:
-            msg = (f"{uav} lands {off:.1f} m from its pad at ({pad[0]:.1f}, {pad[1]:.1f}), "
-                   f"at t = {a.t[-1]:.1f} s")
+            msg = (
+                f"{uav} lands {off:.1f} m from its pad at ({pad[0]:.1f}, {pad[1]:.1f}), "
+                f"at t = {a.t[-1]:.1f} s"
+            )
             value = off
         span = a.span_at(float(a.t[-1]))
         related = (Related(f"{uav}'s last action", span),) if span is not None else ()
-        cex = Counterexample(t_s=float(a.t[-1]), positions={uav: end}, value=value,
-                             limit=0.0 if airborne else PAD_TOLERANCE_M)
-        out.append(Diagnostic("CRF-E205", msg, None, related,
-                              f"end {uav}'s last task with `return`", cex))
+        cex = Counterexample(
+            t_s=float(a.t[-1]),
+            positions={uav: end},
+            value=value,
+            limit=0.0 if airborne else PAD_TOLERANCE_M,
+        )
+        out.append(
+            Diagnostic("CRF-E205", msg, None, related, f"end {uav}'s last task with `return`", cex)
+        )
     return out

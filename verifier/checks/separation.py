@@ -31,14 +31,22 @@ def check(ctx: Context) -> list[Diagnostic]:
 
     def describe(h: Hit, w) -> str:
         a, b = h.key
-        return (f"{a} and {b} are {h.value:.1f} m apart at t = {h.t_worst:.1f} s "
-                f"(window {w[0]:.1f}-{w[1]:.1f} s), limit {fmt_m(limit)} "
-                f"({fmt_m(stated)} separation with the {fmt_m(2 * rules.tracking_margin_m)} "
-                f"tracking margin)")
+        return (
+            f"{a} and {b} are {h.value:.1f} m apart at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s), limit {fmt_m(limit)} "
+            f"({fmt_m(stated)} separation with the {fmt_m(2 * rules.tracking_margin_m)} "
+            f"tracking margin)"
+        )
 
     return diagnostics_from_hits(
-        "CRF-E302", hits, ctx, span=rules.separation_span, limit=limit, describe=describe,
-        hint="separate them in altitude or in time (start one task after the other)")
+        "CRF-E302",
+        hits,
+        ctx,
+        span=rules.separation_span,
+        limit=limit,
+        describe=describe,
+        hint="separate them in altitude or in time (start one task after the other)",
+    )
 
 
 def _pair_hits(ctx: Context, a: str, b: str, limit: float) -> list[Hit]:
@@ -65,10 +73,19 @@ def _pair_hits(ctx: Context, a: str, b: str, limit: float) -> list[Hit]:
         sj = float(s[j])
         tw = t0 + sj * (t1 - t0)
         blame = b if ctx.tracks[b].waypoint_at(tw).action in ("relay", "station") else a
-        hits.append(Hit(
-            key=(a, b), t_lo=t0 + s_lo * (t1 - t0), t_hi=t0 + s_hi * (t1 - t0), t_worst=tw,
-            value=float(dist[j]), badness=-float(dist[j]),
-            positions={a: pos(pa[k] + sj * (pa[k + 1] - pa[k])),
-                       b: pos(pb[k] + sj * (pb[k + 1] - pb[k]))},
-            uav=blame))
+        hits.append(
+            Hit(
+                key=(a, b),
+                t_lo=t0 + s_lo * (t1 - t0),
+                t_hi=t0 + s_hi * (t1 - t0),
+                t_worst=tw,
+                value=float(dist[j]),
+                badness=-float(dist[j]),
+                positions={
+                    a: pos(pa[k] + sj * (pa[k + 1] - pa[k])),
+                    b: pos(pb[k] + sj * (pb[k + 1] - pb[k])),
+                },
+                uav=blame,
+            )
+        )
     return hits

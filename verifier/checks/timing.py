@@ -50,23 +50,34 @@ def _related(a: TrackArrays, t_s: float, message: str) -> tuple[Related, ...]:
 def _deadline(ctx: Context, uav: str, a: TrackArrays, land: float, allowance: float) -> Diagnostic:
     deadline = ctx.rules.deadline_s
     assert deadline is not None
-    extra = f" plus the {allowance:.0f} s detour allowance for provisional legs" if allowance else ""
-    msg = (f"{uav} lands at t = {land:.1f} s{extra}, after the deadline of {deadline:.0f} s "
-           f"(over by {land + allowance - deadline:.1f} s)")
+    extra = (
+        f" plus the {allowance:.0f} s detour allowance for provisional legs" if allowance else ""
+    )
+    msg = (
+        f"{uav} lands at t = {land:.1f} s{extra}, after the deadline of {deadline:.0f} s "
+        f"(over by {land + allowance - deadline:.1f} s)"
+    )
     t_last = max(a.t[0], land - 1e-6)
-    cex = Counterexample(t_s=land, window_s=(deadline, land + allowance),
-                         positions={uav: pos(a.at(np.array([t_last]))[0])},
-                         value=land + allowance, limit=deadline)
-    return Diagnostic("CRF-E203", msg, ctx.rules.deadline_span,
-                      _related(a, t_last, f"{uav}'s last action ends here"),
-                      "give more time, split the work between UAVs, or cover a smaller region",
-                      cex)
+    cex = Counterexample(
+        t_s=land,
+        window_s=(deadline, land + allowance),
+        positions={uav: pos(a.at(np.array([land]))[0])},
+        value=land + allowance,
+        limit=deadline,
+    )
+    return Diagnostic(
+        "CRF-E203",
+        msg,
+        ctx.rules.deadline_span,
+        _related(a, t_last, f"{uav}'s last action ends here"),
+        "give more time, split the work between UAVs, or cover a smaller region",
+        cex,
+    )
 
 
 def _endurance(ctx, uav, a, used: float, limit: float, allowance: float) -> Diagnostic:
     extra = f" ({allowance:.0f} s kept free for detours of provisional legs)" if allowance else ""
-    msg = (f"{uav} is airborne for {used:.1f} s, over its usable endurance of {limit:.0f} s"
-           f"{extra}")
+    msg = f"{uav} is airborne for {used:.1f} s, over its usable endurance of {limit:.0f} s{extra}"
     # The instant the limit runs out: walk the airborne segments.
     up = airborne_on(a.p[:-1, 2], a.p[1:, 2])
     dts = np.where(up, a.t[1:] - a.t[:-1], 0.0)
@@ -75,8 +86,18 @@ def _endurance(ctx, uav, a, used: float, limit: float, allowance: float) -> Diag
     k = min(k, len(dts) - 1)
     before = acc[k] - dts[k]
     t_out = float(a.t[k] + (limit - before))
-    cex = Counterexample(t_s=t_out, window_s=(t_out, landing_time_s(a)),
-                         positions={uav: pos(a.at(np.array([t_out]))[0])}, value=used, limit=limit)
-    return Diagnostic("CRF-E203", msg, None,
-                      _related(a, t_out, f"{uav}'s endurance runs out during this action"),
-                      "split the work between UAVs, scan a smaller region or shorten transits", cex)
+    cex = Counterexample(
+        t_s=t_out,
+        window_s=(t_out, landing_time_s(a)),
+        positions={uav: pos(a.at(np.array([t_out]))[0])},
+        value=used,
+        limit=limit,
+    )
+    return Diagnostic(
+        "CRF-E203",
+        msg,
+        None,
+        _related(a, t_out, f"{uav}'s endurance runs out during this action"),
+        "split the work between UAVs, scan a smaller region or shorten transits",
+        cex,
+    )

@@ -30,12 +30,14 @@ def check(ctx: Context) -> list[Diagnostic]:
 def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
     raster = ctx.mapped
     margin = ctx.rules.tracking_margin_m
+    # planned this far from the base, a flown UAV may already be outside the base area
+    base_r = max(0.0, ctx.rules.base_area_radius_m - margin)
     hits = []
     for t0, t1, p0, p1 in zip(*ctx.segments(rule.uav), strict=True):
         low = linear_violation(p0[2], p1[2], ">=", rule.limit_m)
         if low is None:
             continue
-        for piece in outside_disc_pieces(p0, p1, ctx.base_xy, ctx.rules.base_area_radius_m):
+        for piece in outside_disc_pieces(p0, p1, ctx.base_xy, base_r):
             w = intersect(low, piece)
             if w is not None and w[1] > w[0]:
                 hit = _piece_hit(raster, (i,), rule.uav, t0, t1, p0, p1, w, margin)
@@ -46,14 +48,22 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
         cx, cy = h.info["cell"]
         when = h.info["mapped_s"]
         state = "is never mapped" if when is None else f"is mapped only at t = {when:.1f} s"
-        return (f"{rule.uav} flies at {h.value:.1f} m over unmapped ground at t = {h.t_worst:.1f} s "
-                f"(window {w[0]:.1f}-{w[1]:.1f} s), below {fmt_m(rule.limit_m)}: the ground at "
-                f"({cx:.0f}, {cy:.0f}), within the {fmt_m(margin)} tracking margin, {state}")
+        return (
+            f"{rule.uav} flies at {h.value:.1f} m over unmapped ground at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s), below {fmt_m(rule.limit_m)}: the ground at "
+            f"({cx:.0f}, {cy:.0f}), within the {fmt_m(margin)} tracking margin, {state}"
+        )
 
     return diagnostics_from_hits(
-        "CRF-E304", hits, ctx, span=rule.span, limit=rule.limit_m, describe=describe,
+        "CRF-E304",
+        hits,
+        ctx,
+        span=rule.span,
+        limit=rule.limit_m,
+        describe=describe,
         hint=f"start {rule.uav}'s low work after the mapping (`after mapping.done`) or fly "
-             f"at {fmt_m(rule.limit_m)} or higher until the ground is mapped")
+        f"at {fmt_m(rule.limit_m)} or higher until the ground is mapped",
+    )
 
 
 def _piece_hit(raster, key, uav, t0, t1, p0, p1, w, margin) -> Hit | None:
@@ -62,8 +72,12 @@ def _piece_hit(raster, key, uav, t0, t1, p0, p1, w, margin) -> Hit | None:
     a = p0[:2] + s_lo * (p1[:2] - p0[:2])
     b = p0[:2] + s_hi * (p1[:2] - p0[:2])
     reach = margin + raster.half_diag_m  # a cell meets the margin disc if its centre is this near
-    got, partly_outside = raster.cells_near(min(a[0], b[0]) - reach, min(a[1], b[1]) - reach,
-                                            max(a[0], b[0]) + reach, max(a[1], b[1]) + reach)
+    got, partly_outside = raster.cells_near(
+        min(a[0], b[0]) - reach,
+        min(a[1], b[1]) - reach,
+        max(a[0], b[0]) + reach,
+        max(a[1], b[1]) + reach,
+    )
     dt = t1 - t0
     if got is None:
         return _hit(key, uav, t0, dt, p0, p1, s_lo, s_hi, s_lo, (a[0], a[1]), None)
@@ -84,8 +98,8 @@ def _piece_hit(raster, key, uav, t0, t1, p0, p1, w, margin) -> Hit | None:
         near = (disc >= 0) & (r2 >= 0) & (r1 <= 1)
         u_first = np.where(near, np.clip(r1, 0.0, 1.0), np.inf)
         u_last = np.where(near, np.clip(r2, 0.0, 1.0), -np.inf)
-    s_first = s_lo + u_first * (s_hi - s_lo)
-    t_first = t0 + s_first * dt
+    s_first = np.where(near, s_lo + np.where(near, u_first, 0.0) * (s_hi - s_lo), np.inf)
+    t_first = np.where(near, t0 + np.where(near, s_first, 0.0) * dt, np.inf)
     bad = near & (tm > t_first + 1e-9)
     if not bad.any():
         if partly_outside:  # ground beyond the raster is never mapped
@@ -96,12 +110,36 @@ def _piece_hit(raster, key, uav, t0, t1, p0, p1, w, margin) -> Hit | None:
     s_last = s_lo + float(np.max(np.where(bad, u_last, -np.inf))) * (s_hi - s_lo)
     mapped = float(tm[j])
     cell = (float(cx[j]), float(cy[j]))
-    return _hit(key, uav, t0, dt, p0, p1, s_bad, max(s_bad, s_last), s_bad, cell,
-                None if math.isinf(mapped) else mapped)
+    # A real instant of the violation: that cell is within reach and still unmapped.
+    s_end = s_lo + float(u_last[j]) * (s_hi - s_lo)
+    if math.isfinite(mapped) and dt > 0:
+        s_end = min(s_end, (mapped - t0) / dt)
+    s_worst = 0.5 * (s_bad + max(s_bad, s_end))
+    return _hit(
+        key,
+        uav,
+        t0,
+        dt,
+        p0,
+        p1,
+        s_bad,
+        max(s_bad, s_last),
+        s_worst,
+        cell,
+        None if math.isinf(mapped) else mapped,
+    )
 
 
 def _hit(key, uav, t0, dt, p0, p1, s_lo, s_hi, s_worst, cell, mapped_s) -> Hit:
     p = p0 + s_worst * (p1 - p0)
-    return Hit(key=key, t_lo=t0 + s_lo * dt, t_hi=t0 + s_hi * dt, t_worst=t0 + s_worst * dt,
-               value=float(p[2]), badness=-(t0 + s_worst * dt), positions={uav: pos(p)}, uav=uav,
-               info={"cell": cell, "mapped_s": mapped_s})
+    return Hit(
+        key=key,
+        t_lo=t0 + s_lo * dt,
+        t_hi=t0 + s_hi * dt,
+        t_worst=t0 + s_worst * dt,
+        value=float(p[2]),
+        badness=-(t0 + s_worst * dt),
+        positions={uav: pos(p)},
+        uav=uav,
+        info={"cell": cell, "mapped_s": mapped_s},
+    )

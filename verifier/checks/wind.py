@@ -37,16 +37,26 @@ def check(ctx: Context) -> list[Diagnostic]:
         zh = [h for h in hits if h.key[1] == zone.id]
 
         def describe(h: Hit, w, zone=zone, limit=limit) -> str:
-            return (f"{h.uav} is {h.value:.1f} m from the centre of wind zone {zone.id} at "
-                    f"t = {h.t_worst:.1f} s (window {w[0]:.1f}-{w[1]:.1f} s, active from "
-                    f"{zone.active_s:.0f} s), limit {fmt_m(limit)} ({fmt_m(zone.radius_m)} "
-                    f"radius + {fmt_m(rules.wind.margin_m)} margin + "
-                    f"{fmt_m(rules.tracking_margin_m)} tracking margin)")
+            return (
+                f"{h.uav} is {h.value:.1f} m from the centre of wind zone {zone.id} at "
+                f"t = {h.t_worst:.1f} s (window {w[0]:.1f}-{w[1]:.1f} s, active from "
+                f"{zone.active_s:.0f} s), limit {fmt_m(limit)} ({fmt_m(zone.radius_m)} "
+                f"radius + {fmt_m(rules.wind.margin_m)} margin + "
+                f"{fmt_m(rules.tracking_margin_m)} tracking margin)"
+            )
 
-        out.extend(diagnostics_from_hits(
-            "CRF-E307", zh, ctx, span=rules.wind.span, limit=limit, describe=describe,
-            hint="add `avoid wind_zones margin 20 m` or finish that part before the zone is "
-                 "active"))
+        out.extend(
+            diagnostics_from_hits(
+                "CRF-E307",
+                zh,
+                ctx,
+                span=rules.wind.span,
+                limit=limit,
+                describe=describe,
+                hint="add `avoid wind_zones margin 20 m` or finish that part before the zone is "
+                "active",
+            )
+        )
     return out
 
 
@@ -69,8 +79,16 @@ def _uav_hits(ctx: Context, uav: str, zone, c: np.ndarray, limit: float) -> list
         u_lo, u_hi = (0.0, 1.0) if roots is None else (max(0.0, roots[0]), min(1.0, roots[1]))
         ts = t0[j] + s_start[j] * dt[j]
         span_t = t1[j] - ts
-        hits.append(Hit(
-            key=(uav, zone.id), t_lo=float(ts + u_lo * span_t), t_hi=float(ts + u_hi * span_t),
-            t_worst=float(ts + u[j] * span_t), value=float(dist[j]), badness=-float(dist[j]),
-            positions={uav: pos(q0[j] + u[j] * dd[j])}, uav=uav))
+        hits.append(
+            Hit(
+                key=(uav, zone.id),
+                t_lo=float(ts + u_lo * span_t),
+                t_hi=float(ts + u_hi * span_t),
+                t_worst=float(ts + u[j] * span_t),
+                value=float(dist[j]),
+                badness=-float(dist[j]),
+                positions={uav: pos(q0[j] + u[j] * dd[j])},
+                uav=uav,
+            )
+        )
     return hits

@@ -37,3 +37,25 @@
       relay serves both and lands last.
   program: search-avoid-sector.crf
   scene: {seed: 11}
+- id: building-inspection
+  intent: >-
+    Check the grey-roofed apartment block for people trapped inside: look at it closely from
+    all sides, with the thermal camera too.
+  task_type: inspection
+  keywords: [inspect, building, apartment, orbit, thermal, close, landmark, trapped]
+  reasoning:
+    analyze: >-
+      One known landmark, "apartment block, grey roof" (31 m tall), 790 m north of the base. The
+      ground around it is unmapped, so the searcher may only go low where the inspector's orbit
+      has mapped; the landmark is more than 400 m out, so a relay is needed.
+    retrieve: >-
+      building-orbit-inspection for UAV1 (mapping orbit above the roof) and UAV2 (thermal orbit
+      at 30 m), fixed-relay-station for UAV3 (both orbits lie within 400 m of one point).
+    assign: >-
+      UAV1 orbits at 60 m with the scene camera (footprint radius 60 m maps the ring around the
+      building); UAV2 orbits at 30 m with infrared; UAV3 hovers at (20, 450) at 110 m.
+    sequence: >-
+      The thermal orbit waits for the mapping orbit; the relay hovers from the start until both
+      have landed; deadline 30 min.
+  program: building-inspection.crf
+  scene: {seed: 3}

@@ -13,12 +13,12 @@ import mujoco
 import numpy as np
 
 from runtime.control import QuadController
-from runtime.gate import Verification, admit
+from runtime.gate import Verification, admit, as_verification
 from runtime.metrics import CoverageTracker, build_metrics, objectives
 from runtime.monitor import Monitor, Violation
 from runtime.params import Limits, SimSettings, limits_from_kb
 from runtime.scene_view import SceneView, scene_view
-from runtime.schedule import HoldReference, TrackReference, compile_schedules, return_home
+from runtime.schedule import BrakeThen, HoldReference, TrackReference, compile_schedules, return_home
 from runtime.sensors import GroundMap, InfraredCamera, MappingCamera
 from runtime.world import INERTIA_KGM2, World, build_world
 from verifier.plan import Plan
@@ -62,6 +62,7 @@ class SimResult:
     ground: GroundMap
     limits: Limits
     roles: dict[str, str]
+    scene: Any = None
 
 
 @dataclass(slots=True)
@@ -77,6 +78,8 @@ class _Uav:
     hold_since: float | None = None
     blocked_from_s: float = math.inf
     max_err_m: float = 0.0
+    parked: bool = False
+    sensor: str = "off"
 
 
 @dataclass(slots=True)
@@ -104,6 +107,8 @@ class _Sim:
     reported: set = field(default_factory=set)
     gust: dict[str, float] = field(default_factory=dict)
     sensors_used: set = field(default_factory=set)
+    scene: Any = None
+    digest: str = ""
 
     # -- trace -------------------------------------------------------------
     def event(self, t_s: float, type_: str, **kw) -> None:
@@ -151,11 +156,13 @@ def simulate(plan: Plan, scene: Any, kb: Any = None, *, seed: int = 0, replan: b
     may return a refined verified plan (a (plan, verification) pair or an object with .plan and
     .report) or None; `replan=False` ignores wind alerts. `abort_s` sends every UAV home then.
     """
-    ver, marks = admit(plan, verification, allow_invalid)
+    ver, marks = admit(plan, verification, allow_invalid)  # hashes the plan once
     rules = ver.rules if isinstance(ver, Verification) else None
     sim = _setup(plan, scene, kb, seed, replan, refine, allow_invalid, settings, rules)
+    sim.scene = scene
+    sim.digest = ver.plan_digest if ver is not None and not marks else plan.digest()
     sim.trace.append({"kind": "header", "format": "crf-trace/1", "mission": plan.mission,
-                      "scene": sim.view.name, "plan_digest": plan.digest(), "seed": seed,
+                      "scene": sim.view.name, "plan_digest": sim.digest, "seed": seed,
                       "verified": not marks, "marks": marks, "replan": replan})
     t_end = _run(sim, abort_s)
     return _finish(sim, t_end, marks)
@@ -180,8 +187,8 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
     ctl = QuadController(st.mass_kg, INERTIA_KGM2, st.drag_coef_kg_per_m)
     every_mon, every_sen = st.every(st.monitor_rate_hz), st.every(st.sensor_rate_hz)
     every_map, every_state = st.every(st.mapping_rate_hz), st.every(st.state_trace_rate_hz)
-    plan_end = sim.plan.duration_s
-    horizon = plan_end + st.end_slack_s
+    every_cov = st.every(st.coverage_rate_hz)
+    horizon = sim.plan.duration_s + st.end_slack_s
     uav_of_geom = {h.geom_id: u for u, h in w.uavs.items()}
     pending_alerts = sorted(sim.view.wind_zones, key=lambda z: z.alert_s)
     ctrl = w.data.ctrl
@@ -200,12 +207,18 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
         for u, h in w.uavs.items():
             U = sim.uavs[u]
             p, q, v, om = S[u]
-            pr, vr = U.ref.at(t)
+            pr, vr, ar = U.ref.at(t)
             i = h.act_thrust
             if pr[2] <= 0.05 and p[2] < AIRBORNE_M and vr[2] <= 0.0 and U.mode != "hold":
                 ctrl[i:i + 4] = (0.0, 0.0, 0.0, 0.0)
+                if not U.parked:
+                    _park(w, h, True)
+                    U.parked = True
             else:
-                ctrl[i:i + 4] = ctl.command(p, v, q, om, (pr[0], pr[1], pr[2]), vr)
+                if U.parked:
+                    _park(w, h, False)
+                    U.parked = False
+                ctrl[i:i + 4] = ctl.command(p, v, q, om, pr, vr, ar)
             _air_force(sim, xfrc, h.body_id, p, v, active)
             U.airborne = p[2] > AIRBORNE_M
             if U.airborne:
@@ -216,7 +229,7 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
                     if e > U.max_err_m:
                         U.max_err_m = e
             if step % every_sen == 0:
-                _sense(sim, u, U, p, t, step % every_map == 0)
+                _sense(sim, u, U, p, t, step % every_map == 0, step % every_cov == 0)
         if w.data.ncon:
             sim.monitor.contacts(t, w, uav_of_geom)
         if step % every_mon == 0:
@@ -225,7 +238,7 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
             _trace_state(sim, S, t)
             for z in sim.view.wind_zones:
                 sim.gust[z.zone_id] = 1.0 + st.gust_fraction * float(sim.rng.uniform(-1, 1))
-        if t >= horizon or (t >= plan_end and all(_landed(sim.uavs[u], S[u]) for u in sim.uavs)):
+        if t >= horizon or all(_landed(sim.uavs[u], S[u], t) for u in sim.uavs):
             break
         mujoco.mj_step(w.model, w.data, n_sub)
         step += 1
@@ -233,9 +246,24 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
     return t
 
 
-def _landed(U: _Uav, s) -> bool:
+def _park(w: World, h, on: bool) -> None:
+    """A UAV resting with motors off is held by its pad: no contacts to solve, gravity
+    compensated, at rest at its rest height. Unparked when its reference takes off."""
+    m, d = w.model, w.data
+    if on:
+        a, b = h.qpos_adr, h.qvel_adr
+        d.qpos[a + 2] = w.rest_height_m
+        d.qpos[a + 3:a + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qvel[b:b + 6] = 0.0
+    m.geom_contype[h.geom_id] = 0 if on else 1
+    m.geom_conaffinity[h.geom_id] = 0 if on else 1
+    m.body_gravcomp[h.body_id] = 1.0 if on else 0.0
+
+
+def _landed(U: _Uav, s, t: float) -> bool:
+    """On the ground with nothing left to fly."""
     p, _, v, _ = s
-    return p[2] < AIRBORNE_M and abs(v[2]) < 0.2 and U.ref.end_s <= math.inf
+    return p[2] < AIRBORNE_M and abs(v[2]) < 0.2 and t >= U.ref.end_s
 
 
 def _air_force(sim: _Sim, xfrc, bid: int, p, v, active) -> None:
@@ -251,9 +279,11 @@ def _air_force(sim: _Sim, xfrc, bid: int, p, v, active) -> None:
     xfrc[bid, 0:3] = (k * rx, k * ry, k * rz)
 
 
-def _sense(sim: _Sim, u: str, U: _Uav, p, t: float, map_frame: bool) -> None:
+def _sense(sim: _Sim, u: str, U: _Uav, p, t: float, map_frame: bool, cov_frame: bool) -> None:
     sensor = U.ref.sensor_at(t) if U.mode == "plan" else "off"
-    sim.cov.update(u, sensor, p, t)
+    if cov_frame or sensor != U.sensor:
+        sim.cov.update(u, sensor, p, t)
+    U.sensor = sensor
     if sensor != "off":
         sim.sensors_used.add(sensor)
     if sensor == "infrared":
@@ -265,10 +295,11 @@ def _sense(sim: _Sim, u: str, U: _Uav, p, t: float, map_frame: bool) -> None:
         sim.cam.last.pop(u, None)
     elif map_frame:
         new = sim.cam.frame(u, p, t)
-        sim.event(t, "map_update", uav=u, mapped_cells=int(np.isfinite(sim.ground.raster.first_s).sum()))
+        sim.event(t, "map_update", uav=u, mapped_cells=sim.ground.raster.covered_cells)
         if new:
             sim.event(t, "obstacles_discovered", uav=u, obstacles=new)
-            _check_provisional(sim, t, new)
+        if sim.cam.raised is not None:
+            _check_provisional(sim, t, sim.cam.raised)
 
 
 def _monitor(sim: _Sim, S, t: float, active) -> None:
@@ -302,7 +333,8 @@ def _failsafes(sim: _Sim, u: str, U: _Uav, t: float, S) -> None:
     elif U.link_bad_since is None:
         U.link_bad_since = t
     if U.mode == "plan" and U.link_bad_since is not None and t - U.link_bad_since > st.link_grace_s:
-        U.mode, U.hold_since, U.ref = "hold", t, HoldReference(S[u][0])
+        U.mode, U.hold_since = "hold", t
+        U.ref = BrakeThen(t, S[u][0], S[u][2], sim.lim.horizontal_accel_mps2, lambda _t, q: HoldReference(q))
         sim.decision(t, "failsafe_hold", uavs=[u], reason=f"link lost for more than {st.link_grace_s:g} s")
     elif U.mode == "hold" and U.hold_since is not None and t - U.hold_since > st.link_hold_s:
         _send_home(sim, [u], t, S, "link not restored while holding")
@@ -315,7 +347,8 @@ def _send_home(sim: _Sim, uids: list[str], t: float, S, reason: str) -> None:
         if U.mode in ("return", "landed") or not U.airborne:
             continue
         pad = sim.view.pads[u]
-        U.mode, U.ref = "return", return_home(t, S[u][0], pad, sim.lim.safe_transit_altitude_m, sim.lim)
+        U.mode = "return"
+        U.ref = return_home(t, S[u][0], pad, sim.lim.safe_transit_altitude_m, sim.lim, S[u][2])
         sent.append(u)
     if sent:
         sim.decision(t, "failsafe_return", uavs=sent, reason=reason)
@@ -354,42 +387,55 @@ def _ask_refine(sim: _Sim, ev: RefineEvent, S) -> bool:
     except Exception as exc:  # noqa: BLE001 - any bad hook answer is refused, and reported
         sim.decision(ev.t_s, "refine_rejected", event=ev.kind, reason=str(exc))
         return False
-    _swap(sim, new_plan, ev)
+    _swap(sim, new_plan, ev, as_verification(record).plan_digest)
     return True
 
 
-def _swap(sim: _Sim, new_plan: Plan, ev: RefineEvent) -> None:
+def _swap(sim: _Sim, new_plan: Plan, ev: RefineEvent, digest: str) -> None:
     for u, tr in new_plan.uavs.items():
         U = sim.uavs.get(u)
         if U is not None and U.mode == "plan":
             U.ref = TrackReference(tr)
             U.blocked_from_s = math.inf
-    sim.plan = new_plan
+    sim.plan, sim.digest = new_plan, digest
     sim.replans += 1
-    sim.decision(ev.t_s, "replan", event=ev.kind, plan_digest=new_plan.digest())
+    sim.decision(ev.t_s, "replan", event=ev.kind, plan_digest=digest)
 
 
-def _check_provisional(sim: _Sim, t: float, new_ids: list[str]) -> None:
+def _check_provisional(sim: _Sim, t: float, raised: tuple) -> None:
+    """Do the obstacle heights just found rise into a provisional leg not yet flown?"""
     lim = sim.lim
     reach = lim.clearance_m + lim.airframe_radius_m + lim.tracking_margin_m
+    x0, y0, x1, y1, new_ids = raised[0] - reach, raised[1] - reach, raised[2] + reach, raised[3] + reach, raised[4]
     hits: dict[str, float] = {}
     for u, U in sim.uavs.items():
         ref = U.ref
         if U.mode != "plan" or not isinstance(ref, TrackReference):
             continue
         for k in range(len(ref.t) - 1):
-            if not ref.provisional[k] or ref.t[k] <= t or (u, k) in sim.reported:
+            if not ref.provisional[k] or ref.t[k] <= t:
                 continue
             a, b = ref.p[k], ref.p[k + 1]
+            if max(a[0], b[0]) < x0 or min(a[0], b[0]) > x1 or max(a[1], b[1]) < y0 or min(a[1], b[1]) > y1:
+                continue
             top = sim.ground.max_height_near(a, b, reach)
             if top > 0 and top + lim.clearance_m + lim.tracking_margin_m > min(a[2], b[2]):
-                sim.reported.add((u, k))
-                hits.setdefault(u, ref.t[k])
-    if not hits:
+                k0 = k
+                while k0 > 0 and ref.provisional[k0 - 1]:
+                    k0 -= 1  # the leg starts where its run of provisional segments does
+                hits[u] = min(hits.get(u, math.inf), max(t, ref.t[k0]))
+                break
+    fresh = {u: t0 for u, t0 in hits.items() if any((u, o) not in sim.reported for o in new_ids)}
+    for u, t0 in hits.items():
+        sim.reported.update((u, o) for o in new_ids)
+        if u not in fresh:  # already reported for these obstacles: stay on the safe side
+            sim.uavs[u].blocked_from_s = min(sim.uavs[u].blocked_from_s, t0)
+    if not fresh:
         return
+    hits = fresh
     ev = RefineEvent("obstacles_revealed", t, tuple(sorted(hits)),
-                     {"obstacles": new_ids, "legs_from_s": {u: round(v, 3) for u, v in hits.items()}})
-    sim.event(t, "provisional_leg_conflict", uavs=sorted(hits), obstacles=new_ids)
+                     {"obstacles": list(new_ids), "legs_from_s": {u: round(v, 3) for u, v in hits.items()}})
+    sim.event(t, "provisional_leg_conflict", uavs=sorted(hits), obstacles=list(new_ids))
     if not _ask_refine(sim, ev, None):
         for u, t0 in hits.items():
             sim.uavs[u].blocked_from_s = min(sim.uavs[u].blocked_from_s, t0)
@@ -436,7 +482,7 @@ def _finish(sim: _Sim, t_end: float, marks: list[str]) -> SimResult:
         returned[u] = (not U.airborne) and math.hypot(p[0] - pad[0], p[1] - pad[1]) <= sim.lim.tracking_margin_m
     flown = [U.landed_s if U.mode == "landed" else t_end for U in sim.uavs.values() if U.took_off]
     extra = {
-        "verified": not marks, "marks": marks, "plan_digest": sim.plan.digest(),
+        "verified": not marks, "marks": marks, "plan_digest": sim.digest,
         "max_tracking_error_m": {u: round(U.max_err_m, 3) for u, U in sorted(sim.uavs.items())},
         "flight_time_s": {u: round(U.flown_s, 3) for u, U in sorted(sim.uavs.items())},
         "discovered_obstacles": sorted(sim.ground.discovered),
@@ -448,7 +494,8 @@ def _finish(sim: _Sim, t_end: float, marks: list[str]) -> SimResult:
                             seed=sim.seed, mission_time_s=max(flown, default=0.0), returned=returned,
                             extra=extra)
     sim.trace.append({"kind": "end", "t_s": round(t_end, 3), "success": metrics["success"]})
-    return SimResult(metrics, sim.trace, marks, sim.view, sim.cov, sim.ground, sim.lim, sim.roles)
+    return SimResult(metrics, sim.trace, marks, sim.view, sim.cov, sim.ground, sim.lim, sim.roles,
+                     sim.scene)
 
 
 __all__ = ["RefineEvent", "SimResult", "Violation", "WorldKnowledge", "simulate"]

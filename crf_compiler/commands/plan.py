@@ -1,0 +1,160 @@
+"""`crf plan "INTENT" --scene S --out DIR`: the LLM-CRF pipeline, writing the solution package."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import logging
+import sys
+
+import click
+
+from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_UNPROVEN, EXIT_USAGE
+
+EXIT_BY_STATUS = {
+    "ok": EXIT_OK,
+    "invalid": EXIT_PROBLEMS,
+    "clarification": EXIT_PROBLEMS,
+    "unknown": EXIT_UNPROVEN,
+    "unverified": EXIT_UNPROVEN,
+}
+
+
+def _fail(message: str) -> None:
+    click.echo(f"crf plan: {message}", err=True)
+    sys.exit(EXIT_USAGE)
+
+
+def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
+    from crf_compiler.context import AnnotationError, load_annotations
+    from knowledge_base.kb import KBError, load_kb
+    from knowledge_base.scene import SceneError, load_scene
+
+    try:
+        kb = load_kb(kb_dir)
+    except KBError as exc:
+        _fail("knowledge base: " + "; ".join(getattr(exc, "problems", [str(exc)])))
+    try:
+        scene = load_scene(scene_path, tuple(kb.fleet))
+    except SceneError as exc:
+        _fail("scene: " + "; ".join(getattr(exc, "problems", [str(exc)])))
+    except OSError as exc:
+        _fail(f"scene: cannot read {scene_path}: {exc.strerror}")
+    marks = ()
+    if annotations:
+        try:
+            area = scene.area
+            marks = load_annotations(annotations, (*area.min, *area.max))
+        except AnnotationError as exc:
+            _fail("annotations: " + "; ".join(exc.problems))
+    return kb, scene, marks
+
+
+def _backend(name: str, kb, model: str | None, base_url: str | None):
+    if name == "tactics":
+        from crf_compiler.planning.tactics import TacticsPlanner
+
+        return TacticsPlanner(kb)
+    try:
+        module = importlib.import_module("crf_compiler.backends")
+        return module.make_backend(name, kb=kb, model=model, base_url=base_url)
+    except (ImportError, AttributeError):
+        _fail(f"the {name} backend is not available in this installation")
+    except Exception as exc:  # a backend's configuration error: say it, no traceback
+        _fail(f"{name} backend: {exc}")
+
+
+def _print_human(pkg, out_dir: str) -> None:
+    if pkg.clarification is not None:
+        click.echo(f"question: {pkg.clarification.question}")
+    else:
+        click.echo(f"summary: {pkg.summary}")
+        click.echo(f"verdict: {pkg.verdict} ({pkg.candidate}, {len(pkg.attempts)} attempt(s))")
+        for d in pkg.report.get("diagnostics", [])[:10]:
+            line = (d.get("span") or {}).get("line", "?")
+            click.echo(f"  {d['code']} line {line}: {d['message']}")
+    for i, rev in enumerate(pkg.revisions, start=1):
+        state = "honoured" if rev.get("honoured") else "NOT honoured"
+        click.echo(f"feedback {i} ({state}): {rev['text']}")
+        if rev.get("conflict"):
+            click.echo(f"  conflict: {rev['conflict']['message']}")
+        if rev.get("clarification"):
+            click.echo(f"  question: {rev['clarification']['question']}")
+        for change in rev.get("changes", [])[:20]:
+            click.echo(f"  {change}")
+    click.echo(f"wrote {out_dir}/package.json", err=True)
+
+
+@click.command()
+@click.argument("intent")
+@click.option(
+    "--scene",
+    "scene_path",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="The scene (crf-scene/1 JSON).",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False),
+    help="Folder for mission.crf, report.json and package.json.",
+)
+@click.option("--feedback", multiple=True, help="Operator rejection, in order (repeatable).")
+@click.option("--annotations", type=click.Path(dir_okay=False), help="Marks on the map (JSON).")
+@click.option("--kb", "kb_dir", type=click.Path(file_okay=False), help="Another knowledge base.")
+@click.option(
+    "--backend",
+    default="tactics",
+    show_default=True,
+    type=click.Choice(["tactics", "openai", "hf"]),
+)
+@click.option("--model", help="Model name or directory (LLM backends).")
+@click.option("--base-url", help="OpenAI-compatible endpoint (openai backend).")
+@click.option(
+    "--max-rounds",
+    default=3,
+    show_default=True,
+    type=click.IntRange(0, 10),
+    help="Repair rounds after the first attempt.",
+)
+@click.option("--format", "fmt", default="human", type=click.Choice(["human", "json"]))
+@click.option("-v", "--verbose", is_flag=True)
+def plan(
+    intent,
+    scene_path,
+    out_dir,
+    feedback,
+    annotations,
+    kb_dir,
+    backend,
+    model,
+    base_url,
+    max_rounds,
+    fmt,
+    verbose,
+) -> None:
+    """Ground INTENT, plan it, verify, repair, apply feedback; write the solution package."""
+    logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, stream=sys.stderr)
+    from crf_compiler.context import ContextPackage, world_state_from_scene
+    from crf_compiler.pipeline import plan_mission
+
+    kb, scene, marks = _load_inputs(scene_path, kb_dir, annotations)
+    planner = _backend(backend, kb, model, base_url)
+    context = ContextPackage(intent, world_state_from_scene(scene, kb), marks)
+    pkg = plan_mission(
+        context, kb, backend=planner, feedback=tuple(feedback), max_rounds=max_rounds
+    )
+    try:
+        pkg.write(out_dir)
+    except OSError as exc:
+        _fail(f"cannot write to {out_dir}: {exc.strerror}")
+    if fmt == "json":
+        click.echo(json.dumps(pkg.to_json(), indent=2))
+    else:
+        _print_human(pkg, out_dir)
+    code = EXIT_BY_STATUS.get(pkg.status, EXIT_PROBLEMS)
+    if code == EXIT_OK and not pkg.feedback_honoured:
+        code = EXIT_PROBLEMS
+    sys.exit(code)

@@ -1,0 +1,505 @@
+"""The offline `tactics` planner: Algorithm 1 done deterministically with the KB's tactics."""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from crf_compiler.context import ContextPackage, fmt_num, fmt_point
+from crf_compiler.intent import Intent
+from crf_compiler.planning.backend import Alternative, PlanAttempt
+from crf_compiler.planning.emit import Draft, TaskBlock, duration, emit_program, fill_template, slug
+from crf_compiler.planning.tree import Decomposition, PlanningError, decompose_and_assign, sequence
+
+log = logging.getLogger(__name__)
+
+CIRCULAR = ("NE", "NW", "SW", "SE")
+SIGNS = {"NE": (1, 1), "NW": (-1, 1), "SW": (-1, -1), "SE": (1, -1)}
+
+
+@dataclass(frozen=True)
+class Policy:
+    """The planner's own margins on top of the KB rules (the spec's unified mission uses them)."""
+
+    clearance_m: float = 10.0  # twice the KB's 5 m: margin for obstacles seen only by mapping
+    wind_margin_m: float = 20.0
+    point_search_radius_m: float = 150.0  # a search "around a point" covers this disc
+    orbit_min_radius_m: float = 40.0
+    relay_standoff_m: float = 200.0  # a fixed station this far short of the target
+
+
+def sector_tour(
+    scene: Any, base_xy: tuple[float, float] = (0.0, 0.0), excluded: frozenset[str] = frozenset()
+) -> list[str]:
+    """The zone's quadrants in scan order, as scene sector names, without `excluded` ones:
+    nearest the base first, then around the zone without crossing an excluded sector, towards
+    the nearer neighbour when both ways are open (ties: counter-clockwise)."""
+    cx, cy = scene.zone.center
+    r = scene.zone.radius_m / 2.0
+    allowed = [q for q in CIRCULAR if scene.sector_label(q) not in excluded]
+    if not allowed:
+        return []
+
+    def dist(q: str) -> float:
+        sx, sy = SIGNS[q]
+        return round(math.hypot(cx + sx * r - base_xy[0], cy + sy * r - base_xy[1]), 6)
+
+    start = min(allowed, key=lambda q: (dist(q), CIRCULAR.index(q)))
+    i = CIRCULAR.index(start)
+
+    def run(step: int) -> list[str]:
+        out = []
+        for k in range(1, 4):
+            q = CIRCULAR[(i + k * step) % 4]
+            if q not in allowed:
+                break
+            out.append(q)
+        return out
+
+    ccw, cw = run(1), run(-1)
+    if len(ccw) != len(cw):
+        first = ccw if len(ccw) > len(cw) else cw
+    else:
+        first = ccw if not ccw or dist(ccw[0]) <= dist(cw[0]) else cw
+    order = [start, *first] + [q for q in (cw if first is ccw else ccw) if q not in first]
+    order += [q for q in sorted(allowed, key=dist) if q not in order]  # not adjacent: jump
+    return [scene.sector_label(q) for q in order]
+
+
+def _param(tactic: Any, name: str) -> str | None:
+    for p in tactic.parameters:
+        if p.name == name:
+            return str(p.default)
+    return None
+
+
+def _number(q: str | None) -> float | None:
+    m = re.match(r"\s*(-?\d+(?:\.\d+)?)", q or "")
+    return float(m.group(1)) if m else None
+
+
+class TacticsPlanner:
+    """Deterministic planner backend (implements planning.backend.PlannerBackend)."""
+
+    name = "tactics"
+
+    def __init__(self, kb: Any, policy: Policy | None = None):
+        self.kb = kb
+        self.policy = policy or Policy()
+
+    # --- Algorithm 1 --------------------------------------------------------------------
+
+    def plan(
+        self,
+        context: ContextPackage,
+        intent: Intent,
+        knowledge: Any,
+        exemplar: Any,
+        diagnostics: list[dict] | None = None,
+        previous: str | None = None,
+    ) -> PlanAttempt:
+        """GenerateSolutionPackage for one intent: the primary program and its alternatives."""
+        scene = context.scene
+        tweaks = self._fixes(diagnostics or [], previous)
+        analysis = self._analyze(intent, scene, exemplar)
+        chosen = self._choose_tactics(intent, knowledge)
+        variants = self._variants(intent, scene)
+        programs, trees, used = [], [], []
+        for name, d, relay_tactic in variants:
+            tree = decompose_and_assign(d, intent.utterance, self.kb)
+            leaves = sequence(tree, self.kb)
+            tactics = dict(chosen, relay=chosen[relay_tactic])
+            draft = self._draft(intent, scene, d, leaves, tactics, tweaks, name)
+            programs.append((name, emit_program(draft), d))
+            trees.append(tree)
+            used.append(
+                sorted({tactics[leaf.duty].name for leaf in leaves if leaf.duty in tactics})
+            )
+        main_name, main_text, main_d = programs[0]
+        reasoning = {
+            "analyze": analysis,
+            "retrieve": self._retrieve_text(knowledge, used[0], exemplar),
+            "assign": self._assign_text(trees[0]),
+            "sequence": self._sequence_text(trees[0], main_d),
+        }
+        if tweaks:
+            reasoning["repair"] = "; ".join(f"{k}: {v}" for k, v in tweaks.items())
+        alternatives = tuple(Alternative(n, t, self._variant_note(n)) for n, t, _ in programs[1:])
+        return PlanAttempt(
+            program_text=main_text,
+            reasoning=reasoning,
+            summary=self._summary(intent, main_d, alternatives),
+            usage={"backend": self.name, "tokens": 0, "task_tree": trees[0].to_json()},
+            name=main_name,
+            alternatives=alternatives,
+        )
+
+    def _analyze(self, intent: Intent, scene: Any, exemplar: Any) -> str:
+        parts = [
+            f"task {intent.task_type} over {intent.spatial_context.region}"
+            f" ({intent.spatial_context.description})"
+        ]
+        if intent.constraints:
+            parts.append("constraints: " + ", ".join(c.describe() for c in intent.constraints))
+        known = (
+            "all obstacles known"
+            if scene.known.obstacles
+            else (
+                f"{len(scene.known_obstacles())} landmark(s) known, other obstacles learned by mapping"
+            )
+        )
+        parts.append(known)
+        winds = scene.known_wind_zones(0.0)
+        parts.append(
+            f"{len(winds)} wind zone(s) announced" if winds else "no wind zone announced yet"
+        )
+        if getattr(exemplar, "exemplar", None) is not None:
+            parts.append(
+                f"closest exemplar {exemplar.id} ({exemplar.method} similarity "
+                f"{exemplar.score:.2f})"
+            )
+        return "; ".join(parts)
+
+    def _tactic(self, knowledge: Any, duty: str, want: str = "") -> Any:
+        pool = list(getattr(knowledge, "tactics", ())) + [
+            t for t in self.kb.tactics if t not in getattr(knowledge, "tactics", ())
+        ]
+        for t in pool:
+            if t.duty == duty and want in t.template and (not want or t.name):
+                return t
+        raise PlanningError(f"the knowledge base has no {duty} tactic with {want!r}")
+
+    def _choose_tactics(self, intent: Intent, knowledge: Any) -> dict[str, Any]:
+        """Identify tactics: one per duty, by the intent's pattern and target."""
+        compact = intent.target.kind in ("point",)
+        search_pattern = "pattern spiral" if compact else "pattern lawnmower"
+        for c in intent.of_kind("pattern"):
+            if c.applies_to in ("search", "all") and c.value == "perimeter":
+                search_pattern = "pattern perimeter"
+        return {
+            "mapping": self._tactic(knowledge, "mapping", "pattern lawnmower"),
+            "search": self._tactic(knowledge, "search", search_pattern),
+            "inspection": self._tactic(knowledge, "inspection", "orbit"),
+            "moving_relay": self._tactic(knowledge, "relay", "relay {SERVED}"),
+            "station": self._tactic(knowledge, "relay", "station {POINT}"),
+        }
+
+    def _variants(self, intent: Intent, scene: Any) -> list[tuple[str, Decomposition, str]]:
+        """The candidate decompositions, primary first (the fixed order the pipeline tries)."""
+        region = intent.spatial_context.region
+        if intent.target.kind == "point" and intent.task_type in (
+            "search",
+            "map_and_search",
+            "map",
+        ):
+            region = (
+                f"circle {fmt_point(intent.target.coordinates)} radius "
+                f"{fmt_num(self.policy.point_search_radius_m)} m"
+            )
+        avoided = {c.value for c in intent.of_kind("avoid")}
+        sectors: tuple[str, ...] = ()
+        if region == "zone":
+            excluded = frozenset(
+                v.removeprefix("sector ") for v in avoided if v.startswith("sector ")
+            )
+            sectors = tuple(sector_tour(scene, scene.base[:2], excluded))
+            if len(sectors) == 4:
+                sectors_split = ()
+            else:
+                sectors_split = sectors
+        else:
+            sectors_split = ()
+        sensor = "infrared" if intent.has("use_thermal_imaging") else "scene"
+        base = Decomposition(
+            intent.task_type,
+            region,
+            sensor,
+            sectors_split,
+            False,
+            bool(scene.known.obstacles),
+            intent.task_type != "relay",
+        )
+        out = [("sequential", base, "moving_relay")]
+        schedule = [c.value for c in intent.of_kind("schedule")]
+        mapped_search = intent.task_type == "map_and_search" or (
+            intent.task_type == "search" and not scene.known.obstacles
+        )
+        if mapped_search and sectors and "sequential" not in schedule:
+            piped = Decomposition(
+                intent.task_type, region, sensor, sectors, True, base.ground_known, True
+            )
+            out.insert(0 if "pipelined" in schedule else 1, ("pipelined", piped, "moving_relay"))
+        if intent.task_type == "inspect":
+            out.append(("fixed-relay", base, "station"))
+        return out
+
+    @staticmethod
+    def _variant_note(name: str) -> str:
+        return {
+            "pipelined": "mapping and search pipelined sector by sector",
+            "fixed-relay": "a fixed relay station instead of a moving relay",
+            "sequential": "map everything, then search",
+        }.get(name, name)
+
+    # --- drafting -----------------------------------------------------------------------
+
+    def _draft(self, intent, scene, d, leaves, tactics, tweaks, variant) -> Draft:
+        used = []
+        for leaf in leaves:
+            if (leaf.uav, leaf.role) not in used:
+                used.append((leaf.uav, leaf.role))
+        fleet = sorted(used)
+        blocks = []
+        for leaf in leaves:
+            actions = self._actions(leaf, intent, scene, tactics, fleet, tweaks)
+            after = " and ".join(f"{dep}.done" for dep in leaf.depends_on)
+            blocks.append(TaskBlock(leaf.name, leaf.uav, actions, after))
+        self._fix_takeoffs_and_returns(blocks)
+        self._apply_altitude_bounds(blocks, intent)
+        self._apply_patterns(blocks, leaves, intent)
+        constraints = self._constraints(intent, scene, d, leaves, fleet, blocks)
+        return Draft(self._mission_name(intent, variant), fleet, constraints, blocks)
+
+    def _mission_name(self, intent: Intent, variant: str) -> str:
+        region = intent.spatial_context.region
+        if intent.task_type == "map_and_search" and region == "zone":
+            name = "unified-sar"
+        elif intent.target.kind == "object":
+            name = f"{intent.task_type}-{slug(intent.target.label)}"
+        else:
+            where = region if intent.target.kind in ("zone", "sector") else intent.target.kind
+            name = f"{intent.task_type.replace('_', '-')}-{slug(where)}"
+        return name if variant == "sequential" else f"{name}-{variant}"
+
+    def _actions(self, leaf, intent, scene, tactics, fleet, tweaks) -> list[str]:
+        if leaf.duty == "return":
+            return ["return"]
+        if leaf.duty == "relay":
+            t = tactics["relay"]
+            served = ", ".join(u for u, role in fleet if role != "relay")
+            slots = {
+                "altitude": _param(t, "altitude") or "110 m",
+                "SERVED": served,
+                "POINT": self._station_point(intent, scene),
+            }
+            return fill_template(t.template, slots)
+        if leaf.duty == "inspection":
+            return self._orbit_actions(leaf, intent, scene, tactics["inspection"], tweaks)
+        t = tactics[leaf.duty]
+        slots = {p.name: str(p.default) for p in t.parameters}
+        slots["SENSOR"] = leaf.sensor
+        for c in intent.of_kind("scan_altitude"):
+            if c.applies_to in (leaf.duty if leaf.duty == "search" else "map", "all"):
+                slots["altitude"] = f"{fmt_num(c.amount)} m"
+        if "{spacing}" in t.template and intent.of_kind("scan_altitude"):
+            spacing = self.kb.limits.lane_spacing_m(leaf.sensor, _number(slots["altitude"]))
+            slots["spacing"] = f"{fmt_num(spacing)} m"
+        regions = leaf.region.split(";")
+        lines = fill_template(t.template, dict(slots, REGION=regions[0]))
+        per_region = [ln for ln in t.template.splitlines() if "{REGION}" in ln]
+        for region in regions[1:]:
+            lines += fill_template("\n".join(per_region), dict(slots, REGION=region))
+        return lines
+
+    def _orbit_actions(self, leaf, intent, scene, tactic, tweaks) -> list[str]:
+        template = tactic.template
+        target = intent.target
+        slots = {p.name: str(p.default) for p in tactic.parameters}
+        slots["SENSOR"] = leaf.sensor
+        radius = self.policy.orbit_min_radius_m
+        if target.kind == "object":
+            slots["LABEL"] = target.label
+            obstacle = scene.object_by_label(target.label, known_only=True)
+            if obstacle is not None:
+                cx, cy = target.coordinates
+                reach = max(math.hypot(x - cx, y - cy) for x, y in obstacle.footprint().boundary())
+                lim = self.kb.limits
+                need = (
+                    reach + self.policy.clearance_m + lim.airframe_radius_m + lim.tracking_margin_m
+                )
+                radius = max(radius, 5.0 * math.ceil(need / 5.0))
+        else:
+            template = template.replace('object "{LABEL}"', "{POINT}")
+            slots["POINT"] = fmt_point(target.coordinates or (0.0, 0.0))
+        radius = tweaks.get("orbit_radius_m", radius)
+        laps = _laps(intent.utterance)
+        if laps is not None:
+            slots["laps"] = str(laps)
+        slots["radius"] = f"{fmt_num(radius)} m"
+        lines = fill_template(template, slots)
+        altitude = _number(slots.get("altitude")) or self.kb.limits.safe_transit_altitude_m
+        return [f"takeoff {fmt_num(altitude)} m", *lines]
+
+    def _station_point(self, intent: Intent, scene: Any) -> str:
+        """A fixed relay point on the line from the base to the target, short of it."""
+        tx, ty = intent.target.coordinates or scene.zone.center
+        d = math.hypot(tx, ty)
+        lim = self.kb.limits
+        s = min(max(d - self.policy.relay_standoff_m, 0.0), lim.relay_base_m - 150.0)
+        k = 0.0 if d == 0 else s / d
+        return fmt_point((round(tx * k), round(ty * k)))
+
+    @staticmethod
+    def _fix_takeoffs_and_returns(blocks: list[TaskBlock]) -> None:
+        """One takeoff per UAV (its first task), one return (its last task)."""
+        by_uav: dict[str, list[TaskBlock]] = {}
+        for b in blocks:
+            by_uav.setdefault(b.uav, []).append(b)
+        for own in by_uav.values():
+            for i, b in enumerate(own):
+                if i > 0:
+                    b.actions = [a for a in b.actions if not a.startswith("takeoff")]
+                if i < len(own) - 1:
+                    b.actions = [a for a in b.actions if a != "return"]
+            first, last = own[0], own[-1]
+            if not first.actions or not first.actions[0].startswith("takeoff"):
+                first.actions.insert(0, "takeoff 60 m")
+            if not last.actions or last.actions[-1] not in ("return", "land"):
+                last.actions.append("return")
+
+    @staticmethod
+    def _apply_altitude_bounds(blocks: list[TaskBlock], intent: Intent) -> None:
+        """Operator altitude bounds move every altitude of that UAV inside them."""
+        for c in intent.of_kind("altitude"):
+            for b in blocks:
+                if b.uav != c.uav:
+                    continue
+                b.actions = [_clamp_altitudes(a, c.op, c.amount) for a in b.actions]
+
+    @staticmethod
+    def _apply_patterns(blocks, leaves, intent: Intent) -> None:
+        for c in intent.of_kind("pattern"):
+            for b, leaf in zip(blocks, leaves, strict=True):
+                scope = {"mapping": "map", "search": "search"}.get(leaf.duty, "")
+                if c.applies_to in (scope, "all") and scope:
+                    b.actions = [
+                        re.sub(r"pattern \w+", f"pattern {c.value}", a)
+                        if a.startswith("scan")
+                        else a
+                        for a in b.actions
+                    ]
+
+    def _constraints(self, intent, scene, d, leaves, fleet, blocks) -> list[str]:
+        lim = self.kb.limits
+        out = []
+        relay = next((u for u, role in fleet if role == "relay"), None)
+        if relay:
+            out += [
+                f"link {u} -- {relay} <= {fmt_num(lim.relay_link_m)} m"
+                for u, role in fleet
+                if role != "relay"
+            ]
+            out.append(f"link {relay} -- base <= {fmt_num(lim.relay_base_m)} m")
+        for uav in dict.fromkeys(b.uav for b in blocks):
+            alts = [
+                float(h)
+                for b in blocks
+                if b.uav == uav
+                for h in re.findall(r"altitude (\d+(?:\.\d+)?) m", " ".join(b.actions))
+            ]
+            if alts and min(alts) < lim.safe_transit_altitude_m and not scene.known.obstacles:
+                out.append(
+                    f"altitude {uav} >= {fmt_num(lim.safe_transit_altitude_m)} m over unmapped"
+                )
+        clearance = max([self.policy.clearance_m] + [c.amount for c in intent.of_kind("clearance")])
+        out.append(f"clearance >= {fmt_num(clearance)} m")
+        out.append(f"avoid wind_zones margin {fmt_num(self.policy.wind_margin_m)} m")
+        for c in intent.constraints:
+            if c.kind == "avoid" and c.value != "wind_zones":
+                out.append(c.describe())
+            elif c.kind == "altitude":
+                out.append(c.describe())
+        duties = {leaf.duty for leaf in leaves}
+        for o in self.kb.objectives:
+            if (
+                o.kind == "coverage"
+                and {"inspector": "mapping", "searcher": "search"}.get(o.role) in duties
+            ):
+                out.append(f"cover {d.region} with {o.sensor} >= {fmt_num(o.min_coverage * 100)}%")
+        deadlines = [c.amount for c in intent.of_kind("deadline")]
+        out.append(f"deadline {duration(min(deadlines) if deadlines else lim.endurance_s)}")
+        return out
+
+    # --- repair and reporting -----------------------------------------------------------
+
+    @staticmethod
+    def _fixes(diagnostics: list[dict], previous: str | None) -> dict[str, Any]:
+        """Deterministic answers to diagnostics the planner knows how to address."""
+        tweaks: dict[str, Any] = {}
+        codes = [dg.get("code") for dg in diagnostics]
+        m = re.search(r"^\s*orbit .* radius (\d+(?:\.\d+)?) m", previous or "", re.M)
+        if "CRF-E301" in codes and m:
+            tweaks["orbit_radius_m"] = float(m.group(1)) + 20.0  # widen the orbit's clearance
+        return tweaks
+
+    def _retrieve_text(self, knowledge, used_names, exemplar) -> str:
+        names = ", ".join(t.name for t in getattr(knowledge, "tactics", ())[:6]) or "none"
+        used = ", ".join(used_names)
+        ex = getattr(exemplar, "id", "") or "none"
+        return f"keywords matched tactics {names}; used {used}; exemplar {ex}"
+
+    @staticmethod
+    def _assign_text(tree) -> str:
+        return "; ".join(
+            f"{leaf.task} -> {leaf.uav} ({leaf.role}, {leaf.sensor})" for leaf in tree.leaves()
+        )
+
+    @staticmethod
+    def _sequence_text(tree, d) -> str:
+        parts = []
+        for leaf in tree.leaves():
+            if leaf.depends_on:
+                parts.append(
+                    f"{leaf.name} after {' and '.join(leaf.depends_on)}"
+                    + (f" ({leaf.reason})" if leaf.reason else "")
+                )
+        parts.append("the relay flies from the start and lands last; every UAV returns to its pad")
+        if d.pipelined:
+            parts.insert(
+                0, "mapper scans " + ", ".join(d.sectors) + " in order; the searcher follows"
+            )
+        return "; ".join(parts)
+
+    @staticmethod
+    def _summary(intent: Intent, d, alternatives) -> str:
+        what = {
+            "map_and_search": "Map and then search",
+            "map": "Map",
+            "search": "Search",
+            "inspect": "Inspect",
+            "relay": "Relay over",
+        }[intent.task_type]
+        s = f"{what} {intent.spatial_context.description or d.region}"
+        extras = [c.describe() for c in intent.constraints if c.kind not in ("keep_relay_link",)]
+        if extras:
+            s += " (" + ", ".join(extras) + ")"
+        s += ", with a relay keeping every UAV linked to the base." if d.relay_needed else "."
+        if alternatives:
+            s += " Also offered: " + "; ".join(a.note for a in alternatives) + "."
+        return s
+
+
+def _clamp_altitudes(action: str, op: str, limit: float) -> str:
+    def repl(m: re.Match) -> str:
+        h = float(m.group(2))
+        h = max(h, limit) if op == ">=" else min(h, limit)
+        return f"{m.group(1)} {fmt_num(h)} m"
+
+    if action.startswith(("takeoff", "scan", "orbit", "relay", "station", "goto")):
+        return re.sub(r"(takeoff|altitude) (\d+(?:\.\d+)?) m", repl, action)
+    return action
+
+
+_LAP_WORDS = {"once": 1, "twice": 2, "three times": 3, "four times": 4}
+
+
+def _laps(utterance: str) -> int | None:
+    """Laps the operator asked for (`3 laps`, `twice`), else None (the tactic's default)."""
+    t = utterance.lower()
+    m = re.search(r"\b(\d+)\s+(laps?|times|circles)\b", t)
+    if m and int(m.group(1)) > 0:
+        return int(m.group(1))
+    return next((n for w, n in _LAP_WORDS.items() if re.search(rf"\b{w}\b", t)), None)

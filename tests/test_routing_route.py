@@ -1,0 +1,129 @@
+"""Routes at a fixed altitude: fast path, OMPL detours certified exactly, determinism, failures."""
+
+from __future__ import annotations
+
+import math
+import random
+from types import SimpleNamespace
+
+import pytest
+
+from verifier.routing import route, route_length_m
+from verifier.routing_exact import (
+    footprint_of,
+    planar_distance,
+    point_segment_distance,
+    segment_distance_3d,
+)
+
+BOUNDS = (-1000.0, -1000.0, 1000.0, 1000.0)
+CLEAR = 8.5  # 5 m clearance + 0.5 m airframe + 3 m tracking
+
+
+class Disc:
+    """A minimal Region (circle) for avoid lists."""
+
+    def __init__(self, center, radius):
+        self.center, self.radius = center, radius
+
+    def segment_distance(self, p, q):
+        return max(0.0, point_segment_distance(self.center[0], self.center[1], p, q) - self.radius)
+
+
+def box(cx, cy, hx, hy, h, yaw=0.0):
+    return SimpleNamespace(kind="box", center=(cx, cy, h / 2), half_extents=(hx, hy, h / 2), yaw_rad=yaw)
+
+
+def cyl(cx, cy, r, h):
+    return SimpleNamespace(kind="cylinder", center=(cx, cy, h / 2), radius=r, half_height=h / 2, yaw_rad=0.0)
+
+
+OBSTACLES = [box(300, 0, 20, 80, 40, 0.3), cyl(500, 30, 12, 45)]
+AVOID = [(Disc((650, 0), 50), 3.0)]
+
+
+def assert_certified(points, altitude_m, obstacles, avoid, clearance_m, bounds):
+    """Independent re-check of every edge (exact distances), as the checker would do."""
+    fps = [footprint_of(s, k) for k, s in enumerate(obstacles)]
+    for a, b in zip(points, points[1:], strict=False):
+        for p in (a, b):
+            assert bounds[0] <= p[0] <= bounds[2] and bounds[1] <= p[1] <= bounds[3]
+            assert p == (round(p[0], 3), round(p[1], 3))
+        for fp in fps:
+            assert segment_distance_3d(fp, a, b, altitude_m) >= clearance_m
+        for region, margin_m in avoid:
+            assert region.segment_distance(a, b) >= margin_m
+
+
+def test_straight_line_is_the_fast_path():
+    r = route((0, 0), (800, 0), 70, OBSTACLES, [], CLEAR, BOUNDS)
+    assert r.fast_path and r.points == ((0.0, 0.0), (800.0, 0.0)) and r.attempts == 0
+
+
+def test_low_leg_is_routed_and_every_edge_certified():
+    r = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS, seed=1)
+    assert r.points is not None and not r.fast_path and r.attempts >= 1
+    assert r.points[0] == (0.0, 0.0) and r.points[-1] == (800.0, 0.0)
+    assert_certified(r.points, 30, OBSTACLES, AVOID, CLEAR, BOUNDS)
+    assert 800 < route_length_m(r.points) < 1200
+
+
+def test_same_inputs_same_points_and_seed_matters_only_through_ompl():
+    a = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS, seed=3)
+    b = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS, seed=3)
+    assert a == b
+
+
+def test_obstacle_matters_only_where_top_plus_clearance_exceeds_altitude():
+    wall = [box(400, 0, 2, 900, 40)]
+    assert route((0, 0), (800, 0), 48.6, wall, [], CLEAR, BOUNDS).fast_path
+    r = route((0, 0), (800, 0), 48.4, wall, [], CLEAR, BOUNDS)
+    assert r.points is not None and len(r.points) > 2
+    assert_certified(r.points, 48.4, wall, [], CLEAR, BOUNDS)
+
+
+def test_goal_inside_avoided_region_is_reported():
+    r = route((0, 0), (650, 0), 30, [], AVOID, CLEAR, BOUNDS)
+    assert r.points is None and "goal" in r.reason and "avoided region #0" in r.reason
+
+
+def test_blocked_geofence_gives_none_with_reason():
+    wall = [box(0, 0, 5, 400, 40)]  # spans the whole (narrow) geofence
+    r = route((-100, 0), (100, 0), 30, wall, [], CLEAR, (-300, -300, 300, 300), seed=2)
+    assert r.points is None and "no route" in r.reason and r.attempts == 4
+
+
+def test_bad_bounds_and_solids_raise_clear_errors():
+    with pytest.raises(ValueError, match="bounds"):
+        route((0, 0), (1, 1), 30, [], [], CLEAR, (0, 0, -1, 1))
+    with pytest.raises(ValueError, match=r"obstacles\[0\]"):
+        route((0, 0), (1, 1), 30, [SimpleNamespace(kind="cone", center=(0, 0, 1))], [], CLEAR, BOUNDS)
+
+
+def _sampled_distance(fp, a, b, n=400):
+    best = math.inf
+    c, s = math.cos(fp.yaw_rad), math.sin(fp.yaw_rad)
+    for i in range(n + 1):
+        t = i / n
+        x, y = a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])
+        if fp.kind == "cylinder":
+            d = max(0.0, math.hypot(x - fp.cx, y - fp.cy) - fp.a)
+        else:
+            lx, ly = c * (x - fp.cx) + s * (y - fp.cy), -s * (x - fp.cx) + c * (y - fp.cy)
+            d = math.hypot(max(abs(lx) - fp.a, 0), max(abs(ly) - fp.b, 0))
+        best = min(best, d)
+    return best
+
+
+def test_planar_distance_matches_dense_sampling():
+    rng = random.Random(7)
+    for _ in range(300):
+        solid = (box(rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(1, 20), rng.uniform(1, 20), 30,
+                     rng.uniform(-3, 3)) if rng.random() < 0.6 else cyl(rng.uniform(-50, 50), 0, rng.uniform(1, 15), 30))  # fmt: skip
+        fp = footprint_of(solid, 0)
+        a = (rng.uniform(-100, 100), rng.uniform(-100, 100))
+        b = (rng.uniform(-100, 100), rng.uniform(-100, 100))
+        exact = planar_distance(fp, a, b)
+        sampled = _sampled_distance(fp, a, b)
+        assert exact <= sampled + 1e-9  # exact is a true minimum, never above a sample
+        assert sampled - exact < 0.6  # and samples 0.5 m apart come close to it

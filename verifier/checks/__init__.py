@@ -1,0 +1,26 @@
+"""The plan checks, one module per rule; each has CODES and `check(ctx) -> list[Diagnostic]`."""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+# In report order; each name is a module of this package.
+CHECK_MODULES = (
+    "timing",
+    "landing",
+    "clearance",
+    "separation",
+    "altitude",
+    "unmapped",
+    "geofence",
+    "avoid",
+    "wind",
+    "links",
+    "cover",
+    "duty",
+)
+
+
+def all_checks():
+    """The check modules, imported, in CHECK_MODULES order."""
+    return [import_module(f"verifier.checks.{name}") for name in CHECK_MODULES]

@@ -1,0 +1,179 @@
+"""CRF-E401: link rules. Whenever A is airborne outside the base area, B is airborne and within
+the limit (tightened by 6 m UAV-UAV, 3 m UAV-base). Distance is a convex quadratic per merged
+interval, so its maximum is at an end: exact; windows come from solving the quadratic."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dsl.diagnostics import Counterexample, Diagnostic, Related
+from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, merge_hits, pos
+from verifier.checks.context import AIRBORNE_EPS_M, Context
+from verifier.exact import intersect, linear_violation, outside_disc_pieces, roots_at_distance
+
+CODES = ("CRF-E401",)
+
+
+def check(ctx: Context) -> list[Diagnostic]:
+    """Every link rule over the merged timeline of its two UAVs."""
+    out: list[Diagnostic] = []
+    for i, rule in enumerate(ctx.rules.links):
+        if rule.a in ctx.tracks and (rule.b == "base" or rule.b in ctx.tracks):
+            out.extend(_rule(ctx, i, rule))
+    return out
+
+
+def out_pieces(ctx: Context, pa0, pa1) -> list[tuple[float, float]]:
+    """Where A is airborne outside the base area on one interval (the base area shrunk by the
+    tracking margin, so a UAV planned just inside it counts as out)."""
+    up = linear_violation(pa0[2], pa1[2], "<=", AIRBORNE_EPS_M, tol=0.0)
+    if up is None:
+        return []
+    radius = max(0.0, ctx.rules.base_area_radius_m - ctx.rules.tracking_margin_m)
+    pieces = []
+    for piece in outside_disc_pieces(pa0, pa1, ctx.base_xy, radius):
+        w = intersect(up, piece)
+        if w is not None and w[1] - w[0] > 1e-12:
+            pieces.append(w)
+    return pieces
+
+
+def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
+    base = rule.b == "base"
+    tighten = ctx.rules.tracking_margin_m * (1 if base else 2)
+    limit = rule.max_m - tighten
+    if base:
+        t = ctx.tracks[rule.a].t
+        pa = ctx.tracks[rule.a].at(t)
+        pb = np.tile(ctx.base_xyz, (len(t), 1))
+    else:
+        t, pa, pb = ctx.pair_timeline(rule.a, rule.b)
+    far, grounded = [], []
+    for k in range(len(t) - 1):
+        for w in out_pieces(ctx, pa[k], pa[k + 1]):
+            seg = (t[k], t[k + 1], pa[k], pa[k + 1], pb[k], pb[k + 1])
+            far.extend(_far_hits((i, "far"), rule, seg, w, limit))
+            if not base:
+                g = _grounded_hit((i, "ground"), rule, seg, w)
+                if g is not None:
+                    grounded.append(g)
+    b_name = "the base" if base else rule.b
+
+    def describe(h: Hit, w) -> str:
+        return (
+            f"link {rule.a} -- {b_name} is {h.value:.1f} m at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s), limit {fmt_m(rule.max_m)} "
+            f"({fmt_m(limit)} planned with the {fmt_m(tighten)} tracking margin)"
+        )
+
+    hint = (
+        f"keep {rule.a} within {fmt_m(limit)} of the base"
+        if base
+        else f"let {rule.b} follow with `relay {rule.a} ...` or station it nearer {rule.a}'s work"
+    )
+    out = diagnostics_from_hits(
+        "CRF-E401", far, ctx, span=rule.span, limit=limit, describe=describe, hint=hint
+    )
+    for item in _grounded_items(grounded, rule, ctx, span=rule.span):
+        out.append(item)
+    return out
+
+
+def _far_hits(key, rule, seg, w, limit) -> list[Hit]:
+    t0, t1, pa0, pa1, pb0, pb1 = seg
+    d0 = (pa0 - pb0) + w[0] * ((pa1 - pb1) - (pa0 - pb0))
+    d1 = (pa0 - pb0) + w[1] * ((pa1 - pb1) - (pa0 - pb0))
+    n0, n1 = float(np.linalg.norm(d0)), float(np.linalg.norm(d1))
+    if max(n0, n1) <= limit:
+        return []
+    roots = roots_at_distance(d0, d1 - d0, limit)  # distance <= limit between the roots
+    if roots is None:
+        parts = [(0.0, 1.0)]
+    else:
+        parts = [(0.0, min(1.0, roots[0])), (max(0.0, roots[1]), 1.0)]
+    hits = []
+    dt = t1 - t0
+    for u_lo, u_hi in parts:
+        if u_hi < u_lo:
+            continue
+        ends = [
+            (u_lo, float(np.linalg.norm(d0 + u_lo * (d1 - d0)))),
+            (u_hi, float(np.linalg.norm(d0 + u_hi * (d1 - d0)))),
+        ]
+        u, val = max(ends, key=lambda e: e[1])
+        if val <= limit:
+            continue
+        s = lambda uu: w[0] + uu * (w[1] - w[0])  # noqa: E731
+        sw = s(u)
+        hits.append(
+            Hit(
+                key=key,
+                t_lo=t0 + s(u_lo) * dt,
+                t_hi=t0 + s(u_hi) * dt,
+                t_worst=t0 + sw * dt,
+                value=val,
+                badness=val,
+                positions={
+                    rule.a: pos(pa0 + sw * (pa1 - pa0)),
+                    **({} if rule.b == "base" else {rule.b: pos(pb0 + sw * (pb1 - pb0))}),
+                },
+                uav=rule.a,
+                info={"rule_limit_m": rule.max_m},
+            )
+        )
+    return hits
+
+
+def _grounded_hit(key, rule, seg, w) -> Hit | None:
+    """B on the ground (z = 0) for a part of positive length of A's out piece w."""
+    t0, t1, pa0, pa1, pb0, pb1 = seg
+    g = linear_violation(pb0[2], pb1[2], ">=", AIRBORNE_EPS_M, tol=0.0)  # where z_b < eps
+    both = intersect(g, w) if g is not None else None
+    if both is None or both[1] - both[0] <= 1e-9:
+        return None
+    dt = t1 - t0
+    s = both[0]
+    return Hit(
+        key=key,
+        t_lo=t0 + both[0] * dt,
+        t_hi=t0 + both[1] * dt,
+        t_worst=t0 + s * dt,
+        value=0.0,
+        badness=-(t0 + s * dt),
+        positions={rule.a: pos(pa0 + s * (pa1 - pa0)), rule.b: pos(pb0 + s * (pb1 - pb0))},
+        uav=rule.a,
+    )
+
+
+def _grounded_items(hits, rule, ctx, span) -> list[Diagnostic]:
+    out = []
+    for h, w, more in merge_hits(hits):
+        msg = (
+            f"{rule.a} is out (airborne outside the base area) at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s) while {rule.b}, which it depends on "
+            f"(link {rule.a} -- {rule.b}), is on the ground"
+        )
+        if more:
+            msg += f" ({more} more windows not shown)"
+        rspan = ctx.tracks[rule.a].span_at(h.t_worst)
+        related = (Related(f"{rule.a} is out here", rspan),) if rspan is not None else ()
+        cex = Counterexample(
+            t_s=h.t_worst,
+            window_s=w,
+            positions=h.positions,
+            value=0.0,
+            limit=None,
+            extra={"grounded": rule.b},
+        )
+        out.append(
+            Diagnostic(
+                "CRF-E401",
+                msg,
+                span,
+                related,
+                f"take {rule.b} off before {rule.a} leaves the base area and land "
+                f"it after {rule.a} is back",
+                cex,
+            )
+        )
+    return out

@@ -1,0 +1,58 @@
+"""Grown regions for planning: keep-outs around obstacles and avoided regions, and the
+region a mapping scan must cover (its region grown by the mapping margin)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from knowledge_base.geometry import Circle, Polygon
+
+_SIDES = 32
+
+
+def grow(region, d_m: float):
+    """A region containing every point within d_m of `region` (exact for circles; for other
+    regions the convex hull of the boundary grown by circumscribed discs: never smaller)."""
+    if d_m <= 0:
+        return region
+    if isinstance(region, Circle):
+        return Circle(tuple(region.center), region.radius + d_m)
+    pts = np.asarray(region.boundary(), dtype=float)
+    r = d_m / math.cos(math.pi / _SIDES)  # circumscribed polygon of the disc
+    ang = np.linspace(0.0, 2 * math.pi, _SIDES, endpoint=False)
+    ring = np.stack([np.cos(ang), np.sin(ang)], axis=1) * r
+    cloud = (pts[:, None, :] + ring[None, :, :]).reshape(-1, 2)
+    return Polygon(tuple(map(tuple, _hull(cloud))))
+
+
+def _hull(points: np.ndarray) -> list[tuple[float, float]]:
+    """Andrew's monotone chain, counter-clockwise, rounded to 1 mm."""
+    pts = sorted({(round(float(x), 3), round(float(y), 3)) for x, y in points})
+    if len(pts) <= 2:
+        return pts
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return lower[:-1] + upper[:-1]
+
+
+def wind_disc(zone, altitude_m: float, margin_m: float):
+    """The horizontal cross-section at altitude_m of a wind sphere widened by margin_m, or None."""
+    r = zone.radius_m + margin_m
+    dz = altitude_m - zone.center[2]
+    if abs(dz) >= r:
+        return None
+    return Circle((zone.center[0], zone.center[1]), math.sqrt(r * r - dz * dz))

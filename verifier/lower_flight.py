@@ -1,0 +1,518 @@
+"""One UAV's flight as it is lowered: actions -> flyable, time-stamped waypoints."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dsl.diagnostics import Diagnostic
+from verifier import patterns, routing
+from knowledge_base.geometry import rect
+from verifier.keepout import grow, wind_disc
+from verifier.kinematics import FlightLimits, time_polyline
+from verifier.mapping import MappedRaster
+from verifier.plan import UavTrack, Waypoint
+from verifier.relay import synthesise_track
+from verifier.resolved import RAction, Resolved, RTask
+
+_SAMPLE_M = 4.0  # spacing of the samples that decide whether a leg flies over unmapped ground
+_COVER_CELL_M = 4.0
+# Keep-outs are grown a little past the exact limit, so that the connector routes between
+# their edges start and end strictly outside the limit the router certifies.
+_KEEPOUT_SLACK_M = 1.0
+
+
+@dataclass
+class FlightContext:
+    """Everything the flights share: the known world, the rules, the growing map, choices."""
+
+    resolved: Resolved
+    scene: object
+    kb: object
+    choices: dict
+    known_t_s: float
+    solids: list
+    clearance_m: float  # planned centre distance from obstacle solids
+    avoids: list  # (region, margin_m) incl. the tracking margin
+    winds: list
+    wind_margin_m: float
+    bounds: tuple[float, float, float, float]
+    raster: MappedRaster
+    relay_served: set
+    notes: list = field(default_factory=list)
+
+    @classmethod
+    def build(cls, resolved: Resolved, scene, kb, choices: dict, known_t_s: float) -> FlightContext:
+        lim, rules = kb.limits, resolved.rules
+        track_m = lim.tracking_margin_m
+        x0, y0 = scene.area.min
+        x1, y1 = scene.area.max
+        if rules.geofence is not None:
+            gx0, gy0, gx1, gy1 = rules.geofence.bounds()
+            x0, y0, x1, y1 = max(x0, gx0), max(y0, gy0), min(x1, gx1), min(y1, gy1)
+        bounds = (x0 + track_m, y0 + track_m, x1 - track_m, y1 - track_m)
+        raster = MappedRaster.from_plan(
+            _empty_plan(),
+            scene,
+            bounds=(*scene.area.min, *scene.area.max),
+            base_radius_m=lim.base_area_radius_m,
+        )
+        served = {
+            u for t in resolved.tasks for a in t.actions if a.kind == "relay" for u in a.served
+        }
+        return cls(
+            resolved=resolved,
+            scene=scene,
+            kb=kb,
+            choices=choices,
+            known_t_s=known_t_s,
+            solids=[o.solid() for o in scene.known_obstacles()],
+            clearance_m=rules.clearance_m + lim.airframe_radius_m + track_m,
+            avoids=[(a.region, a.margin_m + track_m) for a in rules.avoids],
+            winds=list(scene.known_wind_zones(known_t_s)),
+            wind_margin_m=rules.wind.margin_m + track_m,
+            bounds=bounds,
+            raster=raster,
+            relay_served=served,
+        )
+
+    @property
+    def limits(self):
+        return self.kb.limits
+
+    def keepouts(self, altitude_m: float) -> list:
+        """2-D regions a path at this altitude must not enter (already grown)."""
+        slack = _KEEPOUT_SLACK_M
+        out = [grow(s.footprint(), self.clearance_m + slack) for s in self.solids
+               if s.height_m + self.clearance_m > altitude_m]
+        out += [grow(r, m + slack) for r, m in self.avoids]
+        out += [d for d in (wind_disc(w, altitude_m, self.wind_margin_m + slack)
+                            for w in self.winds) if d]
+        return out
+
+    def route(self, a, b, altitude_m: float):
+        avoid = list(self.avoids) + [
+            (d, 0.0)
+            for d in (wind_disc(w, altitude_m, self.wind_margin_m) for w in self.winds)
+            if d
+        ]
+        res = routing.route(a, b, altitude_m, self.solids, avoid, self.clearance_m, self.bounds)
+        return res
+
+    def unmapped_on(self, pts_xy: list, t_s: float) -> bool:
+        """True when some ground under the polyline (within the tracking margin) is not mapped by
+        t_s, outside the base area."""
+        if self.scene.known.obstacles:
+            return False
+        base_r = self.limits.base_area_radius_m - self.limits.tracking_margin_m
+        m = self.limits.tracking_margin_m + 1.0
+        for (ax, ay), (bx, by) in zip(pts_xy, pts_xy[1:], strict=False):
+            n = max(1, int(math.hypot(bx - ax, by - ay) / _SAMPLE_M))
+            for k in range(n + 1):
+                x, y = ax + (bx - ax) * k / n, ay + (by - ay) * k / n
+                if math.hypot(x - self.scene.base[0], y - self.scene.base[1]) <= base_r:
+                    continue
+                for ox, oy in ((0, 0), (m, 0), (-m, 0), (0, m), (0, -m)):
+                    if self.raster.mapped_time(x + ox, y + oy) > t_s:
+                        return True
+        return False
+
+    def covered_time(self, flights: dict, window, task: str, region, frac: float) -> float | None:
+        """First time the task's sensor footprints cover `frac` of the flyable part of region."""
+        if window is None or region is None:
+            return None
+        f = flights[window.uav]
+        segs = [
+            (a, b)
+            for a, b in zip(f.waypoints, f.waypoints[1:], strict=False)
+            if a.task == task and a.sensor != "off"
+        ]
+        xmin, ymin, xmax, ymax = region.bounds()
+        xs = np.arange(xmin + _COVER_CELL_M / 2, xmax, _COVER_CELL_M)
+        ys = np.arange(ymin + _COVER_CELL_M / 2, ymax, _COVER_CELL_M)
+        gx, gy = (g.ravel() for g in np.meshgrid(xs, ys))
+        keep = region.contains_array(gx, gy)
+        for r, m in self.avoids:
+            keep &= ~grow(r, m).contains_array(gx, gy)
+        gx, gy = gx[keep], gy[keep]
+        if len(gx) == 0:
+            return None
+        first = np.full(len(gx), np.inf)
+        for a, b in segs:
+            radius = min(a.p[2], b.p[2])
+            p0 = np.array(a.p[:2])
+            d = np.array(b.p[:2]) - p0
+            ex, ey = gx - p0[0], gy - p0[1]
+            aa = float(d @ d)
+            c = ex * ex + ey * ey - radius * radius
+            if aa <= 1e-12:
+                s = np.where(c <= 0, 0.0, np.inf)
+            else:
+                bb = -2.0 * (ex * d[0] + ey * d[1])
+                disc = bb * bb - 4 * aa * c
+                root = (-bb - np.sqrt(np.maximum(disc, 0))) / (2 * aa)
+                s = np.where((disc >= 0) & (root <= 1.0), np.clip(root, 0.0, 1.0), np.inf)
+                s = np.where(c <= 0, 0.0, s)
+            t = a.t_s + s * (b.t_s - a.t_s)
+            np.minimum(first, t, out=first)
+        need = int(math.ceil(frac * len(first) - 1e-9))
+        times = np.sort(first)
+        if need <= 0:
+            return window.start_s
+        t_need = times[need - 1]
+        return None if not math.isfinite(t_need) else float(t_need)
+
+
+def _empty_plan():
+    from verifier.plan import Plan
+
+    return Plan("", "", {})
+
+
+class Flight:
+    """The waypoints of one UAV, built action by action."""
+
+    def __init__(self, uav: str, role: str, pad, ctx: FlightContext) -> None:
+        self.uav, self.role, self.ctx = uav, role, ctx
+        self.pad = (float(pad[0]), float(pad[1]), 0.0)
+        self.waypoints: list[Waypoint] = [Waypoint(0.0, self.pad, "off", None, action="wait")]
+        spec = ctx.kb.fleet.get(uav)
+        lim = ctx.limits
+        self.flimits = FlightLimits(
+            cruise_mps=min(
+                lim.cruise_speed_mps, spec.cruise_speed_mps if spec else lim.cruise_speed_mps
+            ),
+            max_horizontal_mps=spec.max_speed_mps if spec else lim.max_speed_mps,
+            climb_mps=lim.climb_rate_mps,
+            descent_mps=lim.descent_rate_mps,
+            accel_mps2=lim.accel_mps2,
+            dv_max_mps=lim.accel_mps2 * 1.0,
+        )
+
+    # -- state -----------------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self.waypoints[-1].t_s
+
+    @property
+    def pos(self) -> tuple[float, float, float]:
+        return self.waypoints[-1].p
+
+    def landed_s(self) -> float:
+        """Time of the final landing (the last time it came down), or its last time if it never
+        lands."""
+        wps = self.waypoints
+        for k in range(len(wps) - 1, 0, -1):
+            if wps[k].p[2] <= 0.0 < wps[k - 1].p[2]:
+                return wps[k].t_s
+        return wps[-1].t_s if wps[-1].p[2] > 0 else 0.0
+
+    def track(self) -> UavTrack:
+        return UavTrack(self.uav, self.role, tuple(self.waypoints))
+
+    # -- building blocks ---------------------------------------------------------------------------
+    def _append(self, timed: list, sensor: str, action: str, task: RTask | None, span) -> None:
+        """Append timed points [(t, p), ...] whose first point is the current position."""
+        if len(timed) < 2:
+            return
+        name = task.name if task else None
+        safe = self.ctx.limits.safe_transit_altitude_m
+        all_known = bool(self.ctx.scene.known.obstacles)
+        base = self.ctx.scene.base
+
+        def provisional(p, q) -> bool:
+            if all_known or min(p[2], q[2]) >= safe or max(p[2], q[2]) <= 0:
+                return False
+            r = self.ctx.limits.base_area_radius_m
+            return not (
+                math.hypot(p[0] - base[0], p[1] - base[1]) <= r
+                and math.hypot(q[0] - base[0], q[1] - base[1]) <= r
+            )
+
+        t0 = self.t
+        first_p = self.pos
+        pts = [(t0, first_p)] + [(float(t), tuple(float(c) for c in p)) for t, p in timed[1:]]
+        head = self.waypoints.pop()
+        self.waypoints.append(
+            Waypoint(head.t_s, head.p, sensor, name, provisional(head.p, pts[1][1]), span, action)
+        )
+        for k in range(1, len(pts)):
+            t, p = pts[k]
+            nxt = pts[k + 1][1] if k + 1 < len(pts) else p
+            self.waypoints.append(Waypoint(t, p, sensor, name, provisional(p, nxt), span, action))
+        if sensor == "scene":
+            for a, b in zip(pts, pts[1:], strict=False):
+                self.ctx.raster.add_segment(a[0], b[0], a[1], b[1])
+
+    def _timed(self, points3d: list, speed: float | None = None) -> list:
+        return time_polyline(points3d, t0_s=self.t, limits=self.flimits, speed_mps=speed)
+
+    def hover_until(
+        self, t_s: float, action: str = "wait", task: RTask | None = None, span=None
+    ) -> None:
+        if t_s > self.t + 1e-6:
+            self._append([(self.t, self.pos), (round(t_s, 3), self.pos)], "off", action, task, span)
+
+    def vertical_to(self, z_m: float, action: str, task, span) -> None:
+        x, y, z = self.pos
+        if abs(z - z_m) < 1e-6:
+            return
+        self._append(self._timed([(x, y, z), (x, y, z_m)]), "off", action, task, span)
+
+    def fly_to(self, goal_xy, goal_z: float, speed, action: str, task, span) -> list[Diagnostic]:
+        """Fly to goal_xy, arriving at goal_z: climb first (to the safe transit altitude where the
+        way would otherwise be low over unmapped ground), route around obstacles and avoided
+        regions, descend at the goal."""
+        ctx = self.ctx
+        x, y, z = self.pos
+        goal_xy = (float(goal_xy[0]), float(goal_xy[1]))
+        safe = min(ctx.limits.safe_transit_altitude_m, ctx.resolved.rules.ceiling_m)
+        h = max(z, goal_z)
+        if h < safe and ctx.unmapped_on([(x, y), goal_xy], self.t):
+            h = safe
+        diags: list[Diagnostic] = []
+        if math.hypot(goal_xy[0] - x, goal_xy[1] - y) < 1e-3:
+            route_pts = [(x, y), goal_xy]
+        else:
+            res = ctx.route((x, y), goal_xy, h)
+            if res.points is None and h < safe:
+                h = safe
+                res = ctx.route((x, y), goal_xy, h)
+            if res.points is not None and h < safe and ctx.unmapped_on(list(res.points), self.t):
+                h = safe
+                res = ctx.route((x, y), goal_xy, h)
+            if res.points is None:
+                diags.append(
+                    Diagnostic(
+                        "CRF-E308",
+                        f"no route for {self.uav} from ({x:.0f}, {y:.0f}) to "
+                        f"({goal_xy[0]:.0f}, {goal_xy[1]:.0f}) at {h:g} m: {res.reason}",
+                        span,
+                        hint="relax an avoided region, or fly higher over the obstacles",
+                    )
+                )
+                route_pts = [(x, y), goal_xy]
+            else:
+                route_pts = list(res.points)
+        pts3 = [(x, y, z)]
+        if h > z + 1e-6:
+            pts3.append((x, y, h))
+        pts3 += [(px, py, h) for px, py in route_pts[1:]]
+        if goal_z < h - 1e-6:
+            pts3.append((goal_xy[0], goal_xy[1], goal_z))
+        self._append(self._timed(pts3, speed), "off", action, task, span)
+        return diags
+
+    # -- actions -----------------------------------------------------------------------------------
+    def fly(self, a: RAction, task: RTask, lowerer) -> list[Diagnostic]:
+        handler = getattr(self, f"_do_{a.kind}")
+        return handler(a, task, lowerer) or []
+
+    def _do_takeoff(self, a: RAction, task, lowerer):
+        if a.altitude_m is not None:
+            self.vertical_to(a.altitude_m, "takeoff", task, a.span)
+
+    def _do_land(self, a: RAction, task, lowerer):
+        self.vertical_to(0.0, "land", task, a.span)
+
+    def _do_return(self, a: RAction, task, lowerer):
+        diags = self.fly_to(self.pad[:2], self.pos[2], None, "return", task, a.span)
+        self.vertical_to(0.0, "land", task, a.span)
+        return diags
+
+    def _do_goto(self, a: RAction, task, lowerer):
+        if a.point is None:
+            return []
+        z = (
+            a.altitude_m
+            if a.altitude_m is not None
+            else (a.point_z if a.point_z is not None else self.pos[2])
+        )
+        return self.fly_to(a.point, z, a.speed_mps, "goto", task, a.span)
+
+    def _do_hold(self, a: RAction, task, lowerer):
+        if a.duration_s is not None:
+            self.hover_until(self.t + a.duration_s, "hold", task, a.span)
+            return []
+        t = lowerer.condition_time(a.until)
+        if t is None:
+            return [
+                Diagnostic(
+                    "CRF-E202",
+                    "`hold until` waits for a condition that never holds",
+                    a.until.span if a.until else a.span,
+                )
+            ]
+        self.hover_until(t, "hold", task, a.span)
+        return []
+
+    def _do_station(self, a: RAction, task, lowerer):
+        if a.point is None or a.altitude_m is None:
+            return []
+        diags = self.fly_to(a.point, a.altitude_m, None, "transit", task, a.span)
+        if a.until is not None:
+            t = lowerer.condition_time(a.until)
+            if t is None:
+                return diags + [
+                    Diagnostic(
+                        "CRF-E202",
+                        "`station until` waits for a condition that never holds",
+                        a.until.span,
+                    )
+                ]
+        else:
+            t = lowerer.others_end_s(self.uav)
+        self.hover_until(t, "station", task, a.span)
+        return diags
+
+    def _do_orbit(self, a: RAction, task, lowerer):
+        if a.point is None or a.radius_m is None or a.altitude_m is None:
+            return []
+        ring = patterns.orbit_path(a.point, a.radius_m, a.laps, entry_from_xy=self.pos[:2])
+        diags = self.fly_to(ring[0], a.altitude_m, None, "transit", task, a.span)
+        pts3 = [(px, py, a.altitude_m) for px, py in ring]
+        self._append(self._timed(pts3, a.speed_mps), a.sensor or "off", "orbit", task, a.span)
+        return diags
+
+    def _do_scan(self, a: RAction, task, lowerer):
+        ctx = self.ctx
+        if a.region is None or a.altitude_m is None:
+            return []
+        region = a.region
+        if a.sensor == "scene":
+            region = grow(region, ctx.limits.mapping_margin_m)
+        footprint = ctx.limits.footprint_radius_m(a.sensor, a.altitude_m)
+        spacing = (
+            a.spacing_m
+            if a.spacing_m is not None
+            else ctx.limits.lane_spacing_m(a.sensor, a.altitude_m)
+        )
+
+        def connector(p, q):
+            return ctx.route(p, q, a.altitude_m).points
+
+        area = rect(ctx.bounds[:2], ctx.bounds[2:])
+        try:
+            cands = patterns.scan_paths(
+                region,
+                a.pattern,
+                a.altitude_m,
+                spacing,
+                footprint,
+                start_xy=self.pos[:2],
+                geofence=area,
+                keepouts=ctx.keepouts(a.altitude_m),
+                connector=connector,
+            )
+        except patterns.PatternError as exc:
+            return [Diagnostic("CRF-E103", f"cannot lay out this scan: {exc}", a.span)]
+        if not cands:
+            return [
+                Diagnostic(
+                    "CRF-E308",
+                    f"no way to lay out the {a.pattern} scan of "
+                    f"{a.region_label} around the obstacles and avoided regions",
+                    a.span,
+                    hint="scan a smaller region or fly higher",
+                )
+            ]
+        cand = cands[self._choose(cands, task, a)]
+        ctx.notes.append(
+            f"{task.name}: {a.pattern} scan of {a.region_label} at "
+            f"{a.altitude_m:g} m: {cand.label}, spacing {cand.spacing_m:.1f} m, "
+            f"{cand.length_m / 1000:.2f} km"
+        )
+        diags = self.fly_to(cand.start_xy, a.altitude_m, None, "transit", task, a.span)
+        pts3 = [(px, py, a.altitude_m) for px, py in cand.points]
+        self._append(self._timed(pts3, a.speed_mps), a.sensor, "scan", task, a.span)
+        return diags
+
+    def _choose(self, cands: list, task: RTask, a: RAction) -> int:
+        key = (task.name, task.actions.index(a))
+        if key in self.ctx.choices:
+            return min(self.ctx.choices[key], len(cands) - 1)
+        if self.uav in self.ctx.relay_served:
+            bx, by = self.ctx.scene.base[0], self.ctx.scene.base[1]
+            # Prefer a scan that ends near the base (short last leg for the relay).
+            return min(
+                range(len(cands)),
+                key=lambda i: (
+                    round(math.hypot(cands[i].end_xy[0] - bx, cands[i].end_xy[1] - by) / 10.0),
+                    i,
+                ),
+            )
+        return 0
+
+    def _do_relay(self, a: RAction, task, lowerer):
+        ctx = self.ctx
+        if a.altitude_m is None:
+            return []
+        self.vertical_to(a.altitude_m, "transit", task, a.span)
+        if a.until is not None:
+            end = lowerer.condition_time(a.until)
+            if end is None:
+                return [
+                    Diagnostic(
+                        "CRF-E202",
+                        "`relay until` waits for a condition that never holds",
+                        a.until.span,
+                    )
+                ]
+        else:
+            end = lowerer.served_end_s(a.served)
+        if end <= self.t + 1e-6:
+            return []
+        rules = ctx.resolved.rules
+        limits = {}
+        for u in a.served:
+            lim = [r.max_m for r in rules.links if {r.a, r.b} == {u, self.uav}]
+            limits[u] = min(lim) if lim else ctx.limits.relay_link_m
+        base_lim = [r.max_m for r in rules.links if r.a == self.uav and r.b == "base"]
+        served = [(u, lowerer.flights[u].track()) for u in a.served]
+        res = synthesise_track(
+            served,
+            limits,
+            ctx.scene.base,
+            min(base_lim) if base_lim else ctx.limits.relay_base_m,
+            a.altitude_m,
+            (self.t, self.pos),
+            end,
+            self.flimits.cruise_mps,
+            self.flimits.dv_max_mps,
+            ctx.bounds,
+            margin_uav_m=2 * ctx.limits.tracking_margin_m,
+            margin_base_m=ctx.limits.tracking_margin_m,
+            avoid=ctx.avoids,
+            wind_zones=ctx.winds,
+            wind_margin_m=ctx.wind_margin_m,
+            ceiling_m=rules.ceiling_m,
+            base_area_m=ctx.limits.base_area_radius_m,
+        )
+        if res.status == "ok":
+            self._append(list(res.waypoints), "off", "relay", task, a.span)
+            ctx.notes.append(
+                f"{task.name}: relay track for {', '.join(a.served)} at "
+                f"{a.altitude_m:g} m, smallest link slack {res.margin_m:.1f} m"
+            )
+            return []
+        self.hover_until(end, "relay", task, a.span)
+        if res.status == "unknown":
+            return [
+                Diagnostic("CRF-U901", f"relay synthesis did not finish: {res.message}", a.span)
+            ]
+        w = res.window_s
+        from dsl.diagnostics import Counterexample
+
+        return [
+            Diagnostic(
+                "CRF-E402",
+                f"no relay track keeps {', '.join(a.served)} and the base in range"
+                + (f" between t = {w[0]:.1f} s and {w[1]:.1f} s" if w else "")
+                + f": {res.message}",
+                a.span,
+                counterexample=Counterexample(t_s=w[0] if w else None, window_s=w),
+                hint="keep the served UAVs closer together, or give them separate relays",
+            )
+        ]

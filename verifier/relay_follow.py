@@ -1,0 +1,66 @@
+"""A fast candidate relay track: follow a look-ahead centre of the served UAVs under the speed
+and velocity-change limits. Only a candidate: the caller re-verifies it exactly."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from verifier.relay_check import RelayProblem, Timed, outside_base, position
+
+LOOK_S = (-40.0, -20.0, 0.0, 20.0, 40.0, 60.0, 80.0)  # sample offsets of the look-ahead centre
+SAFETY = 0.97  # command a little under every limit, so 1 mm rounding still verifies
+
+
+def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[float, float]:
+    """Mean of the active served positions around t, pulled inside the base disc."""
+    xs, ys = [], []
+    for pts in prob.served.values():
+        for dt in LOOK_S:
+            p = position(pts, t + dt)
+            if outside_base(prob, p):
+                xs.append(p[0])
+                ys.append(p[1])
+    if not xs:
+        return last
+    tx, ty = sum(xs) / len(xs), sum(ys) / len(ys)
+    bx, by, bz = prob.base_xyz
+    dz = prob.altitude_m - bz
+    reach = math.sqrt(max(prob.base_m**2 - dz * dz, 0.0)) * SAFETY
+    d = math.hypot(tx - bx, ty - by)
+    if d > reach:
+        tx, ty = bx + (tx - bx) * reach / d, by + (ty - by) * reach / d
+    xmin, ymin, xmax, ymax = prob.box
+    return (min(max(tx, xmin + 1), xmax - 1), min(max(ty, ymin + 1), ymax - 1))
+
+
+def _step(v: tuple[float, float], want: tuple[float, float], limit: float) -> tuple[float, float]:
+    dx, dy = want[0] - v[0], want[1] - v[1]
+    d = math.hypot(dx, dy)
+    if d <= limit:
+        return want
+    return (v[0] + dx * limit / d, v[1] + dy * limit / d)
+
+
+def follow_track(prob: RelayProblem, knots: Sequence[float]) -> list[Timed]:
+    """Knot positions (1 mm) of a relay that chases its target, braking so that it can stop."""
+    vmax = prob.max_speed_mps * SAFETY
+    dv = prob.accel_limit_mps * SAFETY
+    p, v = prob.start_xy, (0.0, 0.0)
+    out: list[Timed] = [(knots[0], (p[0], p[1], prob.altitude_m))]
+    for k in range(len(knots) - 1):
+        dt = knots[k + 1] - knots[k]
+        remaining = len(knots) - 1 - k  # segments left, this one included
+        goal = _target(prob, knots[k + 1], p)
+        gx, gy = goal[0] - p[0], goal[1] - p[1]
+        dist = math.hypot(gx, gy)
+        # distance needed to brake from speed s in steps of dv per segment of dt: ~ s^2 dt / (2 dv)
+        speed = min(vmax, math.sqrt(2 * dv * dist / dt) if dist > 0 else 0.0, dist / dt)
+        if prob.stop_at_end:
+            speed = min(speed, dv * remaining)  # always able to be back to hover at the end
+        want = (0.0, 0.0) if dist == 0 else (gx / dist * speed, gy / dist * speed)
+        v = _step(v, want, dv)
+        p = (round(p[0] + v[0] * dt, 3) + 0.0, round(p[1] + v[1] * dt, 3) + 0.0)
+        v = ((p[0] - out[-1][1][0]) / dt, (p[1] - out[-1][1][1]) / dt)
+        out.append((knots[k + 1], (p[0], p[1], prob.altitude_m)))
+    return out

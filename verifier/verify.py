@@ -1,0 +1,125 @@
+"""`verify`: the compiler's phases in order, from mission text to a checked plan.
+
+dsl.parse      text -> Program                       (CRF-E001, E002)
+resolve        Program + scene + KB -> Resolved       (CRF-E1xx, E201, E204, W603)
+lower          Resolved -> Plan                       (CRF-E202, E308, E402)
+check          Plan + Rules -> Report                 (CRF-E203, E205, E3xx, E4xx, E5xx, W6xx)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from dsl import ast as A
+from dsl import parse
+from dsl.diagnostics import Diagnostic, has_errors, sort_key
+from verifier.lower import lower
+from verifier.plan import Plan
+from verifier.resolve import resolve
+from verifier.rules import Rules
+
+
+@dataclass
+class Verification:
+    """Everything the phases produced. `verdict`: valid | invalid | unknown | unverified."""
+
+    verdict: str
+    mission: str
+    diagnostics: tuple[Diagnostic, ...]
+    program: A.Program | None = None
+    rules: Rules | None = None
+    plan: Plan | None = None
+    report: object = None  # verifier.report.Report when the plan was checked
+    timings_ms: dict = field(default_factory=dict)
+
+    @property
+    def errors(self) -> tuple[Diagnostic, ...]:
+        return tuple(d for d in self.diagnostics if d.is_error)
+
+    def to_json(self) -> dict:
+        stats = dict(getattr(self.report, "stats", {}) or {})
+        stats.update({f"{k}_ms": round(v, 1) for k, v in self.timings_ms.items()})
+        out = {
+            "verdict": self.verdict,
+            "mission": self.mission,
+            "diagnostics": [d.to_json() for d in self.diagnostics],
+            "stats": stats,
+        }
+        if self.plan is not None:
+            out["plan_hash"] = self.plan.digest()
+        if self.report is not None:
+            rep = self.report.to_json()
+            for key in ("provisional", "coverage"):
+                if key in rep:
+                    out[key] = rep[key]
+        return out
+
+
+def _verdict(diags, checked: bool) -> str:
+    if has_errors(diags):
+        return "invalid"
+    if any(d.code == "CRF-U901" for d in diags):
+        return "unknown"
+    return "valid" if checked else "unverified"
+
+
+def verify(
+    text: str, filename: str, scene, kb, *, known_t_s: float = 0.0, choices: dict | None = None
+) -> Verification:
+    """Parse, resolve, lower and check a mission. Without a scene: syntax and what the KB alone
+    can tell, verdict `unverified` (or `invalid`)."""
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    parsed = parse(text, filename)
+    timings["parse"] = (time.perf_counter() - t0) * 1000
+    if parsed.program is None:
+        return Verification("invalid", "", parsed.diagnostics, timings_ms=timings)
+    program = parsed.program
+    t0 = time.perf_counter()
+    resolved = resolve(program, scene, kb)
+    timings["resolve"] = (time.perf_counter() - t0) * 1000
+    diags = list(resolved.diagnostics)
+    if scene is None or has_errors(diags):
+        return Verification(
+            _verdict(diags, False),
+            program.name,
+            tuple(sorted(diags, key=sort_key)),
+            program,
+            resolved.rules,
+            timings_ms=timings,
+        )
+    t0 = time.perf_counter()
+    lowered = lower(resolved, scene, kb, choices=choices, known_t_s=known_t_s, program_text=text)
+    timings["lower"] = (time.perf_counter() - t0) * 1000
+    diags += lowered.diagnostics
+    plan = lowered.plan
+    report = None
+    if plan is not None:
+        from verifier.check import check
+
+        t0 = time.perf_counter()
+        report = check(plan, resolved.rules, scene, kb, now_s=known_t_s)
+        timings["check"] = (time.perf_counter() - t0) * 1000
+        diags += list(report.diagnostics)
+    diags = _dedupe(diags)
+    return Verification(
+        _verdict(diags, plan is not None),
+        program.name,
+        tuple(sorted(diags, key=sort_key)),
+        program,
+        resolved.rules,
+        plan,
+        report,
+        timings,
+    )
+
+
+def _dedupe(diags: list[Diagnostic]) -> list[Diagnostic]:
+    seen, out = set(), []
+    for d in diags:
+        key = (d.code, d.message, d.span)
+        if key not in seen:
+            seen.add(key)
+            out.append(d)
+    return out
