@@ -112,7 +112,11 @@ def _avoid(clause: str, original: str, ctx, facts, source: str):
         return IntentConstraint(
             "avoid", value="wind_zones", amount=20.0, source=source, text=clause
         )
-    r = resolve_place(orig_rest, ctx, facts, object_required=True)
+    r = resolve_place(orig_rest, ctx, facts, object_required=False)
+    if r is None and re.search(r"\b(zone|disaster area|whole area)\b", rest):
+        return IntentConstraint("avoid", value="zone", source=source, text=clause.strip())
+    if r is None:
+        r = resolve_place(orig_rest, ctx, facts, object_required=True)
     if r.question is not None:
         return r.question
     margin = RE_MARGIN.search(rest)

@@ -120,8 +120,9 @@ def content_words(text: str) -> list[str]:
 def split_clauses(text: str) -> list[str]:
     """Clauses of an utterance: split at `, ; .` and at `then` / `and then`."""
     verbs = r"keep|stay|avoid|use|search|map|inspect|orbit|fly|hold|return|do|don't|never|make"
-    parts = re.split(rf"[,;.!?]|\band then\b|\bthen\b|\bbut\b|\band (?=(?:{verbs})\b)", text,
-                     flags=re.I)
+    parts = re.split(
+        rf"[,;.!?]|\band then\b|\bthen\b|\bbut\b|\band (?=(?:{verbs})\b)", text, flags=re.I
+    )
     return [p.strip() for p in parts if p.strip()]
 
 

@@ -1,1 +1,15 @@
-"""knowledge_base"""
+"""The world model: scenes (crf-scene/1), their geometry and generator, and the knowledge base."""
+
+from knowledge_base.kb import KBError, KnowledgeBase, load_kb
+from knowledge_base.scene import Scene, SceneError, load_scene, scene_from_dict, scene_to_json
+
+__all__ = [
+    "KBError",
+    "KnowledgeBase",
+    "Scene",
+    "SceneError",
+    "load_kb",
+    "load_scene",
+    "scene_from_dict",
+    "scene_to_json",
+]

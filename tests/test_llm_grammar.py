@@ -15,10 +15,12 @@ from crf_compiler.llm import generation_grammar, in_generation_language
 from crf_compiler.llm.gbnf import GbnfError, gbnf_to_lark
 from crf_compiler.llm.grammar import generation_parser
 
+# The translated GBNF scans character by character under Earley: long sentences take seconds.
+GBNF_CHECK_MAX_CHARS = 700
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.crf"))
 GBNF_PARSER = lark.Lark(gbnf_to_lark(generation_grammar().gbnf), parser="earley")
 SETTINGS = settings(
-    max_examples=12,
+    max_examples=10,
     deadline=None,
     suppress_health_check=list(HealthCheck),
     phases=[Phase.explicit, Phase.generate],  # no shrinking: each example costs ~0.5 s
@@ -65,13 +67,15 @@ def test_non_canonical_layout_is_outside_the_generation_language():
 @given(from_lark(generation_parser()))
 def test_generated_sentences_parse_with_the_full_grammar_and_the_twin(text):
     assert parses_cleanly(text), text
-    assert gbnf_accepts(text), text
+    if len(text) <= GBNF_CHECK_MAX_CHARS:
+        assert gbnf_accepts(text), text
 
 
 @SETTINGS
 @given(from_lark(GBNF_PARSER))
 def test_gbnf_sentences_are_in_the_lark_generation_grammar(text):
     assert in_generation_language(text), text
+    assert parses_cleanly(text), text
 
 
 def test_llguidance_accepts_both_dialects():

@@ -95,8 +95,11 @@ def test_building_inspection_orbits_the_object(kb):
     word = label.split()[-1]
     pkg = plan(f"inspect the {label} twice", s, kb)
     assert pkg.intent.task_type == "inspect"
-    assert re.search(rf'orbit object "{re.escape(label)}" radius \d+ m altitude 60 m laps 2 '
-                     r"with scene", pkg.program), pkg.program
+    assert re.search(
+        rf'orbit object "{re.escape(label)}" radius \d+ m altitude 60 m laps 2 '
+        r"with scene",
+        pkg.program,
+    ), pkg.program
     assert "task relaying by UAV3" in pkg.program and "relay UAV1 altitude 110 m" in pkg.program
     assert "UAV2" not in pkg.program  # only the UAVs the task needs
     station = [a for a in pkg.attempts if a.name == "fixed-relay"]
@@ -116,12 +119,19 @@ def test_sector_search_maps_first_then_searches(scene, kb):
 def test_point_search_uses_a_spiral_disc(scene, kb):
     cx, cy = scene.zone.center
     pkg = plan(f"search around ({cx:.0f}, {cy:.0f}) for survivors with infrared", scene, kb)
-    assert f"scan circle ({cx:.0f}, {cy:.0f}) radius 150 m with infrared pattern spiral" in pkg.program
+    assert (
+        f"scan circle ({cx:.0f}, {cy:.0f}) radius 150 m with infrared pattern spiral" in pkg.program
+    )
 
 
 def test_every_emitted_program_parses(scene, kb):
-    texts = [UNIFIED, "search the zone but avoid the north-west quadrant",
-             "map sector A", "inspect the marked point", "search sector D, finish within 40 min"]
+    texts = [
+        UNIFIED,
+        "search the zone but avoid the north-west quadrant",
+        "map sector A",
+        "inspect the marked point",
+        "search sector D, finish within 40 min",
+    ]
     for text in texts:
         pkg = plan(text, scene, kb)
         for a in pkg.attempts:
@@ -137,8 +147,9 @@ def test_knowledge_retrieval_and_lexical_exemplar(scene, kb):
     assert "wide-area-lawnmower-mapping" in names and "wide-area-lawnmower-search" in names
     assert "pipelined-map-and-search" in names
     assert any(r.id == 3 for r in k.rules)  # relay link
-    m = find_most_similar_exemplar("search but avoid the north-west quadrant", kb.exemplars,
-                                   use_embeddings=False)
+    m = find_most_similar_exemplar(
+        "search but avoid the north-west quadrant", kb.exemplars, use_embeddings=False
+    )
     assert m.id == "search-avoid-sector" and m.method == "lexical"
     assert lexical_similarity("map the zone", "map the zone") == pytest.approx(1.0)
     assert lexical_similarity("map", "orbit") == 0.0

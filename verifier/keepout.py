@@ -56,3 +56,20 @@ def wind_disc(zone, altitude_m: float, margin_m: float):
     if abs(dz) >= r:
         return None
     return Circle((zone.center[0], zone.center[1]), math.sqrt(r * r - dz * dz))
+
+
+class Intersection:
+    """Points in both regions (for a scan's fence: the geofence and the mapped ground)."""
+
+    def __init__(self, a, b) -> None:
+        self.a, self.b = a, b
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.a.contains(x, y) and self.b.contains(x, y)
+
+    def contains_array(self, xs, ys):
+        return self.a.contains_array(xs, ys) & self.b.contains_array(xs, ys)
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        a, b = self.a.bounds(), self.b.bounds()
+        return (max(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), min(a[3], b[3]))

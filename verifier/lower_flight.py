@@ -10,7 +10,7 @@ import numpy as np
 from dsl.diagnostics import Diagnostic
 from verifier import patterns, routing
 from knowledge_base.geometry import rect
-from verifier.keepout import grow, wind_disc
+from verifier.keepout import Intersection, grow, wind_disc
 from verifier.kinematics import FlightLimits, time_polyline
 from verifier.mapping import MappedRaster
 from verifier.plan import UavTrack, Waypoint
@@ -381,69 +381,73 @@ class Flight:
         if a.region is None or a.altitude_m is None:
             return []
         region = a.region
-        if a.sensor == "scene":
+        if a.sensor == "scene":  # a mapping scan maps its region grown by the mapping margin
             region = grow(region, ctx.limits.mapping_margin_m)
         footprint = ctx.limits.footprint_radius_m(a.sensor, a.altitude_m)
-        spacing = (
-            a.spacing_m
-            if a.spacing_m is not None
-            else ctx.limits.lane_spacing_m(a.sensor, a.altitude_m)
-        )
+        spacing = a.spacing_m
+        if spacing is None:
+            spacing = ctx.limits.lane_spacing_m(a.sensor, a.altitude_m)
+        fence = rect(ctx.bounds[:2], ctx.bounds[2:])
+        if a.altitude_m < ctx.limits.safe_transit_altitude_m and not ctx.scene.known.obstacles:
+            # A low scan keeps its lane ends and turns over the ground a mapping scan of the
+            # same region maps (its margin, less the tracking margin and a raster cell).
+            lim = ctx.limits
+            fence = Intersection(fence, grow(a.region, lim.mapping_margin_m
+                                             - lim.tracking_margin_m - 3.0))
+        try:
+            cands = patterns.scan_paths(region, a.pattern, a.altitude_m, spacing, footprint,
+                                        start_xy=self.pos[:2], geofence=fence)
+        except patterns.PatternError as exc:
+            return [Diagnostic("CRF-E103", f"cannot lay out this scan: {exc}", a.span)]
+        keepouts = ctx.keepouts(a.altitude_m)
 
         def connector(p, q):
             return ctx.route(p, q, a.altitude_m).points
 
-        area = rect(ctx.bounds[:2], ctx.bounds[2:])
-        try:
-            cands = patterns.scan_paths(
-                region,
-                a.pattern,
-                a.altitude_m,
-                spacing,
-                footprint,
-                start_xy=self.pos[:2],
-                geofence=area,
-                keepouts=ctx.keepouts(a.altitude_m),
-                connector=connector,
-            )
-        except patterns.PatternError as exc:
-            return [Diagnostic("CRF-E103", f"cannot lay out this scan: {exc}", a.span)]
-        if not cands:
-            return [
-                Diagnostic(
-                    "CRF-E308",
-                    f"no way to lay out the {a.pattern} scan of "
-                    f"{a.region_label} around the obstacles and avoided regions",
-                    a.span,
-                    hint="scan a smaller region or fly higher",
-                )
-            ]
-        cand = cands[self._choose(cands, task, a)]
-        ctx.notes.append(
-            f"{task.name}: {a.pattern} scan of {a.region_label} at "
-            f"{a.altitude_m:g} m: {cand.label}, spacing {cand.spacing_m:.1f} m, "
-            f"{cand.length_m / 1000:.2f} km"
-        )
+        cand = None
+        for index in self._candidate_order(cands, task, a):
+            routed = cands[index]
+            if keepouts:
+                routed = patterns.avoid_keepouts(routed, keepouts, connector)
+            if routed is not None:
+                cand = routed
+                break
+        if cand is None:
+            return [Diagnostic(
+                "CRF-E308", f"no way to lay out the {a.pattern} scan of {a.region_label} around "
+                "the obstacles and avoided regions", a.span,
+                hint="scan a smaller region or fly higher")]
+        ctx.notes.append(f"{task.name}: {a.pattern} scan of {a.region_label} at "
+                         f"{a.altitude_m:g} m: {cand.label}, spacing {cand.spacing_m:.1f} m, "
+                         f"{cand.length_m / 1000:.2f} km")
         diags = self.fly_to(cand.start_xy, a.altitude_m, None, "transit", task, a.span)
         pts3 = [(px, py, a.altitude_m) for px, py in cand.points]
         self._append(self._timed(pts3, a.speed_mps), a.sensor, "scan", task, a.span)
         return diags
 
-    def _choose(self, cands: list, task: RTask, a: RAction) -> int:
+    def _candidate_order(self, cands: list, task: RTask, a: RAction) -> list[int]:
+        """The order in which scan candidates are tried: an explicit choice first; then, for a
+        low scan, only candidates over ground mapped by now (others would break rule 2); among
+        them the pattern module's order, or for a UAV a relay serves, the scan ending nearest
+        the base first (the relay's last leg is short)."""
         key = (task.name, task.actions.index(a))
+        order = list(range(len(cands)))
         if key in self.ctx.choices:
-            return min(self.ctx.choices[key], len(cands) - 1)
-        if self.uav in self.ctx.relay_served:
-            bx, by = self.ctx.scene.base[0], self.ctx.scene.base[1]
-            # Prefer a scan that ends near the base (short last leg for the relay).
-            return min(
-                range(len(cands)),
-                key=lambda i: (
-                    round(math.hypot(cands[i].end_xy[0] - bx, cands[i].end_xy[1] - by) / 10.0),
-                    i,
-                ),
-            )
-        return 0
+            first = min(self.ctx.choices[key], len(cands) - 1)
+            return [first] + [i for i in order if i != first]
+        group = {i: 0 for i in order}
+        if a.altitude_m < self.ctx.limits.safe_transit_altitude_m:
+            group = {i: int(self.ctx.unmapped_on(list(cands[i].points), self.t)) for i in order}
+        bx, by = self.ctx.scene.base[0], self.ctx.scene.base[1]
+        served = self.uav in self.ctx.relay_served
+
+        def key(i: int) -> tuple:
+            e = cands[i].end_xy
+            near = round(math.hypot(e[0] - bx, e[1] - by) / 10.0) if served else 0
+            return (group[i], near, i)
+
+        order.sort(key=key)
+        return order
 
     def _do_relay(self, a: RAction, task, lowerer):
         ctx = self.ctx

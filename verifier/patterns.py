@@ -411,7 +411,11 @@ def _rings(region, spacing, r, start_xy, kind) -> list[ScanCandidate]:
 def _in_keepout(keepouts, xs, ys) -> np.ndarray:
     hit = np.zeros(len(xs), dtype=bool)
     for k in keepouts:
-        hit |= k.contains_array(xs, ys)
+        # Test only the points inside the keep-out's bounding box: most are far away.
+        x0, y0, x1, y1 = k.bounds()
+        near = (xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1)
+        if near.any():
+            hit[near] |= k.contains_array(xs[near], ys[near])
     return hit
 
 
@@ -428,7 +432,7 @@ def _refine(keepouts, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a + lo * (b - a)
 
 
-def _avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | None:
+def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | None:
     """Split the path where it crosses keep-outs and join the pieces with the connector."""
     pts = np.asarray(cand.points, dtype=float)
     new_pts: list[Point] = [tuple(pts[0])]
@@ -519,7 +523,7 @@ def scan_paths(
     if keepouts:
         kept = []
         for c in cands:
-            routed = _avoid_keepouts(c, keepouts, connector)
+            routed = avoid_keepouts(c, keepouts, connector)
             if routed is None:
                 log.info("scan candidate %s dropped: no connector route", c.label)
             else:

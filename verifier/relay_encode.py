@@ -12,7 +12,6 @@ import z3
 from verifier.relay_check import (
     RelayProblem,
     Timed,
-    constrained_times,
     merged_times,
     outside_base,
     point_segment_distance,
@@ -134,17 +133,26 @@ class Encoding:
         return math.sqrt(limit_m * limit_m - dz * dz) if abs(dz) < limit_m else -1.0
 
     def _link_rows(self) -> list[tuple]:
+        """Rows at the relay's knots only (two variables each, small coefficients): within a
+        relay segment a served UAV stays within `dev` of its chord between the two knots, so
+        keeping the relay within limit - dev of the chord's ends covers the whole segment."""
         p = self.prob
         rows: list[tuple] = []
         base_r = self.horizontal_radius(p.base_m, p.base_xyz[2])
         for i, t in enumerate(self.knots):
             rows += [(i, r[1], r[2]) for r in self._polygon_rows(t, p.base_xyz, base_r)]
-        index = {t: i for i, t in enumerate(self.times)}
         for uav, limit_m in p.link_m.items():
-            for t in constrained_times(p, uav, self.times):
-                s = position(p.served[uav], t)
-                radius = self.horizontal_radius(limit_m, s[2])
-                rows += [(index[t], r[1], r[2]) for r in self._polygon_rows(t, s, radius)]
+            pts = p.served[uav]
+            for k in range(len(self.knots) - 1):
+                ta, tb = self.knots[k], self.knots[k + 1]
+                inner = [t for t in self.times if ta < t < tb]
+                if not any(outside_base(p, position(pts, t)) for t in [ta, *inner, tb]):
+                    continue
+                dev = chord_deviation(pts, ta, tb, inner)
+                for i, t in ((k, ta), (k + 1, tb)):
+                    s = position(pts, t)
+                    radius = self.horizontal_radius(limit_m - dev, s[2])
+                    rows += [(i, r[1], r[2]) for r in self._polygon_rows(t, s, radius)]
         return rows
 
     def _hard_text(self) -> str:
@@ -249,7 +257,19 @@ class Encoding:
         if str(s.check(*[z3.Bool(f"g{i}") for i in guards])) != "unsat":
             return None
         core = sorted(int(str(g)[1:]) for g in s.unsat_core())
-        return (self.times[core[0]], self.times[core[-1]]) if core else None
+        return (self.knots[core[0]], self.knots[core[-1]]) if core else None
+
+
+def chord_deviation(pts: Sequence[Timed], ta: float, tb: float, inner: Sequence[float]) -> float:
+    """Largest 3-D distance between the served polyline and its chord from ta to tb (both are
+    linear between the merged times, so the largest gap is at one of them)."""
+    a, b = position(pts, ta), position(pts, tb)
+    worst = 0.0
+    for t in inner:
+        s = (t - ta) / (tb - ta)
+        q = position(pts, t)
+        worst = max(worst, math.dist(q, tuple(a[i] + s * (b[i] - a[i]) for i in range(3))))
+    return worst + (0.001 if worst else 0.0)
 
 
 def _region_disc(region, margin_m: float) -> tuple[tuple[float, float], float]:
@@ -267,17 +287,21 @@ def _static_ok(enc: Encoding, t: float) -> bool:
     p = enc.prob
     s = z3.SolverFor("QF_LRA")
     s.set("rlimit", enc.rlimit)
-    x, y = z3.Reals("x y")
     xmin, ymin, xmax, ymax = p.box
-    s.add(x >= xmin, x <= xmax, y >= ymin, y <= ymax)
+    text = ["(declare-fun x () Real)(declare-fun y () Real)",
+            f"(assert (and (<= {_n(math.ceil(xmin * 1000))} x) (<= x {_n(math.floor(xmax * 1000))})"
+            f" (<= {_n(math.ceil(ymin * 1000))} y) (<= y {_n(math.floor(ymax * 1000))})))"]  # fmt: skip
     centres = [(p.base_xyz, p.base_m)]
-    centres += [(position(p.served[u], t), lim) for u, lim in p.link_m.items()
-                if outside_base(p, position(p.served[u], t))]  # fmt: skip
-    for c, lim in centres:
-        radius = enc.horizontal_radius(lim, c[2])
+    for uav, limit_m in p.link_m.items():
+        q = position(p.served[uav], t)
+        if outside_base(p, q):
+            centres.append((q, limit_m))
+    for c, limit_m in centres:
+        radius = enc.horizontal_radius(limit_m, c[2])
         for j, (nx, ny) in enumerate(NORMALS):
-            off = Fraction(_rhs(radius, j), 1000) + Fraction(nx * _mm(c[0]) + ny * _mm(c[1]), 1000)
-            s.add(nx * x + ny * y <= z3.Q(off.numerator, off.denominator))
+            rhs = _rhs(radius, j) + nx * _mm(c[0]) + ny * _mm(c[1])
+            text.append(f"(assert (<= (+ (* {_n(nx)} x) (* {_n(ny)} y)) {_n(rhs)}))")
+    s.from_string("".join(text))
     return str(s.check()) != "unsat"
 
 

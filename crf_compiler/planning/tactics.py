@@ -10,6 +10,7 @@ from typing import Any
 
 from crf_compiler.context import ContextPackage, fmt_num, fmt_point
 from crf_compiler.intent import Intent
+from crf_compiler.planning import reasoning
 from crf_compiler.planning.backend import Alternative, PlanAttempt
 from crf_compiler.planning.emit import Draft, TaskBlock, duration, emit_program, fill_template, slug
 from crf_compiler.planning.tree import Decomposition, PlanningError, decompose_and_assign, sequence
@@ -104,7 +105,7 @@ class TacticsPlanner:
         """GenerateSolutionPackage for one intent: the primary program and its alternatives."""
         scene = context.scene
         tweaks = self._fixes(diagnostics or [], previous)
-        analysis = self._analyze(intent, scene, exemplar)
+        analysis = reasoning.analyze(intent, scene, exemplar)
         chosen = self._choose_tactics(intent, knowledge)
         variants = self._variants(intent, scene)
         programs, trees, used = [], [], []
@@ -119,49 +120,23 @@ class TacticsPlanner:
                 sorted({tactics[leaf.duty].name for leaf in leaves if leaf.duty in tactics})
             )
         main_name, main_text, main_d = programs[0]
-        reasoning = {
+        steps = {
             "analyze": analysis,
-            "retrieve": self._retrieve_text(knowledge, used[0], exemplar),
-            "assign": self._assign_text(trees[0]),
-            "sequence": self._sequence_text(trees[0], main_d),
+            "retrieve": reasoning.retrieve_text(knowledge, used[0], exemplar),
+            "assign": reasoning.assign_text(trees[0]),
+            "sequence": reasoning.sequence_text(trees[0], main_d),
         }
         if tweaks:
-            reasoning["repair"] = "; ".join(f"{k}: {v}" for k, v in tweaks.items())
+            steps["repair"] = "; ".join(f"{k}: {v}" for k, v in tweaks.items())
         alternatives = tuple(Alternative(n, t, self._variant_note(n)) for n, t, _ in programs[1:])
         return PlanAttempt(
             program_text=main_text,
-            reasoning=reasoning,
-            summary=self._summary(intent, main_d, alternatives),
+            reasoning=steps,
+            summary=reasoning.summary(intent, main_d, alternatives),
             usage={"backend": self.name, "tokens": 0, "task_tree": trees[0].to_json()},
             name=main_name,
             alternatives=alternatives,
         )
-
-    def _analyze(self, intent: Intent, scene: Any, exemplar: Any) -> str:
-        parts = [
-            f"task {intent.task_type} over {intent.spatial_context.region}"
-            f" ({intent.spatial_context.description})"
-        ]
-        if intent.constraints:
-            parts.append("constraints: " + ", ".join(c.describe() for c in intent.constraints))
-        known = (
-            "all obstacles known"
-            if scene.known.obstacles
-            else (
-                f"{len(scene.known_obstacles())} landmark(s) known, other obstacles learned by mapping"
-            )
-        )
-        parts.append(known)
-        winds = scene.known_wind_zones(0.0)
-        parts.append(
-            f"{len(winds)} wind zone(s) announced" if winds else "no wind zone announced yet"
-        )
-        if getattr(exemplar, "exemplar", None) is not None:
-            parts.append(
-                f"closest exemplar {exemplar.id} ({exemplar.method} similarity "
-                f"{exemplar.score:.2f})"
-            )
-        return "; ".join(parts)
 
     def _tactic(self, knowledge: Any, duty: str, want: str = "") -> Any:
         pool = list(getattr(knowledge, "tactics", ())) + [
@@ -434,52 +409,6 @@ class TacticsPlanner:
         if "CRF-E301" in codes and m:
             tweaks["orbit_radius_m"] = float(m.group(1)) + 20.0  # widen the orbit's clearance
         return tweaks
-
-    def _retrieve_text(self, knowledge, used_names, exemplar) -> str:
-        names = ", ".join(t.name for t in getattr(knowledge, "tactics", ())[:6]) or "none"
-        used = ", ".join(used_names)
-        ex = getattr(exemplar, "id", "") or "none"
-        return f"keywords matched tactics {names}; used {used}; exemplar {ex}"
-
-    @staticmethod
-    def _assign_text(tree) -> str:
-        return "; ".join(
-            f"{leaf.task} -> {leaf.uav} ({leaf.role}, {leaf.sensor})" for leaf in tree.leaves()
-        )
-
-    @staticmethod
-    def _sequence_text(tree, d) -> str:
-        parts = []
-        for leaf in tree.leaves():
-            if leaf.depends_on:
-                parts.append(
-                    f"{leaf.name} after {' and '.join(leaf.depends_on)}"
-                    + (f" ({leaf.reason})" if leaf.reason else "")
-                )
-        parts.append("the relay flies from the start and lands last; every UAV returns to its pad")
-        if d.pipelined:
-            parts.insert(
-                0, "mapper scans " + ", ".join(d.sectors) + " in order; the searcher follows"
-            )
-        return "; ".join(parts)
-
-    @staticmethod
-    def _summary(intent: Intent, d, alternatives) -> str:
-        what = {
-            "map_and_search": "Map and then search",
-            "map": "Map",
-            "search": "Search",
-            "inspect": "Inspect",
-            "relay": "Relay over",
-        }[intent.task_type]
-        s = f"{what} {intent.spatial_context.description or d.region}"
-        extras = [c.describe() for c in intent.constraints if c.kind not in ("keep_relay_link",)]
-        if extras:
-            s += " (" + ", ".join(extras) + ")"
-        s += ", with a relay keeping every UAV linked to the base." if d.relay_needed else "."
-        if alternatives:
-            s += " Also offered: " + "; ".join(a.note for a in alternatives) + "."
-        return s
 
 
 def _clamp_altitudes(action: str, op: str, limit: float) -> str:

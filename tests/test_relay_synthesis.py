@@ -1,0 +1,129 @@
+"""Relay synthesis: feasible tracks re-verified, exact infeasibility windows, determinism,
+the solver's bound reported as unknown, wind zones avoided."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import pytest
+
+from verifier.relay import synthesise_track
+from verifier.relay_check import verify_track
+from verifier.relay_encode import Encoding, _static_ok
+
+BOX = (-1000.0, -1000.0, 1000.0, 1000.0)
+START = (0.0, (0.0, 25.0, 110.0))
+
+
+def out_and_back(far_xyz, speed=9.5, hover_s=20.0, t0=0.0):
+    """Take off at the base, fly to far_xyz and back, land: a timed polyline."""
+    h = far_xyz[2]
+    pts = [(t0, (0.0, 0.0, 0.0)), (t0 + h / 3, (0.0, 0.0, h))]
+    t = pts[-1][0] + math.dist(pts[-1][1], far_xyz) / speed
+    pts += [(t, tuple(far_xyz)), (t + hover_s, tuple(far_xyz))]
+    t = pts[-1][0] + math.dist(far_xyz, (0.0, 0.0, h)) / speed
+    pts += [(t, (0.0, 0.0, h)), (t + h / 2, (0.0, 0.0, 0.0))]
+    return pts
+
+
+def synth(tracks, **kw):
+    end = max(p[-1][0] for _, p in tracks)
+    args = dict(link_limits_m={u: 400.0 for u, _ in tracks}, base_xyz=(0, 0, 0), base_limit_m=1000.0,
+                altitude_m=110.0, start=START, end_t_s=end, max_speed_mps=10.0, accel_limit_mps=2.0,
+                geofence=BOX)  # fmt: skip
+    args.update(kw)
+    return synthesise_track(tracks, **args)
+
+
+def test_feasible_track_is_ok_and_passes_an_independent_recheck():
+    tracks = [("UAV1", out_and_back((600.0, 200.0, 50.0)))]
+    r = synth(tracks)
+    assert r.status == "ok" and r.waypoints is not None and r.margin_m > 0
+    assert r.waypoints[0] == START and r.waypoints[-1][0] == pytest.approx(tracks[0][1][-1][0], abs=1e-3)
+    # the relay keeps the UAV within 400 - 6 m at every served breakpoint and relay knot
+    times = sorted({t for t, _ in r.waypoints} | {t for t, _ in tracks[0][1]})
+    from verifier.relay_check import position
+
+    for t in times:
+        u = position(tracks[0][1], t)
+        if math.hypot(u[0], u[1]) > 50 and u[2] > 0.01:
+            assert math.dist(position(r.waypoints, t), u) <= 394.0
+        assert math.dist(position(r.waypoints, t), (0, 0, 0)) <= 997.0
+
+
+def test_same_inputs_same_track():
+    tracks = [("UAV1", out_and_back((600.0, 200.0, 50.0))), ("UAV2", out_and_back((500.0, -100.0, 30.0), t0=40.0))]
+    assert synth(tracks) == synth(tracks)
+
+
+def test_out_of_reach_gives_the_exact_window():
+    far = (990.0, 990.0, 50.0)
+    track = out_and_back(far)
+    r = synth([("UAV1", track)])
+    assert r.status == "infeasible" and r.waypoints is None
+    # circles: base reach sqrt(997^2 - 110^2) plus UAV reach sqrt(394^2 - 60^2)
+    reach = math.sqrt(997**2 - 110**2) + math.sqrt(394**2 - 60**2)
+    t_out = track[1][0] + reach / 9.5
+    t_back = track[3][0] + (math.hypot(990, 990) - reach) / 9.5
+    enter, leave = r.window_s
+    assert t_out - 1.5 <= enter <= t_out + 0.002  # the inscribed polygons are a little stricter
+    assert t_back - 0.002 <= leave <= t_back + 1.5
+    assert "t=" in r.message
+    # the window's edges are exact to 1 ms for the model: infeasible inside, feasible just outside
+    from verifier.relay import _problem
+
+    prob = _problem([("UAV1", track)], {"UAV1": 400.0}, (0, 0, 0), 1000.0, 110.0, START, track[-1][0],
+                    10.0, 2.0, BOX, (6.0, 3.0, 0.0), [], [], 50.0)  # fmt: skip
+    enc = Encoding(prob, 5.0, 5_000_000)
+    assert not _static_ok(enc, enter) and _static_ok(enc, round(enter - 0.001, 3))
+    assert not _static_ok(enc, leave) and _static_ok(enc, round(leave + 0.001, 3))
+
+
+def test_too_slow_relay_is_infeasible_with_a_core_window():
+    track = out_and_back((600.0, 0.0, 50.0))
+    r = synth([("UAV1", track)], max_speed_mps=1.0)
+    assert r.status == "infeasible" and r.window_s is not None
+    assert track[0][0] <= r.window_s[0] <= r.window_s[1] <= track[-1][0]
+    assert "fast enough" in r.message
+
+
+def test_solver_bound_is_unknown_never_ok():
+    track = out_and_back((600.0, 0.0, 50.0))
+    r = synth([("UAV1", track)], max_speed_mps=1.0, rlimit=1)
+    assert r.status == "unknown" and r.waypoints is None
+
+
+def test_wind_zone_on_the_way_is_avoided():
+    track = out_and_back((700.0, 0.0, 50.0))
+    wind = SimpleNamespace(center=(250.0, 0.0, 110.0), radius_m=60.0, active_s=0.0)
+    r = synth([("UAV1", track)], wind_zones=[wind], wind_margin_m=3.0)
+    assert r.status == "ok", r.message
+    from verifier.routing_exact import point_segment_distance
+
+    for (_, a), (_, b) in zip(r.waypoints, r.waypoints[1:], strict=False):
+        assert point_segment_distance(250.0, 0.0, a[:2], b[:2]) >= 63.0
+
+
+def test_checker_rejects_a_corrupted_track():
+    from verifier.relay import _problem
+
+    track = out_and_back((600.0, 200.0, 50.0))
+    r = synth([("UAV1", track)])
+    prob = _problem([("UAV1", track)], {"UAV1": 400.0}, (0, 0, 0), 1000.0, 110.0, START, track[-1][0],
+                    10.0, 2.0, BOX, (6.0, 3.0, 0.0), [], [], 50.0)  # fmt: skip
+    assert verify_track(prob, r.waypoints)[1] == []
+    bad = list(r.waypoints)
+    k = len(bad) // 2
+    bad[k] = (bad[k][0], (-900.0, -900.0, 110.0))
+    problems = verify_track(prob, bad)[1]
+    assert any("speed" in p for p in problems) and any("link to UAV1" in p for p in problems)
+
+
+def test_bad_input_names_the_field():
+    with pytest.raises(ValueError, match="link_limits_m"):
+        synth([("UAV1", out_and_back((100.0, 0.0, 50.0)))], link_limits_m={})
+    with pytest.raises(ValueError, match=r"served\[UAV1\]"):
+        synth([("UAV1", [(0.0, (0.0, 0.0))])])
+    with pytest.raises(ValueError, match="start"):
+        synth([("UAV1", out_and_back((100.0, 0.0, 50.0)))], start=(0.0, (0.0, 25.0, 0.0)))
