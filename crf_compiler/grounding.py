@@ -375,6 +375,10 @@ class RulesGrounder:
                 utterance,
                 ("map", "search", "inspect", "relay"),
             )
+        if task_type == "relay":
+            return Clarification(
+                "A relay serves the UAVs doing a task; which task should it support: mapping, "
+                "a search or an inspection (and where)?", utterance, ("map", "search", "inspect"))
         resolved = resolve_place(task_text, ctx, facts, object_required=task_type == "inspect")
         if resolved is not None and resolved.question is not None:
             return resolved.question

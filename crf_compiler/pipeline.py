@@ -21,7 +21,10 @@ from crf_compiler.feedback import FeedbackConflict, apply_feedback, program_diff
 from crf_compiler.grounding import RulesGrounder, scene_facts
 from crf_compiler.intent import Clarification, Intent
 from crf_compiler.package import SolutionPackage
+from crf_compiler.planning.backend import PlanAttempt
+from crf_compiler.planning.emit import TemplateError
 from crf_compiler.planning.tactics import TacticsPlanner
+from crf_compiler.planning.tree import PlanningError
 from crf_compiler.repair import RepairResult, VerifyFn, default_verify, make_checker, repair_loop
 from crf_compiler.retrieval import find_most_similar_exemplar, retrieve_knowledge
 
@@ -35,7 +38,10 @@ def _plan_and_check(context, intent, kb, backend, check, max_rounds, use_embeddi
     match = find_most_similar_exemplar(intent.utterance, kb.exemplars, use_embeddings)
 
     def plan_fn(diagnostics, previous):
-        return backend.plan(context, intent, knowledge, match, diagnostics, previous)
+        try:
+            return backend.plan(context, intent, knowledge, match, diagnostics, previous)
+        except (PlanningError, TemplateError) as exc:  # the KB cannot plan this: say so
+            return PlanAttempt("", error=str(exc))
 
     return knowledge, match, repair_loop(plan_fn, check, max_rounds)
 

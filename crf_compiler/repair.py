@@ -175,6 +175,9 @@ def repair_loop(
             result.attempts.append(
                 Attempt(rnd, pa.name, pa.program_text, "invalid", [], None, feedback, err)
             )
+            if feedback and feedback[0].get("message") == err:
+                result.stopped = f"the planner failed twice the same way: {err}"
+                break
             feedback, previous = [{"code": "no-program", "line": None, "message": err}], None
             continue
         if pa.program_text in seen:

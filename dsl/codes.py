@@ -16,7 +16,13 @@ class CodeInfo:
 
     @property
     def severity(self) -> str:
+        if self.code in _INFORMATION:
+            return "info"
         return {"E": "error", "W": "warning", "U": "unknown"}[self.code[4]]
+
+
+# Codes that inform and ask for nothing (the spec lists CRF-W602 as information).
+_INFORMATION = {"CRF-W602"}
 
 
 def _c(code: str, title: str, meaning: str, why: str, example: str, fix: str) -> CodeInfo:

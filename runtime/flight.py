@@ -219,7 +219,8 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
                     _park(w, h, False)
                     U.parked = False
                 ctrl[i:i + 4] = ctl.command(p, v, q, om, pr, vr, ar)
-            _air_force(sim, xfrc, h.body_id, p, v, active)
+            if not U.parked:
+                _air_force(sim, xfrc, h.body_id, p, v, active)
             U.airborne = p[2] > AIRBORNE_M
             if U.airborne:
                 U.flown_s += dt_c
@@ -247,8 +248,8 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
 
 
 def _park(w: World, h, on: bool) -> None:
-    """A UAV resting with motors off is held by its pad: no contacts to solve, gravity
-    compensated, at rest at its rest height. Unparked when its reference takes off."""
+    """A UAV resting with motors off is held by its pad: no contacts to solve, its weight
+    supported, at rest at its rest height. Unparked when its reference takes off."""
     m, d = w.model, w.data
     if on:
         a, b = h.qpos_adr, h.qvel_adr
@@ -257,7 +258,8 @@ def _park(w: World, h, on: bool) -> None:
         d.qvel[b:b + 6] = 0.0
     m.geom_contype[h.geom_id] = 0 if on else 1
     m.geom_conaffinity[h.geom_id] = 0 if on else 1
-    m.body_gravcomp[h.body_id] = 1.0 if on else 0.0
+    # the pad's support: exactly the weight (set instead of the air force while parked)
+    d.xfrc_applied[h.body_id, 0:3] = (0.0, 0.0, -m.opt.gravity[2] * m.body_mass[h.body_id])
 
 
 def _landed(U: _Uav, s, t: float) -> bool:

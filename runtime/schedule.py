@@ -82,9 +82,9 @@ class TrackReference:
             return pos, v, zero
         u = self._vel(j)
         w = 0.5 * (1.0 - abs(t_s - tw) / h)  # weight of the neighbour: 0.5 at the waypoint
-        vb = tuple(v[i] + w * (u[i] - v[i]) for i in range(3))
-        sign = 1.0 if j > k else -1.0
-        acc = tuple(sign * (u[i] - v[i]) / (2 * h) for i in range(3))
+        vb = (v[0] + w * (u[0] - v[0]), v[1] + w * (u[1] - v[1]), v[2] + w * (u[2] - v[2]))
+        c = (1.0 if j > k else -1.0) / (2 * h)
+        acc = (c * (u[0] - v[0]), c * (u[1] - v[1]), c * (u[2] - v[2]))
         return pos, vb, acc
 
     def sensor_at(self, t_s: float) -> str:

@@ -28,8 +28,13 @@ def build_tiny_model(out_dir: Path, *, vocab_size: int = 400, seed: int = 0) -> 
     tok = PreTrainedTokenizerFast(tokenizer_object=bpe._tokenizer, eos_token="<|endoftext|>")
     torch.manual_seed(seed)
     config = GPT2Config(
-        vocab_size=len(tok), n_positions=2048, n_embd=32, n_layer=2, n_head=2,
-        eos_token_id=tok.eos_token_id, bos_token_id=tok.eos_token_id,
+        vocab_size=len(tok),
+        n_positions=2048,
+        n_embd=32,
+        n_layer=2,
+        n_head=2,
+        eos_token_id=tok.eos_token_id,
+        bos_token_id=tok.eos_token_id,
     )
     model = GPT2LMHeadModel(config)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from checks_support import make_plan, make_rules, make_scene
 
 from knowledge_base.geometry import Circle, rect
+from tests.checks_support import make_plan, make_rules, make_scene
 from verifier.coverage import _paint, _point_segment_distance, coverage_of
 from verifier.mapping import MappedRaster
 from verifier.plan import Plan, UavTrack, Waypoint

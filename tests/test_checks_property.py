@@ -8,10 +8,10 @@ import math
 from dataclasses import replace
 
 import numpy as np
-from checks_support import make_kb, make_plan, make_rules, make_scene, move_waypoint
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.checks_support import make_kb, make_plan, make_rules, make_scene, move_waypoint
 from verifier.check import check
 
 SCENE = make_scene()

@@ -7,7 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from checks_support import (
+
+from knowledge_base.geometry import rect
+from tests.checks_support import (
     TrackBuilder,
     make_kb,
     make_plan,
@@ -18,8 +20,6 @@ from checks_support import (
     span,
     with_track,
 )
-
-from knowledge_base.geometry import rect
 from verifier import checks
 from verifier.check import check
 from verifier.checks.common import CheckIncomplete

@@ -51,10 +51,15 @@ def test_there_are_examples():
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
-def test_canonical_examples_are_in_both_twins(path):
+def test_canonical_examples_are_in_the_generation_grammar(path):
     text = canonical(path)
     assert in_generation_language(text), f"{path.name} (canonical) not in mission_gen.lark"
-    assert gbnf_accepts(text), f"{path.name} (canonical) not in mission.gbnf"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+def test_canonical_examples_are_in_the_gbnf_twin(path):
+    assert gbnf_accepts(canonical(path)), f"{path.name} (canonical) not in mission.gbnf"
 
 
 def test_non_canonical_layout_is_outside_the_generation_language():
@@ -63,6 +68,7 @@ def test_non_canonical_layout_is_outside_the_generation_language():
     assert not in_generation_language(text.replace(" m\n", "m\n", 1))
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(from_lark(generation_parser()))
 def test_generated_sentences_parse_with_the_full_grammar_and_the_twin(text):
@@ -71,6 +77,7 @@ def test_generated_sentences_parse_with_the_full_grammar_and_the_twin(text):
         assert gbnf_accepts(text), text
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(from_lark(GBNF_PARSER))
 def test_gbnf_sentences_are_in_the_lark_generation_grammar(text):

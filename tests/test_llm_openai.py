@@ -20,7 +20,9 @@ from crf_compiler.llm import (
 )
 from crf_compiler.llm.openai_client import OpenAIClient
 
-BROKEN = 'mission "m"\n\nfleet {\n  UAV1 as inspector\n}\n\ntask mapping by UAV1 {\n  takeoff 100\n}\n'
+BROKEN = (
+    'mission "m"\n\nfleet {\n  UAV1 as inspector\n}\n\ntask mapping by UAV1 {\n  takeoff 100\n}\n'
+)
 FIXED = BROKEN.replace("takeoff 100\n", "takeoff 100 m\n")
 
 
@@ -28,8 +30,9 @@ def completion(text: str) -> dict:
     return {
         "id": "x",
         "model": "scripted",
-        "choices": [{"index": 0, "message": {"role": "assistant", "content": text},
-                     "finish_reason": "stop"}],
+        "choices": [
+            {"index": 0, "message": {"role": "assistant", "content": text}, "finish_reason": "stop"}
+        ],
         "usage": {"prompt_tokens": 11, "completion_tokens": 7, "total_tokens": 18},
     }
 

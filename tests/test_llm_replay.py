@@ -18,8 +18,12 @@ class Counting:
 
     def complete(self, request):
         self.calls += 1
-        return LlmReply(f"answer {self.calls} to {request.messages[-1].content}", "c",
-                        Usage(3, 2), latency_s=0.01)
+        return LlmReply(
+            f"answer {self.calls} to {request.messages[-1].content}",
+            "c",
+            Usage(3, 2),
+            latency_s=0.01,
+        )
 
 
 def test_record_then_replay_gives_the_same_replies(tmp_path):

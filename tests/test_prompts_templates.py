@@ -11,11 +11,21 @@ import prompts
 from crf_compiler.llm import generation_grammar
 
 SAMPLE = {
-    "history": "(none)", "task_types": "mapping, search", "utterance": "map the zone",
-    "world": "3 UAVs on the ground", "exemplar": "mission ...", "intent": "<intent/>",
-    "knowledge": "rules", "scene": "scene-0001", "analysis": "map first", "tactics": "lawnmower",
-    "tasks": "mapping by UAV1", "sequence": "mapping then searching", "program": "mission",
-    "diagnostics": "CRF-E001 at 3:5", "feedback": "avoid sector B",
+    "history": "(none)",
+    "task_types": "mapping, search",
+    "utterance": "map the zone",
+    "world": "3 UAVs on the ground",
+    "exemplar": "mission ...",
+    "intent": "<intent/>",
+    "knowledge": "rules",
+    "scene": "scene-0001",
+    "analysis": "map first",
+    "tactics": "lawnmower",
+    "tasks": "mapping by UAV1",
+    "sequence": "mapping then searching",
+    "program": "mission",
+    "diagnostics": "CRF-E001 at 3:5",
+    "feedback": "avoid sector B",
 }
 
 
@@ -43,8 +53,16 @@ def test_missing_empty_and_unknown_slots_fail():
 
 
 def test_algorithm_1_stages_all_have_templates():
-    for stage in ("analyze", "tactics", "decompose", "sequence", "generate", "repair", "ground",
-                  "feedback"):
+    for stage in (
+        "analyze",
+        "tactics",
+        "decompose",
+        "sequence",
+        "generate",
+        "repair",
+        "ground",
+        "feedback",
+    ):
         assert stage in prompts.TEMPLATES
 
 
@@ -55,4 +73,3 @@ def test_reference_names_every_keyword_of_the_grammar():
     words = set(re.findall(r"m/s|%|[a-z_]+", reference))
     missing = sorted(keywords - words)
     assert not missing, f"language reference lacks keywords: {missing}"
-

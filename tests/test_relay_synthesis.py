@@ -75,7 +75,7 @@ def test_out_of_reach_gives_the_exact_window():
 
     prob = _problem([("UAV1", track)], {"UAV1": 400.0}, (0, 0, 0), 1000.0, 110.0, START, track[-1][0],
                     10.0, 2.0, BOX, (6.0, 3.0, 0.0), [], [], 50.0)  # fmt: skip
-    enc = Encoding(prob, 5.0, 5_000_000)
+    enc = Encoding(prob, [prob.start_t_s, prob.end_t_s], 5_000_000)
     assert not _static_ok(enc, enter) and _static_ok(enc, round(enter - 0.001, 3))
     assert not _static_ok(enc, leave) and _static_ok(enc, round(leave + 0.001, 3))
 

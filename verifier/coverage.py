@@ -95,22 +95,41 @@ def wind_excluded(xs, ys, zones, altitudes, margin_m: float) -> np.ndarray:
     return mask
 
 
-def coverage_of(
-    plan, rule, avoids=(), wind_zones=(), wind_margin_m: float = 0.0, cell_m: float = CELL_M
-) -> tuple[CoverageResult, tuple[float, float] | None]:
-    """The fraction of the flyable part of rule.region covered by rule.sensor's footprints, and
-    one uncovered flyable point (None if all is covered)."""
-    xmin, ymin, xmax, ymax = rule.region.bounds()
+def _region_grid(region, avoids, cell_m: float):
+    """Cell centres of the region's bounds, the region mask, and the avoided-region masks."""
+    xmin, ymin, xmax, ymax = region.bounds()
     xs = np.arange(math.floor(xmin / cell_m) * cell_m, xmax, cell_m) + cell_m / 2
     ys = np.arange(math.floor(ymin / cell_m) * cell_m, ymax, cell_m) + cell_m / 2
     gx, gy = np.meshgrid(xs, ys)
-    in_region = inside_array(rule.region, gx, gy)
+    in_region = inside_array(region, gx, gy)
+    masks = [(av.label, within_array(av.region, gx, gy, av.margin_m) & in_region) for av in avoids]
+    return xs, ys, gx, gy, in_region, masks
+
+
+def coverage_of(
+    plan,
+    rule,
+    avoids=(),
+    wind_zones=(),
+    wind_margin_m: float = 0.0,
+    cell_m: float = CELL_M,
+    cache: dict | None = None,
+) -> tuple[CoverageResult, tuple[float, float] | None]:
+    """The fraction of the flyable part of rule.region covered by rule.sensor's footprints, and
+    one uncovered flyable point (None if all is covered). `cache` (a dict) shares the region's
+    raster between objectives on the same region."""
+    key = (id(rule.region), cell_m)
+    if cache is not None and key in cache:
+        xs, ys, gx, gy, in_region, masks = cache[key]
+    else:
+        xs, ys, gx, gy, in_region, masks = _region_grid(rule.region, avoids, cell_m)
+        if cache is not None:
+            cache[key] = (xs, ys, gx, gy, in_region, masks)
     cell_area = cell_m * cell_m
     excluded: dict[str, float] = {}
     flyable = in_region.copy()
-    for av in avoids:
-        m = within_array(av.region, gx, gy, av.margin_m) & in_region
-        excluded[f"avoid {av.label}"] = float(m.sum()) * cell_area
+    for label, m in masks:
+        excluded[f"avoid {label}"] = float(m.sum()) * cell_area
         flyable &= ~m
     segs = sensor_segments(plan, rule.sensor)
     if wind_zones:

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
-from verifier.relay_check import RelayProblem, Timed, verify_track
+from verifier.relay_check import RelayProblem, Timed, merged_times, verify_track
 from verifier.relay_encode import Encoding, knot_times, static_window
 from verifier.relay_follow import follow_track
 
@@ -16,6 +16,8 @@ log = logging.getLogger(__name__)
 
 DEFAULT_RLIMIT = 5_000_000  # z3 resource count per check (deterministic, not a timer)
 CUT_ROUNDS = 8  # rounds of avoided-region / wind-zone cuts before giving up
+WINDOW_KNOTS = 16  # knots per z3 window
+COMMIT_KNOTS = 8  # knots kept from each window before the next one
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,41 +135,67 @@ def synthesise_track(
         stats = {"knots": len(knots), "method": "follow"}
         return RelayResult(tuple(candidate), "ok", None, "relay track verified", margin, stats)
     log.debug("relay follow candidate rejected: %s", problems[:3])
-    enc = Encoding(prob, knot_period_s, rlimit)
-    stats = {"knots": len(enc.knots), "merged_times": len(enc.times), "constraints": enc.count,
-             "method": "z3"}  # fmt: skip
-    window = static_window(prob, enc)
+    stats = {"knots": len(knots), "method": "z3"}
+    window = static_window(prob, Encoding(prob, knots[:2], rlimit), merged_times(prob, knots))
     if window is not None:
         msg = f"no relay position at {prob.altitude_m:g} m keeps every link from t={window[0]:g} to {window[1]:g} s"
         return RelayResult(None, "infeasible", window, msg, stats=stats)
-    return _solve(prob, enc, stats)
+    return _windowed(prob, knots, rlimit, stats)
 
 
-def _solve(prob: RelayProblem, enc: Encoding, stats: dict) -> RelayResult:
-    """z3 over the whole horizon, with avoidance cuts added until the exact check passes."""
-    problems = ["no solve"]
+def _windowed(prob: RelayProblem, knots: list[float], rlimit: int, stats: dict) -> RelayResult:
+    """z3 over sliding windows of WINDOW_KNOTS knots, committing COMMIT_KNOTS at a time (a
+    global solve is far slower). The first window's constraints are a subset of the whole
+    problem's, so its unsat is a proof; a later dead end is reported as unknown."""
+    track: list[Timed] = [(knots[0], (*prob.start_xy, prob.altitude_m))]
+    i, v0, windows = 0, (0.0, 0.0), 0
+    while i < len(knots) - 1:
+        j = min(i + WINDOW_KNOTS, len(knots) - 1)
+        last = j == len(knots) - 1
+        sub = replace(prob, start_t_s=knots[i], start_xy=track[-1][1][:2], end_t_s=knots[j],
+                      start_velocity=v0, stop_at_end=prob.stop_at_end and last)  # fmt: skip
+        enc = Encoding(sub, knots[i : j + 1], rlimit)
+        windows += 1
+        status, part, note = _solve_window(sub, enc)
+        if status != "ok":
+            stats["windows"] = windows
+            if status == "unsat" and i == 0:
+                return _infeasible(enc, stats)
+            where = f"in the window from t={knots[i]:g} to {knots[j]:g} s"
+            return RelayResult(None, "unknown", None, f"relay synthesis {where}: {note}", stats=stats)
+        n = len(part) - 1 if last else min(COMMIT_KNOTS, len(part) - 1)
+        track += part[1 : n + 1]
+        (ta, pa), (tb, pb) = track[-2], track[-1]
+        v0 = ((pb[0] - pa[0]) / (tb - ta), (pb[1] - pa[1]) / (tb - ta))
+        i += n
+    stats["windows"] = windows
+    margin, problems = verify_track(prob, track)
+    if problems:
+        return RelayResult(None, "unknown", None, f"synthesised track failed re-verification: {problems[0]}", stats=stats)
+    return RelayResult(tuple(track), "ok", None, "relay track verified", margin, stats)
+
+
+def _solve_window(prob: RelayProblem, enc: Encoding) -> tuple[str, list[Timed], str]:
+    """One window, with avoidance cuts added until its exact check passes."""
+    note = "no solve"
     for rnd in range(CUT_ROUNDS + 1):
         verdict = enc.check()
         if verdict == "unknown":
-            return RelayResult(None, "unknown", None, f"z3: {enc.reason_unknown()}", stats=stats)
+            return "unknown", [], f"z3: {enc.reason_unknown()}"
         if verdict == "unsat":
-            return _infeasible(prob, enc, stats)
+            return ("cut-unsat" if enc.cuts else "unsat"), [], "no track with the avoidance cuts chosen"
         track = enc.track()
-        margin, problems = verify_track(prob, track)
+        problems = verify_track(prob, track)[1]
         if not problems:
-            stats["cut_rounds"] = rnd
-            return RelayResult(tuple(track), "ok", None, "relay track verified", margin, stats)
+            return "ok", track, ""
+        note = problems[0]
         if not enc.add_cuts(track):
             break
-        log.debug("relay round %d: %s", rnd, problems[:3])
-    msg = f"no verified relay track (after {CUT_ROUNDS} rounds of avoidance cuts): {problems[0]}"
-    return RelayResult(None, "unknown", None, msg, stats=stats)
+        log.debug("relay window round %d: %s", rnd, problems[:3])
+    return "unknown", [], f"no verified track after {CUT_ROUNDS} rounds of avoidance cuts: {note}"
 
 
-def _infeasible(prob: RelayProblem, enc: Encoding, stats: dict) -> RelayResult:
-    if enc.cuts:
-        msg = "no relay track found with the avoidance cuts chosen (not a proof that none exists)"
-        return RelayResult(None, "unknown", None, msg, stats=stats)
+def _infeasible(enc: Encoding, stats: dict) -> RelayResult:
     core = enc.core_window()
     if core is None:
         return RelayResult(None, "infeasible", None, "no relay track: the speed and acceleration limits, the start or the geofence conflict", stats=stats)

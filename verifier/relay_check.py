@@ -33,6 +33,7 @@ class RelayProblem:
     winds: list[tuple[tuple[float, float, float], float, float]] = field(default_factory=list)
     base_area_m: float = 50.0
     stop_at_end: bool = True
+    start_velocity: tuple[float, float] = (0.0, 0.0)  # m/s; hover unless a window continues
 
 
 def position(points: Sequence[Timed], t_s: float) -> tuple[float, float, float]:
@@ -90,7 +91,7 @@ def _kinematics(prob: RelayProblem, track: Sequence[Timed]) -> list[str]:
         vels.append(v)
         if math.hypot(*v) > prob.max_speed_mps + EPS:
             problems.append(f"speed {math.hypot(*v):.3f} m/s > {prob.max_speed_mps} at t={ta:g} s")
-    ends = [(0.0, 0.0)] + vels + ([(0.0, 0.0)] if prob.stop_at_end else [])
+    ends = [prob.start_velocity] + vels + ([(0.0, 0.0)] if prob.stop_at_end else [])
     for k, (u, w) in enumerate(zip(ends, ends[1:], strict=False)):
         dv = math.hypot(w[0] - u[0], w[1] - u[1])
         if dv > prob.accel_limit_mps + EPS:

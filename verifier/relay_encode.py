@@ -79,17 +79,18 @@ def knot_times(prob: RelayProblem, period_s: float) -> list[float]:
 class Encoding:
     """The relay problem in one incremental z3 solver; knots are (x_k, y_k) in mm."""
 
-    def __init__(self, prob: RelayProblem, period_s: float, rlimit: int):
+    def __init__(self, prob: RelayProblem, knots: Sequence[float], rlimit: int):
         self.prob = prob
-        self.knots = knot_times(prob, period_s)
+        self.knots = list(knots)
         self.ms = [_mm(t) for t in self.knots]
         self.times = merged_times(prob, self.knots)
         self.rlimit = rlimit
         self.cuts: set[tuple] = set()
         self.links = self._link_rows()  # (time index, [(coef, var)], rhs) of every link row
         self.count = 0
+        self._text = self._hard_text() + "".join(self._assert(r) for r in self.links)
         self.solver = self._new_solver()
-        self.solver.from_string(self._hard_text() + "".join(self._assert(r) for r in self.links))
+        self._parsed = False
 
     def _new_solver(self) -> z3.Solver:
         s = z3.SolverFor("QF_LRA")
@@ -180,8 +181,12 @@ class Encoding:
         p = self.prob
         a = p.accel_limit_mps * APOTHEM * (1 - KINEMATIC_SHRINK)
         out = []
-        ends = [0, len(dts) - 1] if p.stop_at_end else [0]
-        for k in ends:  # from hover, and back to hover
+        v0x, v0y = p.start_velocity
+        for j, (nx, ny) in enumerate(NORMALS):  # from the start velocity (hover: zero)
+            c = math.floor(a * dts[0] * NORMS[j] + (nx * v0x + ny * v0y) * dts[0])
+            out.append(self._assert((None, self._delta(0, nx, ny, 1), c)))
+        if p.stop_at_end:  # and back to hover
+            k = len(dts) - 1
             out += [self._assert((None, self._delta(k, nx, ny, 1), math.floor(a * dts[k] * NORMS[j])))
                     for j, (nx, ny) in enumerate(NORMALS)]  # fmt: skip
         for k in range(len(dts) - 1):  # n . (dP_{k+1} dt_k - dP_k dt_{k+1}) <= a dt_k dt_{k+1}
@@ -192,6 +197,9 @@ class Encoding:
 
     def check(self) -> str:
         """'sat', 'unsat' or 'unknown' (the resource bound hit counts as unknown)."""
+        if not self._parsed:
+            self.solver.from_string(self._text)
+            self._parsed = True
         return str(self.solver.check())
 
     def reason_unknown(self) -> str:
@@ -211,7 +219,7 @@ class Encoding:
 
     def add_cuts(self, track: Sequence[Timed]) -> bool:
         """For every relay segment inside an avoided disc or active wind disc, keep both its
-        knots beyond the tangent line facing the segment's midpoint. False if nothing new."""
+        knots beyond the tangent line facing the segment's closest point. False if nothing new."""
         added = []
         for k in range(len(track) - 1):
             for disc in self._discs(track[k][0], track[k + 1][0]):
@@ -221,7 +229,7 @@ class Encoding:
                     added.append(cut)
         for k, ux, uy, rhs in added:
             for j in (k, k + 1):
-                self.solver.from_string(self._decls() + self._assert((None, [(-ux, f"x{j}"), (-uy, f"y{j}")], -rhs)))
+                self.solver.add(ux * z3.Real(f"x{j}") + uy * z3.Real(f"y{j}") >= rhs)
         return bool(added)
 
     def _discs(self, ta: float, tb: float) -> list[tuple[tuple[float, float], float]]:
@@ -239,9 +247,13 @@ class Encoding:
         a, b = track[k][1][:2], track[k + 1][1][:2]
         if point_segment_distance(c[0], c[1], a, b) >= radius_m:
             return None
-        mx, my = (a[0] + b[0]) / 2 - c[0], (a[1] + b[1]) / 2 - c[1]
+        # push the segment sideways: across the line through its closest point to the centre
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        length2 = dx * dx + dy * dy
+        s = 0.0 if length2 == 0 else max(0.0, min(1.0, ((c[0] - a[0]) * dx + (c[1] - a[1]) * dy) / length2))
+        mx, my = a[0] + s * dx - c[0], a[1] + s * dy - c[1]
         if math.hypot(mx, my) < 1e-6:
-            mx, my = self.prob.start_xy[0] - c[0], self.prob.start_xy[1] - c[1]
+            mx, my = (-dy, dx) if length2 > 0 else (self.prob.start_xy[0] - c[0], self.prob.start_xy[1] - c[1])
         norm = math.hypot(mx, my) or 1.0
         ux, uy = round(mx / norm * NORMAL_SCALE), round(my / norm * NORMAL_SCALE)
         rhs = math.ceil(ux * _mm(c[0]) + uy * _mm(c[1]) + math.hypot(ux, uy) * (radius_m * 1000 + 1) * (1 + SHRINK))
@@ -305,10 +317,9 @@ def _static_ok(enc: Encoding, t: float) -> bool:
     return str(s.check()) != "unsat"
 
 
-def static_window(prob: RelayProblem, enc: Encoding) -> tuple[float, float] | None:
+def static_window(prob: RelayProblem, enc: Encoding, times: Sequence[float]) -> tuple[float, float] | None:
     """The first time span in which no single relay position serves every link (edges to 1 ms
     by bisection between breakpoints), or None when every merged time alone is feasible."""
-    times = enc.times
     bad = [i for i, t in enumerate(times) if not _static_ok(enc, t)]
     if not bad:
         return None

@@ -196,6 +196,7 @@ class _Resolver:
         airborne: dict[str, bool] = {}
         for t in self.program.tasks:
             uav = t.uav.text
+            after = self.condition(t.after, t.name.text)  # reported even if the UAV is wrong
             if uav not in self.kb.fleet:
                 self.error("CRF-E101", f"unknown UAV `{uav}`; the fleet has "
                            f"{', '.join(sorted(self.kb.fleet))}", t.uav.span,
@@ -206,7 +207,6 @@ class _Resolver:
                     self.error("CRF-E101", f"`{uav}` is not bound in the fleet block", t.uav.span,
                                hint=f"add `{uav} as {self.kb.fleet[uav].role}` to `fleet {{ }}`")
                 continue
-            after = self.condition(t.after, t.name.text)
             actions = []
             for a in t.actions:
                 ra = self.action(a, uav)
@@ -431,7 +431,7 @@ def resolve(program: A.Program, scene, kb) -> Resolved:
     r = _Resolver(program, scene, kb)
     r.fleet()
     tasks = r.tasks()
-    by_name = {t.name: t for t in program.tasks}
+    by_name = {t.name.text: t for t in program.tasks}
     for cycle in find_cycles(tasks):
         first = by_name[cycle[0]]
         related = tuple(Related(f"`{n}` waits here", (by_name[n].after or by_name[n]).span)

@@ -50,14 +50,14 @@ def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
     return kb, scene, marks
 
 
-def _backend(name: str, kb, model: str | None, base_url: str | None):
+def _backend(name: str, kb, model: str | None, base_url: str | None, no_kb: bool = False):
     if name == "tactics":
         from crf_compiler.planning.tactics import TacticsPlanner
 
         return TacticsPlanner(kb)
     try:
         module = importlib.import_module("crf_compiler.backends")
-        return module.make_backend(name, kb=kb, model=model, base_url=base_url)
+        return module.make_backend(name, kb=kb, model=model, base_url=base_url, use_kb=not no_kb)
     except (ImportError, AttributeError):
         _fail(f"the {name} backend is not available in this installation")
     except Exception as exc:  # a backend's configuration error: say it, no traceback
@@ -85,8 +85,25 @@ def _print_human(pkg, out_dir: str) -> None:
     click.echo(f"wrote {out_dir}/package.json", err=True)
 
 
+def _utterance(intent: str | None, audio: str | None) -> str:
+    if audio is None:
+        if not intent:
+            _fail("give the INTENT text or --audio FILE")
+        return intent
+    if intent:
+        _fail("give either the INTENT text or --audio, not both")
+    from crf_compiler.voice import VoiceError, transcribe
+
+    try:
+        heard = transcribe(audio)
+    except VoiceError as exc:
+        _fail(f"audio: {exc}")
+    click.echo(f"heard: {heard.text}", err=True)
+    return heard.text
+
+
 @click.command()
-@click.argument("intent")
+@click.argument("intent", required=False)
 @click.option(
     "--scene",
     "scene_path",
@@ -103,6 +120,8 @@ def _print_human(pkg, out_dir: str) -> None:
 )
 @click.option("--feedback", multiple=True, help="Operator rejection, in order (repeatable).")
 @click.option("--annotations", type=click.Path(dir_okay=False), help="Marks on the map (JSON).")
+@click.option("--audio", type=click.Path(dir_okay=False), help="Spoken intent (speech to text).")
+@click.option("--no-kb", is_flag=True, help="LLM backends: plan without the knowledge base.")
 @click.option("--kb", "kb_dir", type=click.Path(file_okay=False), help="Another knowledge base.")
 @click.option(
     "--backend",
@@ -127,6 +146,8 @@ def plan(
     out_dir,
     feedback,
     annotations,
+    audio,
+    no_kb,
     kb_dir,
     backend,
     model,
@@ -140,9 +161,12 @@ def plan(
     from crf_compiler.context import ContextPackage, world_state_from_scene
     from crf_compiler.pipeline import plan_mission
 
+    if no_kb and backend == "tactics":
+        _fail("--no-kb needs an LLM backend: the tactics planner is built from the KB")
     kb, scene, marks = _load_inputs(scene_path, kb_dir, annotations)
-    planner = _backend(backend, kb, model, base_url)
-    context = ContextPackage(intent, world_state_from_scene(scene, kb), marks)
+    utterance = _utterance(intent, audio)
+    planner = _backend(backend, kb, model, base_url, no_kb)
+    context = ContextPackage(utterance, world_state_from_scene(scene, kb), marks)
     pkg = plan_mission(
         context, kb, backend=planner, feedback=tuple(feedback), max_rounds=max_rounds
     )

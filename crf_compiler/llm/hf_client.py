@@ -108,10 +108,14 @@ class HfClient:
             self._grammars[key] = self._llg.grammar_from("lark", request.grammar.lark)
         matcher = self._llg.LLMatcher(self._ll_tokenizer, self._grammars[key], log_level=0)
         if matcher.is_error():
-            raise LlmConfigError(f"generation grammar rejected by llguidance: {matcher.get_error()}")
+            raise LlmConfigError(
+                f"generation grammar rejected by llguidance: {matcher.get_error()}"
+            )
         return matcher
 
-    def _decode(self, prompt_ids: list[int], request: LlmRequest, matcher: Any) -> tuple[list[int], str]:
+    def _decode(
+        self, prompt_ids: list[int], request: LlmRequest, matcher: Any
+    ) -> tuple[list[int], str]:
         torch = self._torch
         gen = torch.Generator().manual_seed(request.seed or 0)
         inputs = torch.tensor([prompt_ids], dtype=torch.long)
@@ -137,7 +141,9 @@ class HfClient:
     def _mask(self, logits: Any, matcher: Any) -> Any:
         """Set every token the grammar forbids next to -inf (bitmask unpacked with numpy)."""
         np = self._np
-        bits = np.unpackbits(np.frombuffer(matcher.compute_bitmask(), dtype=np.uint8), bitorder="little")
+        bits = np.unpackbits(
+            np.frombuffer(matcher.compute_bitmask(), dtype=np.uint8), bitorder="little"
+        )
         allowed = self._torch.from_numpy(bits[: self.n_vocab].astype(bool))
         if not bool(allowed.any()):
             raise LlmError(f"the grammar allows no token here: {matcher.get_error() or 'dead end'}")

@@ -174,7 +174,9 @@ def _parse_completion(data: Any, model: str, url: str) -> LlmReply:
     return LlmReply(
         text=content,
         model=str(data.get("model") or model),
-        usage=Usage(_int_or_none(usage.get("prompt_tokens")), _int_or_none(usage.get("completion_tokens"))),
+        usage=Usage(
+            _int_or_none(usage.get("prompt_tokens")), _int_or_none(usage.get("completion_tokens"))
+        ),
         finish_reason=first.get("finish_reason"),
     )
 

@@ -183,6 +183,8 @@ def sequence(tree: TaskNode, kb: Any) -> list[TaskNode]:
     and split a UAV's return into a `homing` task when others wait on its last task, so that
     they start when its work ends, not when it has landed."""
     leaves = tree.leaves()
+    if any(not leaf.atomic for leaf in leaves):
+        raise PlanningError(f"nothing to do for {tree.task!r}: no duty could be derived")
     names: set[str] = set()
     for leaf in leaves:
         base = (

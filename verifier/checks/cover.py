@@ -16,8 +16,11 @@ def check(ctx: Context) -> list[Diagnostic]:
     out = []
     results = []
     zones = known_zones(ctx)
+    cache: dict = {}  # objectives on the same region share its raster
     for rule in ctx.rules.covers:
-        res, miss = coverage_of(ctx.plan, rule, ctx.rules.avoids, zones, ctx.rules.wind.margin_m)
+        res, miss = coverage_of(
+            ctx.plan, rule, ctx.rules.avoids, zones, ctx.rules.wind.margin_m, cache=cache
+        )
         results.append(res)
         if res.achieved + 1e-12 >= res.required:
             continue

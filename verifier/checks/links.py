@@ -49,7 +49,18 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
     else:
         t, pa, pb = ctx.pair_timeline(rule.a, rule.b)
     far, grounded = [], []
-    for k in range(len(t) - 1):
+    # Distance is convex on each interval: below the limit at both ends means below it on
+    # every piece; with B airborne at both ends (z linear) B is airborne throughout.
+    d = np.linalg.norm(pa - pb, axis=1)
+    may_far = np.maximum(d[:-1], d[1:]) > limit
+    zb = pb[:, 2]
+    may_ground = (
+        np.zeros(len(t) - 1, dtype=bool)
+        if base
+        else (np.minimum(zb[:-1], zb[1:]) <= AIRBORNE_EPS_M)
+    )
+    a_up = np.maximum(pa[:-1, 2], pa[1:, 2]) > AIRBORNE_EPS_M
+    for k in np.nonzero((may_far | may_ground) & a_up)[0]:
         for w in out_pieces(ctx, pa[k], pa[k + 1]):
             seg = (t[k], t[k + 1], pa[k], pa[k + 1], pb[k], pb[k + 1])
             far.extend(_far_hits((i, "far"), rule, seg, w, limit))
