@@ -103,11 +103,19 @@ def normalise(text: str) -> str:
     return re.sub(r"\s+", " ", t).strip()
 
 
+_NO_STEM = frozenset({"infrared", "red", "hundred", "speed", "shed", "bed", "always", "this"})
+
+
 def stem(word: str) -> str:
     """A crude, deterministic stemmer: enough to match `roofed` with `roof`."""
+    if word in _NO_STEM:
+        return word
     for suffix in ("ing", "ed", "es", "s"):
         if len(word) > len(suffix) + 2 and word.endswith(suffix):
-            return word[: -len(suffix)]
+            root = word[: -len(suffix)]
+            if suffix in ("ing", "ed") and len(root) > 2 and root[-1] == root[-2] not in "lsz":
+                root = root[:-1]  # mapping -> map, planned -> plan
+            return root
     return word
 
 
@@ -378,7 +386,10 @@ class RulesGrounder:
         if task_type == "relay":
             return Clarification(
                 "A relay serves the UAVs doing a task; which task should it support: mapping, "
-                "a search or an inspection (and where)?", utterance, ("map", "search", "inspect"))
+                "a search or an inspection (and where)?",
+                utterance,
+                ("map", "search", "inspect"),
+            )
         resolved = resolve_place(task_text, ctx, facts, object_required=task_type == "inspect")
         if resolved is not None and resolved.question is not None:
             return resolved.question
@@ -397,11 +408,10 @@ class RulesGrounder:
             constraints = [IntentConstraint("use_thermal_imaging", text="thermal"), *constraints]
         if RE_RELAY_LINK.search(normalise(task_text)) and task_type != "relay":
             constraints.append(IntentConstraint("keep_relay_link", text="relay link"))
-        region = target.region if target.kind != "object" else target.region
         return Intent(
             task_type=task_type,
             target=target,
-            spatial_context=SpatialContext(region, description),
+            spatial_context=SpatialContext(target.region, description),
             priority=_priority(normalise(utterance)),
             constraints=tuple(dict.fromkeys(constraints)),
             utterance=utterance,
@@ -420,3 +430,28 @@ def describe_target(target: Target) -> str:
 
 
 __all__ = ["RulesGrounder", "SceneFacts", "scene_facts", "describe_target", "fmt_num"]
+
+
+def check_intent(intent: Intent, facts: SceneFacts) -> Clarification | None:
+    """Any grounder's intent (an LLM's included) checked against the scene: an object must be
+    a known one, a sector one the scene names; else a question, never a silent guess."""
+    t = intent.target
+    if t.kind == "object" and not any(
+        o.id == t.object_id and o.label == t.label for o in facts.objects
+    ):
+        known = tuple(f'"{o.label}"' for o in facts.objects)
+        return Clarification(
+            f"I know no object {t.label!r} ({t.object_id}); the known objects "
+            f"are {', '.join(known) or 'none'}.",
+            t.label,
+            known,
+        )
+    regions = [intent.spatial_context.region] + [c.value for c in intent.of_kind("avoid")]
+    for region in regions:
+        m = re.fullmatch(r"sector (\w+)", region)
+        if m and m.group(1) not in facts.sectors and m.group(1) not in COMPASS.values():
+            options = tuple(f"sector {n}" for n in facts.sectors)
+            return Clarification(
+                f"The scene has no {region!r}; it has {', '.join(options)}.", region, options
+            )
+    return None

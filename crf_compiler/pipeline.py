@@ -18,7 +18,7 @@ from typing import Any
 
 from crf_compiler.context import ContextPackage
 from crf_compiler.feedback import FeedbackConflict, apply_feedback, program_diff
-from crf_compiler.grounding import RulesGrounder, scene_facts
+from crf_compiler.grounding import RulesGrounder, check_intent, scene_facts
 from crf_compiler.intent import Clarification, Intent
 from crf_compiler.package import SolutionPackage
 from crf_compiler.planning.backend import PlanAttempt
@@ -106,6 +106,10 @@ def plan_mission(
     grounded = grounder.ground(context)
     if isinstance(grounded, Clarification):
         pkg.clarification = grounded
+        return pkg
+    question = check_intent(grounded, scene_facts(context.scene, kb))
+    if question is not None:
+        pkg.clarification = question
         return pkg
     intent = grounded
     knowledge, match, rr = _plan_and_check(

@@ -9,7 +9,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
-from crf_compiler.grounding import normalise, stem
+from crf_compiler.grounding import STOPWORDS, normalise, stem
 from crf_compiler.intent import Intent
 
 log = logging.getLogger(__name__)
@@ -49,7 +49,7 @@ def words(text: str) -> list[str]:
 
 def extract_keywords(intent: Intent) -> tuple[str, ...]:
     """ExtractKeywords(I): stemmed words of the utterance, the task type and the constraints."""
-    found = list(words(intent.utterance))
+    found = [w for w in words(intent.utterance) if w not in STOPWORDS]
     found += [stem(w) for w in intent.task_type.split("_")]
     found += [stem(w) for t in KB_TASK_TYPES[intent.task_type] for w in t.split()]
     for c in intent.constraints:

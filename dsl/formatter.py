@@ -178,17 +178,14 @@ def format_program(program: A.Program) -> str:
 
 def _render_with_comments(lines: list[_Line | None], comments: list[A.Comment]) -> str:
     comments = sorted(comments, key=lambda c: (c.span.line, c.span.column))
-    trailing: dict[int, str] = {}
     real = [(i, ln) for i, ln in enumerate(lines) if ln is not None]
+    trailing: dict[int, list[str]] = {}  # the first rides on the statement, the rest follow it
     leading: dict[int, list[str]] = {}
     tail: list[str] = []
-    used_end_lines: set[int] = set()
     for c in comments:
-        owners = [i for i, ln in real if ln.end_line == c.span.line]
-        owner = owners[-1] if owners and c.span.line not in used_end_lines else None
-        if owner is not None:
-            trailing[owner] = c.text
-            used_end_lines.add(c.span.line)
+        owners = [i for i, ln in real if ln.start_line <= c.span.line <= ln.end_line]
+        if owners:  # a comment on a statement's lines stays with that statement
+            trailing.setdefault(owners[-1], []).append(c.text)
             continue
         nxt = next((i for i, ln in real if ln.start_line > c.span.line), None)
         if nxt is None:
@@ -206,8 +203,11 @@ def _render_with_comments(lines: list[_Line | None], comments: list[A.Comment]) 
             depth = ln.depth + 1 if ln.text == "}" else ln.depth
             out.append(INDENT * depth + text)
         line = pad + ln.text
-        if i in trailing:
-            line += "  " + trailing[i]
+        extra = trailing.get(i, [])
+        if extra:
+            line += "  " + extra[0]
         out.append(line)
+        inner = INDENT * (ln.depth + 1) if ln.text.endswith("{") else pad
+        out.extend(inner + text for text in extra[1:])
     out.extend(tail)
     return "\n".join(out) + "\n"

@@ -4,5 +4,12 @@ from runtime.flight import RefineEvent, SimResult, WorldKnowledge, simulate
 from runtime.gate import PlanRejected, Verification
 from runtime.output import write_outputs
 
-__all__ = ["PlanRejected", "RefineEvent", "SimResult", "Verification", "WorldKnowledge", "simulate",
-           "write_outputs"]
+__all__ = [
+    "PlanRejected",
+    "RefineEvent",
+    "SimResult",
+    "Verification",
+    "WorldKnowledge",
+    "simulate",
+    "write_outputs",
+]

@@ -33,16 +33,29 @@ def rotation(qw: float, qx: float, qy: float, qz: float) -> tuple[float, ...]:
     xx, yy, zz = qx * qx, qy * qy, qz * qz
     xy, xz, yz = qx * qy, qx * qz, qy * qz
     wx, wy, wz = qw * qx, qw * qy, qw * qz
-    return (1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
-            2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
-            2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy))
+    return (
+        1 - 2 * (yy + zz),
+        2 * (xy - wz),
+        2 * (xz + wy),
+        2 * (xy + wz),
+        1 - 2 * (xx + zz),
+        2 * (yz - wx),
+        2 * (xz - wy),
+        2 * (yz + wx),
+        1 - 2 * (xx + yy),
+    )
 
 
 class QuadController:
     """Tracks position/velocity setpoints; returns (thrust_N, tau_x, tau_y, tau_z)."""
 
-    def __init__(self, mass_kg: float, inertia: tuple[float, float, float], drag_coef: float,
-                 gains: Gains | None = None) -> None:
+    def __init__(
+        self,
+        mass_kg: float,
+        inertia: tuple[float, float, float],
+        drag_coef: float,
+        gains: Gains | None = None,
+    ) -> None:
         self.m = mass_kg
         self.ix, self.iy, self.iz = inertia
         self.c = drag_coef
@@ -62,8 +75,9 @@ class QuadController:
         k = self.c * sp / self.m  # cancel the still-air drag on the current velocity
         return ax + k * v[0], ay + k * v[1], az + k * v[2]
 
-    def command(self, p, v, quat, omega, pr, vr, ar=(0.0, 0.0, 0.0),
-                yaw_ref: float = 0.0) -> tuple[float, float, float, float]:
+    def command(
+        self, p, v, quat, omega, pr, vr, ar=(0.0, 0.0, 0.0), yaw_ref: float = 0.0
+    ) -> tuple[float, float, float, float]:
         """One control step: thrust along body z and three body torques."""
         ax, ay, az = self.accel_command(p, v, pr, vr, ar)
         fx, fy, fz = self.m * ax, self.m * ay, self.m * (az + G_MPS2)

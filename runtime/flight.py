@@ -13,41 +13,22 @@ import mujoco
 import numpy as np
 
 from runtime.control import QuadController
-from runtime.gate import Verification, admit, as_verification
+from runtime.failsafe import failsafes, send_home
+from runtime.gate import Verification, admit
 from runtime.metrics import CoverageTracker, build_metrics, objectives
 from runtime.monitor import Monitor, Violation
 from runtime.params import Limits, SimSettings, limits_from_kb
+from runtime.replan import RefineEvent, WorldKnowledge, check_provisional, wind_alert
 from runtime.scene_view import SceneView, scene_view
-from runtime.schedule import BrakeThen, HoldReference, TrackReference, compile_schedules, return_home
+from runtime.schedule import (
+    compile_schedules,
+)
 from runtime.sensors import GroundMap, InfraredCamera, MappingCamera
 from runtime.world import INERTIA_KGM2, World, build_world
 from verifier.plan import Plan
 
 log = logging.getLogger(__name__)
 AIRBORNE_M = 0.3
-
-
-@dataclass(frozen=True, slots=True)
-class RefineEvent:
-    """Why the runtime asks for a refined plan: "obstacles_revealed" or "wind_alert"."""
-
-    kind: str
-    t_s: float
-    uavs: tuple[str, ...]
-    details: dict
-
-
-@dataclass(frozen=True, slots=True)
-class WorldKnowledge:
-    """What the runtime knows at t_s, for a refine hook to re-plan the remaining mission."""
-
-    t_s: float
-    plan: Plan
-    positions: dict[str, tuple[float, float, float]]
-    modes: dict[str, str]
-    discovered_obstacles: dict[str, float]  # obstacle id -> t_s first seen by mapping
-    alerted_wind_zones: tuple[str, ...]
-    ground: GroundMap
 
 
 @dataclass(slots=True)
@@ -133,22 +114,41 @@ def _setup(plan, scene, kb, seed, replan, refine, allow_invalid, settings, rules
     ground = GroundMap(view, st.map_cell_m, lim.base_area_radius_m)
     roles = _roles(plan, lim)
     sim = _Sim(
-        plan=plan, view=view, lim=lim, st=st, seed=seed, replan=replan, refine=refine,
-        allow_invalid=allow_invalid, world=world, roles=roles,
+        plan=plan,
+        view=view,
+        lim=lim,
+        st=st,
+        seed=seed,
+        replan=replan,
+        refine=refine,
+        allow_invalid=allow_invalid,
+        world=world,
+        roles=roles,
         uavs={u: _Uav(u, ref) for u, (ref, _) in compile_schedules(plan).items()},
         ground=ground,
         cam=MappingCamera(world, ground, st.mapping_rays_per_side, lim.footprint_ratio, rng),
         ir=InfraredCamera(world, view, lim.ir_threshold, lim.footprint_ratio),
         cov=CoverageTracker(view, st.coverage_cell_m, lim.footprint_ratio),
-        monitor=Monitor(view, lim, roles, ground, rules), rng=rng,
+        monitor=Monitor(view, lim, roles, ground, rules),
+        rng=rng,
     )
     sim.gust = {z.zone_id: 1.0 for z in view.wind_zones}
     return sim
 
 
-def simulate(plan: Plan, scene: Any, kb: Any = None, *, seed: int = 0, replan: bool = True,
-             refine: Callable | None = None, allow_invalid: bool = False, verification: Any = None,
-             abort_s: float | None = None, settings: SimSettings | None = None) -> SimResult:
+def simulate(
+    plan: Plan,
+    scene: Any,
+    kb: Any = None,
+    *,
+    seed: int = 0,
+    replan: bool = True,
+    refine: Callable | None = None,
+    allow_invalid: bool = False,
+    verification: Any = None,
+    abort_s: float | None = None,
+    settings: SimSettings | None = None,
+) -> SimResult:
     """Fly `plan` over `scene` with the knowledge base's numbers.
 
     The plan flies only with a `verification` record saying valid for plan.digest(); with
@@ -161,9 +161,19 @@ def simulate(plan: Plan, scene: Any, kb: Any = None, *, seed: int = 0, replan: b
     sim = _setup(plan, scene, kb, seed, replan, refine, allow_invalid, settings, rules)
     sim.scene = scene
     sim.digest = ver.plan_digest if ver is not None and not marks else plan.digest()
-    sim.trace.append({"kind": "header", "format": "crf-trace/1", "mission": plan.mission,
-                      "scene": sim.view.name, "plan_digest": sim.digest, "seed": seed,
-                      "verified": not marks, "marks": marks, "replan": replan})
+    sim.trace.append(
+        {
+            "kind": "header",
+            "format": "crf-trace/1",
+            "mission": plan.mission,
+            "scene": sim.view.name,
+            "plan_digest": sim.digest,
+            "seed": seed,
+            "verified": not marks,
+            "marks": marks,
+            "replan": replan,
+        }
+    )
     t_end = _run(sim, abort_s)
     return _finish(sim, t_end, marks)
 
@@ -175,8 +185,12 @@ def _state(sim: _Sim):
     out = {}
     for u, h in w.uavs.items():
         a, b = h.qpos_adr, h.qvel_adr
-        out[u] = ((qp[a], qp[a + 1], qp[a + 2] - rest), tuple(qp[a + 3:a + 7]),
-                  (qv[b], qv[b + 1], qv[b + 2]), (qv[b + 3], qv[b + 4], qv[b + 5]))
+        out[u] = (
+            (qp[a], qp[a + 1], qp[a + 2] - rest),
+            tuple(qp[a + 3 : a + 7]),
+            (qv[b], qv[b + 1], qv[b + 2]),
+            (qv[b + 3], qv[b + 4], qv[b + 5]),
+        )
     return out
 
 
@@ -199,9 +213,9 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
         t = step * dt_c
         S = _state(sim)
         while pending_alerts and pending_alerts[0].alert_s <= t:
-            _wind_alert(sim, pending_alerts.pop(0), t, S)
+            wind_alert(sim, pending_alerts.pop(0), t, S)
         if abort_s is not None and t >= abort_s:
-            _send_home(sim, list(sim.uavs), t, S, "abort command")
+            send_home(sim, list(sim.uavs), t, S, "abort command")
             abort_s = None
         active = [z for z in sim.view.wind_zones if z.active_s <= t]
         for u, h in w.uavs.items():
@@ -210,7 +224,7 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
             pr, vr, ar = U.ref.at(t)
             i = h.act_thrust
             if pr[2] <= 0.05 and p[2] < AIRBORNE_M and vr[2] <= 0.0 and U.mode != "hold":
-                ctrl[i:i + 4] = (0.0, 0.0, 0.0, 0.0)
+                ctrl[i : i + 4] = (0.0, 0.0, 0.0, 0.0)
                 if not U.parked:
                     _park(w, h, True)
                     U.parked = True
@@ -218,7 +232,7 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
                 if U.parked:
                     _park(w, h, False)
                     U.parked = False
-                ctrl[i:i + 4] = ctl.command(p, v, q, om, pr, vr, ar)
+                ctrl[i : i + 4] = ctl.command(p, v, q, om, pr, vr, ar)
             if not U.parked:
                 _air_force(sim, xfrc, h.body_id, p, v, active)
             U.airborne = p[2] > AIRBORNE_M
@@ -254,8 +268,8 @@ def _park(w: World, h, on: bool) -> None:
     if on:
         a, b = h.qpos_adr, h.qvel_adr
         d.qpos[a + 2] = w.rest_height_m
-        d.qpos[a + 3:a + 7] = (1.0, 0.0, 0.0, 0.0)
-        d.qvel[b:b + 6] = 0.0
+        d.qpos[a + 3 : a + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qvel[b : b + 6] = 0.0
     m.geom_contype[h.geom_id] = 0 if on else 1
     m.geom_conaffinity[h.geom_id] = 0 if on else 1
     # the pad's support: exactly the weight (set instead of the air force while parked)
@@ -291,8 +305,14 @@ def _sense(sim: _Sim, u: str, U: _Uav, p, t: float, map_frame: bool, cov_frame: 
     if sensor == "infrared":
         for sid in sim.ir.look(u, p, t):
             found = sim.ir.found[sid]
-            sim.event(t, "survivor_detected", survivor=sid, uav=u,
-                      position=[round(c, 3) for c in found[2]], uav_position=[round(c, 2) for c in p])
+            sim.event(
+                t,
+                "survivor_detected",
+                survivor=sid,
+                uav=u,
+                position=[round(c, 3) for c in found[2]],
+                uav_position=[round(c, 2) for c in p],
+            )
     if sensor != "scene":
         sim.cam.last.pop(u, None)
     elif map_frame:
@@ -301,17 +321,21 @@ def _sense(sim: _Sim, u: str, U: _Uav, p, t: float, map_frame: bool, cov_frame: 
         if new:
             sim.event(t, "obstacles_discovered", uav=u, obstacles=new)
         if sim.cam.raised is not None:
-            _check_provisional(sim, t, sim.cam.raised)
+            check_provisional(sim, t, sim.cam.raised)
 
 
 def _monitor(sim: _Sim, S, t: float, active) -> None:
     pos = {u: S[u][0] for u in S}
     air = {u: sim.uavs[u].airborne for u in S}
     before = len(sim.monitor.violations)
-    sim.monitor.tick(t, pos, air, active)
+    segs = {
+        u: U.ref.task_at(t) if U.mode == "plan" and hasattr(U.ref, "task_at") else (None, None)
+        for u, U in sim.uavs.items()
+    }
+    sim.monitor.tick(t, pos, air, active, segs)
     for u, U in sim.uavs.items():
         sim.monitor.endurance(t, u, U.flown_s)
-        _failsafes(sim, u, U, t, S)
+        failsafes(sim, u, U, t, S)
         if U.mode != "landed" and U.took_off and not U.airborne and t >= U.ref.end_s:
             U.mode, U.landed_s = "landed", t
             sim.event(t, "landed", uav=u, position=[round(c, 2) for c in pos[u]])
@@ -319,160 +343,22 @@ def _monitor(sim: _Sim, S, t: float, active) -> None:
         sim.trace.append({"kind": "violation", **v.to_json()})
 
 
-def _failsafes(sim: _Sim, u: str, U: _Uav, t: float, S) -> None:
-    lim, st = sim.lim, sim.st
-    if U.mode in ("return", "landed"):
-        return
-    if U.airborne and U.flown_s >= lim.usable_endurance_s:
-        _send_home(sim, [u], t, S, "endurance reserve reached")
-        return
-    if U.mode == "plan" and t >= U.blocked_from_s:
-        _send_home(sim, [u], t, S, "provisional leg blocked by revealed obstacles, no refined plan")
-        return
-    ok = sim.monitor.link_ok.get(u, True)
-    if ok or not U.airborne:
-        U.link_bad_since = None
-    elif U.link_bad_since is None:
-        U.link_bad_since = t
-    if U.mode == "plan" and U.link_bad_since is not None and t - U.link_bad_since > st.link_grace_s:
-        U.mode, U.hold_since = "hold", t
-        U.ref = BrakeThen(t, S[u][0], S[u][2], sim.lim.horizontal_accel_mps2, lambda _t, q: HoldReference(q))
-        sim.decision(t, "failsafe_hold", uavs=[u], reason=f"link lost for more than {st.link_grace_s:g} s")
-    elif U.mode == "hold" and U.hold_since is not None and t - U.hold_since > st.link_hold_s:
-        _send_home(sim, [u], t, S, "link not restored while holding")
-
-
-def _send_home(sim: _Sim, uids: list[str], t: float, S, reason: str) -> None:
-    sent = []
-    for u in uids:
-        U = sim.uavs[u]
-        if U.mode in ("return", "landed") or not U.airborne:
-            continue
-        pad = sim.view.pads[u]
-        U.mode = "return"
-        U.ref = return_home(t, S[u][0], pad, sim.lim.safe_transit_altitude_m, sim.lim, S[u][2])
-        sent.append(u)
-    if sent:
-        sim.decision(t, "failsafe_return", uavs=sent, reason=reason)
-
-
 def _trace_state(sim: _Sim, S, t: float) -> None:
-    sim.trace.append({"kind": "state", "t_s": round(t, 3), "uavs": {
-        u: {"p": [round(c, 2) for c in S[u][0]], "v": [round(c, 2) for c in S[u][2]],
-            "mode": sim.uavs[u].mode, "sensor": sim.uavs[u].ref.sensor_at(t) if sim.uavs[u].mode == "plan" else "off"}
-        for u in sorted(S)}})
-
-
-# -- replanning ---------------------------------------------------------------
-
-def _knowledge(sim: _Sim, t: float, S) -> WorldKnowledge:
-    return WorldKnowledge(t, sim.plan, {u: S[u][0] for u in S} if S else {},
-                          {u: U.mode for u, U in sim.uavs.items()}, dict(sim.ground.discovered),
-                          tuple(sim.alerted), sim.ground)
-
-
-def _ask_refine(sim: _Sim, ev: RefineEvent, S) -> bool:
-    """Call the hook; swap in a verified refined plan from now. True if swapped."""
-    if sim.refine is None:
-        sim.decision(ev.t_s, "no_refine_hook", event=ev.kind, uavs=list(ev.uavs))
-        return False
-    res = sim.refine(ev, _knowledge(sim, ev.t_s, S))
-    if res is None:
-        sim.decision(ev.t_s, "refine_declined", event=ev.kind, uavs=list(ev.uavs))
-        return False
-    if isinstance(res, tuple):
-        new_plan, record = res
-    else:
-        new_plan, record = getattr(res, "plan", res), getattr(res, "verification", None) or res
-    try:
-        admit(new_plan, record, allow_invalid=False)
-    except Exception as exc:  # noqa: BLE001 - any bad hook answer is refused, and reported
-        sim.decision(ev.t_s, "refine_rejected", event=ev.kind, reason=str(exc))
-        return False
-    _swap(sim, new_plan, ev, as_verification(record).plan_digest)
-    return True
-
-
-def _swap(sim: _Sim, new_plan: Plan, ev: RefineEvent, digest: str) -> None:
-    for u, tr in new_plan.uavs.items():
-        U = sim.uavs.get(u)
-        if U is not None and U.mode == "plan":
-            U.ref = TrackReference(tr)
-            U.blocked_from_s = math.inf
-    sim.plan, sim.digest = new_plan, digest
-    sim.replans += 1
-    sim.decision(ev.t_s, "replan", event=ev.kind, plan_digest=digest)
-
-
-def _check_provisional(sim: _Sim, t: float, raised: tuple) -> None:
-    """Do the obstacle heights just found rise into a provisional leg not yet flown?"""
-    lim = sim.lim
-    reach = lim.clearance_m + lim.airframe_radius_m + lim.tracking_margin_m
-    x0, y0, x1, y1, new_ids = raised[0] - reach, raised[1] - reach, raised[2] + reach, raised[3] + reach, raised[4]
-    hits: dict[str, float] = {}
-    for u, U in sim.uavs.items():
-        ref = U.ref
-        if U.mode != "plan" or not isinstance(ref, TrackReference):
-            continue
-        for k in range(len(ref.t) - 1):
-            if not ref.provisional[k] or ref.t[k] <= t:
-                continue
-            a, b = ref.p[k], ref.p[k + 1]
-            if max(a[0], b[0]) < x0 or min(a[0], b[0]) > x1 or max(a[1], b[1]) < y0 or min(a[1], b[1]) > y1:
-                continue
-            top = sim.ground.max_height_near(a, b, reach)
-            if top > 0 and top + lim.clearance_m + lim.tracking_margin_m > min(a[2], b[2]):
-                k0 = k
-                while k0 > 0 and ref.provisional[k0 - 1]:
-                    k0 -= 1  # the leg starts where its run of provisional segments does
-                hits[u] = min(hits.get(u, math.inf), max(t, ref.t[k0]))
-                break
-    fresh = {u: t0 for u, t0 in hits.items() if any((u, o) not in sim.reported for o in new_ids)}
-    for u, t0 in hits.items():
-        sim.reported.update((u, o) for o in new_ids)
-        if u not in fresh:  # already reported for these obstacles: stay on the safe side
-            sim.uavs[u].blocked_from_s = min(sim.uavs[u].blocked_from_s, t0)
-    if not fresh:
-        return
-    hits = fresh
-    ev = RefineEvent("obstacles_revealed", t, tuple(sorted(hits)),
-                     {"obstacles": list(new_ids), "legs_from_s": {u: round(v, 3) for u, v in hits.items()}})
-    sim.event(t, "provisional_leg_conflict", uavs=sorted(hits), obstacles=list(new_ids))
-    if not _ask_refine(sim, ev, None):
-        for u, t0 in hits.items():
-            sim.uavs[u].blocked_from_s = min(sim.uavs[u].blocked_from_s, t0)
-
-
-def _wind_alert(sim: _Sim, z, t: float, S) -> None:
-    sim.alerted.append(z.zone_id)
-    sim.event(t, "wind_alert", zone=z.zone_id, center=list(z.center), radius_m=z.radius_m,
-              active_s=z.active_s)
-    if z.known_at_start:
-        return
-    if not sim.replan:
-        sim.decision(t, "alert_ignored", zone=z.zone_id, reason="replanning disabled (--no-replan)")
-        return
-    affected = tuple(u for u, U in sim.uavs.items() if U.mode == "plan" and _enters(U.ref, z, t, sim.lim))
-    ev = RefineEvent("wind_alert", t, affected, {"zone": z.zone_id})
-    if not _ask_refine(sim, ev, S) and affected:
-        _send_home(sim, list(affected), t, S, f"wind zone {z.zone_id} ahead, no refined plan")
-
-
-def _enters(ref, z, t: float, lim: Limits) -> bool:
-    """Does the rest of a plan track come within the zone (radius + tracking margin) once active?"""
-    if not isinstance(ref, TrackReference):
-        return False
-    R = z.radius_m + lim.tracking_margin_m
-    for k in range(len(ref.t) - 1):
-        if ref.t[k + 1] < max(t, z.active_s):
-            continue
-        a, b = ref.p[k], ref.p[k + 1]
-        d = [b[i] - a[i] for i in range(3)]
-        L2 = sum(c * c for c in d)
-        s = 0.0 if L2 == 0 else max(0.0, min(1.0, -sum((a[i] - z.center[i]) * d[i] for i in range(3)) / L2))
-        if math.dist([a[i] + s * d[i] for i in range(3)], z.center) < R:
-            return True
-    return False
+    sim.trace.append(
+        {
+            "kind": "state",
+            "t_s": round(t, 3),
+            "uavs": {
+                u: {
+                    "p": [round(c, 2) for c in S[u][0]],
+                    "v": [round(c, 2) for c in S[u][2]],
+                    "mode": sim.uavs[u].mode,
+                    "sensor": sim.uavs[u].ref.sensor_at(t) if sim.uavs[u].mode == "plan" else "off",
+                }
+                for u in sorted(S)
+            },
+        }
+    )
 
 
 def _finish(sim: _Sim, t_end: float, marks: list[str]) -> SimResult:
@@ -481,23 +367,36 @@ def _finish(sim: _Sim, t_end: float, marks: list[str]) -> SimResult:
     for u, U in sim.uavs.items():
         p = _state(sim)[u][0]
         pad = sim.view.pads[u]
-        returned[u] = (not U.airborne) and math.hypot(p[0] - pad[0], p[1] - pad[1]) <= sim.lim.tracking_margin_m
+        returned[u] = (not U.airborne) and math.hypot(
+            p[0] - pad[0], p[1] - pad[1]
+        ) <= sim.lim.tracking_margin_m
     flown = [U.landed_s if U.mode == "landed" else t_end for U in sim.uavs.values() if U.took_off]
     extra = {
-        "verified": not marks, "marks": marks, "plan_digest": sim.digest,
+        "verified": not marks,
+        "marks": marks,
+        "plan_digest": sim.digest,
         "max_tracking_error_m": {u: round(U.max_err_m, 3) for u, U in sorted(sim.uavs.items())},
         "flight_time_s": {u: round(U.flown_s, 3) for u, U in sorted(sim.uavs.items())},
         "discovered_obstacles": sorted(sim.ground.discovered),
         "failsafes": sum(1 for e in sim.trace if e.get("type", "").startswith("failsafe")),
     }
     goals = objectives(sim.monitor.rules, sim.sensors_used, sim.lim.coverage_fraction)
-    metrics = build_metrics(cov=sim.cov, goals=goals, survivors_total=len(sim.view.survivors),
-                            found=sim.ir.found, violations=sim.monitor.violations, replans=sim.replans,
-                            seed=sim.seed, mission_time_s=max(flown, default=0.0), returned=returned,
-                            extra=extra)
+    metrics = build_metrics(
+        cov=sim.cov,
+        goals=goals,
+        survivors_total=len(sim.view.survivors),
+        found=sim.ir.found,
+        violations=sim.monitor.violations,
+        replans=sim.replans,
+        seed=sim.seed,
+        mission_time_s=max(flown, default=0.0),
+        returned=returned,
+        extra=extra,
+    )
     sim.trace.append({"kind": "end", "t_s": round(t_end, 3), "success": metrics["success"]})
-    return SimResult(metrics, sim.trace, marks, sim.view, sim.cov, sim.ground, sim.lim, sim.roles,
-                     sim.scene)
+    return SimResult(
+        metrics, sim.trace, marks, sim.view, sim.cov, sim.ground, sim.lim, sim.roles, sim.scene
+    )
 
 
 __all__ = ["RefineEvent", "SimResult", "Violation", "WorldKnowledge", "simulate"]

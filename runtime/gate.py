@@ -26,13 +26,14 @@ def _get(obj: Any, name: str) -> Any:
 
 
 def as_verification(record: Any) -> Verification | None:
-    """Normalise a record: a Verification; a dict {verdict, plan_digest}; or the object
-    verifier.verify returns (with .plan and .report.verdict, and .rules)."""
+    """Normalise a record: a Verification; a dict {verdict, plan_digest | plan_hash}; or the
+    object verifier.verify returns (.verdict, .plan, .rules)."""
     if record is None or isinstance(record, Verification):
         return record
-    report = _get(record, "report")
-    verdict = _get(report, "verdict") if report is not None else _get(record, "verdict")
-    digest = _get(record, "plan_digest") or _get(record, "digest")
+    verdict = _get(record, "verdict")
+    if not isinstance(verdict, str):
+        verdict = _get(_get(record, "report"), "verdict")
+    digest = _get(record, "plan_digest") or _get(record, "plan_hash") or _get(record, "digest")
     plan = _get(record, "plan")
     if digest is None and isinstance(plan, Plan):
         digest = plan.digest()
@@ -56,6 +57,8 @@ def admit(plan: Plan, record: Any, allow_invalid: bool) -> tuple[Verification | 
     if problem is None:
         return ver, []
     if not allow_invalid:
-        raise PlanRejected(f"plan {plan.mission!r} may not fly: {problem} "
-                           "(allow_invalid=True / --allow-invalid flies it for experiments)")
+        raise PlanRejected(
+            f"plan {plan.mission!r} may not fly: {problem} "
+            "(allow_invalid=True / --allow-invalid flies it for experiments)"
+        )
     return ver, [f"UNVERIFIED: flown with allow_invalid ({problem})"]

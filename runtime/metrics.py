@@ -19,7 +19,9 @@ class CoverageTracker:
         cx, cy = view.zone_center
         r = view.zone_radius_m
         self.view, self.ratio = view, footprint_ratio
-        self.rasters = {s: Raster(cx - r, cy - r, cx + r, cy + r, cell_m) for s in ("scene", "infrared")}
+        self.rasters = {
+            s: Raster(cx - r, cy - r, cx + r, cy + r, cell_m) for s in ("scene", "infrared")
+        }
         self.last: dict[tuple[str, str], tuple[float, float, float]] = {}
 
     def update(self, uav: str, sensor: str, p, t_s: float) -> None:
@@ -39,7 +41,9 @@ class CoverageTracker:
 
     def zone_mask(self) -> np.ndarray:
         r = self.rasters["scene"]
-        return r.disc_mask(self.view.zone_center[0], self.view.zone_center[1], self.view.zone_radius_m)
+        return r.disc_mask(
+            self.view.zone_center[0], self.view.zone_center[1], self.view.zone_radius_m
+        )
 
     def region_mask(self, region: Any) -> np.ndarray:
         """Cells of a knowledge_base.geometry region (or the zone when None)."""
@@ -47,33 +51,58 @@ class CoverageTracker:
             return self.zone_mask()
         r = self.rasters["scene"]
         xs, ys = np.meshgrid(r.xc, r.yc)
-        return np.asarray(region.contains_array(xs.ravel(), ys.ravel()), dtype=bool).reshape(xs.shape)
+        return np.asarray(region.contains_array(xs.ravel(), ys.ravel()), dtype=bool).reshape(
+            xs.shape
+        )
 
     def fraction(self, sensor: str, mask: np.ndarray | None = None) -> float:
         """Covered fraction of the zone (or mask) by `sensor`'s nominal footprint."""
         return self.rasters[sensor].fraction(self.zone_mask() if mask is None else mask)
 
 
-def objectives(rules: Any, sensors_used: set[str], default_fraction: float) -> list[tuple[str, float, Any, str]]:
+def objectives(
+    rules: Any, sensors_used: set[str], default_fraction: float
+) -> list[tuple[str, float, Any, str]]:
     """(sensor, fraction, region, label) to meet: the rules' cover objectives when given, else
     one per sensor the plan uses, over the zone at the KB's threshold."""
     covers = getattr(rules, "covers", None)
     if covers:
         return [(c.sensor, float(c.fraction), c.region, c.label) for c in covers]
-    return [(s, default_fraction, None, f"zone with {s}") for s in ("scene", "infrared") if s in sensors_used]
+    return [
+        (s, default_fraction, None, f"zone with {s}")
+        for s in ("scene", "infrared")
+        if s in sensors_used
+    ]
 
 
-def build_metrics(*, cov: CoverageTracker, goals, survivors_total: int, found: dict, violations: list,
-                  replans: int, seed: int, mission_time_s: float, returned: dict[str, bool],
-                  extra: dict) -> dict:
+def build_metrics(
+    *,
+    cov: CoverageTracker,
+    goals,
+    survivors_total: int,
+    found: dict,
+    violations: list,
+    replans: int,
+    seed: int,
+    mission_time_s: float,
+    returned: dict[str, bool],
+    extra: dict,
+) -> dict:
     """The metrics.json document (spec/cli.md), plus the runtime's own fields."""
     goal_rows, goals_met = [], True
     for sensor, frac, region, label in goals:
         got = cov.fraction(sensor, cov.region_mask(region))
         ok = got + 1e-9 >= frac
         goals_met &= ok
-        goal_rows.append({"objective": f"cover {label}", "sensor": sensor, "required": frac,
-                          "achieved": round(got, 4), "met": ok})
+        goal_rows.append(
+            {
+                "objective": f"cover {label}",
+                "sensor": sensor,
+                "required": frac,
+                "achieved": round(got, 4),
+                "met": ok,
+            }
+        )
     errors = [v for v in violations if v.code.startswith("CRF-E")]
     success = goals_met and not errors and all(returned.values())
     survivors = [

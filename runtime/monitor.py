@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from runtime.monitor_rules import program_checks
 from runtime.params import Limits
 from runtime.scene_view import SceneView
 from runtime.sensors import GroundMap
@@ -26,7 +27,12 @@ class Violation:
     worst: float | None = None
 
     def to_json(self) -> dict:
-        out = {"code": self.code, "t_s": round(self.t_s, 3), "uav": self.uav, "message": self.message}
+        out = {
+            "code": self.code,
+            "t_s": round(self.t_s, 3),
+            "uav": self.uav,
+            "message": self.message,
+        }
         if self.end_s is not None:
             out["end_s"] = round(self.end_s, 3)
         return out
@@ -65,13 +71,21 @@ class Monitor:
         rules = getattr(self.rules, "links", None)
         if rules:
             return [_Link(r.a, r.b, float(r.max_m)) for r in rules]
-        out = [_Link(u, "@relay", self.limits.link_max_m)
-               for u, r in sorted(self.roles.items()) if r in ("inspector", "searcher")]
-        out += [_Link(u, "base", self.limits.relay_base_max_m)
-                for u, r in sorted(self.roles.items()) if r == "relay"]
+        out = [
+            _Link(u, "@relay", self.limits.link_max_m)
+            for u, r in sorted(self.roles.items())
+            if r in ("inspector", "searcher")
+        ]
+        out += [
+            _Link(u, "base", self.limits.relay_base_max_m)
+            for u, r in sorted(self.roles.items())
+            if r == "relay"
+        ]
         return out
 
-    def _flag(self, key: tuple[str, str, str], active: bool, t_s: float, msg: str, value: float = 0.0) -> None:
+    def _flag(
+        self, key: tuple[str, str, str], active: bool, t_s: float, msg: str, value: float = 0.0
+    ) -> None:
         cur = self.open.get(key)
         if active and cur is None:
             v = Violation(key[0], t_s, key[1], msg, worst=value)
@@ -85,40 +99,78 @@ class Monitor:
         b = self.view.base
         return math.hypot(p[0] - b[0], p[1] - b[1]) > self.limits.base_area_radius_m
 
-    def tick(self, t_s: float, pos: dict[str, tuple[float, float, float]], airborne: dict[str, bool],
-             winds_active: list) -> None:
-        """Check every state rule at t_s (positions: x, y, altitude)."""
+    def tick(
+        self,
+        t_s: float,
+        pos: dict[str, tuple[float, float, float]],
+        airborne: dict[str, bool],
+        winds_active: list,
+        segs: dict | None = None,
+    ) -> None:
+        """Check every state rule at t_s (positions: x, y, altitude); `segs[u]` is the
+        (task, action) u is flying, for the program's altitude bands."""
         lim = self.limits
         ids = sorted(pos)
         for u in ids:
             p, up = pos[u], airborne[u]
-            self._flag(("CRF-E303", u, "ceiling"), p[2] > self.ceiling_m, t_s,
-                       f"{u} at {p[2]:.1f} m above the ceiling {self.ceiling_m:g} m", p[2])
-            inside = self.geofence.contains(p[0], p[1]) if self.geofence is not None else self.view.in_area(p[0], p[1])
-            self._flag(("CRF-E305", u, "fence"), not inside, t_s,
-                       f"{u} left the geofence at ({p[0]:.1f}, {p[1]:.1f})")
-            low = up and p[2] < lim.safe_transit_altitude_m and self.outside_base(p) \
+            self._flag(
+                ("CRF-E303", u, "ceiling"),
+                p[2] > self.ceiling_m,
+                t_s,
+                f"{u} at {p[2]:.1f} m above the ceiling {self.ceiling_m:g} m",
+                p[2],
+            )
+            inside = (
+                self.geofence.contains(p[0], p[1])
+                if self.geofence is not None
+                else self.view.in_area(p[0], p[1])
+            )
+            self._flag(
+                ("CRF-E305", u, "fence"),
+                not inside,
+                t_s,
+                f"{u} left the geofence at ({p[0]:.1f}, {p[1]:.1f})",
+            )
+            low = (
+                up
+                and p[2] < lim.safe_transit_altitude_m
+                and self.outside_base(p)
                 and not self.ground.is_mapped(p[0], p[1], t_s)
-            self._flag(("CRF-E304", u, "unmapped"), low, t_s,
-                       f"{u} at {p[2]:.1f} m over unmapped ground at ({p[0]:.1f}, {p[1]:.1f}), "
-                       f"below {lim.safe_transit_altitude_m:g} m")
+            )
+            self._flag(
+                ("CRF-E304", u, "unmapped"),
+                low,
+                t_s,
+                f"{u} at {p[2]:.1f} m over unmapped ground at ({p[0]:.1f}, {p[1]:.1f}), "
+                f"below {lim.safe_transit_altitude_m:g} m",
+            )
             for z in winds_active:
                 c = z.center
                 d = math.dist((p[0], p[1], p[2]), c)
-                self._flag(("CRF-E307", u, z.zone_id), d < z.radius_m, t_s,
-                           f"{u} inside active wind zone {z.zone_id} ({d:.1f} m from its centre)")
+                self._flag(
+                    ("CRF-E307", u, z.zone_id),
+                    d < z.radius_m,
+                    t_s,
+                    f"{u} inside active wind zone {z.zone_id} ({d:.1f} m from its centre)",
+                )
         for i, a in enumerate(ids):
-            for b in ids[i + 1:]:
+            for b in ids[i + 1 :]:
                 d = math.dist(pos[a], pos[b])
-                close = airborne[a] and airborne[b] and d < max(lim.separation_m, 2 * lim.airframe_radius_m)
+                close = (
+                    airborne[a]
+                    and airborne[b]
+                    and d < max(lim.separation_m, 2 * lim.airframe_radius_m)
+                )
                 self._flag(("CRF-E302", a, b), close, t_s, f"{a} and {b} {d:.2f} m apart", d)
         self._check_links(t_s, pos, airborne)
+        program_checks(self, t_s, pos, airborne, segs or {})
 
     def _check_links(self, t_s, pos, airborne) -> None:
         relays = [u for u, r in self.roles.items() if r == "relay" and u in pos]
         ok = dict.fromkeys(pos, True)
         for ln in self.links:
             if ln.a not in pos or not airborne[ln.a]:
+                self._flag(("CRF-E401", ln.a, ln.b), False, t_s, "")
                 continue
             pa = pos[ln.a]
             if ln.b == "base":
@@ -127,6 +179,7 @@ class Monitor:
                 what = "the base"
             else:
                 if not self.outside_base(pa):
+                    self._flag(("CRF-E401", ln.a, ln.b), False, t_s, "")
                     continue
                 cands = relays if ln.b == "@relay" else [ln.b]
                 ds = [math.dist(pa, pos[c]) for c in cands if c in pos and airborne[c]]
@@ -135,8 +188,13 @@ class Monitor:
                 what = "a relay" if ln.b == "@relay" else ln.b
             if bad:
                 ok[ln.a] = False
-            self._flag(("CRF-E401", ln.a, ln.b), bad, t_s,
-                       f"link {ln.a} -- {what} is {d:.1f} m, limit {ln.max_m:g} m", d)
+            self._flag(
+                ("CRF-E401", ln.a, ln.b),
+                bad,
+                t_s,
+                f"link {ln.a} -- {what} is {d:.1f} m, limit {ln.max_m:g} m",
+                d,
+            )
         self.link_ok = ok
 
     def contacts(self, t_s: float, world: World, uav_of_geom: dict[int, str]) -> None:
@@ -163,8 +221,13 @@ class Monitor:
     def endurance(self, t_s: float, uav: str, flown_s: float) -> None:
         """Rule 7: flight time within the usable endurance."""
         lim = self.limits.usable_endurance_s
-        self._flag(("CRF-E203", uav, "endurance"), flown_s > lim, t_s,
-                   f"{uav} has flown {flown_s:.0f} s, usable endurance {lim:.0f} s", flown_s)
+        self._flag(
+            ("CRF-E203", uav, "endurance"),
+            flown_s > lim,
+            t_s,
+            f"{uav} has flown {flown_s:.0f} s, usable endurance {lim:.0f} s",
+            flown_s,
+        )
 
     def close(self, t_s: float) -> None:
         """End the mission: close open episodes."""

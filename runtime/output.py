@@ -23,7 +23,9 @@ def write_outputs(result: SimResult, out_dir: str | Path, *, plots: bool = True)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     metrics = out / "metrics.json"
-    metrics.write_text(json.dumps(result.metrics, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    metrics.write_text(
+        json.dumps(result.metrics, indent=1, sort_keys=True) + "\n", encoding="utf-8"
+    )
     trace = out / "trace.jsonl"
     write_trace(result, trace)
     files = [metrics, trace]

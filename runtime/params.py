@@ -33,7 +33,9 @@ class Limits:
     link_max_m: float = 400.0
     relay_base_max_m: float = 1000.0
     coverage_fraction: float = 0.95
-    roles: dict[str, str] = field(default_factory=lambda: {"UAV1": "inspector", "UAV2": "searcher", "UAV3": "relay"})
+    roles: dict[str, str] = field(
+        default_factory=lambda: {"UAV1": "inspector", "UAV2": "searcher", "UAV3": "relay"}
+    )
 
     @property
     def usable_endurance_s(self) -> float:
@@ -46,7 +48,7 @@ class SimSettings:
     """Physics and loop rates of the simulation (not knowledge: how we simulate)."""
 
     physics_dt_s: float = 0.01
-    control_rate_hz: float = 50.0
+    control_rate_hz: float = 25.0
     monitor_rate_hz: float = 10.0
     sensor_rate_hz: float = 10.0
     mapping_rate_hz: float = 1.0
@@ -150,13 +152,19 @@ def _footprint_ratio(limits: Any) -> float | None:
     sensors = _get(limits, "sensors") if limits is not None else None
     if not isinstance(sensors, dict):
         return None
-    ratios = [float(r) for r in (_get(s, "footprint_ratio") for s in sensors.values())
-              if isinstance(r, (int, float))]
+    ratios = [
+        float(r)
+        for r in (_get(s, "footprint_ratio") for s in sensors.values())
+        if isinstance(r, (int, float))
+    ]
     return min(ratios) if ratios else None
 
 
 def _coverage_fraction(objectives: Any) -> float | None:
     """The smallest coverage threshold of the KB's coverage objectives."""
-    vals = [float(_get(o, "min_coverage")) for o in (objectives or ())
-            if _get(o, "kind") == "coverage" and isinstance(_get(o, "min_coverage"), (int, float))]
+    vals = [
+        float(_get(o, "min_coverage"))
+        for o in (objectives or ())
+        if _get(o, "kind") == "coverage" and isinstance(_get(o, "min_coverage"), (int, float))
+    ]
     return min(vals) if vals else None

@@ -39,7 +39,9 @@ def load_record(path: str | Path) -> Verification:
         data = json.loads(p.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as exc:
         raise PlanFileError(f"{p}: cannot read the verification record: {exc}") from None
-    digest = data.get("plan_digest") or data.get("hashes", {}).get("plan")
+    digest = data.get("plan_digest") or data.get("plan_hash")
     if not isinstance(data.get("verdict"), str) or not isinstance(digest, str):
-        raise PlanFileError(f"{p}: a verification record needs \"verdict\" and \"plan_digest\"")
+        raise PlanFileError(
+            f'{p}: a verification record needs "verdict" and "plan_digest" (or "plan_hash", as `crf check --format json` writes)'
+        )
     return Verification(data["verdict"], digest)

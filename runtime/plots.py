@@ -35,8 +35,10 @@ def _draw_outlines(ax, result: SimResult) -> None:
             continue
         c, sn = math.cos(s.yaw_rad), math.sin(s.yaw_rad)
         hx, hy = s.half_extents[0], s.half_extents[1]
-        pts = [(s.center[0] + c * x - sn * y, s.center[1] + sn * x + c * y)
-               for x, y in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))]
+        pts = [
+            (s.center[0] + c * x - sn * y, s.center[1] + sn * x + c * y)
+            for x, y in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))
+        ]
         ax.add_patch(Polygon(pts, color="saddlebrown", alpha=0.7))
     for z in v.wind_zones:
         ax.add_patch(Circle(z.center[:2], z.radius_m, fill=False, color="#2471a3"))
@@ -73,7 +75,9 @@ def plot_coverage(result: SimResult, path: Path) -> Path:
     """Mapping and search coverage of the zone (nominal footprint along the flown path)."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 6))
     cov = result.coverage
-    for ax, sensor, key in zip(axes, ("scene", "infrared"), ("mapping_coverage", "search_coverage"), strict=True):
+    for ax, sensor, key in zip(
+        axes, ("scene", "infrared"), ("mapping_coverage", "search_coverage"), strict=True
+    ):
         r = cov.rasters[sensor]
         img = np.where(np.isfinite(r.first_s), r.first_s, np.nan)
         ext = (r.x0, r.x0 + r.nx * r.cell, r.y0, r.y0 + r.ny * r.cell)
@@ -98,11 +102,19 @@ def plot_links(result: SimResult, path: Path) -> Path:
             continue
         if roles.get(u) in ("inspector", "searcher") and relays:
             d = np.min([np.linalg.norm(xyz - tracks[r], axis=1) for r in relays], axis=0)
+            d[xyz[:, 2] < 0.3] = np.nan  # the link rule applies to airborne UAVs only
             ax.plot(ts, d, color=COLORS.get(u), label=f"{u} to relay")
         elif roles.get(u) == "relay":
-            ax.plot(ts, np.linalg.norm(xyz - np.array(base), axis=1), color=COLORS.get(u), label=f"{u} to base")
+            ax.plot(
+                ts,
+                np.linalg.norm(xyz - np.array(base), axis=1),
+                color=COLORS.get(u),
+                label=f"{u} to base",
+            )
     ax.axhline(lim.link_max_m, color="k", ls="--", lw=0.8, label=f"link {lim.link_max_m:g} m")
-    ax.axhline(lim.relay_base_max_m, color="gray", ls=":", lw=0.8, label=f"base {lim.relay_base_max_m:g} m")
+    ax.axhline(
+        lim.relay_base_max_m, color="gray", ls=":", lw=0.8, label=f"base {lim.relay_base_max_m:g} m"
+    )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("distance [m]")
     ax.set_title(_title(result, "link distances"))
@@ -112,8 +124,11 @@ def plot_links(result: SimResult, path: Path) -> Path:
 
 def write_plots(result: SimResult, out: Path) -> list[Path]:
     """All plots into `out`."""
-    return [plot_trajectories(result, out / "trajectories.png"), plot_coverage(result, out / "coverage.png"),
-            plot_links(result, out / "links.png")]
+    return [
+        plot_trajectories(result, out / "trajectories.png"),
+        plot_coverage(result, out / "coverage.png"),
+        plot_links(result, out / "links.png"),
+    ]
 
 
 def _title(result: SimResult, what: str) -> str:

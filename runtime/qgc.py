@@ -21,7 +21,9 @@ class ExportError(ValueError):
     """The plan or scene cannot be exported; the message says what is missing."""
 
 
-def enu_to_geodetic(x_m: float, y_m: float, origin: tuple[float, float, float]) -> tuple[float, float]:
+def enu_to_geodetic(
+    x_m: float, y_m: float, origin: tuple[float, float, float]
+) -> tuple[float, float]:
     """Local east/north metres to (lat, lon) degrees around origin, with the WGS84 radii of
     curvature at the origin's latitude (accurate to centimetres over a few km)."""
     lat0 = math.radians(origin[0])
@@ -55,15 +57,25 @@ def _collinear(a, b, c, tol_m: float) -> bool:
         return True
     if sum(ab[i] * bc[i] for i in range(3)) < 0.99985 * nab * nbc:
         return False
-    cross = (ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2], ab[0] * ac[1] - ab[1] * ac[0])
+    cross = (
+        ab[1] * ac[2] - ab[2] * ac[1],
+        ab[2] * ac[0] - ab[0] * ac[2],
+        ab[0] * ac[1] - ab[1] * ac[0],
+    )
     return math.sqrt(sum(v * v for v in cross)) / nac <= tol_m
 
 
 def _item(seq: int, cmd: int, lat: float, lon: float, alt: float, p1: float = 0.0) -> dict:
     return {
-        "AMSLAltAboveTerrain": None, "Altitude": round(alt, 3), "AltitudeMode": 1,
-        "autoContinue": True, "command": cmd, "doJumpId": seq, "frame": FRAME_GLOBAL_RELATIVE_ALT,
-        "params": [p1, 0, 0, None, round(lat, 8), round(lon, 8), round(alt, 3)], "type": "SimpleItem",
+        "AMSLAltAboveTerrain": None,
+        "Altitude": round(alt, 3),
+        "AltitudeMode": 1,
+        "autoContinue": True,
+        "command": cmd,
+        "doJumpId": seq,
+        "frame": FRAME_GLOBAL_RELATIVE_ALT,
+        "params": [p1, 0, 0, None, round(lat, 8), round(lon, 8), round(alt, 3)],
+        "type": "SimpleItem",
     }
 
 
@@ -86,20 +98,45 @@ def qgc_plan(track: UavTrack, view, origin, cruise_mps: float) -> dict:
     last = pts[-1]
     la, lo = enu_to_geodetic(last[0], last[1], origin)
     items.append(_item(seq + 1, CMD_LAND, la, lo, 0.0))
-    fence = [list(enu_to_geodetic(x, y, origin)) for x, y in (
-        (view.area_min[0], view.area_min[1]), (view.area_max[0], view.area_min[1]),
-        (view.area_max[0], view.area_max[1]), (view.area_min[0], view.area_max[1]))]
+    fence = [
+        list(enu_to_geodetic(x, y, origin))
+        for x, y in (
+            (view.area_min[0], view.area_min[1]),
+            (view.area_max[0], view.area_min[1]),
+            (view.area_max[0], view.area_max[1]),
+            (view.area_min[0], view.area_max[1]),
+        )
+    ]
     base = enu_to_geodetic(view.base[0], view.base[1], origin)
     return {
-        "fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
-        "mission": {"version": 2, "firmwareType": FIRMWARE_PX4, "vehicleType": VEHICLE_MULTIROTOR,
-                    "cruiseSpeed": cruise_mps, "hoverSpeed": cruise_mps,
-                    "globalPlanAltitudeMode": 1,
-                    "plannedHomePosition": [round(home[0], 8), round(home[1], 8), origin[2]],
-                    "items": items},
-        "geoFence": {"version": 2, "circles": [], "polygons": [
-            {"inclusion": True, "version": 1, "polygon": [[round(a, 8), round(b, 8)] for a, b in fence]}]},
-        "rallyPoints": {"version": 2, "points": [[round(base[0], 8), round(base[1], 8), origin[2]]]},
+        "fileType": "Plan",
+        "version": 1,
+        "groundStation": "QGroundControl",
+        "mission": {
+            "version": 2,
+            "firmwareType": FIRMWARE_PX4,
+            "vehicleType": VEHICLE_MULTIROTOR,
+            "cruiseSpeed": cruise_mps,
+            "hoverSpeed": cruise_mps,
+            "globalPlanAltitudeMode": 1,
+            "plannedHomePosition": [round(home[0], 8), round(home[1], 8), origin[2]],
+            "items": items,
+        },
+        "geoFence": {
+            "version": 2,
+            "circles": [],
+            "polygons": [
+                {
+                    "inclusion": True,
+                    "version": 1,
+                    "polygon": [[round(a, 8), round(b, 8)] for a, b in fence],
+                }
+            ],
+        },
+        "rallyPoints": {
+            "version": 2,
+            "points": [[round(base[0], 8), round(base[1], 8), origin[2]]],
+        },
     }
 
 
@@ -107,8 +144,10 @@ def export_qgc(plan: Plan, scene: Any, out_dir: str | Path, cruise_mps: float = 
     """Write <out_dir>/<UAV>.plan for every UAV that flies; raise ExportError without geo_origin."""
     view = scene_view(scene)
     if view.geo_origin is None:
-        raise ExportError(f"scene {view.name!r} has no geo_origin: it cannot be placed on the Earth "
-                          "(add \"geo_origin\": {\"lat\": ..., \"lon\": ..., \"alt_m\": ...})")
+        raise ExportError(
+            f"scene {view.name!r} has no geo_origin: it cannot be placed on the Earth "
+            '(add "geo_origin": {"lat": ..., "lon": ..., "alt_m": ...})'
+        )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = []

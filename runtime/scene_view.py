@@ -73,7 +73,9 @@ class SceneView:
     geo_origin: tuple[float, float, float] | None  # lat, lon, alt_m
 
     def in_area(self, x: float, y: float) -> bool:
-        return self.area_min[0] <= x <= self.area_max[0] and self.area_min[1] <= y <= self.area_max[1]
+        return (
+            self.area_min[0] <= x <= self.area_max[0] and self.area_min[1] <= y <= self.area_max[1]
+        )
 
 
 def _get(obj: Any, name: str, default: Any = None) -> Any:
@@ -97,7 +99,9 @@ def _vec(v: Any, n: int, what: str) -> tuple[float, ...]:
 def _solid(ob: Any, i: int, known: bool) -> SolidView:
     where = f"obstacles[{i}]"
     if not hasattr(ob, "solid"):
-        raise SceneViewError(f"{where}: the obstacle has no solid() (a knowledge_base.scene obstacle is needed)")
+        raise SceneViewError(
+            f"{where}: the obstacle has no solid() (a knowledge_base.scene obstacle is needed)"
+        )
     s = ob.solid()
     kind = _get(s, "kind")
     center = _vec(_get(s, "center"), 3, f"{where}.solid().center")
@@ -140,15 +144,24 @@ def scene_view(scene: Any) -> SceneView:
     obstacles = list(_get(scene, "obstacles", ()) or ())
     solids = tuple(_solid(ob, i, _is_known(scene, ob, all_known)) for i, ob in enumerate(obstacles))
     survivors = tuple(
-        SurvivorView(str(_get(s, "id")), _vec(_get(s, "position"), 3, f"survivors[{i}].position"),
-                     float(_get(s, "thermal")))
+        SurvivorView(
+            str(_get(s, "id")),
+            _vec(_get(s, "position"), 3, f"survivors[{i}].position"),
+            float(_get(s, "thermal")),
+        )
         for i, s in enumerate(_get(scene, "survivors", ()) or ())
     )
-    winds = tuple(_wind(w, i, wind_known) for i, w in enumerate(_get(scene, "wind_zones", ()) or ()))
+    winds = tuple(
+        _wind(w, i, wind_known) for i, w in enumerate(_get(scene, "wind_zones", ()) or ())
+    )
     geo = _get(scene, "geo_origin")
     geo_t = None
     if geo is not None:
-        geo_t = (float(_get(geo, "lat")), float(_get(geo, "lon")), float(_get(geo, "alt_m", 0.0) or 0.0))
+        geo_t = (
+            float(_get(geo, "lat")),
+            float(_get(geo, "lon")),
+            float(_get(geo, "alt_m", 0.0) or 0.0),
+        )
     return SceneView(
         name=str(_get(scene, "name", "scene")),
         area_min=_vec(_get(area, "min", (-1000, -1000)), 2, "area.min"),  # type: ignore[arg-type]

@@ -27,10 +27,13 @@ class TrackReference:
         self.p = [w.p for w in wps]
         for k in range(1, len(self.t)):
             if self.t[k] < self.t[k - 1]:
-                raise ValueError(f"uavs.{track.uav}.waypoints[{k}].t_s: time goes backwards "
-                                 f"({self.t[k]} < {self.t[k - 1]})")
+                raise ValueError(
+                    f"uavs.{track.uav}.waypoints[{k}].t_s: time goes backwards "
+                    f"({self.t[k]} < {self.t[k - 1]})"
+                )
         self.sensor = [w.sensor for w in wps]
         self.provisional = [w.provisional for w in wps]
+        self.task = [(w.task, w.action) for w in wps]
         self.k = 0
         self.end_s = self.t[-1]
         self.v = [self._seg_vel(k) for k in range(len(self.t))]
@@ -86,6 +89,12 @@ class TrackReference:
         c = (1.0 if j > k else -1.0) / (2 * h)
         acc = (c * (u[0] - v[0]), c * (u[1] - v[1]), c * (u[2] - v[2]))
         return pos, vb, acc
+
+    def task_at(self, t_s: float) -> tuple[str | None, str | None]:
+        """(task, action) of the segment flown at t_s."""
+        if t_s < self.t[0] or t_s >= self.end_s:
+            return (None, None)
+        return self.task[self._seek(t_s)]
 
     def sensor_at(self, t_s: float) -> str:
         """The sensor on during the segment flown at t_s ("off" outside the track)."""
@@ -153,8 +162,11 @@ class _Leg:
             s = 0.5 * acc * ta * ta + vp * tc + vp * r - 0.5 * acc * r * r
             sd, sdd = max(0.0, vp - acc * r), -acc if r < ta else 0.0
         a, u = self.a, self.u
-        return ((a[0] + s * u[0], a[1] + s * u[1], a[2] + s * u[2]), (sd * u[0], sd * u[1], sd * u[2]),
-                (sdd * u[0], sdd * u[1], sdd * u[2]))
+        return (
+            (a[0] + s * u[0], a[1] + s * u[1], a[2] + s * u[2]),
+            (sd * u[0], sd * u[1], sd * u[2]),
+            (sdd * u[0], sdd * u[1], sdd * u[2]),
+        )
 
 
 def _leg(t0: float, a, b, v_max: float, acc: float) -> _Leg:
@@ -171,8 +183,13 @@ def _leg(t0: float, a, b, v_max: float, acc: float) -> _Leg:
 class LegsReference:
     """Straight legs flown one after another, each with a trapezoidal speed profile."""
 
-    def __init__(self, t0: float, points: list[tuple[float, float, float]], speeds: list[float],
-                 acc_mps2: float) -> None:
+    def __init__(
+        self,
+        t0: float,
+        points: list[tuple[float, float, float]],
+        speeds: list[float],
+        acc_mps2: float,
+    ) -> None:
         self.legs: list[_Leg] = []
         t = t0
         for a, b, v in zip(points, points[1:], speeds, strict=False):

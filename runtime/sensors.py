@@ -17,7 +17,9 @@ class GroundMap:
     """What the runtime has learnt of the ground: mapped cells (conservative) and obstacle heights."""
 
     def __init__(self, view: SceneView, cell_m: float, base_radius_m: float) -> None:
-        self.raster = Raster(view.area_min[0], view.area_min[1], view.area_max[0], view.area_max[1], cell_m)
+        self.raster = Raster(
+            view.area_min[0], view.area_min[1], view.area_max[0], view.area_max[1], cell_m
+        )
         self.height_m = np.zeros_like(self.raster.first_s, dtype=np.float32)
         self.all_known = view.all_ground_known
         self.base = view.base
@@ -55,8 +57,14 @@ class GroundMap:
 class MappingCamera:
     """Downward rays over the footprint disc (radius = altitude x footprint ratio)."""
 
-    def __init__(self, world: World, ground: GroundMap, rays_per_side: int, footprint_ratio: float,
-                 rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        world: World,
+        ground: GroundMap,
+        rays_per_side: int,
+        footprint_ratio: float,
+        rng: np.random.Generator,
+    ) -> None:
         self.w, self.map, self.ratio, self.rng = world, ground, footprint_ratio, rng
         u = (np.arange(rays_per_side) + 0.5) / rays_per_side * 2 - 1
         gx, gy = np.meshgrid(u, u)
@@ -90,8 +98,20 @@ class MappingCamera:
         self.vec[:] = d.ravel()
         w = self.w
         pnt = np.array([p[0], p[1], p[2] + w.rest_height_m])
-        mujoco.mj_multiRay(w.model, w.data, pnt, self.vec, self.group, 1, -1, self.geomid,
-                           self.dist, None, self.n, 10.0 * alt + 10.0)
+        mujoco.mj_multiRay(
+            w.model,
+            w.data,
+            pnt,
+            self.vec,
+            self.group,
+            1,
+            -1,
+            self.geomid,
+            self.dist,
+            None,
+            self.n,
+            10.0 * alt + 10.0,
+        )
         return self._record(pnt, d, t_s)
 
     def _record(self, pnt, d, t_s: float) -> list[str]:
@@ -122,7 +142,9 @@ class MappingCamera:
 class InfraredCamera:
     """Detects a survivor inside the footprint disc with thermal >= threshold, in line of sight."""
 
-    def __init__(self, world: World, view: SceneView, threshold: float, footprint_ratio: float) -> None:
+    def __init__(
+        self, world: World, view: SceneView, threshold: float, footprint_ratio: float
+    ) -> None:
         self.w, self.thr, self.ratio = world, threshold, footprint_ratio
         self.survivors = [s for s in view.survivors]
         self.found: dict[str, tuple[float, str, tuple[float, float, float]]] = {}

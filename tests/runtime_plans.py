@@ -20,8 +20,11 @@ class _Builder:
         self.add(self.cur, "off")
 
     def add(self, p, sensor, provisional=False):
-        self.wps.append(Waypoint(round(self.t, 3), tuple(round(c, 3) for c in p), sensor,
-                                 provisional=provisional))
+        self.wps.append(
+            Waypoint(
+                round(self.t, 3), tuple(round(c, 3) for c in p), sensor, provisional=provisional
+            )
+        )
 
     def move(self, q, v_mps, sensor, provisional=False):
         """Straight move to q with accel/decel ramps split into DT_S segments."""
@@ -46,8 +49,7 @@ class _Builder:
         self.add(self.cur, sensor)
 
 
-def track(uid, role, pad, alt_m, points, sensor="off", v_mps=9.5, hover_s=0.0,
-          provisional_legs=()):
+def track(uid, role, pad, alt_m, points, sensor="off", v_mps=9.5, hover_s=0.0, provisional_legs=()):
     """Take off to alt_m, fly to each (x, y) at v_mps with `sensor` on, come home, land.
     Legs whose index is in provisional_legs are marked provisional."""
     b = _Builder(pad)
@@ -73,14 +75,21 @@ def verified(plan):
 
 def scene(obstacles=(), survivors=(), wind_zones=(), zone_center=(700, 0), zone_r=250, **extra):
     d = {
-        "format": "crf-scene/1", "name": "test-scene", "seed": 1,
+        "format": "crf-scene/1",
+        "name": "test-scene",
+        "seed": 1,
         "geo_origin": {"lat": 34.259, "lon": 108.942, "alt_m": 400.0},
         "area": {"min": [-1000, -1000], "max": [1000, 1000], "ceiling_m": 120},
         "base": {"position": [0, 0, 0]},
         "zone": {"center": list(zone_center), "radius_m": zone_r},
-        "uavs": [{"id": "UAV1", "position": [0, -25, 0]}, {"id": "UAV2", "position": [0, 0, 0]},
-                 {"id": "UAV3", "position": [0, 25, 0]}],
-        "obstacles": list(obstacles), "survivors": list(survivors), "wind_zones": list(wind_zones),
+        "uavs": [
+            {"id": "UAV1", "position": [0, -25, 0]},
+            {"id": "UAV2", "position": [0, 0, 0]},
+            {"id": "UAV3", "position": [0, 25, 0]},
+        ],
+        "obstacles": list(obstacles),
+        "survivors": list(survivors),
+        "wind_zones": list(wind_zones),
         "known": {"obstacles": False, "wind_zones": False},
     }
     d.update(extra)

@@ -178,6 +178,7 @@ def test_urgency_sets_priority(scene, kb):
         ("search the north part of the zone", "two sectors"),
         ("please do something", "could not tell the task"),
         ("orbit the area I marked", "none came with the request"),
+        ("keep a relay station at (300, 200)", "A relay serves the UAVs"),
     ],
 )
 def test_ambiguous_or_unknown_references_ask(scene, kb, text, expect):
@@ -284,3 +285,21 @@ def test_annotation_file_validation(tmp_path):
     (tmp_path / "broken.json").write_text("{")
     with pytest.raises(AnnotationError, match="not JSON"):
         load_annotations(tmp_path / "broken.json")
+
+
+def test_an_llm_grounders_intent_is_checked_against_the_scene(scene, kb):
+    from crf_compiler.grounding import check_intent, scene_facts
+    from crf_compiler.intent import SpatialContext, Target
+
+    facts = scene_facts(scene, kb)
+    ghost = Intent(
+        "inspect",
+        Target("object", "obstacle-4", "hospital wall", (0.0, 0.0), 'object "hospital wall"'),
+        SpatialContext("zone"),
+    )
+    q = check_intent(ghost, facts)  # obstacle-4 exists but is not known before flight
+    assert isinstance(q, Clarification) and "hospital wall" in q.question
+    bad_sector = Intent("search", Target("sector", region="sector Q"), SpatialContext("sector Q"))
+    assert "sector Q" in check_intent(bad_sector, facts).question
+    good = ground("search sector B", scene, kb)
+    assert check_intent(good, facts) is None

@@ -40,7 +40,9 @@ def test_feasible_track_is_ok_and_passes_an_independent_recheck():
     tracks = [("UAV1", out_and_back((600.0, 200.0, 50.0)))]
     r = synth(tracks)
     assert r.status == "ok" and r.waypoints is not None and r.margin_m > 0
-    assert r.waypoints[0] == START and r.waypoints[-1][0] == pytest.approx(tracks[0][1][-1][0], abs=1e-3)
+    assert r.waypoints[0] == START and r.waypoints[-1][0] == pytest.approx(
+        tracks[0][1][-1][0], abs=1e-3
+    )
     # the relay keeps the UAV within 400 - 6 m at every served breakpoint and relay knot
     times = sorted({t for t, _ in r.waypoints} | {t for t, _ in tracks[0][1]})
     from verifier.relay_check import position
@@ -53,7 +55,10 @@ def test_feasible_track_is_ok_and_passes_an_independent_recheck():
 
 
 def test_same_inputs_same_track():
-    tracks = [("UAV1", out_and_back((600.0, 200.0, 50.0))), ("UAV2", out_and_back((500.0, -100.0, 30.0), t0=40.0))]
+    tracks = [
+        ("UAV1", out_and_back((600.0, 200.0, 50.0))),
+        ("UAV2", out_and_back((500.0, -100.0, 30.0), t0=40.0)),
+    ]
     assert synth(tracks) == synth(tracks)
 
 
@@ -94,15 +99,74 @@ def test_solver_bound_is_unknown_never_ok():
     assert r.status == "unknown" and r.waypoints is None
 
 
-def test_wind_zone_on_the_way_is_avoided():
+def _clear_of(waypoints, centre, radius_m):
+    from verifier.routing_exact import point_segment_distance
+
+    return all(point_segment_distance(centre[0], centre[1], a[:2], b[:2]) >= radius_m
+               for (_, a), (_, b) in zip(waypoints, waypoints[1:], strict=False))  # fmt: skip
+
+
+def test_wind_zone_beside_the_way_is_respected():
+    track = out_and_back((700.0, 0.0, 50.0))
+    wind = SimpleNamespace(center=(250.0, 150.0, 110.0), radius_m=60.0, active_s=0.0)
+    r = synth([("UAV1", track)], wind_zones=[wind], wind_margin_m=3.0)
+    assert r.status == "ok", r.message
+    assert _clear_of(r.waypoints, (250.0, 150.0), 63.0)
+
+
+def test_wind_zone_across_the_way_is_never_entered_by_an_ok_track():
     track = out_and_back((700.0, 0.0, 50.0))
     wind = SimpleNamespace(center=(250.0, 0.0, 110.0), radius_m=60.0, active_s=0.0)
     r = synth([("UAV1", track)], wind_zones=[wind], wind_margin_m=3.0)
     assert r.status == "ok", r.message
-    from verifier.routing_exact import point_segment_distance
+    assert _clear_of(r.waypoints, (250.0, 0.0), 63.0)
 
-    for (_, a), (_, b) in zip(r.waypoints, r.waypoints[1:], strict=False):
-        assert point_segment_distance(250.0, 0.0, a[:2], b[:2]) >= 63.0
+
+def test_z3_path_gives_a_verified_track_on_a_short_horizon():
+    from verifier.relay import _problem
+
+    track = out_and_back((350.0, 150.0, 50.0), hover_s=10.0)
+    r = synth([("UAV1", track)], method="z3")
+    assert r.stats["method"] == "z3" and r.status == "ok", r.message
+    prob = _problem([("UAV1", track)], {"UAV1": 400.0}, (0, 0, 0), 1000.0, 110.0, START,
+                    track[-1][0], 10.0, 2.0, BOX, (6.0, 3.0, 0.0), [], [], 50.0)  # fmt: skip
+    assert verify_track(prob, r.waypoints)[1] == [] and r.margin_m > 0
+
+
+def lawnmower(pad, altitude_m, centre, radius_m, t0, speed=9.5):
+    """Take-off, lanes over a disc zone (speed ramps of 8 m pieces at lane ends), return, land."""
+    pts = [(t0, (pad[0], pad[1], 0.0)), (t0 + altitude_m / 3, (pad[0], pad[1], altitude_m))]
+
+    def move(q):
+        d = math.dist(pts[-1][1], q)
+        a = pts[-1][1]
+        plan = [(8.0, v) for v in (1.5, 3.5, 5.5, 7.5)]
+        plan = plan + [(d - 64.0, speed)] + plan[::-1] if d > 80 else [(d, speed)]
+        done = 0.0
+        for length, v in plan:
+            done += length
+            f = done / d
+            pts.append((pts[-1][0] + length / v, tuple(a[i] + f * (q[i] - a[i]) for i in range(3))))
+
+    spacing, y, k = 1.8 * altitude_m, centre[1] - radius_m + 0.9 * altitude_m, 0
+    while y < centre[1] + radius_m:
+        h = math.sqrt(radius_m**2 - (y - centre[1]) ** 2)
+        xs = (centre[0] - h, centre[0] + h)[:: -1 if k % 2 else 1]
+        for x in xs:
+            move((x, y, altitude_m))
+        y, k = y + spacing, k + 1
+    move((pad[0], pad[1], altitude_m))
+    pts.append((pts[-1][0] + altitude_m / 2, (pad[0], pad[1], 0.0)))
+    return pts
+
+
+def test_realistic_two_lawnmowers_are_served():
+    u1 = lawnmower((0.0, -25.0), 100.0, (500.0, 490.0), 500.0, 0.0)
+    u2 = lawnmower((0.0, 0.0), 30.0, (500.0, 490.0), 500.0, u1[-1][0] - 30.0)
+    r = synth([("UAV1", u1), ("UAV2", u2)])
+    assert r.status == "ok" and r.margin_m > 5.0
+    assert r.waypoints[-1][0] == pytest.approx(u2[-1][0], abs=1e-3)
+    assert len({t for t, _ in r.waypoints} | {t for t, _ in u1 + u2}) > 900  # merged breakpoints
 
 
 def test_checker_rejects_a_corrupted_track():

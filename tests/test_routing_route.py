@@ -31,11 +31,15 @@ class Disc:
 
 
 def box(cx, cy, hx, hy, h, yaw=0.0):
-    return SimpleNamespace(kind="box", center=(cx, cy, h / 2), half_extents=(hx, hy, h / 2), yaw_rad=yaw)
+    return SimpleNamespace(
+        kind="box", center=(cx, cy, h / 2), half_extents=(hx, hy, h / 2), yaw_rad=yaw
+    )
 
 
 def cyl(cx, cy, r, h):
-    return SimpleNamespace(kind="cylinder", center=(cx, cy, h / 2), radius=r, half_height=h / 2, yaw_rad=0.0)
+    return SimpleNamespace(
+        kind="cylinder", center=(cx, cy, h / 2), radius=r, half_height=h / 2, yaw_rad=0.0
+    )
 
 
 OBSTACLES = [box(300, 0, 20, 80, 40, 0.3), cyl(500, 30, 12, 45)]
@@ -97,7 +101,9 @@ def test_bad_bounds_and_solids_raise_clear_errors():
     with pytest.raises(ValueError, match="bounds"):
         route((0, 0), (1, 1), 30, [], [], CLEAR, (0, 0, -1, 1))
     with pytest.raises(ValueError, match=r"obstacles\[0\]"):
-        route((0, 0), (1, 1), 30, [SimpleNamespace(kind="cone", center=(0, 0, 1))], [], CLEAR, BOUNDS)
+        route(
+            (0, 0), (1, 1), 30, [SimpleNamespace(kind="cone", center=(0, 0, 1))], [], CLEAR, BOUNDS
+        )
 
 
 def _sampled_distance(fp, a, b, n=400):
@@ -127,3 +133,24 @@ def test_planar_distance_matches_dense_sampling():
         sampled = _sampled_distance(fp, a, b)
         assert exact <= sampled + 1e-9  # exact is a true minimum, never above a sample
         assert sampled - exact < 0.6  # and samples 0.5 m apart come close to it
+
+
+def test_own_exact_distance_agrees_with_verifier_exact():
+    exact = pytest.importorskip("verifier.exact")
+    geometry = pytest.importorskip("knowledge_base.geometry")
+    rng = random.Random(11)
+    for _ in range(200):
+        h = rng.uniform(10, 45)
+        if rng.random() < 0.5:
+            solid = geometry.Solid("box", (rng.uniform(-30, 30), rng.uniform(-30, 30), h / 2),
+                                   half_extents=(rng.uniform(1, 20), rng.uniform(1, 20), h / 2),
+                                   yaw_rad=rng.uniform(-3, 3))  # fmt: skip
+        else:
+            solid = geometry.Solid("cylinder", (rng.uniform(-30, 30), 0.0, h / 2),
+                                   radius=rng.uniform(2, 15), half_height=h / 2)  # fmt: skip
+        alt = rng.uniform(5, 70)
+        a = (rng.uniform(-100, 100), rng.uniform(-100, 100))
+        b = (rng.uniform(-100, 100), rng.uniform(-100, 100))
+        ours = segment_distance_3d(footprint_of(solid, 0), a, b, alt)
+        theirs = exact.segment_solid_distance((*a, alt), (*b, alt), solid)[0]
+        assert ours == pytest.approx(theirs, abs=1e-6)

@@ -5,20 +5,37 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
-from runtime_plans import plan_of, scene, track, verified
 
 from runtime import RefineEvent, WorldKnowledge, simulate
 from runtime.gate import Verification
 from runtime.params import Limits
+from tests.runtime_plans import plan_of, scene, track, verified
 
-BOX = {"id": "o1", "kind": "box", "center": [650, 0], "size_m": [20, 10], "height_m": 30, "yaw_deg": 0,
-       "label": "block"}
-WIND = {"id": "w1", "center": [750, 50, 40], "radius_m": 60, "wind_mps": [12, 0, 0], "alert_s": 15,
-        "active_s": 60}
+BOX = {
+    "id": "o1",
+    "kind": "box",
+    "center": [650, 0],
+    "size_m": [20, 10],
+    "height_m": 30,
+    "yaw_deg": 0,
+    "label": "block",
+}
+WIND = {
+    "id": "w1",
+    "center": [750, 50, 40],
+    "radius_m": 60,
+    "wind_mps": [12, 0, 0],
+    "alert_s": 15,
+    "active_s": 60,
+}
 
 
 def _decisions(res, type_=None):
-    return [e for e in res.trace_events if e["kind"] == "decision" and (type_ is None or e["type"] == type_)]
+    return [
+        e
+        for e in res.trace_events
+        if e["kind"] == "decision" and (type_ is None or e["type"] == type_)
+    ]
 
 
 def test_link_loss_holds_then_returns():
@@ -28,7 +45,9 @@ def test_link_loss_holds_then_returns():
     hold, ret = _decisions(res, "failsafe_hold"), _decisions(res, "failsafe_return")
     assert hold and ret and hold[0]["uavs"] == ["UAV2"] and ret[0]["uavs"] == ["UAV2"]
     assert ret[0]["t_s"] - hold[0]["t_s"] == pytest.approx(15.0, abs=0.3)
-    assert res.metrics["returned"]["UAV2"] and "CRF-E401" in {v["code"] for v in res.metrics["violations"]}
+    assert res.metrics["returned"]["UAV2"] and "CRF-E401" in {
+        v["code"] for v in res.metrics["violations"]
+    }
 
 
 def test_endurance_reserve_sends_home():
@@ -41,24 +60,34 @@ def test_endurance_reserve_sends_home():
 
 
 def test_abort_sends_every_uav_home():
-    plan = plan_of(track("UAV3", "relay", (0, 25), 60.0, [(500, 25)]),
-                   track("UAV1", "inspector", (0, -25), 80.0, [(400, -25)]))
+    plan = plan_of(
+        track("UAV3", "relay", (0, 25), 60.0, [(500, 25)]),
+        track("UAV1", "inspector", (0, -25), 80.0, [(400, -25)]),
+    )
     res = simulate(plan, scene(), None, verification=verified(plan), abort_s=40.0)
     ret = _decisions(res, "failsafe_return")
-    assert ret and ret[0]["t_s"] == pytest.approx(40.0, abs=0.1) and set(ret[0]["uavs"]) == {"UAV1", "UAV3"}
+    assert (
+        ret
+        and ret[0]["t_s"] == pytest.approx(40.0, abs=0.1)
+        and set(ret[0]["uavs"]) == {"UAV1", "UAV3"}
+    )
     assert all(res.metrics["returned"].values())
 
 
 def _wind_plan():
     pts = [(750, 50), (760, 50)]
-    return plan_of(track("UAV2", "searcher", (0, 0), 70.0, pts),
-                   track("UAV3", "relay", (0, 25), 110.0, pts))
+    return plan_of(
+        track("UAV2", "searcher", (0, 0), 70.0, pts), track("UAV3", "relay", (0, 25), 110.0, pts)
+    )
 
 
 def test_wind_alert_refine_swaps_in_a_verified_plan():
     plan = _wind_plan()
-    safe = plan_of(track("UAV2", "searcher", (0, 0), 70.0, [(300, 0)]),
-                   track("UAV3", "relay", (0, 25), 110.0, [(300, 0)]), mission="refined")
+    safe = plan_of(
+        track("UAV2", "searcher", (0, 0), 70.0, [(300, 0)]),
+        track("UAV3", "relay", (0, 25), 110.0, [(300, 0)]),
+        mission="refined",
+    )
     calls = []
 
     def refine(event, knowledge):
@@ -68,14 +97,20 @@ def test_wind_alert_refine_swaps_in_a_verified_plan():
     res = simulate(plan, scene(wind_zones=[WIND]), None, verification=verified(plan), refine=refine)
     ev, wk = calls[0]
     assert isinstance(ev, RefineEvent) and ev.kind == "wind_alert" and ev.uavs == ("UAV2",)
-    assert isinstance(wk, WorldKnowledge) and wk.alerted_wind_zones == ("w1",) and wk.t_s == pytest.approx(15.0, abs=0.05)
+    assert (
+        isinstance(wk, WorldKnowledge)
+        and wk.alerted_wind_zones == ("w1",)
+        and wk.t_s == pytest.approx(15.0, abs=0.05)
+    )
     assert res.metrics["replans"] == 1 and res.metrics["plan_digest"] == safe.digest()
     assert "CRF-E307" not in {v["code"] for v in res.metrics["violations"]}
 
 
 def test_wind_alert_without_refined_plan_returns_affected():
     plan = _wind_plan()
-    res = simulate(plan, scene(wind_zones=[WIND]), None, verification=verified(plan), refine=lambda e, k: None)
+    res = simulate(
+        plan, scene(wind_zones=[WIND]), None, verification=verified(plan), refine=lambda e, k: None
+    )
     assert _decisions(res, "refine_declined")
     ret = _decisions(res, "failsafe_return")
     assert ret and ret[0]["uavs"] == ["UAV2"] and res.metrics["replans"] == 0
@@ -85,15 +120,26 @@ def test_wind_alert_without_refined_plan_returns_affected():
 def test_refined_plan_must_be_verified():
     plan = _wind_plan()
     other = plan_of(track("UAV2", "searcher", (0, 0), 70.0, [(300, 0)]))
-    res = simulate(plan, scene(wind_zones=[WIND]), None, verification=verified(plan),
-                   refine=lambda e, k: (other, Verification("valid", plan.digest())))
+    res = simulate(
+        plan,
+        scene(wind_zones=[WIND]),
+        None,
+        verification=verified(plan),
+        refine=lambda e, k: (other, Verification("valid", plan.digest())),
+    )
     assert _decisions(res, "refine_rejected") and res.metrics["replans"] == 0
 
 
 def test_no_replan_ignores_alert_and_flies_into_the_zone():
     plan = _wind_plan()
-    res = simulate(plan, scene(wind_zones=[WIND]), None, verification=verified(plan), replan=False,
-                   refine=lambda e, k: pytest.fail("refine must not be called for alerts with replan=False"))
+    res = simulate(
+        plan,
+        scene(wind_zones=[WIND]),
+        None,
+        verification=verified(plan),
+        replan=False,
+        refine=lambda e, k: pytest.fail("refine must not be called for alerts with replan=False"),
+    )
     assert _decisions(res, "alert_ignored")
     assert "CRF-E307" in {v["code"] for v in res.metrics["violations"]}
 
@@ -101,14 +147,23 @@ def test_no_replan_ignores_alert_and_flies_into_the_zone():
 def test_mapping_reveals_obstacle_under_provisional_leg():
     # UAV1 maps over the block at 100 m; UAV3 waits, then a provisional leg at 20 m crosses it
     mapper = track("UAV1", "inspector", (0, -25), 100.0, [(700, 0)], sensor="scene")
-    low = track("UAV3", "relay", (0, 25), 20.0, [(400, 0), (800, 0)], hover_s=60.0, provisional_legs=(1,))
+    low = track(
+        "UAV3", "relay", (0, 25), 20.0, [(400, 0), (800, 0)], hover_s=60.0, provisional_legs=(1,)
+    )
     plan = plan_of(mapper, low)
     seen = []
-    res = simulate(plan, scene(obstacles=[BOX]), None, verification=verified(plan),
-                   refine=lambda e, k: seen.append((e, k)))
+    res = simulate(
+        plan,
+        scene(obstacles=[BOX]),
+        None,
+        verification=verified(plan),
+        refine=lambda e, k: seen.append((e, k)),
+    )
     assert "o1" in res.metrics["discovered_obstacles"]
     ev, wk = seen[0]
-    assert ev.kind == "obstacles_revealed" and ev.uavs == ("UAV3",) and "o1" in wk.discovered_obstacles
+    assert (
+        ev.kind == "obstacles_revealed" and ev.uavs == ("UAV3",) and "o1" in wk.discovered_obstacles
+    )
     assert wk.ground.height_m.max() == pytest.approx(30.0, abs=0.5)
     ret = _decisions(res, "failsafe_return")
     assert ret and ret[0]["uavs"] == ["UAV3"] and "provisional" in ret[0]["reason"]

@@ -6,16 +6,25 @@ import math
 from dataclasses import replace
 
 import pytest
-from runtime_plans import plan_of, scene, track, verified
 
 from runtime import simulate
 from runtime.gate import PlanRejected, Verification
 from runtime.params import Limits
+from tests.runtime_plans import plan_of, scene, track, verified
 
-BOX = {"id": "o1", "kind": "box", "center": [650, 0], "size_m": [20, 10], "height_m": 30, "yaw_deg": 20,
-       "label": "block"}
-SURVIVORS = [{"id": "s1", "position": [750, 0, 0], "thermal": 0.9},
-             {"id": "s2", "position": [750, 200, 0], "thermal": 0.9}]
+BOX = {
+    "id": "o1",
+    "kind": "box",
+    "center": [650, 0],
+    "size_m": [20, 10],
+    "height_m": 30,
+    "yaw_deg": 20,
+    "label": "block",
+}
+SURVIVORS = [
+    {"id": "s1", "position": [750, 0, 0], "thermal": 0.9},
+    {"id": "s2", "position": [750, 200, 0], "thermal": 0.9},
+]
 
 
 def _codes(res, uav=None):
@@ -65,8 +74,14 @@ def test_collision_with_obstacle_is_caught():
 
 
 def _wind_scene(active_s=20.0):
-    wz = {"id": "w1", "center": [750, 50, 40], "radius_m": 60, "wind_mps": [12, 0, 0],
-          "alert_s": active_s - 10, "active_s": active_s}
+    wz = {
+        "id": "w1",
+        "center": [750, 50, 40],
+        "radius_m": 60,
+        "wind_mps": [12, 0, 0],
+        "alert_s": active_s - 10,
+        "active_s": active_s,
+    }
     return scene(wind_zones=[wz])
 
 
@@ -85,7 +100,10 @@ def test_wind_pushes_a_uav_and_is_flagged():
     calm = simulate(plan, scene(), None, verification=verified(plan))
     windy = simulate(plan, _wind_scene(), None, verification=verified(plan), replan=False)
     assert "CRF-E307" in _codes(windy, "UAV2") and "CRF-E307" not in _codes(calm)
-    assert windy.metrics["max_tracking_error_m"]["UAV2"] > calm.metrics["max_tracking_error_m"]["UAV2"] + 1.0
+    assert (
+        windy.metrics["max_tracking_error_m"]["UAV2"]
+        > calm.metrics["max_tracking_error_m"]["UAV2"] + 1.0
+    )
     kinds = [(e["kind"], e.get("type")) for e in windy.trace_events]
     assert ("event", "wind_alert") in kinds and ("decision", "alert_ignored") in kinds
     assert not windy.metrics["success"]
@@ -125,7 +143,11 @@ def test_gate_refuses_unverified_or_other_plans(empty_scene):
         simulate(plan, empty_scene, verification=verified(other))
     with pytest.raises(PlanRejected, match="invalid"):
         simulate(plan, empty_scene, verification=Verification("invalid", plan.digest()))
-    res = simulate(plan, empty_scene, verification={"verdict": "invalid", "plan_digest": plan.digest()},
-                   allow_invalid=True)
+    res = simulate(
+        plan,
+        empty_scene,
+        verification={"verdict": "invalid", "plan_digest": plan.digest()},
+        allow_invalid=True,
+    )
     assert res.metrics["verified"] is False and "UNVERIFIED" in res.metrics["marks"][0]
     assert res.trace_events[0]["verified"] is False and res.trace_events[0]["marks"]

@@ -7,23 +7,39 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from runtime_plans import scene
 
 from runtime.params import SimSettings
 from runtime.scene_view import scene_view
 from runtime.world import build_spec, build_world
+from tests.runtime_plans import scene
 
 OBSTACLES = [
-    {"id": "o1", "kind": "box", "center": [650, 0], "size_m": [20, 10], "height_m": 30, "yaw_deg": 20,
-     "label": "b"},
+    {
+        "id": "o1",
+        "kind": "box",
+        "center": [650, 0],
+        "size_m": [20, 10],
+        "height_m": 30,
+        "yaw_deg": 20,
+        "label": "b",
+    },
     {"id": "o2", "kind": "cylinder", "center": [700, 100], "radius_m": 6, "height_m": 40},
-    {"id": "o3", "kind": "wall", "start": [600, -100], "end": [650, -60], "thickness_m": 2, "height_m": 15},
+    {
+        "id": "o3",
+        "kind": "wall",
+        "start": [600, -100],
+        "end": [650, -60],
+        "thickness_m": 2,
+        "height_m": 15,
+    },
 ]
 
 
 @pytest.fixture(scope="module")
 def world_and_scene():
-    sc = scene(obstacles=OBSTACLES, survivors=[{"id": "s1", "position": [750, 0, 0], "thermal": 0.9}])
+    sc = scene(
+        obstacles=OBSTACLES, survivors=[{"id": "s1", "position": [750, 0, 0], "thermal": 0.9}]
+    )
     return build_world(scene_view(sc), SimSettings(), ["UAV1", "UAV2", "UAV3"]), sc
 
 
@@ -38,12 +54,16 @@ def test_geom_poses_equal_solids(world_and_scene):
         if s.kind == "box":
             assert m.geom_type[gid] == mujoco.mjtGeom.mjGEOM_BOX
             np.testing.assert_allclose(m.geom_size[gid], s.half_extents, atol=1e-9)
-            assert math.atan2(R[1, 0], R[0, 0]) == pytest.approx(math.remainder(s.yaw_rad, 2 * math.pi), abs=1e-9)
+            assert math.atan2(R[1, 0], R[0, 0]) == pytest.approx(
+                math.remainder(s.yaw_rad, 2 * math.pi), abs=1e-9
+            )
         else:
             assert m.geom_type[gid] == mujoco.mjtGeom.mjGEOM_CYLINDER
             np.testing.assert_allclose(m.geom_size[gid][:2], (s.radius, s.half_height), atol=1e-9)
         # the solid stands on the ground: bottom at z = 0
-        assert d.geom_xpos[gid][2] - m.geom_size[gid][2 if s.kind == "box" else 1] == pytest.approx(0.0, abs=1e-9)
+        assert d.geom_xpos[gid][2] - m.geom_size[gid][2 if s.kind == "box" else 1] == pytest.approx(
+            0.0, abs=1e-9
+        )
 
 
 def test_wall_is_a_box_between_its_end_points(world_and_scene):
@@ -79,4 +99,5 @@ def test_control_rate_must_be_a_whole_multiple(rate):
 
 def test_control_substeps():
     assert SimSettings(physics_dt_s=0.01, control_rate_hz=50).control_substeps() == 2
+    assert SimSettings().control_substeps() == 4
     assert SimSettings(physics_dt_s=0.01, control_rate_hz=100).control_substeps() == 1

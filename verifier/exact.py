@@ -280,7 +280,7 @@ def solid_point_distance(points, solid) -> np.ndarray:
     return _cyl_point_distance(local, half)
 
 
-def sublevel_interval(f, s_star: float, level: float, iterations: int = 60) -> tuple[float, float]:
+def sublevel_interval(f, s_star: float, level: float, iterations: int = 40) -> tuple[float, float]:
     """For a convex f on [0, 1] with f(s_star) < level: the interval of s where f(s) < level.
 
     Bisection on each side of s_star (the ends are exact to 2**-iterations of the segment)."""

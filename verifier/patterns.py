@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from verifier import scan_turns
+
 log = logging.getLogger(__name__)
 
 Point = tuple[float, float]
@@ -38,7 +40,6 @@ Connector = Callable[[Point, Point], "list[Point] | None"]
 PATTERNS = ("lawnmower", "spiral", "perimeter")
 DEFAULT_DIRECTIONS_DEG = (0.0, 90.0, 45.0, 135.0)
 DEFAULT_OVERLAP = 0.10
-ARC_STEP_RAD = math.radians(10.0)
 _SAMPLE_STEP_M = 1.0
 
 
@@ -152,27 +153,6 @@ def _lanes(bnd_rot: np.ndarray, spacing: float, r: float) -> list[tuple[float, f
     return lanes
 
 
-def _turn(x_t: float, y0: float, y1: float, direction: float, rho: float) -> list[Point]:
-    """Turn points after (x_t, y0) up to (x_t, y1), bulging along +x (direction 1) or -x."""
-    h = abs(y1 - y0)
-    sgn = 1.0 if y1 >= y0 else -1.0
-    rho = min(rho, h / 2)
-    if rho <= 1e-9:
-        return [(x_t, y1)]
-    n = max(2, math.ceil((math.pi / 2) / ARC_STEP_RAD))
-    pts: list[Point] = []
-    for k in range(1, n + 1):
-        th = (math.pi / 2) * k / n
-        pts.append((x_t + direction * rho * math.sin(th), y0 + sgn * rho * (1 - math.cos(th))))
-    if h - 2 * rho > 1e-9:
-        pts.append((x_t + direction * rho, y1 - sgn * rho))
-    for k in range(1, n + 1):
-        th = math.pi / 2 + (math.pi / 2) * k / n
-        pts.append((x_t + direction * rho * math.sin(th), y1 - sgn * rho * (1 + math.cos(th))))
-    pts[-1] = (x_t, y1)
-    return pts
-
-
 def _inside(geofence, pts_world: np.ndarray) -> bool:
     if geofence is None or len(pts_world) == 0:
         return True
@@ -196,65 +176,41 @@ def _clip_to_geofence(geofence, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a + lo * (b - a)
 
 
-def _lawnmower_variant(lanes, angle, spacing, geofence, reverse_order, first_dir):
-    """Polyline (world frame) and segment kinds for one start corner."""
+def _lawnmower_variant(lanes, angle, geofence, reverse_order, first_dir):
+    """Polyline (world frame) and segment kinds for one start corner: lanes to their coverage
+    ends (clipped to the geofence), joined by the fastest turn that fits (scan_turns)."""
     order = list(reversed(lanes)) if reverse_order else list(lanes)
-    pts_rot: list[Point] = []
-    kinds: list[str] = []
-    direction = first_dir
-    ends = []
+    rot_ends: list[tuple[np.ndarray, np.ndarray, float]] = []
     for i, (y, x_lo, x_hi) in enumerate(order):
+        direction = first_dir if i % 2 == 0 else -first_dir
         start, end = (x_lo, x_hi) if direction > 0 else (x_hi, x_lo)
-        ends.append([start, end, y, direction])
-        if i + 1 < len(order):
-            direction = -direction
-    # extend lane ends so that each turn starts and ends at the same x
-    for i in range(len(ends) - 1):
-        d = ends[i][3]
-        x_t = max(ends[i][1], ends[i + 1][0]) if d > 0 else min(ends[i][1], ends[i + 1][0])
-        ends[i][1] = x_t
-        ends[i + 1][0] = x_t
-    world = []
-    for start, end, y, _d in ends:
         mid = _from_rot(((start + end) / 2, y), angle)
-        world.append(
-            (
-                _clip_to_geofence(geofence, mid, _from_rot((start, y), angle)),
-                _clip_to_geofence(geofence, mid, _from_rot((end, y), angle)),
-            )
-        )
-    for i, (a, b) in enumerate(world):
-        pts_rot.append(tuple(a))
-        if i > 0:
-            kinds.append("turn")
+        a = _clip_to_geofence(geofence, mid, _from_rot((start, y), angle))
+        b = _clip_to_geofence(geofence, mid, _from_rot((end, y), angle))
+        rot_ends.append((_rot(a[None, :], angle)[0], _rot(b[None, :], angle)[0], direction))
+
+    def inside(pts_rot: np.ndarray) -> bool:
+        return _inside(geofence, _rot(pts_rot, -angle))
+
+    pts: list[Point] = []
+    kinds: list[str] = []
+    for i, (a, b, _direction) in enumerate(rot_ends):
+        if i == 0:
+            pts.append(tuple(a))
+        else:
+            prev_end, prev_dir = rot_ends[i - 1][1], rot_ends[i - 1][2]
+            for p in scan_turns.smooth_turn(tuple(prev_end), tuple(a), prev_dir, inside):
+                pts.append(p)
+                kinds.append("turn")
         if np.linalg.norm(b - a) > 1e-9:
-            pts_rot.append(tuple(b))
+            pts.append(tuple(b))
             kinds.append("lane")
-        if i + 1 < len(ends):
-            x_t, y, d = ends[i][1], ends[i][2], ends[i][3]
-            unclipped = np.allclose(b, _from_rot((x_t, y), angle)) and np.allclose(
-                world[i + 1][0], _from_rot((x_t, ends[i + 1][2]), angle)
-            )
-            if unclipped:
-                turn = _best_turn(x_t, y, ends[i + 1][2], d, spacing, angle, geofence)
-                for p in turn[:-1]:
-                    pts_rot.append(p)
-                    kinds.append("turn")
-    return pts_rot, kinds
+    world = _rot(np.asarray(pts, dtype=float), -angle)
+    return [tuple(p) for p in world], kinds
 
 
 def _from_rot(p: Point, angle: float) -> np.ndarray:
     return _rot(np.asarray([p], dtype=float), -angle)[0]
-
-
-def _best_turn(x_t, y0, y1, d, spacing, angle, geofence) -> list[Point]:
-    """The widest flyable turn (semicircle, then tighter, then square) inside the geofence."""
-    for rho in (spacing / 2, spacing / 4, 0.0):
-        pts = _turn(x_t, y0, y1, d, rho)
-        world = _rot(np.asarray(pts, dtype=float), -angle)
-        if _inside(geofence, world):
-            return [tuple(p) for p in world]
-    return [tuple(p) for p in _rot(np.asarray(_turn(x_t, y0, y1, d, 0.0)), -angle)]
 
 
 def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanCandidate]:
@@ -267,7 +223,7 @@ def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanC
         for idx, (rev, first_dir) in enumerate(
             ((False, 1.0), (False, -1.0), (True, 1.0), (True, -1.0))
         ):
-            pts, kinds = _lawnmower_variant(lanes, angle, spacing, geofence, rev, first_dir)
+            pts, kinds = _lawnmower_variant(lanes, angle, geofence, rev, first_dir)
             dist = math.hypot(pts[0][0] - start_xy[0], pts[0][1] - start_xy[1])
             variants.append((dist, idx, pts, kinds))
         variants.sort(key=lambda v: (round(v[0], 6), v[1]))

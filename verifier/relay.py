@@ -42,7 +42,9 @@ def _timed_points(track: Any, uav: str) -> list[Timed]:
             t, p = (w.t_s, w.p) if hasattr(w, "t_s") else (w[0], w[1])
             out.append((float(t), (float(p[0]), float(p[1]), float(p[2]))))
         except (TypeError, ValueError, IndexError) as exc:
-            raise ValueError(f"served[{uav}].waypoints[{k}]: expected (t_s, (x, y, z)): {exc}") from exc
+            raise ValueError(
+                f"served[{uav}].waypoints[{k}]: expected (t_s, (x, y, z)): {exc}"
+            ) from exc
     if not out:
         raise ValueError(f"served[{uav}]: empty track")
     if any(b[0] < a[0] for a, b in zip(out, out[1:], strict=False)):
@@ -57,7 +59,9 @@ def _wind_discs(wind_zones: Sequence[Any], margin_m: float) -> list:
             c = tuple(float(v) for v in w.center)
             out.append((c, float(w.radius_m) + margin_m, float(w.active_s)))
         except (AttributeError, TypeError, ValueError) as exc:
-            raise ValueError(f"wind_zones[{k}]: expected center, radius_m, active_s: {exc}") from exc
+            raise ValueError(
+                f"wind_zones[{k}]: expected center, radius_m, active_s: {exc}"
+            ) from exc
     return out
 
 
@@ -71,7 +75,9 @@ def _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, e
         raise ValueError(f"link_limits_m: no limit for served UAV(s) {', '.join(missing)}")
     t0, p0 = float(start[0]), tuple(float(v) for v in start[1])
     if abs(p0[2] - altitude_m) > 0.01:
-        raise ValueError(f"start: the relay must be at its altitude {altitude_m:g} m, got z={p0[2]:g}")
+        raise ValueError(
+            f"start: the relay must be at its altitude {altitude_m:g} m, got z={p0[2]:g}"
+        )
     if not end_t_s > t0:
         raise ValueError(f"end_t_s: {end_t_s:g} s is not after the start {t0:g} s")
     xmin, ymin, xmax, ymax = (float(v) for v in geofence)
@@ -114,6 +120,7 @@ def synthesise_track(
     rlimit: int = DEFAULT_RLIMIT,
     knot_period_s: float = 5.0,
     base_area_m: float = 50.0,
+    method: str = "auto",
 ) -> RelayResult:
     """Synthesise a relay track at altitude_m from `start` = (t_s, xyz) until end_t_s.
 
@@ -122,15 +129,24 @@ def synthesise_track(
     (xmin, ymin, xmax, ymax) less margin_base_m, speed and velocity-change limits (hover at
     both ends), and stays out of avoided regions (region, margin_m) and known wind zones
     (radius + wind_margin_m, from active_s on) by cuts added until the exact check passes.
+    method "auto" first tries a fast follower candidate, then z3; "z3" goes straight to z3.
+    Every returned track has passed the exact re-verification of relay_check.
     """
+    if method not in ("auto", "z3"):
+        raise ValueError(f"method: expected 'auto' or 'z3', got {method!r}")
     if ceiling_m is not None and altitude_m > ceiling_m:
-        return RelayResult(None, "infeasible", None, f"relay altitude {altitude_m:g} m is above the ceiling {ceiling_m:g} m")
+        return RelayResult(
+            None,
+            "infeasible",
+            None,
+            f"relay altitude {altitude_m:g} m is above the ceiling {ceiling_m:g} m",
+        )
     prob = _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, end_t_s,
                     max_speed_mps, accel_limit_mps, geofence,
                     (margin_uav_m, margin_base_m, wind_margin_m), avoid, wind_zones, base_area_m)  # fmt: skip
     knots = knot_times(prob, knot_period_s)
-    candidate = follow_track(prob, knots)
-    margin, problems = verify_track(prob, candidate)
+    candidate = follow_track(prob, knots) if method == "auto" else None
+    margin, problems = verify_track(prob, candidate) if candidate else (None, ["skipped"])
     if not problems:
         stats = {"knots": len(knots), "method": "follow"}
         return RelayResult(tuple(candidate), "ok", None, "relay track verified", margin, stats)
@@ -162,7 +178,9 @@ def _windowed(prob: RelayProblem, knots: list[float], rlimit: int, stats: dict) 
             if status == "unsat" and i == 0:
                 return _infeasible(enc, stats)
             where = f"in the window from t={knots[i]:g} to {knots[j]:g} s"
-            return RelayResult(None, "unknown", None, f"relay synthesis {where}: {note}", stats=stats)
+            return RelayResult(
+                None, "unknown", None, f"relay synthesis {where}: {note}", stats=stats
+            )
         n = len(part) - 1 if last else min(COMMIT_KNOTS, len(part) - 1)
         track += part[1 : n + 1]
         (ta, pa), (tb, pb) = track[-2], track[-1]
@@ -171,7 +189,13 @@ def _windowed(prob: RelayProblem, knots: list[float], rlimit: int, stats: dict) 
     stats["windows"] = windows
     margin, problems = verify_track(prob, track)
     if problems:
-        return RelayResult(None, "unknown", None, f"synthesised track failed re-verification: {problems[0]}", stats=stats)
+        return RelayResult(
+            None,
+            "unknown",
+            None,
+            f"synthesised track failed re-verification: {problems[0]}",
+            stats=stats,
+        )
     return RelayResult(tuple(track), "ok", None, "relay track verified", margin, stats)
 
 
@@ -183,7 +207,9 @@ def _solve_window(prob: RelayProblem, enc: Encoding) -> tuple[str, list[Timed], 
         if verdict == "unknown":
             return "unknown", [], f"z3: {enc.reason_unknown()}"
         if verdict == "unsat":
-            return ("cut-unsat" if enc.cuts else "unsat"), [], "no track with the avoidance cuts chosen"
+            if enc.cuts:
+                return "cut-unsat", [], "no track with the avoidance cuts chosen"
+            return "unsat", [], "unsat after the track committed so far (a dead end, not a proof)"
         track = enc.track()
         problems = verify_track(prob, track)[1]
         if not problems:
@@ -198,6 +224,12 @@ def _solve_window(prob: RelayProblem, enc: Encoding) -> tuple[str, list[Timed], 
 def _infeasible(enc: Encoding, stats: dict) -> RelayResult:
     core = enc.core_window()
     if core is None:
-        return RelayResult(None, "infeasible", None, "no relay track: the speed and acceleration limits, the start or the geofence conflict", stats=stats)
+        return RelayResult(
+            None,
+            "infeasible",
+            None,
+            "no relay track: the speed and acceleration limits, the start or the geofence conflict",
+            stats=stats,
+        )
     msg = f"the relay cannot move fast enough to keep every link between t={core[0]:g} and {core[1]:g} s"
     return RelayResult(None, "infeasible", core, msg, stats=stats)

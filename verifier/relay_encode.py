@@ -98,7 +98,9 @@ class Encoding:
         return s
 
     def _decls(self) -> str:
-        return "".join(f"(declare-fun x{k} () Real)(declare-fun y{k} () Real)" for k in range(len(self.knots)))
+        return "".join(
+            f"(declare-fun x{k} () Real)(declare-fun y{k} () Real)" for k in range(len(self.knots))
+        )
 
     def _assert(self, row: tuple) -> str:
         self.count += 1
@@ -124,7 +126,12 @@ class Encoding:
                 rows.append((None, [(nx, f"x{k}"), (ny, f"y{k}")], c + nx * cx + ny * cy))
                 continue
             a, b = den - num, num
-            terms = [(nx * a, f"x{k}"), (nx * b, f"x{k + 1}"), (ny * a, f"y{k}"), (ny * b, f"y{k + 1}")]
+            terms = [
+                (nx * a, f"x{k}"),
+                (nx * b, f"x{k + 1}"),
+                (ny * a, f"y{k}"),
+                (ny * b, f"y{k + 1}"),
+            ]
             rows.append((None, terms, den * (c + nx * cx + ny * cy)))
         return rows
 
@@ -175,7 +182,12 @@ class Encoding:
 
     def _delta(self, k: int, nx: int, ny: int, w: int) -> list[tuple[int, str]]:
         """w * n . (P_{k+1} - P_k)."""
-        return [(nx * w, f"x{k + 1}"), (-nx * w, f"x{k}"), (ny * w, f"y{k + 1}"), (-ny * w, f"y{k}")]
+        return [
+            (nx * w, f"x{k + 1}"),
+            (-nx * w, f"x{k}"),
+            (ny * w, f"y{k + 1}"),
+            (-ny * w, f"y{k}"),
+        ]
 
     def _accel_text(self, dts: list[int]) -> list[str]:
         p = self.prob
@@ -192,12 +204,15 @@ class Encoding:
         for k in range(len(dts) - 1):  # n . (dP_{k+1} dt_k - dP_k dt_{k+1}) <= a dt_k dt_{k+1}
             for j, (nx, ny) in enumerate(NORMALS):
                 terms = self._delta(k + 1, nx, ny, dts[k]) + self._delta(k, nx, ny, -dts[k + 1])
-                out.append(self._assert((None, terms, math.floor(a * dts[k] * dts[k + 1] * NORMS[j]))))
+                out.append(
+                    self._assert((None, terms, math.floor(a * dts[k] * dts[k + 1] * NORMS[j])))
+                )
         return out
 
     def check(self) -> str:
         """'sat', 'unsat' or 'unknown' (the resource bound hit counts as unknown)."""
         if not self._parsed:
+            self.solver = self._new_solver()
             self.solver.from_string(self._text)
             self._parsed = True
         return str(self.solver.check())
@@ -229,7 +244,8 @@ class Encoding:
                     added.append(cut)
         for k, ux, uy, rhs in added:
             for j in (k, k + 1):
-                self.solver.add(ux * z3.Real(f"x{j}") + uy * z3.Real(f"y{j}") >= rhs)
+                self._text += self._assert((None, [(-ux, f"x{j}"), (-uy, f"y{j}")], -rhs))
+        self._parsed = False  # a fresh solver: z3's incremental mode is far slower here
         return bool(added)
 
     def _discs(self, ta: float, tb: float) -> list[tuple[tuple[float, float], float]]:
@@ -250,13 +266,25 @@ class Encoding:
         # push the segment sideways: across the line through its closest point to the centre
         dx, dy = b[0] - a[0], b[1] - a[1]
         length2 = dx * dx + dy * dy
-        s = 0.0 if length2 == 0 else max(0.0, min(1.0, ((c[0] - a[0]) * dx + (c[1] - a[1]) * dy) / length2))
+        s = (
+            0.0
+            if length2 == 0
+            else max(0.0, min(1.0, ((c[0] - a[0]) * dx + (c[1] - a[1]) * dy) / length2))
+        )
         mx, my = a[0] + s * dx - c[0], a[1] + s * dy - c[1]
         if math.hypot(mx, my) < 1e-6:
-            mx, my = (-dy, dx) if length2 > 0 else (self.prob.start_xy[0] - c[0], self.prob.start_xy[1] - c[1])
+            mx, my = (
+                (-dy, dx)
+                if length2 > 0
+                else (self.prob.start_xy[0] - c[0], self.prob.start_xy[1] - c[1])
+            )
         norm = math.hypot(mx, my) or 1.0
         ux, uy = round(mx / norm * NORMAL_SCALE), round(my / norm * NORMAL_SCALE)
-        rhs = math.ceil(ux * _mm(c[0]) + uy * _mm(c[1]) + math.hypot(ux, uy) * (radius_m * 1000 + 1) * (1 + SHRINK))
+        rhs = math.ceil(
+            ux * _mm(c[0])
+            + uy * _mm(c[1])
+            + math.hypot(ux, uy) * (radius_m * 1000 + 1) * (1 + SHRINK)
+        )
         return (k, ux, uy, rhs)
 
     def core_window(self) -> tuple[float, float] | None:
@@ -291,7 +319,9 @@ def _region_disc(region, margin_m: float) -> tuple[tuple[float, float], float]:
     if centre is not None and radius is not None and not hasattr(region, "quadrant"):
         return (float(centre[0]), float(centre[1])), float(radius) + margin_m
     xmin, ymin, xmax, ymax = region.bounds()
-    return ((xmin + xmax) / 2, (ymin + ymax) / 2), math.hypot(xmax - xmin, ymax - ymin) / 2 + margin_m
+    return ((xmin + xmax) / 2, (ymin + ymax) / 2), math.hypot(
+        xmax - xmin, ymax - ymin
+    ) / 2 + margin_m
 
 
 def _static_ok(enc: Encoding, t: float) -> bool:
@@ -317,7 +347,9 @@ def _static_ok(enc: Encoding, t: float) -> bool:
     return str(s.check()) != "unsat"
 
 
-def static_window(prob: RelayProblem, enc: Encoding, times: Sequence[float]) -> tuple[float, float] | None:
+def static_window(
+    prob: RelayProblem, enc: Encoding, times: Sequence[float]
+) -> tuple[float, float] | None:
     """The first time span in which no single relay position serves every link (edges to 1 ms
     by bisection between breakpoints), or None when every merged time alone is feasible."""
     bad = [i for i, t in enumerate(times) if not _static_ok(enc, t)]

@@ -6,9 +6,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from verifier.relay_check import RelayProblem, Timed, outside_base, position
+from verifier.relay_check import (
+    RelayProblem,
+    Timed,
+    outside_base,
+    point_segment_distance,
+    position,
+)
 
 LOOK_S = (-40.0, -20.0, 0.0, 20.0, 40.0, 60.0, 80.0)  # sample offsets of the look-ahead centre
+DETOUR_LOOK_S = 60.0  # wind zones that become active this soon are already avoided
+DETOUR_ROOM_M = 30.0
 SAFETY = 0.97  # command a little under every limit, so 1 mm rounding still verifies
 
 
@@ -34,6 +42,40 @@ def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[fl
     return (min(max(tx, xmin + 1), xmax - 1), min(max(ty, ymin + 1), ymax - 1))
 
 
+def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float], t: float,
+            coast: tuple[float, float]):  # fmt: skip
+    """If the way from p to goal, or to where the relay would stop (coast), crosses an avoided
+    or active wind disc, aim beside it instead."""
+    from verifier.relay_encode import _region_disc  # the same discs the z3 cuts use
+
+    discs = [_region_disc(r, m) for r, m in prob.avoid]
+    for c, radius_m, active_s in prob.winds:
+        dz = prob.altitude_m - c[2]
+        if t + DETOUR_LOOK_S > active_s and radius_m > abs(dz):
+            discs.append(((c[0], c[1]), math.sqrt(radius_m * radius_m - dz * dz)))
+    for c, radius_m in discs:
+        room = radius_m + DETOUR_ROOM_M
+        if point_segment_distance(c[0], c[1], p, coast) < room:
+            goal = coast
+        elif point_segment_distance(c[0], c[1], p, goal) >= room:
+            continue
+        dx, dy = goal[0] - p[0], goal[1] - p[1]
+        length2 = dx * dx + dy * dy
+        s = (
+            0.0
+            if length2 == 0
+            else max(0.0, min(1.0, ((c[0] - p[0]) * dx + (c[1] - p[1]) * dy) / length2))
+        )
+        ux, uy = p[0] + s * dx - c[0], p[1] + s * dy - c[1]
+        if math.hypot(ux, uy) < 1e-6:
+            ux, uy = -dy, dx
+        norm = math.hypot(ux, uy) or 1.0
+        nx, ny = ux / norm, uy / norm  # from the centre towards the side the way passes
+        r = radius_m + 2 * DETOUR_ROOM_M
+        return (c[0] + nx * r, c[1] + ny * r)
+    return goal
+
+
 def _step(v: tuple[float, float], want: tuple[float, float], limit: float) -> tuple[float, float]:
     dx, dy = want[0] - v[0], want[1] - v[1]
     d = math.hypot(dx, dy)
@@ -51,7 +93,9 @@ def follow_track(prob: RelayProblem, knots: Sequence[float]) -> list[Timed]:
     for k in range(len(knots) - 1):
         dt = knots[k + 1] - knots[k]
         remaining = len(knots) - 1 - k  # segments left, this one included
-        goal = _target(prob, knots[k + 1], p)
+        brake_s = (math.hypot(*v) / dv + 1) * dt
+        coast = (p[0] + v[0] * brake_s, p[1] + v[1] * brake_s)
+        goal = _detour(prob, p, _target(prob, knots[k + 1], p), knots[k], coast)
         gx, gy = goal[0] - p[0], goal[1] - p[1]
         dist = math.hypot(gx, gy)
         # distance needed to brake from speed s in steps of dv per segment of dt: ~ s^2 dt / (2 dv)

@@ -17,6 +17,7 @@ PLAN_INFLATION_M = 0.05  # planning keeps this much extra room, so 1 mm rounding
 MAX_ATTEMPTS = 4  # OMPL solves with seeds seed, seed+1, ... before giving up
 PLANNER_BUDGET = 4000  # termination-condition polls per solve (a count, never wall-clock)
 SIMPLIFY_BUDGET = 400
+EXTERNAL_CHECK_BAND_M = 5.0  # verifier.exact re-checks every solid this close to an edge
 DENSIFY_MIN_STEP_M = 10.0  # shortcut candidates along the planner's path
 DENSIFY_MAX_POINTS = 200
 
@@ -72,7 +73,12 @@ def _external_clear(prob: _Problem, solids: Sequence[Any], a: Point2, b: Point2)
         return True
     z = prob.altitude_m
     pa, pb = (a[0], a[1], z), (b[0], b[1], z)
-    return all(segment_clear(pa, pb, s, prob.clearance_m) for s in solids)
+    near = prob.clearance_m + EXTERNAL_CHECK_BAND_M
+    return all(
+        segment_clear(pa, pb, s, prob.clearance_m)
+        for s, fp in zip(solids, prob.footprints, strict=True)
+        if segment_distance_3d(fp, a, b, z) < near  # far solids: our own exact test suffices
+    )
 
 
 def _certify(prob: _Problem, solids: Sequence[Any], pts: Sequence[Point2]) -> str | None:
@@ -90,7 +96,9 @@ def _densify(pts: Sequence[Point2], step_m: float) -> list[Point2]:
     out = [pts[0]]
     for a, b in zip(pts, pts[1:], strict=False):
         n = max(1, math.ceil(math.dist(a, b) / step_m))
-        out.extend((a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n) for k in range(1, n + 1))
+        out.extend(
+            (a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n) for k in range(1, n + 1)
+        )
     return out
 
 
@@ -202,7 +210,9 @@ def route(
     """
     start, goal = _round_point(start_xy), _round_point(goal_xy)
     if len(bounds) != 4 or not (bounds[0] < bounds[2] and bounds[1] < bounds[3]):
-        raise ValueError(f"bounds: expected (xmin, ymin, xmax, ymax) with min < max, got {bounds!r}")
+        raise ValueError(
+            f"bounds: expected (xmin, ymin, xmax, ymax) with min < max, got {bounds!r}"
+        )
     if clearance_m < 0:
         raise ValueError(f"clearance_m: expected >= 0, got {clearance_m}")
     fps = [footprint_of(s, k) for k, s in enumerate(obstacles)]

@@ -38,7 +38,9 @@ def footprint_of(solid: object, index: int) -> Footprint:
             if radius is None or half_h is None:
                 he = solid.half_extents  # type: ignore[attr-defined]
                 radius, half_h = he[0], he[-1]
-            return Footprint("cylinder", cx, cy, float(radius), 0.0, yaw, z_mid + float(half_h), name)
+            return Footprint(
+                "cylinder", cx, cy, float(radius), 0.0, yaw, z_mid + float(half_h), name
+            )
     except (AttributeError, TypeError, ValueError) as exc:
         raise ValueError(f"obstacles[{index}] ({name}): malformed solid: {exc}") from exc
     raise ValueError(f"obstacles[{index}] ({name}): unknown solid kind {kind!r}")

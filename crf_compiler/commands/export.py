@@ -12,10 +12,22 @@ EXIT_PROBLEMS = 1
 
 
 @click.command("export")
-@click.argument("plan_path", metavar="PLAN.json", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--scene", "scene_path", required=True, type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--qgc", "qgc_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Folder for the QGroundControl .plan files.")
+@click.argument(
+    "plan_path", metavar="PLAN.json", type=click.Path(exists=True, dir_okay=False, path_type=Path)
+)
+@click.option(
+    "--scene",
+    "scene_path",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+)
+@click.option(
+    "--qgc",
+    "qgc_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Folder for the QGroundControl .plan files.",
+)
 @kb_option
 def export(plan_path, scene_path, qgc_dir, kb_dir) -> None:
     """Write one QGroundControl .plan per UAV (takeoff, waypoints, land, geofence), placed on the

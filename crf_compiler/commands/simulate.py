@@ -18,7 +18,9 @@ def _verified_plan(mission: Path, scene, kb):
     try:
         from verifier import verify
     except ImportError:
-        click.echo("error: verifier.verify is not available in this build; use --plan PLAN.json", err=True)
+        click.echo(
+            "error: verifier.verify is not available in this build; use --plan PLAN.json", err=True
+        )
         raise click.exceptions.Exit(EXIT_USAGE) from None
     try:
         text = mission.read_text(encoding="utf-8")
@@ -28,33 +30,68 @@ def _verified_plan(mission: Path, scene, kb):
     res = verify(text, str(mission), scene, kb)
     if getattr(res, "plan", None) is None:
         verdict = getattr(getattr(res, "report", None), "verdict", "invalid")
-        click.echo(f"error: {mission}: no plan to fly (verdict: {verdict}); run `crf check` for details",
-                   err=True)
+        click.echo(
+            f"error: {mission}: no plan to fly (verdict: {verdict}); run `crf check` for details",
+            err=True,
+        )
         raise click.exceptions.Exit(EXIT_PROBLEMS)
     return res.plan, res
 
 
 @click.command("simulate")
-@click.argument("mission", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--scene", "scene_path", required=True, type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.argument(
+    "mission", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path)
+)
+@click.option(
+    "--scene",
+    "scene_path",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path))
-@click.option("--plan", "plan_path", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="Fly a compiled plan (crf-plan/1) instead of verifying MISSION.")
-@click.option("--record", "record_path", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="With --plan: the verification record (JSON: verdict, plan_digest).")
+@click.option(
+    "--plan",
+    "plan_path",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Fly a compiled plan (crf-plan/1) instead of verifying MISSION.",
+)
+@click.option(
+    "--record",
+    "record_path",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="With --plan: the verification record (JSON: verdict, plan_digest).",
+)
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--no-replan", is_flag=True, help="Ignore wind alerts (the paper's B3).")
-@click.option("--allow-invalid", is_flag=True,
-              help="Fly a plan without a valid verification, for experiments; every output says so.")
-@click.option("--abort-at", "abort_s", type=float, default=None, help="Send every UAV home at this time [s].")
+@click.option(
+    "--allow-invalid",
+    is_flag=True,
+    help="Fly a plan without a valid verification, for experiments; every output says so.",
+)
+@click.option(
+    "--abort-at", "abort_s", type=float, default=None, help="Send every UAV home at this time [s]."
+)
 @click.option("--no-plots", is_flag=True, help="Write metrics and trace only.")
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
 @kb_option
-def simulate(mission, scene_path, out_dir, plan_path, record_path, seed, no_replan, allow_invalid,
-             abort_s, no_plots, fmt, kb_dir) -> None:
+def simulate(
+    mission,
+    scene_path,
+    out_dir,
+    plan_path,
+    record_path,
+    seed,
+    no_replan,
+    allow_invalid,
+    abort_s,
+    no_plots,
+    fmt,
+    kb_dir,
+) -> None:
     """Fly MISSION (verified first) or --plan PLAN.json over SCENE; write metrics, trace and plots
     into --out. Exit 0 when the mission succeeded, 1 when it failed or may not fly."""
-    from runtime import PlanRejected, simulate as run_sim, write_outputs
+    from runtime import PlanRejected, write_outputs
+    from runtime import simulate as run_sim
     from runtime.plan_io import PlanFileError, load_plan, load_record
 
     if (mission is None) == (plan_path is None):
@@ -67,8 +104,16 @@ def simulate(mission, scene_path, out_dir, plan_path, record_path, seed, no_repl
             record = load_record(record_path) if record_path else None
         else:
             plan, record = _verified_plan(mission, scene, kb)
-        res = run_sim(plan, scene, kb, seed=seed, replan=not no_replan, allow_invalid=allow_invalid,
-                      verification=record, abort_s=abort_s)
+        res = run_sim(
+            plan,
+            scene,
+            kb,
+            seed=seed,
+            replan=not no_replan,
+            allow_invalid=allow_invalid,
+            verification=record,
+            abort_s=abort_s,
+        )
     except (PlanFileError, PlanRejected, ValueError) as exc:
         click.echo(f"error: {exc}", err=True)
         raise click.exceptions.Exit(EXIT_PROBLEMS) from None
@@ -83,9 +128,11 @@ def simulate(mission, scene_path, out_dir, plan_path, record_path, seed, no_repl
 
 def _human(m: dict, files) -> None:
     mark = "  [UNVERIFIED]" if m.get("marks") else ""
-    click.echo(f"mission {'succeeded' if m['success'] else 'FAILED'}{mark}: {m['mission_time_s']:.1f} s, "
-               f"mapping {m['mapping_coverage']:.1%}, search {m['search_coverage']:.1%}, "
-               f"survivors {m['survivors_found']}/{m['survivors_total']}, replans {m['replans']}")
+    click.echo(
+        f"mission {'succeeded' if m['success'] else 'FAILED'}{mark}: {m['mission_time_s']:.1f} s, "
+        f"mapping {m['mapping_coverage']:.1%}, search {m['search_coverage']:.1%}, "
+        f"survivors {m['survivors_found']}/{m['survivors_total']}, replans {m['replans']}"
+    )
     for v in m["violations"][:20]:
         click.echo(f"  {v['code']} t={v['t_s']:.1f} s {v['uav']}: {v['message']}")
     if len(m["violations"]) > 20:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from crf_compiler.context import ContextPackage, fmt_num, fmt_point
@@ -206,7 +206,12 @@ class TacticsPlanner:
             piped = Decomposition(
                 intent.task_type, region, sensor, sectors, True, base.ground_known, True
             )
-            out.insert(0 if "pipelined" in schedule else 1, ("pipelined", piped, "moving_relay"))
+            follow = replace(base, follow=sectors[0])
+            at = 0 if "pipelined" in schedule else 1
+            out[at:at] = [
+                ("overlapped", follow, "moving_relay"),
+                ("pipelined", piped, "moving_relay"),
+            ]
         if intent.task_type == "inspect":
             out.append(("fixed-relay", base, "station"))
         return out
@@ -215,6 +220,7 @@ class TacticsPlanner:
     def _variant_note(name: str) -> str:
         return {
             "pipelined": "mapping and search pipelined sector by sector",
+            "overlapped": "search of the zone starting once the first sector is mapped",
             "fixed-relay": "a fixed relay station instead of a moving relay",
             "sequential": "map everything, then search",
         }.get(name, name)
@@ -230,7 +236,7 @@ class TacticsPlanner:
         blocks = []
         for leaf in leaves:
             actions = self._actions(leaf, intent, scene, tactics, fleet, tweaks)
-            after = " and ".join(f"{dep}.done" for dep in leaf.depends_on)
+            after = leaf.condition or " and ".join(f"{dep}.done" for dep in leaf.depends_on)
             blocks.append(TaskBlock(leaf.name, leaf.uav, actions, after))
         self._fix_takeoffs_and_returns(blocks)
         self._apply_altitude_bounds(blocks, intent)

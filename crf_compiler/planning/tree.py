@@ -26,6 +26,7 @@ class TaskNode:
     uav: str = ""
     name: str = ""
     depends_on: list[str] = field(default_factory=list)
+    condition: str = ""  # the `after` condition when it is not "every dependency done"
     reason: str = ""
     subtasks: list[TaskNode] = field(default_factory=list)
 
@@ -60,6 +61,7 @@ class Decomposition:
     sensor_for_inspection: str = "scene"
     sectors: tuple[str, ...] = ()  # sector names, in scan order, when split by sector
     pipelined: bool = False
+    follow: str = ""  # search the whole region once mapping has covered this sector
     ground_known: bool = False  # every obstacle known before flight: all ground counts as mapped
     relay_needed: bool = True
 
@@ -108,6 +110,8 @@ def _split(node: TaskNode, d: Decomposition) -> list[TaskNode]:
             )
         return children
     if node.duty == "map_and_search":
+        if d.follow:
+            return _overlapped(node, d)
         if d.pipelined and d.sectors:
             maps = [
                 TaskNode(f"map sector {s}", "mapping", f"sector {s}", name=f"mapping_{s}")
@@ -142,6 +146,25 @@ def _split(node: TaskNode, d: Decomposition) -> list[TaskNode]:
             ),
         ]
     raise PlanningError(f"no decomposition for {node.duty!r}")
+
+
+def _overlapped(node: TaskNode, d: Decomposition) -> list[TaskNode]:
+    """Map and search the whole region, the search starting once mapping has covered the
+    first sector (the searcher follows mapped ground; the verifier checks rule 2)."""
+    cond = f"mapping.covered(sector {d.follow}, 95%)"
+    return [
+        TaskNode(f"map {node.region}", "mapping", scope(d), name="mapping"),
+        TaskNode(
+            f"search {node.region}",
+            "search",
+            scope(d),
+            name="searching",
+            depends_on=["mapping"],
+            condition=cond,
+            reason=f"starts once mapping has covered sector {d.follow}, following "
+            "mapped ground (rule 2)",
+        ),
+    ]
 
 
 def _assign(node: TaskNode, kb: Any) -> None:

@@ -1,0 +1,90 @@
+"""What the review server asks of a planner, and the adapter that runs the LLM-CRF pipeline."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Draft:
+    """A planner's answer: the solution package's parts and the verifier's result for its program.
+
+    `status`: ok | invalid | unknown | unverified | clarification | error. `verification` is what
+    `verifier.verify` returned for `program` (it carries the Plan), or None when there is none.
+    """
+
+    status: str
+    summary: str = ""
+    reasoning: dict[str, str] = field(default_factory=dict)
+    program: str = ""
+    verification: Any = None
+    question: str = ""
+    revisions: list[dict] = field(default_factory=list)
+    package: dict = field(default_factory=dict)
+
+
+class Planner(Protocol):
+    """intent + marks on the map + the operator's rejections so far (in order) -> a Draft."""
+
+    def __call__(self, intent: str, marks: tuple, feedback: tuple[str, ...]) -> Draft: ...
+
+
+class CachingVerify:
+    """`verifier.verify` remembered by program text: a re-plan after feedback re-checks the
+    earlier programs for free, and the server gets the Plan of the program the pipeline chose."""
+
+    def __init__(self, verify=None):
+        if verify is None:
+            from verifier import verify
+        self._verify = verify
+        self._cache: dict[tuple[str, str], Any] = {}
+
+    def __call__(self, text: str, filename: str, scene, kb):
+        key = (text, filename)
+        if key not in self._cache:
+            self._cache[key] = self._verify(text, filename, scene, kb)
+        return self._cache[key]
+
+    def result_for(self, text: str) -> Any:
+        """The verification of `text` (any filename), or None if it was never checked."""
+        return next((v for (t, _), v in self._cache.items() if t == text), None)
+
+
+class PipelinePlanner:
+    """The default planner: `crf_compiler.pipeline.plan_mission` with the tactics backend
+    (or the one given), verifying with a cache."""
+
+    def __init__(self, scene, kb, backend=None, use_embeddings: bool = True):
+        self.scene, self.kb, self.backend = scene, kb, backend
+        self.use_embeddings = use_embeddings
+        self.verify = CachingVerify()
+
+    def __call__(self, intent: str, marks: tuple, feedback: tuple[str, ...]) -> Draft:
+        from crf_compiler.context import ContextPackage, world_state_from_scene
+        from crf_compiler.pipeline import plan_mission
+
+        context = ContextPackage(intent, world_state_from_scene(self.scene, self.kb), tuple(marks))
+        pkg = plan_mission(
+            context,
+            self.kb,
+            backend=self.backend,
+            verify=self.verify,
+            feedback=tuple(feedback),
+            use_embeddings=self.use_embeddings,
+        )
+        ver = self.verify.result_for(pkg.program) if pkg.program else None
+        question = pkg.clarification.question if pkg.clarification else ""
+        return Draft(
+            pkg.status,
+            pkg.summary,
+            dict(pkg.reasoning),
+            pkg.program,
+            ver,
+            question,
+            list(pkg.revisions),
+            pkg.to_json(),
+        )

@@ -1,0 +1,137 @@
+"""Lawnmower turns: arc-line-arc curves between lanes of unequal length, kept inside a fence.
+
+A turn joins the end A of one lane to the start B of the next (the lane `spacing` away, flown
+the other way). In a local frame where A is the origin, the lane ends heading +u and B = (u_b, h)
+is left of it, the turn is a left arc of radius rho1 (centre (0, rho1)), a straight line
+tangent to both circles, and a left arc of radius rho2 (centre (u_b, h - rho2)) that ends at B
+heading -u: a Dubins LSL curve, tangent to both lanes, whose total turn is exactly 180 degrees.
+With rho1 = rho2 = h / 2 it is the classic semicircle (the shorter lane prolonged to the
+longer one's end); smaller radii bulge less far past the farther lane end, so they fit where a
+fence (the mapped ground of a low scan) is tight, at the price of a lower centripetal speed
+sqrt(a rho).
+
+Candidate order (fixed, deterministic): every (rho1, rho2) pair of a fixed radius ladder,
+sorted by an estimate of its flight time (arcs at min(cruise, sqrt(a rho)), the line at cruise,
+plus the time lost slowing down for the arcs); the first one whose points (sampled every
+`_CHECK_STEP_M`) are all inside the fence wins. When none fits, the straight connector A-B.
+The estimate only ranks shapes; the real timing is `verifier.kinematics.time_polyline`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+Point = tuple[float, float]
+Inside = Callable[[np.ndarray], bool]  # rotated-frame points (N, 2) -> all inside the fence
+
+ARC_STEP_RAD = math.radians(10.0)  # chord angle: keeps v * |du| well under 2 m/s at <= 10 m/s
+# Ranking constants (the knowledge base's cruise speed and acceleration, with its margins).
+_CRUISE_MPS = 9.5
+_ACCEL_MPS2 = 1.96
+# Radius ladder as fractions of half the lane spacing (1.0: the semicircle).
+_RADIUS_FRACTIONS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.42, 0.35, 0.28, 0.22, 0.17, 0.12, 0.08, 0.05)
+_CHECK_STEP_M = 2.0
+_MIN_PIECE_M = 1.0  # shorter pieces are merged (a tiny chord would force a slow corner)
+
+
+def _lost_s(v: np.ndarray) -> np.ndarray:
+    """Time lost by slowing from cruise to v and back (one ramp each way)."""
+    return (_CRUISE_MPS - v) ** 2 / (_ACCEL_MPS2 * _CRUISE_MPS)
+
+
+def _lsl_table(u_b: float, h: float) -> dict[str, np.ndarray]:
+    """Every radius pair of the ladder: radii, line heading phi, line length, time estimate."""
+    ladder = np.asarray(_RADIUS_FRACTIONS) * h / 2
+    r1, r2 = (g.ravel() for g in np.meshgrid(ladder, ladder, indexing="ij"))
+    dx, dy = np.full_like(r1, u_b), h - r2 - r1
+    dist = np.hypot(dx, dy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(dist > 1e-9, (r1 - r2) / dist, 0.0)
+    ok = np.abs(ratio) <= 1.0 + 1e-12
+    phi = np.arctan2(dy, dx) + np.arcsin(np.clip(ratio, -1.0, 1.0))
+    phi = np.where(dist > 1e-9, phi, math.pi / 2)  # concentric equal circles: a semicircle
+    phi = (phi + math.pi) % (2 * math.pi) - math.pi
+    phi = np.where((phi < 0) & (phi > -1e-9), 0.0, phi)
+    phi = np.where((phi > math.pi) & (phi < math.pi + 1e-9), math.pi, phi)
+    line = dx * np.cos(phi) + dy * np.sin(phi)
+    ok &= (phi >= 0) & (phi <= math.pi) & (line >= -1e-6)
+    line = np.maximum(line, 0.0)
+    ang1, ang2 = phi, math.pi - phi
+    v1 = np.where(ang1 > 1e-6, np.minimum(_CRUISE_MPS, np.sqrt(_ACCEL_MPS2 * r1)), _CRUISE_MPS)
+    v2 = np.where(ang2 > 1e-6, np.minimum(_CRUISE_MPS, np.sqrt(_ACCEL_MPS2 * r2)), _CRUISE_MPS)
+    ramp_m = (_CRUISE_MPS**2 - np.minimum(v1, v2) ** 2) / _ACCEL_MPS2
+    both = np.where(line > ramp_m, _lost_s(v1) + _lost_s(v2), _lost_s(np.minimum(v1, v2)))
+    t_s = ang1 * r1 / v1 + ang2 * r2 / v2 + line / _CRUISE_MPS + both
+    return {"r1": r1, "r2": r2, "phi": phi, "ok": ok, "t_s": t_s}
+
+
+def _arc(center: np.ndarray, rho: float, th0: float, th1: float) -> list[np.ndarray]:
+    """Points of a left arc for headings th0 -> th1 (excluding th0), local frame."""
+    if th1 - th0 <= 1e-9:
+        return []
+    n = max(1, math.ceil((th1 - th0) / ARC_STEP_RAD - 1e-9))
+    ths = th0 + (th1 - th0) * np.arange(1, n + 1) / n
+    return [center + rho * np.array([math.sin(t), -math.cos(t)]) for t in ths]
+
+
+def _lsl_points(u_b: float, h: float, r1: float, r2: float, phi: float) -> np.ndarray:
+    """Local-frame points after A up to B of one arc-line-arc turn."""
+    c1, c2 = np.array([0.0, r1]), np.array([u_b, h - r2])
+    pts = _arc(c1, r1, 0.0, phi)
+    p2 = c2 + r2 * np.array([math.sin(phi), -math.cos(phi)])
+    if not pts or np.linalg.norm(p2 - pts[-1]) > 1e-9:
+        pts.append(p2)
+    pts.extend(_arc(c2, r2, phi, math.pi))
+    pts[-1] = np.array([u_b, h])
+    return _merge_short(np.asarray(pts))
+
+
+def _merge_short(pts: np.ndarray) -> np.ndarray:
+    """Drop vertices whose incoming piece is shorter than _MIN_PIECE_M (B always stays)."""
+    keep: list[np.ndarray] = []
+    prev = np.zeros(2)
+    for k, p in enumerate(pts):
+        last = k == len(pts) - 1
+        if np.linalg.norm(p - prev) >= _MIN_PIECE_M or last:
+            if last and keep and np.linalg.norm(p - keep[-1]) < _MIN_PIECE_M:
+                keep.pop()  # the previous vertex would leave a tiny last piece
+            keep.append(p)
+            prev = p
+    return np.asarray(keep)
+
+
+def _densify(start: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """The polyline start -> pts sampled every _CHECK_STEP_M (for the fence check)."""
+    chain = np.vstack([start[None, :], pts])
+    out = [chain[:1]]
+    for a, b in zip(chain[:-1], chain[1:], strict=True):
+        n = max(1, math.ceil(np.linalg.norm(b - a) / _CHECK_STEP_M))
+        t = np.arange(1, n + 1)[:, None] / n
+        out.append(a + t * (b - a))
+    return np.vstack(out)
+
+
+def smooth_turn(a_rot: Point, b_rot: Point, direction: float, inside: Inside) -> list[Point]:
+    """Turn points after lane end `a_rot` up to the next lane start `b_rot` (rotated frame,
+    lanes along x; `direction` is +1 when the ending lane flies +x). The fastest arc-line-arc
+    shape whose samples `inside` accepts, else the straight connector [b_rot]."""
+    ax, ay = a_rot
+    bx, by = b_rot
+    sgn_y = 1.0 if by >= ay else -1.0
+    u_b, h = direction * (bx - ax), sgn_y * (by - ay)
+    if h <= 1e-6:
+        return [(float(bx), float(by))]
+    table = _lsl_table(u_b, h)
+    order = np.lexsort((np.arange(len(table["t_s"])), np.round(table["t_s"], 9)))
+    for k in order:
+        if not table["ok"][k]:
+            continue
+        local = _lsl_points(u_b, h, table["r1"][k], table["r2"][k], table["phi"][k])
+        rot = np.column_stack([ax + direction * local[:, 0], ay + sgn_y * local[:, 1]])
+        if inside(_densify(np.array([ax, ay]), rot)):
+            rot[-1] = (bx, by)
+            return [(float(x), float(y)) for x, y in rot]
+    return [(float(bx), float(by))]
