@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Union
 
 from dsl.span import NO_SPAN, Span
 
@@ -75,7 +74,7 @@ class ObjectPoint:
     span: Span
 
 
-Point = Union[Coord, BasePoint, CenterOf, ObjectPoint]
+Point = Coord | BasePoint | CenterOf | ObjectPoint
 
 
 # ---- regions ----------------------------------------------------------------------------------
@@ -121,8 +120,7 @@ class ObjectRegion:
     span: Span
 
 
-Region = Union[ZoneRegion, AreaRegion, SectorRegion, CircleRegion, RectRegion, PolygonRegion,
-               ObjectRegion]
+Region = ZoneRegion | AreaRegion | SectorRegion | CircleRegion | RectRegion | PolygonRegion | ObjectRegion
 
 
 # ---- conditions -------------------------------------------------------------------------------
@@ -146,7 +144,7 @@ class TimeCond:
     span: Span
 
 
-CondAtom = Union[DoneCond, CoveredCond, TimeCond]
+CondAtom = DoneCond | CoveredCond | TimeCond
 
 
 @dataclass(frozen=True, slots=True)
@@ -240,9 +238,7 @@ class CoverConstraint:
     span: Span
 
 
-Constraint = Union[LinkConstraint, AltitudeConstraint, BandConstraint, SeparationConstraint,
-                   ClearanceConstraint, AvoidConstraint, AvoidWindConstraint, GeofenceConstraint,
-                   DeadlineConstraint, CoverConstraint]
+Constraint = LinkConstraint | AltitudeConstraint | BandConstraint | SeparationConstraint | ClearanceConstraint | AvoidConstraint | AvoidWindConstraint | GeofenceConstraint | DeadlineConstraint | CoverConstraint
 
 
 @dataclass(frozen=True, slots=True)
@@ -326,7 +322,7 @@ class Land:
     span: Span
 
 
-Action = Union[Takeoff, Goto, Scan, Orbit, Station, Relay, Hold, Return, Land]
+Action = Takeoff | Goto | Scan | Orbit | Station | Relay | Hold | Return | Land
 
 
 @dataclass(frozen=True, slots=True)
@@ -344,7 +340,7 @@ class Comment:
     span: Span
 
 
-Item = Union[FleetBlock, ConstraintsBlock, Task]
+Item = FleetBlock | ConstraintsBlock | Task
 
 
 @dataclass(frozen=True, slots=True)

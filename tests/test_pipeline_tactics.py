@@ -158,3 +158,16 @@ def test_knowledge_retrieval_and_lexical_exemplar(scene, kb):
 def test_plans_are_deterministic(scene, kb):
     a, b = plan(UNIFIED, scene, kb), plan(UNIFIED, scene, kb)
     assert a.to_json()["attempts"] == b.to_json()["attempts"]
+
+
+def test_overlapped_candidate_searches_once_the_first_sector_is_mapped(scene, kb):
+    pkg = plan(UNIFIED, scene, kb)
+    (over,) = [a for a in pkg.attempts if a.name == "overlapped"]
+    first = sector_tour(scene, scene.base[:2])[0]
+    assert f"task searching by UAV2 after mapping.covered(sector {first}, 95%) {{" in (
+        over.program_text
+    )
+    assert "scan zone with infrared pattern lawnmower altitude 30 m" in over.program_text
+    assert [a.name for a in pkg.attempts] == ["sequential", "overlapped", "pipelined"]
+    sequential_only = plan(UNIFIED + ", map everything first", scene, kb)
+    assert [a.name for a in sequential_only.attempts] == ["sequential"]

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dsl.diagnostics import Diagnostic
-from verifier import patterns, routing
 from knowledge_base.geometry import rect
+from verifier import patterns, routing
 from verifier.keepout import Intersection, grow, wind_disc
 from verifier.kinematics import FlightLimits, time_polyline
 from verifier.mapping import MappedRaster

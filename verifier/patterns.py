@@ -153,12 +153,6 @@ def _lanes(bnd_rot: np.ndarray, spacing: float, r: float) -> list[tuple[float, f
     return lanes
 
 
-def _inside(geofence, pts_world: np.ndarray) -> bool:
-    if geofence is None or len(pts_world) == 0:
-        return True
-    return bool(np.all(geofence.contains_array(pts_world[:, 0], pts_world[:, 1])))
-
-
 def _clip_to_geofence(geofence, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Move b towards a until it is inside the geofence (bisection, 1 cm)."""
     if geofence is None or geofence.contains(float(b[0]), float(b[1])):
@@ -189,8 +183,11 @@ def _lawnmower_variant(lanes, angle, geofence, reverse_order, first_dir):
         b = _clip_to_geofence(geofence, mid, _from_rot((end, y), angle))
         rot_ends.append((_rot(a[None, :], angle)[0], _rot(b[None, :], angle)[0], direction))
 
-    def inside(pts_rot: np.ndarray) -> bool:
-        return _inside(geofence, _rot(pts_rot, -angle))
+    def inside(pts_rot: np.ndarray) -> np.ndarray:
+        if geofence is None:
+            return np.ones(len(pts_rot), dtype=bool)
+        world = _rot(pts_rot, -angle)
+        return np.asarray(geofence.contains_array(world[:, 0], world[:, 1]), dtype=bool)
 
     pts: list[Point] = []
     kinds: list[str] = []

@@ -7,8 +7,15 @@ import z3
 
 from dsl import ast as A
 from dsl.diagnostics import Diagnostic, Related
-from verifier.rules import (AltitudeBand, AltitudeRule, AvoidRule, CoverRule, LinkRule, Rules,
-                            WindRule)
+from verifier.rules import (
+    AltitudeBand,
+    AltitudeRule,
+    AvoidRule,
+    CoverRule,
+    LinkRule,
+    Rules,
+    WindRule,
+)
 
 
 def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnostic]]:

@@ -25,7 +25,7 @@ from collections.abc import Callable
 import numpy as np
 
 Point = tuple[float, float]
-Inside = Callable[[np.ndarray], bool]  # rotated-frame points (N, 2) -> all inside the fence
+Inside = Callable[[np.ndarray], np.ndarray]  # rotated-frame points (N, 2) -> inside mask (N,)
 
 ARC_STEP_RAD = math.radians(10.0)  # chord angle: keeps v * |du| well under 2 m/s at <= 10 m/s
 # Ranking constants (the knowledge base's cruise speed and acceleration, with its margins).
@@ -65,7 +65,23 @@ def _lsl_table(u_b: float, h: float) -> dict[str, np.ndarray]:
     ramp_m = (_CRUISE_MPS**2 - np.minimum(v1, v2) ** 2) / _ACCEL_MPS2
     both = np.where(line > ramp_m, _lost_s(v1) + _lost_s(v2), _lost_s(np.minimum(v1, v2)))
     t_s = ang1 * r1 / v1 + ang2 * r2 / v2 + line / _CRUISE_MPS + both
-    return {"r1": r1, "r2": r2, "phi": phi, "ok": ok, "t_s": t_s}
+    return {"r1": r1, "r2": r2, "phi": phi, "ok": ok, "t_s": t_s, "u_b": u_b, "h": h}
+
+
+def _key_points(table: dict[str, np.ndarray]) -> np.ndarray:
+    """(K, M, 2) local-frame sample points of every shape (arc starts, quarters, ends): a cheap
+    first fence test before the full one."""
+    r1, r2, phi = table["r1"], table["r2"], table["phi"]
+    c1x, c1y = np.zeros_like(r1), r1
+    c2x, c2y = np.full_like(r2, table["u_b"]), table["h"] - r2
+    thetas = [np.minimum(phi, ARC_STEP_RAD)] + [phi * f for f in (0.25, 0.5, 0.75, 1.0)]
+    pts = [np.stack([c1x + r1 * np.sin(t), c1y - r1 * np.cos(t)], axis=1) for t in thetas]
+    rest = math.pi - phi
+    thetas2 = [phi + rest * f for f in (0.25, 0.5, 0.75)] + [
+        math.pi - np.minimum(rest, ARC_STEP_RAD)
+    ]
+    pts += [np.stack([c2x + r2 * np.sin(t), c2y - r2 * np.cos(t)], axis=1) for t in thetas2]
+    return np.stack(pts, axis=1)
 
 
 def _arc(center: np.ndarray, rho: float, th0: float, th1: float) -> list[np.ndarray]:
@@ -91,27 +107,29 @@ def _lsl_points(u_b: float, h: float, r1: float, r2: float, phi: float) -> np.nd
 
 def _merge_short(pts: np.ndarray) -> np.ndarray:
     """Drop vertices whose incoming piece is shorter than _MIN_PIECE_M (B always stays)."""
-    keep: list[np.ndarray] = []
-    prev = np.zeros(2)
-    for k, p in enumerate(pts):
-        last = k == len(pts) - 1
-        if np.linalg.norm(p - prev) >= _MIN_PIECE_M or last:
-            if last and keep and np.linalg.norm(p - keep[-1]) < _MIN_PIECE_M:
-                keep.pop()  # the previous vertex would leave a tiny last piece
-            keep.append(p)
-            prev = p
-    return np.asarray(keep)
+    keep: list[int] = []
+    px, py = 0.0, 0.0
+    last = len(pts) - 1
+    for k in range(len(pts)):
+        x, y = float(pts[k, 0]), float(pts[k, 1])
+        if math.hypot(x - px, y - py) >= _MIN_PIECE_M or k == last:
+            if k == last and keep:
+                qx, qy = pts[keep[-1]]
+                if math.hypot(x - qx, y - qy) < _MIN_PIECE_M:
+                    keep.pop()  # the previous vertex would leave a tiny last piece
+            keep.append(k)
+            px, py = x, y
+    return pts[keep]
 
 
 def _densify(start: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """The polyline start -> pts sampled every _CHECK_STEP_M (for the fence check)."""
+    """The polyline start -> pts sampled at most _CHECK_STEP_M apart (for the fence check)."""
     chain = np.vstack([start[None, :], pts])
-    out = [chain[:1]]
-    for a, b in zip(chain[:-1], chain[1:], strict=True):
-        n = max(1, math.ceil(np.linalg.norm(b - a) / _CHECK_STEP_M))
-        t = np.arange(1, n + 1)[:, None] / n
-        out.append(a + t * (b - a))
-    return np.vstack(out)
+    seg = np.diff(chain, axis=0)
+    n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / _CHECK_STEP_M)).astype(int)
+    idx = np.repeat(np.arange(len(seg)), n)
+    frac = (np.arange(len(idx)) - np.repeat(np.cumsum(n) - n, n) + 1) / np.repeat(n, n)
+    return chain[idx] + frac[:, None] * seg[idx]
 
 
 def smooth_turn(a_rot: Point, b_rot: Point, direction: float, inside: Inside) -> list[Point]:
@@ -125,13 +143,18 @@ def smooth_turn(a_rot: Point, b_rot: Point, direction: float, inside: Inside) ->
     if h <= 1e-6:
         return [(float(bx), float(by))]
     table = _lsl_table(u_b, h)
-    order = np.lexsort((np.arange(len(table["t_s"])), np.round(table["t_s"], 9)))
+    local = _key_points(table)
+    k_n, m_n = local.shape[:2]
+    flat = local.reshape(-1, 2)
+    rot = np.column_stack([ax + direction * flat[:, 0], ay + sgn_y * flat[:, 1]])
+    passed = table["ok"] & np.asarray(inside(rot), dtype=bool).reshape(k_n, m_n).all(axis=1)
+    order = np.lexsort((np.arange(k_n), np.round(table["t_s"], 9)))
     for k in order:
-        if not table["ok"][k]:
+        if not passed[k]:
             continue
-        local = _lsl_points(u_b, h, table["r1"][k], table["r2"][k], table["phi"][k])
-        rot = np.column_stack([ax + direction * local[:, 0], ay + sgn_y * local[:, 1]])
-        if inside(_densify(np.array([ax, ay]), rot)):
+        pts = _lsl_points(u_b, h, table["r1"][k], table["r2"][k], table["phi"][k])
+        rot = np.column_stack([ax + direction * pts[:, 0], ay + sgn_y * pts[:, 1]])
+        if np.all(inside(_densify(np.array([ax, ay]), rot))):
             rot[-1] = (bx, by)
             return [(float(x), float(y)) for x, y in rot]
     return [(float(bx), float(by))]

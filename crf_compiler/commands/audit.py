@@ -37,6 +37,8 @@ def verify(workdir: Path, fmt: str) -> None:
     elif rep.ok:
         click.echo(f"{path}: chain ok, {rep.entries} entries")
     else:
-        click.echo(f"{path}:{rep.line}: broken chain: {rep.message} "
-                   f"({rep.entries} entries before it are intact)")
+        click.echo(
+            f"{path}:{rep.line}: broken chain: {rep.message} "
+            f"({rep.entries} entries before it are intact)"
+        )
     raise click.exceptions.Exit(EXIT_OK if rep.ok else EXIT_BROKEN)

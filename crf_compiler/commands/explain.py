@@ -7,7 +7,8 @@ import sys
 import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_USAGE
-from dsl.codes import CODES, explain as explain_code
+from dsl.codes import CODES
+from dsl.codes import explain as explain_code
 
 
 @click.command()

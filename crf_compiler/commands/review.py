@@ -22,20 +22,34 @@ def build_app(scene, kb, workdir: Path, token: str, seed: int = 0):
     from crf_compiler.review.server import create_app
     from crf_compiler.review.state import ReviewSession
 
-    session = ReviewSession(scene, kb, workdir, PipelinePlanner(scene, kb), seed=seed,
-                            flight_factory=FlightRunner)
+    session = ReviewSession(
+        scene, kb, workdir, PipelinePlanner(scene, kb), seed=seed, flight_factory=FlightRunner
+    )
     return create_app(session, token)
 
 
 @click.command("review")
-@click.option("--scene", "scene_path", required=True,
-              type=click.Path(exists=True, dir_okay=False, path_type=Path), help="The scene.")
+@click.option(
+    "--scene",
+    "scene_path",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="The scene.",
+)
 @click.option("--port", default=8765, show_default=True, type=click.IntRange(0, 65535))
-@click.option("--host", default="127.0.0.1", show_default=True,
-              help="Interface to bind; anything but localhost exposes the server.")
-@click.option("--workdir", default="review-work", show_default=True,
-              type=click.Path(file_okay=False, path_type=Path),
-              help="Audit log, uploads and flight outputs.")
+@click.option(
+    "--host",
+    default="127.0.0.1",
+    show_default=True,
+    help="Interface to bind; anything but localhost exposes the server.",
+)
+@click.option(
+    "--workdir",
+    default="review-work",
+    show_default=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Audit log, uploads and flight outputs.",
+)
 @click.option("--seed", default=0, show_default=True, type=int, help="Simulation seed.")
 @click.option("-v", "--verbose", is_flag=True)
 @kb_option

@@ -191,11 +191,10 @@ class TacticsPlanner:
         base = Decomposition(
             intent.task_type,
             region,
-            sensor,
-            sectors_split,
-            False,
-            bool(scene.known.obstacles),
-            intent.task_type != "relay",
+            sensor_for_inspection=sensor,
+            sectors=sectors_split,
+            ground_known=bool(scene.known.obstacles),
+            relay_needed=intent.task_type != "relay",
         )
         out = [("sequential", base, "moving_relay")]
         schedule = [c.value for c in intent.of_kind("schedule")]
@@ -203,9 +202,7 @@ class TacticsPlanner:
             intent.task_type == "search" and not scene.known.obstacles
         )
         if mapped_search and sectors and "sequential" not in schedule:
-            piped = Decomposition(
-                intent.task_type, region, sensor, sectors, True, base.ground_known, True
-            )
+            piped = replace(base, sectors=sectors, pipelined=True)
             follow = replace(base, follow=sectors[0])
             at = 0 if "pipelined" in schedule else 1
             out[at:at] = [

@@ -46,8 +46,11 @@ class FlightRunner:
             self.state, self.result, self.refinements = "simulating", None, []
             gen = self.generation
         self.session.audit.append(
-            "flight_start", id=self.proposal.id, plan_hash=self.proposal.plan_hash,
-            seed=self.session.seed, abort_s=self.abort_s,
+            "flight_start",
+            id=self.proposal.id,
+            plan_hash=self.proposal.plan_hash,
+            seed=self.session.seed,
+            abort_s=self.abort_s,
         )
         self._thread = threading.Thread(target=self._run, args=(gen,), daemon=True)
         self._thread.start()
@@ -98,8 +101,11 @@ class FlightRunner:
             self.result, self.state = result, "done"
         m = result["metrics"]
         self.session.audit.append(
-            "flight_end", id=self.proposal.id, success=m.get("success"),
-            mission_time_s=m.get("mission_time_s"), replans=m.get("replans"),
+            "flight_end",
+            id=self.proposal.id,
+            success=m.get("success"),
+            mission_time_s=m.get("mission_time_s"),
+            replans=m.get("replans"),
             violations=len(m.get("violations", [])),
         )
 
@@ -113,8 +119,14 @@ class FlightRunner:
         ver = prop.draft.verification
         record = Verification(prop.verdict, prop.plan_hash, getattr(ver, "rules", None))
         res = simulate(
-            prop.plan, self.session.scene, self.session.kb, seed=self.session.seed,
-            replan=True, refine=self._refine, verification=record, abort_s=self.abort_s,
+            prop.plan,
+            self.session.scene,
+            self.session.kb,
+            seed=self.session.seed,
+            replan=True,
+            refine=self._refine,
+            verification=record,
+            abort_s=self.abort_s,
         )
         trace = res.trace_events
         states = [e for e in trace if e.get("kind") == "state"]
@@ -129,20 +141,31 @@ class FlightRunner:
         prop = self.proposal
         base = {"id": prop.id, "event": event.kind, "uavs": list(event.uavs)}
         if event.kind != "wind_alert":
-            entry = {**base, "outcome": "declined",
-                     "reason": "the review server re-lowers on wind alerts only; the runtime's "
-                               "failsafes handle revealed obstacles"}
+            entry = {
+                **base,
+                "outcome": "declined",
+                "reason": "the review server re-lowers on wind alerts only; the runtime's "
+                "failsafes handle revealed obstacles",
+            }
             self._log_refinement(event.t_s, entry)
             return None
         from runtime import Verification
         from verifier import verify
 
-        ver = verify(prop.draft.program, "mission.crf", self.session.scene, self.session.kb,
-                     known_t_s=event.t_s)
+        ver = verify(
+            prop.draft.program,
+            "mission.crf",
+            self.session.scene,
+            self.session.kb,
+            known_t_s=event.t_s,
+        )
         plan = ver.plan
-        entry = {**base, "verdict": ver.verdict,
-                 "plan_hash": plan.digest() if plan is not None else None,
-                 "program_hash": self.session.confirmation["hashes"]["program"]}
+        entry = {
+            **base,
+            "verdict": ver.verdict,
+            "plan_hash": plan.digest() if plan is not None else None,
+            "program_hash": self.session.confirmation["hashes"]["program"],
+        }
         if plan is None or ver.verdict != "valid":
             entry["outcome"] = "rejected"
             entry["diagnostics"] = [f"{d.code}: {d.message}" for d in ver.errors][:5]

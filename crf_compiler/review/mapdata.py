@@ -19,8 +19,12 @@ def _sectors(scene) -> list[dict]:
 
 
 def _obstacle(o) -> dict[str, Any]:
-    d = {"id": o.id, "kind": o.kind, "label": o.label,
-         "footprint": [[round(x, 2), round(y, 2)] for x, y in o.footprint().boundary()]}
+    d = {
+        "id": o.id,
+        "kind": o.kind,
+        "label": o.label,
+        "footprint": [[round(x, 2), round(y, 2)] for x, y in o.footprint().boundary()],
+    }
     d["height_m"] = round(float(o.height_m), 2)
     return d
 

@@ -12,8 +12,8 @@ from typing import Annotated
 from fastapi import Depends, FastAPI, File, Request, UploadFile
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
-from fastapi.staticfiles import StaticFiles
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
 
 from crf_compiler.review.audit import verify_chain
@@ -29,8 +29,11 @@ STATIC = resources.files("crf_compiler.review") / "static"
 class ProposeBody(BaseModel):
     model_config = ConfigDict(extra="forbid")
     intent: str = Field(min_length=1, max_length=4000, description="The operator's request.")
-    marks: list[dict] = Field(default_factory=list, max_length=50,
-                              description="Marks drawn on the map (point, circle, polygon).")
+    marks: list[dict] = Field(
+        default_factory=list,
+        max_length=50,
+        description="Marks drawn on the map (point, circle, polygon).",
+    )
 
 
 class RejectBody(BaseModel):
@@ -40,8 +43,9 @@ class RejectBody(BaseModel):
 
 class ConfirmBody(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    plan_hash: str = Field(min_length=1, max_length=200,
-                           description="The hash of the plan the operator reviewed.")
+    plan_hash: str = Field(
+        min_length=1, max_length=200, description="The hash of the plan the operator reviewed."
+    )
 
 
 class TimeBody(BaseModel):
@@ -89,7 +93,7 @@ def create_app(session: ReviewSession, token: str, transcribe=None) -> FastAPI:
     )
     bearer = HTTPBearer(auto_error=False)
 
-    def auth(creds: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]) -> None:
+    def auth(creds: HTTPAuthorizationCredentials | None = Depends(bearer)) -> None:  # noqa: B008
         if creds is None or not secrets.compare_digest(creds.credentials, token):
             raise ReviewError(401, "missing or wrong bearer token (CRF_REVIEW_TOKEN)")
 
@@ -106,8 +110,9 @@ def create_app(session: ReviewSession, token: str, transcribe=None) -> FastAPI:
         for e in exc.errors():
             where = ".".join(str(p) for p in e.get("loc", ()) if p != "body") or "body"
             problems.append(f"{where}: {e.get('msg', 'invalid')}")
-        return JSONResponse({"error": "bad request: " + "; ".join(problems),
-                             "problems": problems}, status_code=422)
+        return JSONResponse(
+            {"error": "bad request: " + "; ".join(problems), "problems": problems}, status_code=422
+        )
 
     @app.get("/", response_class=HTMLResponse, include_in_schema=False)
     def index() -> HTMLResponse:
@@ -137,20 +142,28 @@ def create_app(session: ReviewSession, token: str, transcribe=None) -> FastAPI:
 
     @app.get("/api/proposals", summary="Every proposal, without plans")
     def proposals() -> list[dict]:
-        return [p.to_json(session.scene, session.kb, with_plan=False)
-                for p in session.proposals.values()]
+        return [
+            p.to_json(session.scene, session.kb, with_plan=False)
+            for p in session.proposals.values()
+        ]
 
     @app.get("/api/proposals/{pid}", summary="One proposal with its plan")
     def proposal(pid: str) -> dict:
         return _proposal_json(session, session.get(pid))
 
-    @app.post("/api/proposals/{pid}/reject", dependencies=authed,
-              summary="Reject with feedback; returns the new proposal")
+    @app.post(
+        "/api/proposals/{pid}/reject",
+        dependencies=authed,
+        summary="Reject with feedback; returns the new proposal",
+    )
     def reject(pid: str, body: RejectBody) -> dict:
         return _proposal_json(session, session.reject(pid, body.feedback))
 
-    @app.post("/api/proposals/{pid}/confirm", dependencies=authed,
-              summary="Confirm exactly the reviewed plan (409 if plan_hash differs)")
+    @app.post(
+        "/api/proposals/{pid}/confirm",
+        dependencies=authed,
+        summary="Confirm exactly the reviewed plan (409 if plan_hash differs)",
+    )
     def confirm(pid: str, body: ConfirmBody) -> dict:
         return session.confirm(pid, body.plan_hash)
 
@@ -179,9 +192,15 @@ def create_app(session: ReviewSession, token: str, transcribe=None) -> FastAPI:
     @app.get("/api/audit", summary="The audit log's entries and whether its chain holds")
     def audit() -> dict:
         rep = verify_chain(session.audit.path)
-        return {"entries": session.audit.entries(),
-                "chain": {"ok": rep.ok, "entries": rep.entries, "line": rep.line,
-                          "message": rep.message}}
+        return {
+            "entries": session.audit.entries(),
+            "chain": {
+                "ok": rep.ok,
+                "entries": rep.entries,
+                "line": rep.line,
+                "message": rep.message,
+            },
+        }
 
     @app.get("/api/files/{name:path}", summary="A file of the work dir (never outside it)")
     def workfile(name: str) -> FileResponse:
@@ -227,8 +246,11 @@ def _transcribe(session: ReviewSession, audio: UploadFile, transcribe) -> str:
     uploads.mkdir(exist_ok=True)
     suffix = Path(audio.filename or "audio").suffix.lower()
     if suffix not in (".wav", ".mp3", ".ogg", ".flac", ".m4a", ".webm"):
-        raise ReviewError(415, f"audio: {suffix or 'no extension'} is not an audio file type "
-                               "(wav, mp3, ogg, flac, m4a, webm)")
+        raise ReviewError(
+            415,
+            f"audio: {suffix or 'no extension'} is not an audio file type "
+            "(wav, mp3, ogg, flac, m4a, webm)",
+        )
     path = uploads / f"{len(list(uploads.iterdir())) + 1:04d}{suffix}"
     data = audio.file.read(MAX_AUDIO_BYTES + 1)
     if len(data) > MAX_AUDIO_BYTES or not data:
@@ -236,7 +258,8 @@ def _transcribe(session: ReviewSession, audio: UploadFile, transcribe) -> str:
     path.write_bytes(data)
     if transcribe is None:
         try:
-            from crf_compiler.voice import VoiceError, transcribe as whisper
+            from crf_compiler.voice import VoiceError
+            from crf_compiler.voice import transcribe as whisper
         except ImportError as exc:
             raise ReviewError(501, f"speech to text needs crf[voice] ({exc.name})") from None
 

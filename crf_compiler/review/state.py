@@ -6,7 +6,6 @@ import hashlib
 import logging
 import threading
 from dataclasses import dataclass, field
-from typing import Any
 
 from crf_compiler.review.audit import AuditLog
 from crf_compiler.review.planner import Draft, Planner
@@ -172,8 +171,9 @@ class ReviewSession:
             if prop.state != "proposed":
                 raise ReviewError(409, f"proposal {pid} is already {prop.state}")
             prop.state = "rejected"
-            self.audit.append("rejection", id=pid, feedback=feedback.strip(),
-                              plan_hash=prop.plan_hash)
+            self.audit.append(
+                "rejection", id=pid, feedback=feedback.strip(), plan_hash=prop.plan_hash
+            )
             return self._add(prop.intent, prop.marks, (*prop.feedback, feedback.strip()), prop)
 
     # -- confirmation -----------------------------------------------------------
@@ -188,11 +188,15 @@ class ReviewSession:
             if prop.state != "proposed":
                 raise ReviewError(409, f"proposal {pid} is {prop.state}, it cannot be confirmed")
             if prop.plan is None or prop.verdict != "valid":
-                raise ReviewError(409, f"proposal {pid} is {prop.verdict}: only a valid plan "
-                                       "can be confirmed")
+                raise ReviewError(
+                    409, f"proposal {pid} is {prop.verdict}: only a valid plan can be confirmed"
+                )
             if plan_hash != prop.plan_hash:
-                raise ReviewError(409, f"plan_hash {plan_hash!r} is not the plan of proposal "
-                                       f"{pid} ({prop.plan_hash}): review it again")
+                raise ReviewError(
+                    409,
+                    f"plan_hash {plan_hash!r} is not the plan of proposal "
+                    f"{pid} ({prop.plan_hash}): review it again",
+                )
             prop.state = "confirmed"
             hashes = prop.hashes(self.scene, self.kb)
             entry = self.audit.append("confirmation", id=pid, hashes=hashes)

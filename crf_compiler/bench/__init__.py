@@ -1,0 +1,1 @@
+"""Benchmarks: speed of each phase, the verifier's worth, and the paper's mission experiment."""
