@@ -35,6 +35,7 @@ class SolutionPackage:
     grounder: str = ""
     verifier: str = ""
     stopped: str = ""
+    usage: dict = field(default_factory=dict)  # the planner's token counts and latency
 
     @property
     def feedback_honoured(self) -> bool:
@@ -62,6 +63,7 @@ class SolutionPackage:
             "grounder": self.grounder,
             "verifier": self.verifier,
             "stopped": self.stopped,
+            "usage": self.usage,
             "context": self.context,
         }
 

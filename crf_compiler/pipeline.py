@@ -53,6 +53,7 @@ def _fill(pkg: SolutionPackage, intent: Intent, knowledge, match, rr: RepairResu
     pkg.summary = getattr(pa, "summary", "")
     pkg.reasoning = dict(getattr(pa, "reasoning", {}))
     pkg.task_tree = dict(getattr(pa, "usage", {}).get("task_tree", {}))
+    pkg.usage = {k: v for k, v in getattr(pa, "usage", {}).items() if k != "task_tree"}
     pkg.attempts.extend(rr.attempts)
     pkg.stopped = rr.stopped
     chosen, outcome = (rr.chosen, rr.outcome) if rr.chosen else (rr.last or (None, None))
@@ -72,7 +73,7 @@ def _fill(pkg: SolutionPackage, intent: Intent, knowledge, match, rr: RepairResu
 
 def _conflict_from(rr: RepairResult, text: str) -> FeedbackConflict:
     diags = rr.last[1].diagnostics if rr.last else ()
-    errs = [f"{d.code} {d.message}" for d in diags if d.is_error][:3]
+    errs = [f"{d.code} {d.message}" for d in diags if d.severity in ("error", "unknown")][:3]
     why = "; ".join(errs) if errs else rr.stopped
     return FeedbackConflict(
         f"{text!r} cannot be honoured together with the rules: {why}", "verifier"
@@ -140,12 +141,15 @@ def _revise(
     )
     for a in rr.attempts:
         a.stage = f"feedback {index}"
-    if rr.chosen is None:
+    worse = pkg.verdict == "valid" and rr.outcome is not None and rr.outcome.verdict != "valid"
+    if rr.chosen is None or worse:  # keep the verified program; say why the new one is not
         pkg.attempts.extend(rr.attempts)
+        if worse:
+            rr.last = (rr.chosen, rr.outcome)
         rev["conflict"] = _conflict_from(rr, text).to_json()
         return rev
     _fill(pkg, new_intent, knowledge, match, rr)
     rev["changes"] = list(program_diff(before, pkg.program))
     rev["verdict"] = pkg.verdict
-    rev["honoured"] = True
+    rev["honoured"] = pkg.verdict in ("valid", "unverified")  # unknown is not honoured
     return rev

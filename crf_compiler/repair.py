@@ -45,7 +45,12 @@ def make_checker(
     def check(text: str, filename: str) -> CheckOutcome:
         if verify is None:
             return _parse_only(text, filename)
-        result = verify(text, filename, scene, kb)
+        try:
+            result = verify(text, filename, scene, kb)
+        except Exception as exc:  # a verifier bug must not end the pipeline with a traceback
+            log.warning("the verifier failed on %s: %s", filename, exc)
+            log.debug("verifier traceback", exc_info=True)
+            return _verifier_failed(exc)
         # verifier.verify returns a Verification (verdict, diagnostics, to_json, plan, report);
         # a bare Report is accepted too.
         holder = result if hasattr(result, "verdict") else result.report
@@ -64,6 +69,17 @@ def make_checker(
         )
 
     return check
+
+
+def _verifier_failed(exc: Exception) -> CheckOutcome:
+    """An internal verifier error: the verdict is `unknown` (never valid), and says why."""
+    d = Diagnostic(
+        "CRF-U901",
+        f"the verifier failed: {type(exc).__name__}: {exc}",
+        hint="an internal error of the verifier; report it with the program",
+    )
+    report = {"verdict": "unknown", "mission": "", "diagnostics": [d.to_json()], "stats": {}}
+    return CheckOutcome("unknown", (d,), report)
 
 
 def _parse_only(text: str, filename: str) -> CheckOutcome:

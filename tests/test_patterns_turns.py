@@ -22,6 +22,7 @@ TIGHT = Circle((0.0, 0.0), 324.0)
 # Measured with the layout before scan_turns (lane ends equalised, semicircle turns, straight
 # diagonal connectors where the fence clipped them): the first candidate flew 787.3 s.
 BEFORE_TIGHT_S = 787.3
+BEFORE_FREE_S = 755.0  # the same without a fence
 
 
 def _timed(cand):
@@ -66,12 +67,15 @@ def test_tight_scan_is_flyable_and_faster_than_before(tight_cands):
     assert timed[-1][0] < BEFORE_TIGHT_S - 30.0  # measured 744.8 s
 
 
-def test_free_turns_keep_semicircle_speed():
+def test_free_turns_keep_speed_and_beat_equalised_semicircles():
     cand = scan_paths(REGION, "lawnmower", ALT)[0]
-    speeds, ts = _speeds(_timed(cand))
+    timed = _timed(cand)
+    speeds, ts = _speeds(timed)
     mid = (ts[:-1] > 10.0) & (ts[1:] < ts[-1] - 10.0)
-    # the semicircle's centripetal speed sqrt(a h / 2), a = 2 m/s^2 less the 2 % margin
-    assert speeds[mid].min() >= 0.98 * math.sqrt(1.96 * 27.0)
+    assert speeds[mid].min() >= 2.0  # the slowest: a short tight arc at an outer lane
+    dts = np.diff(ts)[mid]
+    assert float(speeds[mid] @ dts / dts.sum()) >= 8.3  # mean speed mid-scan (8.6)
+    assert timed[-1][0] < BEFORE_FREE_S - 5.0  # measured 744.8 s
 
 
 def test_clipped_lanes_still_join_and_stay_inside():
@@ -101,12 +105,14 @@ def test_turn_is_tangent_to_both_lanes_and_ends_at_the_next_lane(direction, dy, 
     assert tuple(pts[-1]) == b
     first = (pts[1] - pts[0]) / np.linalg.norm(pts[1] - pts[0])
     last = (pts[-1] - pts[-2]) / np.linalg.norm(pts[-1] - pts[-2])
-    assert first @ np.array([direction, 0.0]) > math.cos(math.radians(11))
-    assert last @ np.array([-direction, 0.0]) > math.cos(math.radians(11))
+    # tangent up to half a chord (tight arcs merge their chords into pieces >= 1 m)
+    assert first @ np.array([direction, 0.0]) > math.cos(math.radians(30))
+    assert last @ np.array([-direction, 0.0]) > math.cos(math.radians(30))
     # turns one way only (no loop): the headings sweep 180 degrees in total
     seg = np.diff(pts, axis=0)
     ang = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
-    assert abs(ang[-1] - ang[0]) == pytest.approx(math.pi, abs=math.radians(11))
+    assert abs(ang[-1] - ang[0]) == pytest.approx(math.pi, abs=math.radians(60))
+    assert np.all(np.diff(ang) * np.sign(ang[-1] - ang[0]) >= -1e-9)
     assert np.all(np.linalg.norm(seg, axis=1) >= 0.999)  # no tiny pieces
 
 
@@ -123,3 +129,41 @@ def test_turns_are_deterministic():
     a = scan_paths(REGION, "lawnmower", ALT, geofence=TIGHT, directions_deg=(90.0,))
     b = scan_paths(REGION, "lawnmower", ALT, geofence=TIGHT, directions_deg=(90.0,))
     assert a == b
+
+
+def _around(center, radius, steps=8):
+    def connect(a, b):
+        cx, cy = center
+        ta, tb = math.atan2(a[1] - cy, a[0] - cx), math.atan2(b[1] - cy, b[0] - cx)
+        dt = (tb - ta + math.pi) % (2 * math.pi) - math.pi
+        rim = radius / math.cos(abs(dt) / (2 * steps))  # chords outside the circle
+        mids = [
+            (
+                cx + rim * math.cos(ta + dt * (k - 0.5) / steps),
+                cy + rim * math.sin(ta + dt * (k - 0.5) / steps),
+            )
+            for k in range(1, steps + 1)
+        ]
+        return [a, *mids, b]
+
+    return connect
+
+
+def test_detour_corners_are_filleted_outside_keepouts(monkeypatch):
+    region = Circle((0.0, 0.0), 250.0)
+    keep = Circle((20.0, 10.0), 60.0)
+    connect = _around((20.0, 10.0), 70.0)
+    cand = scan_paths(region, "lawnmower", ALT, keepouts=[keep], connector=connect)[0]
+    d = _dense(cand.points, step=0.25)
+    assert not np.any(keep.contains_array(d[:, 0], d[:, 1]) & ~_on_boundary(keep, d))
+    timed = _timed(cand)
+    assert not flyable_violations(timed)
+    monkeypatch.setattr(scan_turns, "fillet_detours", lambda p, k, b: (list(p), list(k)))
+    sharp = scan_paths(region, "lawnmower", ALT, keepouts=[keep], connector=connect)[0]
+    assert len(sharp.points) < len(cand.points)
+    assert timed[-1][0] < _timed(sharp)[-1][0] - 5.0
+
+
+def _on_boundary(circle, pts, tol=0.02):
+    r = np.hypot(pts[:, 0] - circle.center[0], pts[:, 1] - circle.center[1])
+    return r >= circle.radius - tol

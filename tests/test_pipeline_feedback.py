@@ -48,6 +48,8 @@ def test_avoid_the_north_west_quadrant(scene, kb):
     assert "sector B with" not in pkg.program  # no scan of the avoided sector
     assert "scan zone" not in pkg.program and "scan zone" in base.program
     assert any(c.startswith("+") and "avoid sector B" in c for c in rev["changes"])
+    whole = [a for a in pkg.attempts if a.name == "whole-zone" and a.stage == "feedback 1"]
+    assert whole and "scan zone with infrared" in whole[0].program_text
     assert dsl.parse(pkg.program, "m.crf").ok
 
 
@@ -144,3 +146,19 @@ def test_feedback_the_verifier_rejects_is_a_conflict(scene, kb):
     assert "CRF-E203" in rev["conflict"]["message"]
     assert "deadline 60 min" in pkg.program  # the last program that honours everything
     assert any(a.stage == "feedback 1" and a.verdict == "invalid" for a in pkg.attempts)
+
+
+def _crashing_on_avoid_verify(text, filename, scene, kb):
+    """Valid is never claimed here either: `unknown` for programs with an avoid, else the
+    strict-deadline checker's verdicts."""
+    if "avoid sector" in text:
+        raise RuntimeError("verifier bug on keep-outs")
+    return _strict_deadline_verify(text, filename, scene, kb)
+
+
+def test_feedback_whose_program_cannot_be_verified_is_not_honoured(scene, kb):
+    pkg = run(scene, kb, "avoid the north-west quadrant", verify=_crashing_on_avoid_verify)
+    rev = pkg.revisions[0]
+    assert pkg.verdict == "unknown" and "  avoid sector B" in pkg.program.splitlines()
+    assert rev["honoured"] is False and rev["verdict"] == "unknown"  # unknown is never honoured
+    assert any(a.verdict == "unknown" and a.stage == "feedback 1" for a in pkg.attempts)

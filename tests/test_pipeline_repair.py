@@ -187,3 +187,13 @@ def test_cli_unified_mission_with_the_verifier(tmp_path, scene):
         assert doc["candidate"] == best["candidate"]
     else:
         assert code == 1
+
+
+def test_a_verifier_crash_is_unknown_never_valid(scene, kb):
+    def crashing_verify(text, filename, scene, kb):
+        raise RuntimeError("internal bug")
+
+    check = make_checker(scene, kb, crashing_verify)
+    out = check(GOOD, "m.crf")
+    assert out.verdict == "unknown" and out.diagnostics[0].code == "CRF-U901"
+    assert "internal bug" in out.diagnostics[0].message

@@ -51,6 +51,7 @@ class _Lowerer:
         self.sched = _Schedule()
         self.flights: dict[str, Flight] = {}
         self.diags: list[Diagnostic] = []
+        self.blocked: set[str] = set()  # UAVs with a task that can never start
 
     # -- scheduling ----------------------------------------------------------------------------
     def run(self) -> LowerResult:
@@ -132,17 +133,17 @@ class _Lowerer:
 
     def _lower_task(self, task: RTask) -> None:
         f = self.flights[task.uav]
+        if task.uav in self.blocked:
+            return  # an earlier task of this UAV never starts, so neither does this one
         start = self.condition_time(task.after)
         if start is None:
-            self.diags.append(
-                Diagnostic(
-                    "CRF-E202",
-                    f"task `{task.name}` waits for a condition that never holds",
-                    task.after.span if task.after else task.span,
-                    hint="a coverage its task never reaches, or a task that never finishes",
-                )
-            )
-            start = f.t
+            self.diags.append(Diagnostic(
+                "CRF-E202", f"task `{task.name}` waits for a condition that never holds, so "
+                f"{task.uav} never starts it (nor its later tasks)",
+                task.after.span if task.after else task.span,
+                hint="a coverage its task never reaches, or a task that never finishes"))
+            self.blocked.add(task.uav)
+            return
         t0 = max(f.t, start)
         f.hover_until(t0)
         for action in task.actions:

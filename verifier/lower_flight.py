@@ -50,7 +50,12 @@ class FlightContext:
         x0, y0 = scene.area.min
         x1, y1 = scene.area.max
         if rules.geofence is not None:
+            # The geofence always includes the base area (spec), so the box does too.
             gx0, gy0, gx1, gy1 = rules.geofence.bounds()
+            r = lim.base_area_radius_m + track_m
+            bx, by = scene.base[0], scene.base[1]
+            gx0, gy0 = min(gx0, bx - r), min(gy0, by - r)
+            gx1, gy1 = max(gx1, bx + r), max(gy1, by + r)
             x0, y0, x1, y1 = max(x0, gx0), max(y0, gy0), min(x1, gx1), min(y1, gy1)
         bounds = (x0 + track_m, y0 + track_m, x1 - track_m, y1 - track_m)
         raster = MappedRaster.from_plan(
@@ -400,7 +405,6 @@ class Flight:
         except patterns.PatternError as exc:
             return [Diagnostic("CRF-E103", f"cannot lay out this scan: {exc}", a.span)]
         keepouts = ctx.keepouts(a.altitude_m)
-
         def connector(p, q):
             return ctx.route(p, q, a.altitude_m).points
 
@@ -408,7 +412,10 @@ class Flight:
         for index in self._candidate_order(cands, task, a):
             routed = cands[index]
             if keepouts:
-                routed = patterns.avoid_keepouts(routed, keepouts, connector)
+                try:
+                    routed = patterns.avoid_keepouts(routed, keepouts, connector)
+                except patterns.PatternError:  # starts or ends inside a keep-out: next one
+                    routed = None
             if routed is not None:
                 cand = routed
                 break

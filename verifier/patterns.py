@@ -7,7 +7,10 @@ placed so that the footprint disc (radius r) reaches every boundary point of the
 x_end = max over the band's boundary points p of (p.x - sqrt(r^2 - (p.y - y_i)^2)) (mirrored at
 the other end). That makes the whole band covered whenever spacing < 2r, so the region is
 covered up to its boundary; lanes reach past the boundary where the band is wider than the
-region at the lane. Lane ends and turns are kept inside the geofence when one is given.
+region at the lane. Lanes stop at their coverage ends (not equalised); consecutive lanes are
+joined by the fastest tangent arc-line-arc turn that stays inside the geofence
+(`verifier.scan_turns`), else a straight connector. Lane ends are clipped to the geofence.
+Detours around keep-outs get their corners filleted where a fillet stays clear of them.
 
 Spiral and perimeter work on convex regions: rings are inward offsets of the boundary. The
 first ring (and the perimeter loop) is inset by min(spacing / 2, r * sin(phi / 2)), phi the
@@ -424,6 +427,12 @@ def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | 
             new_kinds.append(cand.kinds[k])
     if exit_pt is not None:
         raise PatternError(f"{cand.label}: the scan ends inside a keep-out region")
+    if "connector" in new_kinds:
+
+        def blocked(xs, ys):
+            return _in_keepout(keepouts, np.asarray(xs), np.asarray(ys))
+
+        new_pts, new_kinds = scan_turns.fillet_detours(new_pts, new_kinds, blocked)
     return ScanCandidate(
         cand.pattern, cand.label, _pt_tuple(new_pts), tuple(new_kinds), cand.spacing_m
     )

@@ -121,6 +121,7 @@ def synthesise_track(
     knot_period_s: float = 5.0,
     base_area_m: float = 50.0,
     method: str = "auto",
+    start_velocity_mps: Sequence[float] = (0.0, 0.0),
 ) -> RelayResult:
     """Synthesise a relay track at altitude_m from `start` = (t_s, xyz) until end_t_s.
 
@@ -130,6 +131,8 @@ def synthesise_track(
     both ends), and stays out of avoided regions (region, margin_m) and known wind zones
     (radius + wind_margin_m, from active_s on) by cuts added until the exact check passes.
     method "auto" first tries a fast follower candidate, then z3; "z3" goes straight to z3.
+    `start_velocity_mps` (vx, vy): the relay's velocity at `start` (a track re-synthesised in
+    flight continues from the relay's current state; default: hover).
     Every returned track has passed the exact re-verification of relay_check.
     """
     if method not in ("auto", "z3"):
@@ -144,6 +147,7 @@ def synthesise_track(
     prob = _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, end_t_s,
                     max_speed_mps, accel_limit_mps, geofence,
                     (margin_uav_m, margin_base_m, wind_margin_m), avoid, wind_zones, base_area_m)  # fmt: skip
+    prob = replace(prob, start_velocity=(float(start_velocity_mps[0]), float(start_velocity_mps[1])))
     knots = knot_times(prob, knot_period_s)
     candidate = follow_track(prob, knots) if method == "auto" else None
     margin, problems = verify_track(prob, candidate) if candidate else (None, ["skipped"])
@@ -164,7 +168,7 @@ def _windowed(prob: RelayProblem, knots: list[float], rlimit: int, stats: dict) 
     global solve is far slower). The first window's constraints are a subset of the whole
     problem's, so its unsat is a proof; a later dead end is reported as unknown."""
     track: list[Timed] = [(knots[0], (*prob.start_xy, prob.altitude_m))]
-    i, v0, windows = 0, (0.0, 0.0), 0
+    i, v0, windows = 0, prob.start_velocity, 0
     while i < len(knots) - 1:
         j = min(i + WINDOW_KNOTS, len(knots) - 1)
         last = j == len(knots) - 1

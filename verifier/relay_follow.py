@@ -14,24 +14,33 @@ from verifier.relay_check import (
     position,
 )
 
-LOOK_S = (-40.0, -20.0, 0.0, 20.0, 40.0, 60.0, 80.0)  # sample offsets of the look-ahead centre
+LOOK_S = (-20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0)  # sample offsets around the target time
 DETOUR_LOOK_S = 60.0  # wind zones that become active this soon are already avoided
 DETOUR_ROOM_M = 30.0
+IDLE_LOOK_S, IDLE_STEP_S = 900.0, 5.0  # how far ahead an idle relay looks for its next UAV
 SAFETY = 0.97  # command a little under every limit, so 1 mm rounding still verifies
 
 
 def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[float, float]:
-    """Mean of the active served positions around t, pulled inside the base disc."""
+    """The centre of the smallest circle around the served UAVs' positions near t (those
+    airborne, once any of them is out of the base area), pulled inside the base disc: the link
+    limits are bounds on the largest distance, so the relay aims at the minimax point."""
     xs, ys = [], []
     for pts in prob.served.values():
-        for dt in LOOK_S:
-            p = position(pts, t + dt)
-            if outside_base(prob, p):
+        samples = [position(pts, t + dt) for dt in LOOK_S]
+        if not any(outside_base(prob, p) for p in samples):
+            continue
+        for p in samples:
+            if p[2] > 0.01:
                 xs.append(p[0])
                 ys.append(p[1])
     if not xs:
-        return last
-    tx, ty = sum(xs) / len(xs), sum(ys) / len(ys)
+        # No served UAV is out now: wait where the next one will come out.
+        nxt = _next_active(prob, t)
+        if nxt is None:
+            return last
+        xs, ys = [nxt[0]], [nxt[1]]
+    tx, ty = _minimax_centre(xs, ys)
     bx, by, bz = prob.base_xyz
     dz = prob.altitude_m - bz
     reach = math.sqrt(max(prob.base_m**2 - dz * dz, 0.0)) * SAFETY
@@ -40,6 +49,27 @@ def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[fl
         tx, ty = bx + (tx - bx) * reach / d, by + (ty - by) * reach / d
     xmin, ymin, xmax, ymax = prob.box
     return (min(max(tx, xmin + 1), xmax - 1), min(max(ty, ymin + 1), ymax - 1))
+
+
+def _minimax_centre(xs: list[float], ys: list[float]) -> tuple[float, float]:
+    """Approximate centre of the smallest enclosing circle (Badoiu-Clarkson iterations)."""
+    cx, cy = sum(xs) / len(xs), sum(ys) / len(ys)
+    for k in range(1, 60):
+        far = max(range(len(xs)), key=lambda i: (xs[i] - cx) ** 2 + (ys[i] - cy) ** 2)
+        cx += (xs[far] - cx) / (k + 1)
+        cy += (ys[far] - cy) / (k + 1)
+    return cx, cy
+
+
+def _next_active(prob: RelayProblem, t: float) -> tuple[float, float] | None:
+    """Where the first served UAV to leave the base area after t will be when it does."""
+    for k in range(1, int(IDLE_LOOK_S / IDLE_STEP_S) + 1):
+        tt = t + k * IDLE_STEP_S
+        for pts in prob.served.values():
+            p = position(pts, tt)
+            if outside_base(prob, p):
+                return (p[0], p[1])
+    return None
 
 
 def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float], t: float,
@@ -88,7 +118,7 @@ def follow_track(prob: RelayProblem, knots: Sequence[float]) -> list[Timed]:
     """Knot positions (1 mm) of a relay that chases its target, braking so that it can stop."""
     vmax = prob.max_speed_mps * SAFETY
     dv = prob.accel_limit_mps * SAFETY
-    p, v = prob.start_xy, (0.0, 0.0)
+    p, v = prob.start_xy, prob.start_velocity
     out: list[Timed] = [(knots[0], (p[0], p[1], prob.altitude_m))]
     for k in range(len(knots) - 1):
         dt = knots[k + 1] - knots[k]

@@ -251,6 +251,7 @@ class _Resolver:
             opts = self.options(a.options, ("spacing", "speed", "altitude"), "scan")
             if "altitude" in opts:
                 self.error("CRF-E103", "scan gives its altitude twice", a.span)
+            self.lane_overlap(a, opts.get("spacing"))
             return RAction("scan", a.span, altitude_m=self.qty(a.altitude, "length", "scan altitude"),
                            region=self.region(a.region), region_label=_region_label(a.region),
                            sensor=a.sensor, pattern=a.pattern, spacing_m=opts.get("spacing"),
@@ -298,6 +299,22 @@ class _Resolver:
         if isinstance(a, A.Land):
             return RAction("land", a.span)
         raise TypeError(a)
+
+    def lane_overlap(self, a: A.Scan, spacing_m: float | None) -> None:
+        """CRF-W604: lanes closer than half the footprint width waste flight time."""
+        if spacing_m is None or a.pattern != "lawnmower" or a.altitude.kind != "length":
+            return
+        lim = self.kb.limits
+        if a.sensor not in lim.sensors:
+            return
+        footprint = lim.footprint_radius_m(a.sensor, a.altitude.si)
+        overlap = 1.0 - spacing_m / (2.0 * footprint)
+        if overlap > 0.5:
+            self.diags.append(Diagnostic(
+                "CRF-W604", f"lanes {spacing_m:g} m apart overlap by {100 * overlap:.0f} % of the "
+                f"{2 * footprint:g} m footprint: flight time is wasted", a.span,
+                hint=f"leave out `spacing` (default "
+                f"{lim.lane_spacing_m(a.sensor, a.altitude.si):g} m)"))
 
     def options(self, options: tuple[A.Option, ...], allowed: tuple[str, ...], what: str) -> dict:
         out: dict = {}

@@ -32,9 +32,13 @@ ARC_STEP_RAD = math.radians(10.0)  # chord angle: keeps v * |du| well under 2 m/
 _CRUISE_MPS = 9.5
 _ACCEL_MPS2 = 1.96
 # Radius ladder as fractions of half the lane spacing (1.0: the semicircle).
-_RADIUS_FRACTIONS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.42, 0.35, 0.28, 0.22, 0.17, 0.12, 0.08, 0.05)
+_RADIUS_FRACTIONS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.42, 0.35, 0.28, 0.22, 0.17, 0.12, 0.08)
 _CHECK_STEP_M = 2.0
 _MIN_PIECE_M = 1.0  # shorter pieces are merged (a tiny chord would force a slow corner)
+# Arcs tighter than this fly slower than sqrt(a rho) (merged pieces, corner plateaus): measured
+# against time_polyline, about a second per arc.
+_TIGHT_RADIUS_M = 3.0
+_TIGHT_PENALTY_S = 1.0
 
 
 def _lost_s(v: np.ndarray) -> np.ndarray:
@@ -64,7 +68,11 @@ def _lsl_table(u_b: float, h: float) -> dict[str, np.ndarray]:
     v2 = np.where(ang2 > 1e-6, np.minimum(_CRUISE_MPS, np.sqrt(_ACCEL_MPS2 * r2)), _CRUISE_MPS)
     ramp_m = (_CRUISE_MPS**2 - np.minimum(v1, v2) ** 2) / _ACCEL_MPS2
     both = np.where(line > ramp_m, _lost_s(v1) + _lost_s(v2), _lost_s(np.minimum(v1, v2)))
-    t_s = ang1 * r1 / v1 + ang2 * r2 / v2 + line / _CRUISE_MPS + both
+    tight = _TIGHT_PENALTY_S * (
+        ((ang1 > 1e-6) & (r1 < _TIGHT_RADIUS_M)).astype(float)
+        + ((ang2 > 1e-6) & (r2 < _TIGHT_RADIUS_M)).astype(float)
+    )
+    t_s = ang1 * r1 / v1 + ang2 * r2 / v2 + line / _CRUISE_MPS + both + tight
     return {"r1": r1, "r2": r2, "phi": phi, "ok": ok, "t_s": t_s, "u_b": u_b, "h": h}
 
 
@@ -158,3 +166,79 @@ def smooth_turn(a_rot: Point, b_rot: Point, direction: float, inside: Inside) ->
             rot[-1] = (bx, by)
             return [(float(x), float(y)) for x, y in rot]
     return [(float(bx), float(by))]
+
+
+# --- fillets at the corners of keep-out detours ------------------------------------------------
+
+_FILLET_RADII_M = (24.0, 16.0, 11.0, 7.0, 4.5, 3.0)
+_FILLET_MAX_TRIM = 0.5  # at most this fraction of each adjacent segment is replaced
+_FILLET_SAMPLE_M = 0.5
+
+
+def _swing(centre: np.ndarray, radial: np.ndarray, angs: np.ndarray) -> np.ndarray:
+    """centre + radial rotated by each angle (counter-clockwise)."""
+    c, s = np.cos(angs), np.sin(angs)
+    return centre + np.column_stack([c * radial[0] - s * radial[1], s * radial[0] + c * radial[1]])
+
+
+def _fillet(a: np.ndarray, p: np.ndarray, b: np.ndarray, trim_in: float, trim_out: float, blocked):
+    """Points [S, ..., E] of the widest circular fillet of the corner a-p-b (S on a-p, E on
+    p-b) whose samples are not `blocked`, or None."""
+    d1, d2 = p - a, b - p
+    l1, l2 = math.hypot(*d1), math.hypot(*d2)
+    if l1 < 1e-6 or l2 < 1e-6:
+        return None
+    u1, u2 = d1 / l1, d2 / l2
+    theta = math.acos(max(-1.0, min(1.0, float(u1 @ u2))))
+    if theta < math.radians(1.0) or theta > math.radians(170.0):
+        return None
+    left = u1[0] * u2[1] - u1[1] * u2[0] > 0
+    normal = np.array([-u1[1], u1[0]]) if left else np.array([u1[1], -u1[0]])
+    for rho in _FILLET_RADII_M:
+        t = rho * math.tan(theta / 2)
+        if t > trim_in or t > trim_out:
+            continue
+        start, centre = p - t * u1, p - t * u1 + rho * normal
+        step = max(ARC_STEP_RAD, 2 * math.asin(min(1.0, _MIN_PIECE_M / (2 * rho))))
+        n = max(1, math.ceil(theta / step - 1e-9))
+        radial, sign = start - centre, 1.0 if left else -1.0
+        arc = _swing(centre, radial, sign * theta * np.arange(0, n + 1) / n)
+        arc[-1] = p + t * u2
+        m = max(1, math.ceil(rho * theta / _FILLET_SAMPLE_M))
+        exact = _swing(centre, radial, sign * theta * np.linspace(0.0, 1.0, m + 1))
+        samples = np.vstack([_densify(arc[0], arc[1:]), exact])  # chords and the arc itself
+        if not np.any(blocked(samples[:, 0], samples[:, 1])):
+            return arc
+    return None
+
+
+def fillet_detours(points, kinds, blocked) -> tuple[list[Point], list[str]]:
+    """Round the corners that touch a "connector" segment (keep-out detours and their joins
+    with the lanes) with the widest fillet from a fixed radius ladder that `blocked(xs, ys)`
+    (a mask: inside a keep-out) rejects nowhere; corners that no fillet fits stay sharp. Each
+    segment gives at most half its length to each end's fillet, so fillets never overlap."""
+    pts = np.asarray(points, dtype=float)
+    out_pts: list[np.ndarray] = [pts[0]]
+    out_kinds: list[str] = []
+    for i in range(1, len(pts) - 1):
+        k_in, k_out = kinds[i - 1], kinds[i]
+        arc = None
+        if "connector" in (k_in, k_out):
+            trim_in = min(
+                _FILLET_MAX_TRIM * float(np.linalg.norm(pts[i] - pts[i - 1])),
+                float(np.linalg.norm(pts[i] - out_pts[-1])),
+            )
+            trim_out = _FILLET_MAX_TRIM * float(np.linalg.norm(pts[i + 1] - pts[i]))
+            arc = _fillet(pts[i - 1], pts[i], pts[i + 1], trim_in, trim_out, blocked)
+        if arc is None:
+            out_pts.append(pts[i])
+            out_kinds.append(k_in)
+            continue
+        out_pts.append(arc[0])
+        out_kinds.append(k_in)
+        for q in arc[1:]:
+            out_pts.append(q)
+            out_kinds.append("connector")
+    out_pts.append(pts[-1])
+    out_kinds.append(kinds[-1])
+    return [(float(p[0]), float(p[1])) for p in out_pts], out_kinds

@@ -8,6 +8,7 @@ check          Plan + Rules -> Report                 (CRF-E203, E205, E3xx, E4x
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -101,8 +102,8 @@ def verify(
         t0 = time.perf_counter()
         report = check(plan, resolved.rules, scene, kb, now_s=known_t_s)
         timings["check"] = (time.perf_counter() - t0) * 1000
-        diags += list(report.diagnostics)
-    diags = _dedupe(diags)
+        diags += list(report.diagnostics) + _provisional_notes(report)
+    diags = _dedupe([_placed(d) for d in diags])
     return Verification(
         _verdict(diags, plan is not None),
         program.name,
@@ -113,6 +114,31 @@ def verify(
         report,
         timings,
     )
+
+
+def _provisional_notes(report) -> list[Diagnostic]:
+    """One CRF-W602 per action whose low legs will be re-routed once mapping has revealed the
+    ground below them."""
+    by_span: dict = {}
+    for leg in report.provisional:
+        by_span.setdefault((leg.uav, leg.span), []).append(leg)
+    out = []
+    for (uav, span), legs in sorted(by_span.items(), key=lambda kv: (kv[0][0], kv[1][0].start_s)):
+        start, end = legs[0].start_s, legs[-1].end_s
+        out.append(Diagnostic(
+            "CRF-W602", f"{uav} flies {len(legs)} low leg(s) between t = {start:.0f} s and "
+            f"{end:.0f} s over ground mapped by then; they are re-routed around the obstacles "
+            "mapping reveals and re-verified before they are flown", span))
+    return out
+
+
+def _placed(d: Diagnostic) -> Diagnostic:
+    """A diagnostic of a knowledge-base rule has no statement of its own: it is placed at the
+    action that broke it (its first related span), so every diagnostic points into the program."""
+    if d.span is not None or not d.related:
+        return d
+    first, rest = d.related[0], d.related[1:]
+    return dataclasses.replace(d, span=first.span, related=rest)
 
 
 def _dedupe(diags: list[Diagnostic]) -> list[Diagnostic]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import json
 import logging
 import sys
@@ -50,18 +49,14 @@ def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
     return kb, scene, marks
 
 
-def _backend(name: str, kb, model: str | None, base_url: str | None, no_kb: bool = False):
-    if name == "tactics":
-        from crf_compiler.planning.tactics import TacticsPlanner
+def _backend(opts, kb):
+    from crf_compiler.backends import BackendError, build_backend
+    from crf_compiler.llm import LlmError
 
-        return TacticsPlanner(kb)
     try:
-        module = importlib.import_module("crf_compiler.backends")
-        return module.make_backend(name, kb=kb, model=model, base_url=base_url, use_kb=not no_kb)
-    except (ImportError, AttributeError):
-        _fail(f"the {name} backend is not available in this installation")
-    except Exception as exc:  # a backend's configuration error: say it, no traceback
-        _fail(f"{name} backend: {exc}")
+        return build_backend(opts, kb)
+    except (BackendError, LlmError) as exc:  # a configuration error: say it, no traceback
+        _fail(f"{opts.name} backend: {exc}")
 
 
 def _print_human(pkg, out_dir: str) -> None:
@@ -85,11 +80,12 @@ def _print_human(pkg, out_dir: str) -> None:
     click.echo(f"wrote {out_dir}/package.json", err=True)
 
 
-def _utterance(intent: str | None, audio: str | None) -> str:
+def _utterance(intent: str | None, audio: str | None, fmt: str):
+    """The operator's words, and the transcript record when they were spoken."""
     if audio is None:
         if not intent:
             _fail("give the INTENT text or --audio FILE")
-        return intent
+        return intent, None
     if intent:
         _fail("give either the INTENT text or --audio, not both")
     from crf_compiler.voice import VoiceError, transcribe
@@ -98,8 +94,16 @@ def _utterance(intent: str | None, audio: str | None) -> str:
         heard = transcribe(audio)
     except VoiceError as exc:
         _fail(f"audio: {exc}")
-    click.echo(f"heard: {heard.text}", err=True)
-    return heard.text
+    if not heard.text.strip():
+        _fail(f"audio: nothing was heard in {audio}")
+    click.echo(f"heard: {heard.text}", err=fmt == "json")
+    record = {
+        "file": str(audio),
+        "transcript": heard.text,
+        "language": heard.language,
+        "duration_s": round(heard.duration_s, 3),
+    }
+    return heard.text, record
 
 
 @click.command()
@@ -129,8 +133,27 @@ def _utterance(intent: str | None, audio: str | None) -> str:
     show_default=True,
     type=click.Choice(["tactics", "openai", "hf"]),
 )
-@click.option("--model", help="Model name or directory (LLM backends).")
+@click.option("--model", help="Model name (openai) or model directory (hf).")
 @click.option("--base-url", help="OpenAI-compatible endpoint (openai backend).")
+@click.option(
+    "--grammar-mode",
+    default="none",
+    show_default=True,
+    type=click.Choice(["none", "vllm", "llamacpp"]),
+    help="openai: how the generation grammar reaches the server.",
+)
+@click.option(
+    "--grounder",
+    "grounder_name",
+    default="auto",
+    show_default=True,
+    type=click.Choice(["auto", "rules", "llm"]),
+    help="Intent grounding (auto: the LLM for LLM backends, else rules).",
+)
+@click.option("--record", type=click.Path(dir_okay=False), help="Record LLM exchanges (JSONL).")
+@click.option(
+    "--replay", type=click.Path(dir_okay=False), help="Answer from a recording, no model."
+)
 @click.option(
     "--max-rounds",
     default=3,
@@ -152,24 +175,46 @@ def plan(
     backend,
     model,
     base_url,
+    grammar_mode,
+    grounder_name,
+    record,
+    replay,
     max_rounds,
     fmt,
     verbose,
 ) -> None:
     """Ground INTENT, plan it, verify, repair, apply feedback; write the solution package."""
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, stream=sys.stderr)
+    from crf_compiler.backends import BackendOptions
     from crf_compiler.context import ContextPackage, world_state_from_scene
+    from crf_compiler.llm import LlmError
     from crf_compiler.pipeline import plan_mission
 
-    if no_kb and backend == "tactics":
-        _fail("--no-kb needs an LLM backend: the tactics planner is built from the KB")
-    kb, scene, marks = _load_inputs(scene_path, kb_dir, annotations)
-    utterance = _utterance(intent, audio)
-    planner = _backend(backend, kb, model, base_url, no_kb)
-    context = ContextPackage(utterance, world_state_from_scene(scene, kb), marks)
-    pkg = plan_mission(
-        context, kb, backend=planner, feedback=tuple(feedback), max_rounds=max_rounds
+    opts = BackendOptions(
+        backend, model, base_url, grammar_mode, record, replay, not no_kb, grounder_name
     )
+    kb, scene, marks = _load_inputs(scene_path, kb_dir, annotations)
+    chosen = _backend(opts, kb)
+    utterance, heard = _utterance(intent, audio, fmt)
+    context = ContextPackage(utterance, world_state_from_scene(scene, kb), marks)
+    try:
+        pkg = plan_mission(
+            context,
+            kb,
+            backend=chosen.planner,
+            grounder=chosen.grounder,
+            feedback=tuple(feedback),
+            max_rounds=max_rounds,
+        )
+    except LlmError as exc:
+        _fail(f"{backend} backend: {exc}")
+    finally:
+        chosen.close()
+    if heard is not None:
+        pkg.context["audio"] = heard
+    ground_usage = getattr(chosen.grounder, "last_usage", None)
+    if ground_usage:
+        pkg.usage["ground"] = ground_usage
     try:
         pkg.write(out_dir)
     except OSError as exc:

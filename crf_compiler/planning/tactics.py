@@ -209,6 +209,8 @@ class TacticsPlanner:
                 ("overlapped", follow, "moving_relay"),
                 ("pipelined", piped, "moving_relay"),
             ]
+        if sectors_split:  # a sector avoided: also scan the zone, lanes routed around it
+            out.append(("whole-zone", replace(base, sectors=()), "moving_relay"))
         if intent.task_type == "inspect":
             out.append(("fixed-relay", base, "station"))
         return out
@@ -219,6 +221,7 @@ class TacticsPlanner:
             "pipelined": "mapping and search pipelined sector by sector",
             "overlapped": "search of the zone starting once the first sector is mapped",
             "fixed-relay": "a fixed relay station instead of a moving relay",
+            "whole-zone": "scans of the whole zone, lanes routed around the avoided sector",
             "sequential": "map everything, then search",
         }.get(name, name)
 

@@ -1,0 +1,153 @@
+"""Planner backends built from command-line options: tactics, openai, hf; recorded or replayed."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from crf_compiler.llm import LlmClient
+from crf_compiler.llm.openai_client import GRAMMAR_MODES
+
+log = logging.getLogger(__name__)
+
+BACKENDS = ("tactics", "openai", "hf")
+GROUNDERS = ("auto", "rules", "llm")
+
+
+class BackendError(ValueError):
+    """The backend options do not fit together; the message names the option."""
+
+
+@dataclass(frozen=True, slots=True)
+class BackendOptions:
+    """What `crf plan` and the benchmarks say about the planner (defaults: offline tactics)."""
+
+    name: str = "tactics"
+    model: str | None = None  # openai: the model name; hf: the model directory
+    base_url: str | None = None
+    grammar_mode: str = "none"  # openai: none | vllm | llamacpp
+    record: str | Path | None = None
+    replay: str | Path | None = None
+    use_kb: bool = True
+    grounder: str = "auto"  # auto: llm for LLM backends, rules for tactics
+    timeout_s: float = 120.0
+    seed: int = 0
+
+
+@dataclass
+class Backend:
+    """A planner, the grounder that goes with it, and the LLM client (None for tactics)."""
+
+    planner: Any
+    grounder: Any
+    client: LlmClient | None = None
+
+    def close(self) -> None:
+        """Release the client's connections, if it holds any."""
+        inner = getattr(self.client, "inner", self.client)
+        close = getattr(inner, "close", None)
+        if callable(close):
+            close()
+
+
+def check_options(opts: BackendOptions) -> None:
+    """Raise BackendError naming the first option that does not fit."""
+    if opts.name not in BACKENDS:
+        raise BackendError(f"--backend {opts.name!r}: expected one of {', '.join(BACKENDS)}")
+    if opts.grounder not in GROUNDERS:
+        raise BackendError(f"--grounder {opts.grounder!r}: expected one of {', '.join(GROUNDERS)}")
+    if opts.grammar_mode not in GRAMMAR_MODES:
+        raise BackendError(f"--grammar-mode {opts.grammar_mode!r}: expected one of {GRAMMAR_MODES}")
+    if opts.record and opts.replay:
+        raise BackendError("give --record or --replay, not both")
+    if opts.name == "tactics":
+        _check_tactics(opts)
+    elif opts.replay is None:
+        _check_live(opts)
+
+
+def _check_tactics(opts: BackendOptions) -> None:
+    for flag, value in (
+        ("--no-kb", not opts.use_kb),
+        ("--model", opts.model),
+        ("--base-url", opts.base_url),
+        ("--record", opts.record),
+        ("--replay", opts.replay),
+        ("--grammar-mode", opts.grammar_mode != "none"),
+        ("--grounder llm", opts.grounder == "llm"),
+    ):
+        if value:
+            raise BackendError(f"{flag} needs an LLM backend (--backend openai or hf)")
+
+
+def _check_live(opts: BackendOptions) -> None:
+    if not opts.model:
+        what = "a model name" if opts.name == "openai" else "a model directory"
+        raise BackendError(f"the {opts.name} backend needs --model ({what})")
+    if opts.name == "openai" and not opts.base_url:
+        raise BackendError("the openai backend needs --base-url (an OpenAI-compatible endpoint)")
+    if opts.name == "hf" and opts.base_url:
+        raise BackendError("--base-url is for the openai backend; hf runs a local model")
+    if opts.name == "hf" and opts.grammar_mode != "none":
+        raise BackendError("--grammar-mode is for the openai backend; hf always constrains")
+
+
+def make_client(opts: BackendOptions) -> LlmClient:
+    """The LLM client the options describe, wrapped for recording or replaced by a replay."""
+    from crf_compiler.llm.replay import RecordingClient, ReplayClient
+
+    if opts.replay is not None:
+        return ReplayClient(opts.replay)
+    if opts.name == "openai":
+        from crf_compiler.llm.openai_client import OpenAIClient
+
+        client: LlmClient = OpenAIClient(
+            str(opts.base_url),
+            str(opts.model),
+            grammar_mode=opts.grammar_mode,
+            timeout_s=opts.timeout_s,
+        )
+    else:
+        from crf_compiler.llm.hf_client import HfClient
+
+        client = HfClient(str(opts.model))
+    return RecordingClient(client, opts.record) if opts.record is not None else client
+
+
+def build_backend(opts: BackendOptions, kb: Any) -> Backend:
+    """The planner and grounder for these options (raises BackendError or LlmConfigError)."""
+    check_options(opts)
+    from crf_compiler.grounding import RulesGrounder
+
+    if opts.name == "tactics":
+        from crf_compiler.planning.tactics import TacticsPlanner
+
+        return Backend(TacticsPlanner(kb), RulesGrounder(kb))
+    from crf_compiler.llm_grounding import LlmGrounder
+    from crf_compiler.planning.llm_backend import LlmPlanner
+
+    client = make_client(opts)
+    name = opts.name if opts.use_kb else f"{opts.name}-direct"
+    planner = LlmPlanner(client, kb, use_kb=opts.use_kb, name=name, seed=opts.seed)
+    if opts.grounder == "rules":
+        grounder: Any = RulesGrounder(kb)
+    else:
+        grounder = LlmGrounder(client, kb, name=f"llm({opts.name})", seed=opts.seed)
+    log.info("backend %s, grounder %s", planner.name, grounder.name)
+    return Backend(planner, grounder, client)
+
+
+def make_backend(
+    name: str,
+    *,
+    kb: Any,
+    model: str | None = None,
+    base_url: str | None = None,
+    use_kb: bool = True,
+    **options: Any,
+) -> Any:
+    """Just the planner for these options (see `build_backend` for the grounder too)."""
+    opts = BackendOptions(name, model, base_url, use_kb=use_kb, **options)
+    return build_backend(opts, kb).planner

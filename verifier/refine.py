@@ -1,0 +1,323 @@
+"""Refining a confirmed plan during flight, inside what was confirmed: legs re-routed around the
+obstacles mapping revealed and around announced wind zones, the rest re-timed, the relay track
+re-synthesised, and the whole plan re-checked (`now_s` = the current time) before it may fly.
+
+make_refiner(program, file, scene, kb) -> refine(event, knowledge), the runtime's hook:
+1. the world as known now: discovered obstacles marked known, wind zones alerted by now;
+2. the flown past kept exactly (the segment in progress split at t_now);
+3. conflicting runs of future segments re-routed (OMPL), their motion runs re-timed, later
+   pieces shifted and waiting tasks of other UAVs delayed (verifier.refine_schedule);
+4. the relay track re-synthesised for the remaining window, then verifier.check.check.
+It returns (plan, RefineRecord) when the refined plan is valid, else None with the reason logged.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, replace
+
+from dsl import parse
+from dsl.diagnostics import has_errors
+from verifier.check import check
+from verifier.lower_flight import Flight, FlightContext
+from verifier.plan import Plan, TaskWindow, UavTrack, Waypoint
+from verifier.refine_path import (
+    Hazards,
+    Piece,
+    RefineError,
+    Router,
+    conflicts,
+    piece_conflicts,
+    pieces_of,
+    repair_points,
+    retime,
+    split_at,
+)
+from verifier.refine_schedule import Future, Scheduler
+from verifier.relay import synthesise_track
+from verifier.resolve import resolve
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RefineRecord:
+    """What the runtime logs for a refinement: the verdict, the refined plan's hash, what
+    changed, and how long it took. The runtime's gate reads `verdict` and `plan_digest`."""
+
+    verdict: str
+    plan_digest: str
+    parent_digest: str
+    event: str
+    t_s: float
+    changes: tuple[str, ...]
+    timings_ms: dict
+    rules: object = None
+    report: object = None
+
+    def to_json(self) -> dict:
+        return {
+            "verdict": self.verdict,
+            "plan_digest": self.plan_digest,
+            "parent_digest": self.parent_digest,
+            "event": self.event,
+            "t_s": round(self.t_s, 3),
+            "changes": list(self.changes),
+            "timings_ms": {k: round(v, 1) for k, v in self.timings_ms.items()},
+        }
+
+
+def make_refiner(program_text: str, filename: str, scene, kb):
+    """The runtime's refine hook for this program over this scene (parsed and resolved once).
+    Raises ValueError naming the file when the program does not parse or resolve."""
+    parsed = parse(program_text, filename)
+    if parsed.program is None:
+        raise ValueError(f"{filename}: the program does not parse; it cannot be refined")
+    resolved = resolve(parsed.program, scene, kb)
+    if has_errors(resolved.diagnostics):
+        raise ValueError(f"{filename}: the program does not resolve; it cannot be refined")
+    state = _Refiner(resolved, scene, kb)
+
+    def refine(event, knowledge):
+        """A verified refinement (plan, RefineRecord) for the rest of the mission, or None."""
+        return state.refine(event, knowledge)
+
+    refine.records = state.records  # type: ignore[attr-defined]
+    return refine
+
+
+def scene_as_known(scene, discovered: dict):
+    """The scene with the obstacles mapping discovered marked known."""
+    obstacles = tuple(replace(o, known=True) if o.id in discovered else o for o in scene.obstacles)
+    return replace(scene, obstacles=obstacles)
+
+
+class _Refiner:
+    def __init__(self, resolved, scene, kb) -> None:
+        self.resolved, self.scene, self.kb = resolved, scene, kb
+        self.records: list[RefineRecord] = []
+        self.relays = {
+            t.uav: (t, a) for t in resolved.tasks for a in t.actions if a.kind == "relay"
+        }
+
+    def refine(self, event, knowledge):
+        t_start = time.perf_counter()
+        t_now = float(knowledge.t_s)
+        try:
+            plan, changes, scene_now = self._refined_plan(event, knowledge, t_now)
+        except RefineError as exc:
+            log.warning("refine at t=%.1f s (%s) declined: %s", t_now, event.kind, exc)
+            return None
+        t_lower = time.perf_counter()
+        report = check(plan, self.resolved.rules, scene_now, self.kb, now_s=t_now)
+        timings = {
+            "refine": 1000 * (t_lower - t_start),
+            "check": 1000 * (time.perf_counter() - t_lower),
+        }
+        if report.verdict != "valid":
+            errs = [f"{d.code} {d.message}" for d in report.diagnostics if d.is_error][:3]
+            log.warning("refine at t=%.1f s (%s): the refined plan is %s: %s (changes: %s)",
+                        t_now, event.kind, report.verdict, "; ".join(errs) or "unknown",
+                        "; ".join(changes))  # fmt: skip
+            return None
+        record = RefineRecord("valid", plan.digest(), knowledge.plan.digest(), event.kind, t_now,
+                              tuple(changes), timings, self.resolved.rules, report)  # fmt: skip
+        self.records.append(record)
+        log.info("refined plan %s at t=%.1f s (%s): %s", record.plan_digest, t_now, event.kind,
+                 "; ".join(changes))  # fmt: skip
+        return plan, record
+
+    # -- building the refined plan ----------------------------------------------------------------
+    def _refined_plan(self, event, knowledge, t_now: float):
+        plan = knowledge.plan
+        discovered = dict(knowledge.discovered_obstacles)
+        scene_now = scene_as_known(self.scene, discovered)
+        ctx = FlightContext.build(self.resolved, scene_now, self.kb, {}, t_now)
+        hz = self._hazards(ctx, scene_now, discovered, knowledge)
+        router = Router(ctx, hz)
+        changes: list[str] = []
+        futures = {}
+        special = {u for u, (t, a) in self.relays.items() if u in plan.uavs
+                   and _relay_end(plan.uavs[u], t.name) > t_now}  # fmt: skip
+        for uav, track in plan.uavs.items():
+            if uav in special:
+                continue
+            futures[uav] = self._future(ctx, router, uav, track, t_now, changes)
+        tracks = Scheduler(self.resolved, plan, t_now, futures).run()
+        for uav in sorted(special):
+            old = list(plan.uavs[uav].waypoints)
+            served = self.relays[uav][1].served
+            moved = any(tracks.get(u) != list(plan.uavs[u].waypoints) for u in served)
+            if moved or self._own_conflicts(hz, plan.uavs[uav], t_now):
+                tracks[uav] = self._relay(ctx, uav, plan.uavs[uav], t_now, tracks)
+                changes.append(f"{uav}: relay track re-synthesised from t={t_now:.1f} s")
+            else:
+                tracks[uav] = old
+        for uav in sorted(futures):
+            if tracks[uav] != list(plan.uavs[uav].waypoints):
+                dt = tracks[uav][-1].t_s - plan.uavs[uav].waypoints[-1].t_s
+                changes.append(f"{uav}: ends {dt:+.1f} s later")
+        what = ", ".join(sorted(discovered)) if event.kind != "wind_alert" else str(
+            event.details.get("zone", "")
+        )
+        note = f"refined at t={t_now:.1f} s ({event.kind}: {what}): " + (
+            "; ".join(changes) or "re-verified, no change"
+        )
+        new = Plan(
+            plan.mission,
+            plan.scene,
+            {u: UavTrack(u, plan.uavs[u].role, tuple(tracks[u])) for u in plan.uavs},
+            _windows(plan, tracks),
+            {**plan.hashes, "refined_from": plan.digest()},
+            (*plan.notes, note),
+        )
+        return new, changes or ["re-verified, no change"], scene_now
+
+    def _hazards(self, ctx, scene_now, discovered, knowledge) -> Hazards:
+        before = {o.id for o in self.scene.known_obstacles()}
+        new = [o for o in scene_now.obstacles if o.id in discovered and o.id not in before]
+        cell = float(getattr(getattr(knowledge.ground, "raster", None), "cell", 0.0) or 0.0)
+        # the runtime finds conflicts on its map's cells: keep that far more from footprints
+        extra = 2.0 * cell * math.sqrt(0.5) + 0.2
+        return Hazards(
+            [(o.id, o.solid(), o.footprint()) for o in new],
+            list(ctx.winds),
+            ctx.clearance_m,
+            ctx.clearance_m + extra,
+            ctx.wind_margin_m,
+        )
+
+    def _future(self, ctx, router, uav, track, t_now: float, changes: list) -> Future:
+        past, future, v0 = split_at(track, t_now)
+        pieces = pieces_of(future)
+        flight = _flight(ctx, self.scene, uav, track.role)
+        speeds = {a.span: a.speed_mps for t in self.resolved.tasks for a in t.actions}
+        for i, piece in enumerate(pieces):
+            if piece.hover:
+                bad = conflicts(router.hz, piece.end_p, piece.end_p, piece.old_t1)
+                if bad:
+                    raise RefineError(f"{uav} hovers in conflict with {', '.join(bad)}")
+                continue
+            if not piece_conflicts(router.hz, piece):
+                continue
+            try:
+                pts, attrs = repair_points(router, piece)
+            except RefineError as exc:
+                raise RefineError(f"{uav} at t={piece.old_t0:.1f} s: {exc}") from None
+            v_start = v0 if i == 0 else 0.0
+            pieces[i] = retime(piece, pts, attrs, piece.old_t0, v_start, flight.flimits,
+                               speeds.get(piece.head.span))  # fmt: skip
+            dt = pieces[i].duration_s - piece.duration_s
+            changes.append(f"{uav} {piece.head.action or 'leg'} from t={piece.old_t0:.1f} s: "
+                           f"{'; '.join(piece.notes)} ({dt:+.1f} s)")  # fmt: skip
+        return Future(uav, past, pieces, track.waypoints[-1])
+
+    def _own_conflicts(self, hz: Hazards, track: UavTrack, t_now: float) -> bool:
+        _past, future, _v = split_at(track, t_now)
+        return any(not p.hover and piece_conflicts(hz, p) for p in pieces_of(future))
+
+    def _relay(self, ctx, uav: str, track: UavTrack, t_now: float, tracks: dict) -> list:
+        task, action = self.relays[uav]
+        later = [t for t in self.resolved.tasks if t.uav == uav]
+        if later.index(task) != len(later) - 1:
+            raise RefineError(f"{uav} has tasks after `{task.name}`; its relay cannot be re-made")
+        wps = list(track.waypoints)
+        k0 = next(k for k, w in enumerate(wps[:-1]) if w.action == "relay" and w.task == task.name)
+        if t_now <= wps[k0].t_s:
+            past, v_xy = wps[: k0 + 1], (0.0, 0.0)
+        else:
+            past, _f, _s = split_at(track, t_now)
+            v_xy = _velocity_xy(track, t_now)
+        flight = _flight(ctx, self.scene, uav, track.role)
+        flight.waypoints = list(past)
+        served = {u: _flight(ctx, self.scene, u, "", tracks[u]) for u in action.served}
+        end = max(f.landed_s() for f in served.values())
+        if end > flight.t + 1e-6:
+            res = _synthesise(ctx, flight, action, served, end, v_xy)
+            if res.status != "ok":
+                raise RefineError(f"{uav}: no relay track for the refined plan: {res.message}")
+            flight._append(list(res.waypoints), "off", "relay", task, action.span)
+        for a in task.actions[task.actions.index(action) + 1 :]:
+            diags = flight.fly(a, task, _NoLowerer())
+            if has_errors(diags):
+                raise RefineError(f"{uav}: {diags[0].message}")
+        return flight.waypoints
+
+
+class _NoLowerer:
+    """What the relay's last actions may ask of the lowerer: nothing that waits on others."""
+
+    def condition_time(self, cond):
+        raise RefineError("a relay's last actions wait on a condition; not refined in flight")
+
+
+def _flight(ctx, scene, uav: str, role: str, waypoints=None) -> Flight:
+    pad = scene.uav_start(uav).position
+    f = Flight(uav, role, pad, ctx)
+    if waypoints is not None:
+        f.waypoints = list(waypoints)
+    return f
+
+
+def _relay_end(track: UavTrack, task: str) -> float:
+    """When the relay action of `task` ends in this track (-inf: it has none)."""
+    wps = track.waypoints
+    ks = [k for k in range(len(wps) - 1) if wps[k].action == "relay" and wps[k].task == task]
+    return wps[ks[-1] + 1].t_s if ks else -math.inf
+
+
+def _velocity_xy(track: UavTrack, t_s: float) -> tuple[float, float]:
+    wps = track.waypoints
+    for a, b in zip(wps, wps[1:], strict=False):
+        if a.t_s <= t_s < b.t_s:
+            dt = b.t_s - a.t_s
+            return ((b.p[0] - a.p[0]) / dt, (b.p[1] - a.p[1]) / dt)
+    return (0.0, 0.0)
+
+
+def _synthesise(ctx, flight: Flight, action, served: dict, end: float, v_xy):
+    """The lowering's relay synthesis (same limits and margins), from the relay's state now."""
+    rules, lim = ctx.resolved.rules, ctx.limits
+    links = {}
+    for u in action.served:
+        given = [r.max_m for r in rules.links if {r.a, r.b} == {u, flight.uav}]
+        links[u] = min(given) if given else lim.relay_link_m
+    base_lim = [r.max_m for r in rules.links if r.a == flight.uav and r.b == "base"]
+    return synthesise_track(
+        [(u, f.track()) for u, f in served.items()],
+        links,
+        ctx.scene.base,
+        min(base_lim) if base_lim else lim.relay_base_m,
+        action.altitude_m,
+        (flight.t, flight.pos),
+        end,
+        flight.flimits.cruise_mps,
+        flight.flimits.dv_max_mps,
+        ctx.bounds,
+        margin_uav_m=2 * lim.tracking_margin_m,
+        margin_base_m=lim.tracking_margin_m,
+        avoid=ctx.avoids,
+        wind_zones=ctx.winds,
+        wind_margin_m=ctx.wind_margin_m,
+        ceiling_m=rules.ceiling_m,
+        base_area_m=lim.base_area_radius_m,
+        start_velocity_mps=v_xy,
+    )
+
+
+def _windows(plan: Plan, tracks: dict[str, list[Waypoint]]) -> dict[str, TaskWindow]:
+    """Task windows read off the refined tracks (first segment of the task to its end)."""
+    out = {}
+    for name, win in plan.tasks.items():
+        wps = tracks.get(win.uav, [])
+        ks = [k for k, w in enumerate(wps[:-1]) if w.task == name]
+        if ks:
+            out[name] = replace(win, start_s=wps[ks[0]].t_s, end_s=wps[ks[-1] + 1].t_s)
+        else:
+            out[name] = win
+    return out
+
+
+__all__ = ["Piece", "RefineError", "RefineRecord", "make_refiner", "scene_as_known"]

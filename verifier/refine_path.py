@@ -1,0 +1,287 @@
+"""In-flight refinement, one UAV's path: split a track at the current time, cut its future into
+pieces (rest-to-rest motion runs and hovers), find the segments that conflict with what is known
+now, and re-route and re-time the affected runs (OMPL connectors, time_polyline)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from verifier import patterns, routing
+from verifier.exact import closest_approach, segment_clear
+from verifier.keepout import grow, wind_disc
+from verifier.kinematics import KinematicsError, time_polyline
+from verifier.plan import UavTrack, Waypoint
+
+_LEVEL_EPS_M = 1e-6
+_SLACK_M = 1.0  # split keep-outs lie this far outside what the router certifies
+
+
+class RefineError(ValueError):
+    """A refinement that cannot be made: the reason, in words, for the log and the trace."""
+
+
+@dataclass
+class Piece:
+    """Consecutive segments of one kind: a motion run (flown rest to rest) or a hover.
+    `wps` are the waypoints starting each segment; `end_p` is where the piece ends."""
+
+    wps: list[Waypoint]
+    end_p: tuple[float, float, float]
+    old_t1: float
+    hover: bool
+    changed: bool = False
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def old_t0(self) -> float:
+        return self.wps[0].t_s
+
+    @property
+    def duration_s(self) -> float:
+        return self.old_t1 - self.wps[0].t_s
+
+    @property
+    def head(self) -> Waypoint:
+        return self.wps[0]
+
+
+@dataclass(frozen=True)
+class Hazards:
+    """What a future segment must now keep clear of: the newly known obstacle solids (with their
+    footprints) and the wind zones announced by now."""
+
+    solids: list  # [(obstacle id, Solid, footprint Region)]
+    winds: list  # WindZone
+    clearance_m: float  # 3-D, from the solid (rule + airframe + tracking margin)
+    clear_2d_m: float  # horizontal distance kept from a new footprint wherever it matters
+    wind_margin_m: float  # added to a zone's radius (rule margin + tracking margin)
+
+
+def split_at(track: UavTrack, t_now: float) -> tuple[list[Waypoint], list[Waypoint], float]:
+    """(past, future, speed at t_now): past ends and future starts with the waypoint at t_now
+    (interpolated inside the segment in progress, which it splits)."""
+    wps = list(track.waypoints)
+    if t_now >= wps[-1].t_s:
+        return wps, [wps[-1]], 0.0
+    k = max(0, int(np.searchsorted([w.t_s for w in wps], t_now, side="right")) - 1)
+    a, b = wps[k], wps[k + 1]
+    if abs(a.t_s - t_now) < 1e-9 or t_now < a.t_s:
+        # at a waypoint: moving on only if it lies inside a motion run
+        same_run = k > 0 and _key(wps[k - 1]) == _key(a)
+        return wps[: k + 1], wps[k:], _speed(wps[k - 1], a) if same_run else 0.0
+    speed = _speed(a, b)
+    s = (t_now - a.t_s) / (b.t_s - a.t_s)
+    p = tuple(round(a.p[i] + s * (b.p[i] - a.p[i]), 3) + 0.0 for i in range(3))
+    mid = replace(a, t_s=round(t_now, 3), p=p)
+    return wps[: k + 1] + [mid], [mid] + wps[k + 1 :], speed
+
+
+def _speed(a: Waypoint, b: Waypoint) -> float:
+    dt = b.t_s - a.t_s
+    return 0.0 if dt <= 0 else math.dist(a.p, b.p) / dt
+
+
+def _key(w: Waypoint) -> tuple:
+    return (w.task, w.action, w.span, w.sensor)
+
+
+def pieces_of(future: list[Waypoint]) -> list[Piece]:
+    """Group the future's segments: same (task, action, span, sensor) and the same kind (hover
+    or motion) make one piece, which the lowering flew rest to rest."""
+    out: list[Piece] = []
+    for a, b in zip(future, future[1:], strict=False):
+        hover = math.dist(a.p, b.p) < 1e-9
+        last = out[-1] if out else None
+        if last is not None and last.hover == hover and _key(last.head) == _key(a):
+            last.wps.append(a)
+            last.end_p, last.old_t1 = b.p, b.t_s
+        else:
+            out.append(Piece([a], b.p, b.t_s, hover))
+    return out
+
+
+# --- conflicts -------------------------------------------------------------------------------
+
+
+def _level(a, b) -> bool:
+    return abs(a[2] - b[2]) < _LEVEL_EPS_M and a[2] > _LEVEL_EPS_M
+
+
+def _live_winds(hz: Hazards, t_end_s: float) -> list:
+    return [w for w in hz.winds if t_end_s > w.active_s]
+
+
+def conflicts(hz: Hazards, a, b, t_end_s: float) -> list[str]:
+    """What the segment a -> b (ending at t_end_s) now violates: obstacle and wind-zone ids.
+    Level segments are tested in 2-D against the footprints (every new solid tall enough to
+    matter at that altitude) and the zones' discs; climbs and descents exactly in 3-D."""
+    out = []
+    if _level(a, b):
+        z = a[2]
+        for oid, solid, fp in hz.solids:
+            if solid.height_m + hz.clearance_m > z and (
+                fp.segment_distance(a[:2], b[:2]) < hz.clear_2d_m
+            ):
+                out.append(oid)
+        for w in _live_winds(hz, t_end_s):
+            disc = wind_disc(w, z, hz.wind_margin_m)
+            if disc is not None and disc.segment_distance(a[:2], b[:2]) <= 1e-9:
+                out.append(w.id)
+        return out
+    for oid, solid, _fp in hz.solids:
+        if not segment_clear(a, b, solid, hz.clearance_m):
+            out.append(oid)
+    for w in _live_winds(hz, t_end_s):
+        c = np.asarray(w.center, dtype=float)
+        d0 = np.asarray(a, dtype=float)[None, :] - c
+        dd = (np.asarray(b, dtype=float) - np.asarray(a, dtype=float))[None, :]
+        if float(closest_approach(d0, dd)[0][0]) < w.radius_m + hz.wind_margin_m:
+            out.append(w.id)
+    return out
+
+
+def piece_conflicts(hz: Hazards, piece: Piece) -> list[str]:
+    """Every hazard id some segment of a motion piece now violates (empty: piece is fine)."""
+    pts = [w.p for w in piece.wps] + [piece.end_p]
+    times = [w.t_s for w in piece.wps[1:]] + [piece.old_t1]
+    found: list[str] = []
+    for a, b, t1 in zip(pts, pts[1:], times, strict=False):
+        found += [h for h in conflicts(hz, a, b, t1) if h not in found]
+    return found
+
+
+# --- repair ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Router:
+    """Connectors for the repair: verifier.routing with the lowering's world (FlightContext)
+    plus the new footprints as avoided regions (2-D, hz.clear_2d_m)."""
+
+    ctx: object
+    hz: Hazards
+
+    def split_keepouts(self, ids: list[str], z_m: float) -> list:
+        """Keep-outs (grown a little past the router's limits) of the hazards in `ids`."""
+        out = [grow(fp, self.hz.clear_2d_m + _SLACK_M) for oid, _s, fp in self.hz.solids
+               if oid in ids]  # fmt: skip
+        for w in self.hz.winds:
+            if w.id in ids:
+                d = wind_disc(w, z_m, self.hz.wind_margin_m + _SLACK_M)
+                if d is not None:
+                    out.append(d)
+        return out
+
+    def route(self, p, q, z_m: float, t_end_s: float):
+        ctx, hz = self.ctx, self.hz
+        avoid = list(ctx.avoids)
+        avoid += [(fp, hz.clear_2d_m) for _oid, s, fp in hz.solids
+                  if s.height_m + hz.clearance_m > z_m]  # fmt: skip
+        for w in _live_winds(hz, t_end_s):
+            d = wind_disc(w, z_m, hz.wind_margin_m)
+            if d is not None:
+                avoid.append((d, 0.0))
+        res = routing.route(p, q, z_m, ctx.solids, avoid, ctx.clearance_m, ctx.bounds)
+        return res.points
+
+
+def _reroute_level(router: Router, pts2: list, z_m: float, ids: list[str], t_end_s: float):
+    """Re-route one level polyline around the keep-outs of `ids`: (points, source edge per new
+    edge, -1 for a connector)."""
+    cand = patterns.ScanCandidate("refine", "refined leg", tuple(map(tuple, pts2)),
+                                  tuple(str(k) for k in range(len(pts2) - 1)), 0.0)  # fmt: skip
+    keep = router.split_keepouts(ids, z_m)
+    try:
+        out = patterns.avoid_keepouts(cand, keep, lambda p, q: router.route(p, q, z_m, t_end_s))
+    except patterns.PatternError as exc:
+        raise RefineError(f"cannot re-route the leg at {z_m:g} m: {exc}") from None
+    if out is None:
+        raise RefineError(f"no route at {z_m:g} m around {', '.join(ids)}")
+    src, last = [], 0
+    for kind in out.kinds:
+        last = int(kind) if kind != "connector" else last
+        src.append(last if kind != "connector" else -1 - last)
+    return list(out.points), src
+
+
+def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
+    """New 3-D points of a conflicting motion piece and, per new edge, the waypoint whose
+    attributes it carries (a connector carries those of the edge it leaves)."""
+    pts = [w.p for w in piece.wps] + [piece.end_p]
+    times = [w.t_s for w in piece.wps[1:]] + [piece.old_t1]
+    new_pts: list = [pts[0]]
+    attrs: list[Waypoint] = []
+    k = 0
+    while k < len(pts) - 1:
+        j = k
+        while j < len(pts) - 1 and _level(pts[j], pts[j + 1]) and pts[j][2] == pts[k][2]:
+            j += 1
+        if j == k:  # a climb or descent: it must be clear as it is
+            bad = conflicts(router.hz, pts[k], pts[k + 1], times[k])
+            if bad:
+                raise RefineError(
+                    f"a climb or descent at ({pts[k][0]:.0f}, {pts[k][1]:.0f}) now conflicts "
+                    f"with {', '.join(bad)}"
+                )
+            new_pts.append(pts[k + 1])
+            attrs.append(piece.wps[k])
+            k += 1
+            continue
+        ids = []
+        for e in range(k, j):
+            ids += [h for h in conflicts(router.hz, pts[e], pts[e + 1], times[e]) if h not in ids]
+        z = pts[k][2]
+        if not ids:
+            new_pts += pts[k + 1 : j + 1]
+            attrs += piece.wps[k:j]
+        else:
+            pts2, src = _reroute_level(router, [p[:2] for p in pts[k : j + 1]], z, ids, times[j - 1])
+            new_pts += [(x, y, z) for x, y in pts2[1:]]
+            attrs += [piece.wps[k + (s if s >= 0 else -1 - s)] for s in src]
+            piece.notes.append(f"re-routed at {z:g} m around {', '.join(ids)}")
+        k = j
+    return new_pts, attrs
+
+
+def _same_edge(u: Waypoint, w: Waypoint) -> bool:
+    return (u.sensor, u.task, u.action, u.span, u.provisional) == (
+        w.sensor, w.task, w.action, w.span, w.provisional)  # fmt: skip
+
+
+def _straight(a, b, c) -> bool:
+    u, v = np.subtract(b, a), np.subtract(c, b)
+    nu, nv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+    return nu > 0 and nv > 0 and float(u @ v) / (nu * nv) > 1 - 1e-9
+
+
+def drop_collinear(pts: list, attrs: list[Waypoint]) -> tuple[list, list[Waypoint]]:
+    """Remove the points inside straight runs of like edges (the old timing's ramp breaks), so
+    that the new timing sees the geometry the lowering timed."""
+    out_p, out_a = [pts[0]], []
+    for k in range(1, len(pts)):
+        out_p.append(pts[k])
+        out_a.append(attrs[k - 1])
+        if (len(out_p) >= 3 and _same_edge(out_a[-2], out_a[-1])
+                and _straight(out_p[-3], out_p[-2], out_p[-1])):  # fmt: skip
+            del out_p[-2]
+            del out_a[-1]
+    return out_p, out_a
+
+
+def retime(piece: Piece, pts: list, attrs: list[Waypoint], t0_s: float, v0: float,
+           flimits, speed_mps) -> Piece:  # fmt: skip
+    """The piece flown along `pts` from t0_s (moving at v0 along the first edge), to rest."""
+    pts, attrs = drop_collinear(pts, attrs)
+    try:
+        timed, edges = time_polyline(pts, t0_s=t0_s, v_start=v0, limits=flimits,
+                                     speed_mps=speed_mps, with_edges=True)  # fmt: skip
+    except KinematicsError as exc:
+        raise RefineError(f"cannot time the refined leg: {exc}") from None
+    if len(timed) < 2:
+        raise RefineError("the refined leg has no length")
+    wps = [replace(attrs[e], t_s=t, p=p) for (t, p), e in zip(timed[:-1], edges, strict=True)]
+    wps[0] = replace(piece.head, t_s=timed[0][0], p=timed[0][1])
+    return Piece(wps, timed[-1][1], timed[-1][0], False, True, piece.notes)
