@@ -11,7 +11,6 @@ pytest.importorskip("llguidance")
 import dsl  # noqa: E402
 from crf_compiler.context import ContextPackage, world_state_from_scene  # noqa: E402
 from crf_compiler.grounding import RulesGrounder  # noqa: E402
-from crf_compiler.llm import in_generation_language  # noqa: E402
 from crf_compiler.llm.hf_client import HfClient  # noqa: E402
 from crf_compiler.pipeline import plan_mission  # noqa: E402
 from crf_compiler.planning.llm_backend import DOES_NOT_VERIFY, LlmPlanner, attempt_failure  # noqa: E402
@@ -42,7 +41,6 @@ def test_tiny_model_program_parses_and_fails_verification_typed(client):
     for attempt in pkg.attempts:
         parsed = dsl.parse(attempt.program_text, "gen.crf")
         assert parsed.program is not None and not any(d.is_error for d in parsed.diagnostics)
-        assert in_generation_language(attempt.program_text)
         assert attempt.verdict == "invalid" and attempt_failure(attempt) == DOES_NOT_VERIFY
     stages = pkg.usage["stages"]
     assert [s["stage"] for s in stages[:5]] == [

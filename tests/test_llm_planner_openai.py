@@ -112,7 +112,11 @@ class Script:
             "id": "x",
             "model": "scripted-7b",
             "choices": [
-                {"index": 0, "message": {"role": "assistant", "content": text}, "finish_reason": "stop"}
+                {
+                    "index": 0,
+                    "message": {"role": "assistant", "content": text},
+                    "finish_reason": "stop",
+                }
             ],
             "usage": {"prompt_tokens": prompt_chars // 4, "completion_tokens": len(text) // 4 + 1},
         }
@@ -439,3 +443,30 @@ def test_cli_backend_options_are_checked(scene, tmp_path, extra, message):
     args = ["plan", "Map sector B.", "--scene", str(scene_file), "--out", str(tmp_path / "o")]
     result = cli(args + extra)
     assert result.exit_code == 2 and message in result.output
+
+
+def test_cli_audio_is_transcribed_shown_and_grounded(server, scene, tmp_path):
+    import shutil
+    import subprocess
+
+    pytest.importorskip("faster_whisper", reason="the voice extra is not installed")
+    if shutil.which("espeak-ng") is None:
+        pytest.skip("espeak-ng is missing")
+    wav = tmp_path / "command.wav"
+    subprocess.run(["espeak-ng", "-s", "120", "-w", str(wav), "Map sector B."], check=True)
+    scene_file = tmp_path / "scene.json"
+    scene_file.write_text(scene_to_json(scene), encoding="utf-8")
+    script = Script(ground=[GROUND_OK], generate=[FIXED], **REASONING)
+    url = server(script)
+    result = cli(
+        ["plan", "--audio", str(wav), "--scene", str(scene_file), "--out", str(tmp_path / "o")]
+        + ["--backend", "openai", "--base-url", url, "--model", "scripted-7b"]
+    )
+    assert result.exit_code == 0, result.output
+    pkg = json.loads((tmp_path / "o" / "package.json").read_text())
+    heard = pkg["context"]["audio"]["transcript"]
+    assert heard and heard == pkg["context"]["latest_utterance"]
+    assert f"heard: {heard}" in result.output
+    assert "sector" in heard.lower()
+    ground_prompt = script.bodies("ground")[0]["messages"][-1]["content"]
+    assert f"Operator said: {heard}" in ground_prompt

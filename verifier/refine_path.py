@@ -17,6 +17,7 @@ from verifier.plan import UavTrack, Waypoint
 
 _LEVEL_EPS_M = 1e-6
 _SLACK_M = 1.0  # split keep-outs lie this far outside what the router certifies
+_RING_STEP_M = 5.0  # hull points of a connector at least this far apart
 
 
 class RefineError(ValueError):
@@ -175,6 +176,52 @@ class Router:
                     out.append(d)
         return out
 
+    def connector(self, keep: list, p, q, z_m: float, t_end_s: float):
+        """A short way from p to q around the keep-outs: along the hull of those the straight
+        line crosses (each edge certified by the router, which detours where it must), the
+        shorter way round first; the router's own route when neither works."""
+        hit = [k for k in keep if k.segment_distance(p, q) <= 0.0]
+        ways = []
+        if hit:
+            ring = grow(_Cloud([v for k in hit for v in k.boundary()]), _SLACK_M).boundary()
+            ring = [tuple(v) for v in ring]
+            if len(ring) > 1 and ring[0] == ring[-1]:
+                ring = ring[:-1]
+            n = len(ring)
+            i = min(range(n), key=lambda k: math.dist(ring[k], p))
+            j = min(range(n), key=lambda k: math.dist(ring[k], q))
+            fwd = [ring[(i + k) % n] for k in range((j - i) % n + 1)]
+            back = [ring[(i - k) % n] for k in range((i - j) % n + 1)]
+            ways = sorted((_unreverse([p, *w, q]) for w in (fwd, back)), key=_length)
+        for way in ways:
+            way = self._shortcut(way, z_m, t_end_s)
+            out = [tuple(p)]
+            for a, b in zip(way, way[1:], strict=False):
+                leg = self.route(a, b, z_m, t_end_s)
+                if leg is None:
+                    break
+                out += [tuple(v) for v in leg[1:]]
+            else:
+                return out
+        return self.route(p, q, z_m, t_end_s)
+
+    def _shortcut(self, way: list, z_m: float, t_end_s: float) -> list:
+        """Greedy: from each kept point, straight to the farthest later point the router
+        certifies as a straight line (ring points closer than 5 m apart are skipped)."""
+        pts = [way[0]]
+        for v in way[1:-1]:
+            if math.dist(v, pts[-1]) >= _RING_STEP_M:
+                pts.append(v)
+        pts.append(way[-1])
+        out, i = [pts[0]], 0
+        while i < len(pts) - 1:
+            j = len(pts) - 1
+            while j > i + 1 and len(self.route(pts[i], pts[j], z_m, t_end_s) or ()) != 2:
+                j -= 1
+            out.append(pts[j])
+            i = j
+        return out
+
     def route(self, p, q, z_m: float, t_end_s: float):
         ctx, hz = self.ctx, self.hz
         avoid = list(ctx.avoids)
@@ -188,6 +235,33 @@ class Router:
         return res.points
 
 
+class _Cloud:
+    """Points standing in for a region, for keepout.grow (which reads only the boundary)."""
+
+    def __init__(self, points) -> None:
+        self.points = points
+
+    def boundary(self):
+        return self.points
+
+
+def _unreverse(way: list) -> list:
+    """Drop the hull vertices next to the ends that would make the way turn back."""
+
+    def back(a, b, c) -> bool:
+        return float(np.dot(np.subtract(b, a), np.subtract(c, b))) < 0
+
+    while len(way) > 2 and back(way[0], way[1], way[2]):
+        del way[1]
+    while len(way) > 2 and back(way[-3], way[-2], way[-1]):
+        del way[-2]
+    return way
+
+
+def _length(pts) -> float:
+    return sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))
+
+
 def _reroute_level(router: Router, pts2: list, z_m: float, ids: list[str], t_end_s: float):
     """Re-route one level polyline around the keep-outs of `ids`: (points, source edge per new
     edge, -1 for a connector)."""
@@ -195,7 +269,9 @@ def _reroute_level(router: Router, pts2: list, z_m: float, ids: list[str], t_end
                                   tuple(str(k) for k in range(len(pts2) - 1)), 0.0)  # fmt: skip
     keep = router.split_keepouts(ids, z_m)
     try:
-        out = patterns.avoid_keepouts(cand, keep, lambda p, q: router.route(p, q, z_m, t_end_s))
+        out = patterns.avoid_keepouts(
+            cand, keep, lambda p, q: router.connector(keep, p, q, z_m, t_end_s)
+        )
     except patterns.PatternError as exc:
         raise RefineError(f"cannot re-route the leg at {z_m:g} m: {exc}") from None
     if out is None:

@@ -22,9 +22,8 @@ SAFETY = 0.97  # command a little under every limit, so 1 mm rounding still veri
 
 
 def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[float, float]:
-    """The centre of the smallest circle around the served UAVs' positions near t (those
-    airborne, once any of them is out of the base area), pulled inside the base disc: the link
-    limits are bounds on the largest distance, so the relay aims at the minimax point."""
+    """The mean of the served UAVs' positions near t (those airborne, once any of them is out of
+    the base area), pulled inside the base disc; with none out, where the next one comes out."""
     xs, ys = [], []
     for pts in prob.served.values():
         samples = [position(pts, t + dt) for dt in LOOK_S]
@@ -40,7 +39,7 @@ def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[fl
         if nxt is None:
             return last
         xs, ys = [nxt[0]], [nxt[1]]
-    tx, ty = _minimax_centre(xs, ys)
+    tx, ty = sum(xs) / len(xs), sum(ys) / len(ys)
     bx, by, bz = prob.base_xyz
     dz = prob.altitude_m - bz
     reach = math.sqrt(max(prob.base_m**2 - dz * dz, 0.0)) * SAFETY
@@ -49,16 +48,6 @@ def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[fl
         tx, ty = bx + (tx - bx) * reach / d, by + (ty - by) * reach / d
     xmin, ymin, xmax, ymax = prob.box
     return (min(max(tx, xmin + 1), xmax - 1), min(max(ty, ymin + 1), ymax - 1))
-
-
-def _minimax_centre(xs: list[float], ys: list[float]) -> tuple[float, float]:
-    """Approximate centre of the smallest enclosing circle (Badoiu-Clarkson iterations)."""
-    cx, cy = sum(xs) / len(xs), sum(ys) / len(ys)
-    for k in range(1, 60):
-        far = max(range(len(xs)), key=lambda i: (xs[i] - cx) ** 2 + (ys[i] - cy) ** 2)
-        cx += (xs[far] - cx) / (k + 1)
-        cy += (ys[far] - cy) / (k + 1)
-    return cx, cy
 
 
 def _next_active(prob: RelayProblem, t: float) -> tuple[float, float] | None:
