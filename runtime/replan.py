@@ -85,7 +85,9 @@ def _swap(sim, new_plan: Plan, ev: RefineEvent, digest: str) -> None:
 def check_provisional(sim, t: float, raised: tuple) -> None:
     """Do the obstacle heights just found rise into a provisional leg not yet flown?"""
     lim = sim.lim
-    reach = lim.clearance_m + lim.airframe_radius_m + lim.tracking_margin_m
+    # the program's clearance when it states more than the knowledge base's default
+    clear_m = max(lim.clearance_m, float(getattr(sim.monitor.rules, "clearance_m", 0.0) or 0.0))
+    reach = clear_m + lim.airframe_radius_m + lim.tracking_margin_m
     x0, y0, x1, y1, new_ids = (
         raised[0] - reach,
         raised[1] - reach,
@@ -110,7 +112,7 @@ def check_provisional(sim, t: float, raised: tuple) -> None:
             ):
                 continue
             top = sim.ground.max_height_near(a, b, reach)
-            if top > 0 and top + lim.clearance_m + lim.tracking_margin_m > min(a[2], b[2]):
+            if top > 0 and top + clear_m + lim.tracking_margin_m > min(a[2], b[2]):
                 k0 = k
                 while k0 > 0 and ref.provisional[k0 - 1]:
                     k0 -= 1  # the leg starts where its run of provisional segments does

@@ -29,6 +29,10 @@ class Disc:
     def segment_distance(self, p, q):
         return max(0.0, point_segment_distance(self.center[0], self.center[1], p, q) - self.radius)
 
+    def bounds(self):
+        (x, y), r = self.center, self.radius
+        return (x - r, y - r, x + r, y + r)
+
 
 def box(cx, cy, hx, hy, h, yaw=0.0):
     return SimpleNamespace(
@@ -66,7 +70,7 @@ def test_straight_line_is_the_fast_path():
 
 def test_low_leg_is_routed_and_every_edge_certified():
     r = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS, seed=1)
-    assert r.points is not None and not r.fast_path and r.attempts >= 1
+    assert r.points is not None and not r.fast_path and "corner graph" in r.reason
     assert r.points[0] == (0.0, 0.0) and r.points[-1] == (800.0, 0.0)
     assert_certified(r.points, 30, OBSTACLES, AVOID, CLEAR, BOUNDS)
     assert 800 < route_length_m(r.points) < 1200
@@ -154,3 +158,23 @@ def test_own_exact_distance_agrees_with_verifier_exact():
         ours = segment_distance_3d(footprint_of(solid, 0), a, b, alt)
         theirs = exact.segment_solid_distance((*a, alt), (*b, alt), solid)[0]
         assert ours == pytest.approx(theirs, abs=1e-6)
+
+
+def test_route_does_not_depend_on_what_was_planned_before(monkeypatch):
+    """The corner graph is deterministic whatever OMPL solved earlier in the process."""
+    first = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS)
+    import verifier.routing as routing
+
+    with monkeypatch.context() as m:  # an OMPL solve in between moves its global generator
+        m.setattr(routing, "_graph_path", lambda *a: None)
+        assert route((0, 10), (800, 10), 30, OBSTACLES, AVOID, CLEAR, BOUNDS).attempts >= 1
+    assert route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS) == first
+
+
+def test_ompl_is_the_fallback_and_is_certified(monkeypatch):
+    import verifier.routing as routing
+
+    monkeypatch.setattr(routing, "_graph_path", lambda *a: None)
+    r = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS, seed=1)
+    assert r.points is not None and r.attempts >= 1
+    assert_certified(r.points, 30, OBSTACLES, AVOID, CLEAR, BOUNDS)

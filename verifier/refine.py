@@ -32,7 +32,7 @@ from verifier.refine_path import (
     piece_conflicts,
     pieces_of,
     repair_points,
-    retime,
+    retime_local,
     split_at,
 )
 from verifier.refine_schedule import Future, Scheduler
@@ -156,8 +156,8 @@ class _Refiner:
             else:
                 tracks[uav] = old
         for uav in sorted(futures):
-            if tracks[uav] != list(plan.uavs[uav].waypoints):
-                dt = tracks[uav][-1].t_s - plan.uavs[uav].waypoints[-1].t_s
+            dt = tracks[uav][-1].t_s - plan.uavs[uav].waypoints[-1].t_s
+            if abs(dt) > 5e-4:
                 changes.append(f"{uav}: ends {dt:+.1f} s later")
         what = ", ".join(sorted(discovered)) if event.kind != "wind_alert" else str(
             event.details.get("zone", "")
@@ -207,8 +207,8 @@ class _Refiner:
             except RefineError as exc:
                 raise RefineError(f"{uav} at t={piece.old_t0:.1f} s: {exc}") from None
             v_start = v0 if i == 0 else 0.0
-            pieces[i] = retime(piece, pts, attrs, piece.old_t0, v_start, flight.flimits,
-                               speeds.get(piece.head.span))  # fmt: skip
+            pieces[i] = retime_local(piece, pts, attrs, v_start, flight.flimits,
+                                     speeds.get(piece.head.span))  # fmt: skip
             dt = pieces[i].duration_s - piece.duration_s
             changes.append(f"{uav} {piece.head.action or 'leg'} from t={piece.old_t0:.1f} s: "
                            f"{'; '.join(piece.notes)} ({dt:+.1f} s)")  # fmt: skip

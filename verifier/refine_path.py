@@ -17,7 +17,8 @@ from verifier.plan import UavTrack, Waypoint
 
 _LEVEL_EPS_M = 1e-6
 _SLACK_M = 1.0  # split keep-outs lie this far outside what the router certifies
-_RING_STEP_M = 5.0  # hull points of a connector at least this far apart
+_RING_STEP_M = 5.0
+_LEAD_M = 40.0  # re-timed windows reach this far (path length) before and after a change  # hull points of a connector at least this far apart
 
 
 class RefineError(ValueError):
@@ -216,13 +217,30 @@ class Router:
         out, i = [pts[0]], 0
         while i < len(pts) - 1:
             j = len(pts) - 1
-            while j > i + 1 and len(self.route(pts[i], pts[j], z_m, t_end_s) or ()) != 2:
+            while j > i + 1 and not self.straight_ok(pts[i], pts[j], z_m, t_end_s):
                 j -= 1
             out.append(pts[j])
             i = j
         return out
 
+    def straight_ok(self, p, q, z_m: float, t_end_s: float) -> bool:
+        """The straight edge p -> q keeps every limit the router keeps (exact tests)."""
+        x0, y0, x1, y1 = self.ctx.bounds
+        if not all(x0 <= v[0] <= x1 and y0 <= v[1] <= y1 for v in (p, q)):
+            return False
+        if any(r.segment_distance(p, q) < m + 0.05 for r, m in self._avoid(z_m, t_end_s)):
+            return False
+        a, b = (p[0], p[1], z_m), (q[0], q[1], z_m)
+        return all(segment_clear(a, b, s, self.ctx.clearance_m + 0.05) for s in self.ctx.solids
+                   if s.height_m + self.ctx.clearance_m > z_m)  # fmt: skip
+
     def route(self, p, q, z_m: float, t_end_s: float):
+        ctx = self.ctx
+        avoid = self._avoid(z_m, t_end_s)
+        res = routing.route(p, q, z_m, ctx.solids, avoid, ctx.clearance_m, ctx.bounds)
+        return res.points
+
+    def _avoid(self, z_m: float, t_end_s: float) -> list:
         ctx, hz = self.ctx, self.hz
         avoid = list(ctx.avoids)
         avoid += [(fp, hz.clear_2d_m) for _oid, s, fp in hz.solids
@@ -231,8 +249,7 @@ class Router:
             d = wind_disc(w, z_m, hz.wind_margin_m)
             if d is not None:
                 avoid.append((d, 0.0))
-        res = routing.route(p, q, z_m, ctx.solids, avoid, ctx.clearance_m, ctx.bounds)
-        return res.points
+        return avoid
 
 
 class _Cloud:
@@ -345,6 +362,84 @@ def drop_collinear(pts: list, attrs: list[Waypoint]) -> tuple[list, list[Waypoin
             del out_p[-2]
             del out_a[-1]
     return out_p, out_a
+
+
+def _tags(old: list, new: list) -> list[int | None]:
+    """For each new point, the index of the same original point (None: a new point)."""
+    out: list[int | None] = []
+    at = 0
+    for q in new:
+        k = next((k for k in range(at, len(old)) if old[k] == q), None)
+        out.append(k)
+        if k is not None:
+            at = k + 1
+    return out
+
+
+def _windows(pts: list, tags: list) -> list[tuple[int, int]]:
+    """Index ranges [lo, hi] of the new polyline to re-time: every run of new points, widened
+    to original points at least _LEAD_M of path away (merged where they meet)."""
+    n, out = len(pts), []
+    changed = [t is None or (k > 0 and tags[k - 1] is not None and t != tags[k - 1] + 1)
+               for k, t in enumerate(tags)]  # fmt: skip
+    k = 0
+    while k < n:
+        if not changed[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < n and changed[j + 1]:
+            j += 1
+        lo, hi = max(0, k - 1), min(n - 1, j + 1)
+        while lo > 0 and (tags[lo] is None or _length(pts[lo : k + 1]) < _LEAD_M):
+            lo -= 1
+        while hi < n - 1 and (tags[hi] is None or _length(pts[j : hi + 1]) < _LEAD_M):
+            hi += 1
+        if out and lo <= out[-1][1]:
+            lo = out.pop()[0]
+        out.append((lo, hi))
+        k = j + 1
+    return out
+
+
+def retime_local(piece: Piece, pts: list, attrs: list[Waypoint], v0: float, flimits,
+                 speed_mps) -> Piece:  # fmt: skip
+    """Re-time only the windows around the changes, chained into the old timing at their ends
+    (the old speeds there); the rest keeps its old timing, shifted by the delays before it."""
+    old = [w.p for w in piece.wps] + [piece.end_p]
+    old_t = [w.t_s for w in piece.wps] + [piece.old_t1]
+    tags = _tags(old, pts)
+    if tags[0] != 0 or tags[-1] != len(old) - 1:
+        return retime(piece, pts, attrs, piece.old_t0, v0, flimits, speed_mps)
+
+    def speed(k: int) -> float:  # old speed of segment k (k -> k + 1)
+        if k < 0 or k >= len(old) - 1:
+            return 0.0
+        dt = old_t[k + 1] - old_t[k]
+        return 0.0 if dt <= 0 else math.dist(old[k], old[k + 1]) / dt
+
+    wps: list[Waypoint] = []
+    shift, at = 0.0, 0
+    for lo, hi in _windows(pts, tags):
+        for k in range(at, lo):  # unchanged: old times, shifted
+            wps.append(replace(attrs[k], t_s=round(old_t[tags[k]] + shift, 3), p=pts[k]))
+        t0 = round(old_t[tags[lo]] + shift, 3)
+        v_in = v0 if tags[lo] == 0 else speed(tags[lo])
+        sub_p, sub_a = drop_collinear(pts[lo : hi + 1], attrs[lo:hi])
+        try:
+            timed, edges = time_polyline(sub_p, t0_s=t0, v_start=v_in, limits=flimits,
+                                         v_end=speed(tags[hi]), speed_mps=speed_mps,
+                                         with_edges=True)  # fmt: skip
+        except KinematicsError:
+            return retime(piece, pts, attrs, piece.old_t0, v0, flimits, speed_mps)
+        wps += [replace(sub_a[e], t_s=t, p=p) for (t, p), e in zip(timed[:-1], edges, strict=True)]
+        shift = timed[-1][0] - old_t[tags[hi]]
+        at = hi
+    for k in range(at, len(pts) - 1):
+        wps.append(replace(attrs[k], t_s=round(old_t[tags[k]] + shift, 3), p=pts[k]))
+    wps[0] = replace(piece.head, t_s=wps[0].t_s, p=wps[0].p)
+    end_t = round(piece.old_t1 + shift, 3)
+    return Piece(wps, piece.end_p, end_t, False, True, piece.notes)
 
 
 def retime(piece: Piece, pts: list, attrs: list[Waypoint], t0_s: float, v0: float,

@@ -122,6 +122,27 @@ def _point_ok(prob: _Problem, p: Point2) -> bool:
     return _edge_problem(prob, p, p, 0.0) is None
 
 
+def _graph_path(prob: _Problem, solids: Sequence[Any], start: Point2, goal: Point2):
+    """The deterministic corner-graph route (verifier.routing_graph), edges certified exactly."""
+    from verifier.routing_graph import corners_of_footprint, corners_of_region, graph_route
+
+    grow = prob.clearance_m + PLAN_INFLATION_M
+    keepouts = []
+    for fp in prob.footprints:
+        corners = corners_of_footprint(fp.kind, fp.cx, fp.cy, fp.a, fp.b, fp.yaw_rad, grow)
+        keepouts.append((lambda a, b, fp=fp: segment_distance_3d(fp, a, b, prob.altitude_m) < grow,
+                         corners))
+    for region, margin_m, _name in prob.avoid:
+        corners = corners_of_region(region, margin_m + PLAN_INFLATION_M)
+        keepouts.append((lambda a, b, r=region, m=margin_m: r.segment_distance(a, b) < m
+                         + PLAN_INFLATION_M, corners))
+
+    def edge_ok(a: Point2, b: Point2) -> bool:
+        return _edge_problem(prob, a, b, PLAN_INFLATION_M) is None
+
+    return graph_route(start, goal, keepouts, lambda p: _point_ok(prob, p), edge_ok)
+
+
 def _ompl_paths(prob: _Problem, start: Point2, goal: Point2, seed: int) -> list[list[Point2]]:
     """One seeded RRTConnect solve; returns [simplified, raw] paths, or [] if none found."""
     from ompl import base as ob
@@ -231,6 +252,11 @@ def route(
             return RouteResult(None, f"{label} {p} at {altitude_m:g} m violates {what}")
     if _certify(prob, solids, [start, goal]) is None:
         return RouteResult((start, goal), "straight line", fast_path=True)
+    graph = _graph_path(prob, solids, start, goal)
+    if graph is not None:
+        pts = _finish(prob, solids, graph)
+        if pts is not None:
+            return RouteResult(pts, f"routed on the corner graph ({len(pts) - 1} edges)")
     for attempt in range(MAX_ATTEMPTS):
         for candidate in _ompl_paths(prob, start, goal, seed + attempt):
             candidate[0], candidate[-1] = start, goal

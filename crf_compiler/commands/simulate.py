@@ -35,7 +35,14 @@ def _verified_plan(mission: Path, scene, kb):
             err=True,
         )
         raise click.exceptions.Exit(EXIT_PROBLEMS)
-    return res.plan, res
+    return res.plan, res, _refiner(text, str(mission), scene, kb)
+
+
+def _refiner(text: str, filename: str, scene, kb):
+    """The in-flight refine hook for this mission (refined plans are verified and hashed)."""
+    from verifier.refine import make_refiner
+
+    return make_refiner(text, filename, scene, kb)
 
 
 @click.command("simulate")
@@ -99,17 +106,19 @@ def simulate(
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_path, kb)
     try:
+        refine = None  # a compiled plan without its mission cannot be refined in flight
         if plan_path is not None:
             plan = load_plan(plan_path)
             record = load_record(record_path) if record_path else None
         else:
-            plan, record = _verified_plan(mission, scene, kb)
+            plan, record, refine = _verified_plan(mission, scene, kb)
         res = run_sim(
             plan,
             scene,
             kb,
             seed=seed,
             replan=not no_replan,
+            refine=refine,
             allow_invalid=allow_invalid,
             verification=record,
             abort_s=abort_s,

@@ -1,0 +1,44 @@
+"""The spec's example mission is the first golden test: it verifies as written on generated
+scenes, deterministically, byte for byte."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from knowledge_base.generator import generate_scene
+from knowledge_base.kb import load_kb
+from verifier import verify
+
+EXAMPLES = Path(__file__).parent.parent / "examples"
+UNIFIED = (EXAMPLES / "unified-sar.crf").read_text()
+
+
+@pytest.fixture(scope="module")
+def kb():
+    return load_kb()
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_unified_mission_verifies(seed: int, kb) -> None:
+    v = verify(UNIFIED, "unified-sar.crf", generate_scene(seed), kb)
+    assert v.verdict == "valid", [d.message for d in v.diagnostics if d.is_error]
+    # About 45-50 minutes with the knowledge base's numbers, inside UAV3's 54 min endurance.
+    assert 40 * 60 < v.plan.duration_s < 54 * 60
+    assert [d.code for d in v.diagnostics] == ["CRF-W602"]  # the search's provisional low legs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(1, 20))
+def test_unified_mission_verifies_on_many_scenes(seed: int, kb) -> None:
+    v = verify(UNIFIED, "unified-sar.crf", generate_scene(seed), kb)
+    assert v.verdict == "valid", [d.message for d in v.diagnostics if d.is_error]
+
+
+def test_plans_are_byte_identical_whatever_ran_before(kb) -> None:
+    scene = generate_scene(7)
+    first = verify(UNIFIED, "unified-sar.crf", scene, kb).plan.dumps()
+    verify((EXAMPLES / "sector-search.crf").read_text(), "sector-search.crf", scene, kb)
+    again = verify(UNIFIED, "unified-sar.crf", scene, kb).plan.dumps()
+    assert first == again
