@@ -84,6 +84,9 @@ def _swap(sim, new_plan: Plan, ev: RefineEvent, digest: str) -> None:
 
 def check_provisional(sim, t: float, raised: tuple) -> None:
     """Do the obstacle heights just found rise into a provisional leg not yet flown?"""
+    known = {s.obstacle_id for s in sim.view.solids if s.known}
+    if all(o in known for o in raised[4]):
+        return  # obstacles known before flight: the plan was verified against them
     lim = sim.lim
     # the program's clearance when it states more than the knowledge base's default
     clear_m = max(lim.clearance_m, float(getattr(sim.monitor.rules, "clearance_m", 0.0) or 0.0))

@@ -66,12 +66,29 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
     )
 
 
+def _mapped_before(raster, a, b, reach: float, t_s: float) -> bool:
+    """True when every cell in the box around the piece ab lies inside the raster and was mapped
+    by t_s (then no cell near the piece can be unmapped while the UAV is there)."""
+    xmin, ymin = min(a[0], b[0]) - reach, min(a[1], b[1]) - reach
+    xmax, ymax = max(a[0], b[0]) + reach, max(a[1], b[1]) + reach
+    if (xmin < raster.xmin or ymin < raster.ymin or xmax > raster.xmin + raster.nx * raster.cell_m
+            or ymax > raster.ymin + raster.ny * raster.cell_m):
+        return False
+    sl = raster._window(xmin, ymin, xmax, ymax)
+    if sl is None:
+        return False
+    (i0, i1), (j0, j1) = sl
+    return bool(raster.t_mapped[j0:j1, i0:i1].max() <= t_s)
+
+
 def _piece_hit(raster, key, uav, t0, t1, p0, p1, w, margin) -> Hit | None:
     """The earliest instant on s in w where a cell within `margin` is not mapped yet."""
     s_lo, s_hi = w
     a = p0[:2] + s_lo * (p1[:2] - p0[:2])
     b = p0[:2] + s_hi * (p1[:2] - p0[:2])
     reach = margin + raster.half_diag_m  # a cell meets the margin disc if its centre is this near
+    if _mapped_before(raster, a, b, reach, t0 + s_lo * (t1 - t0)):
+        return None  # fast path: every cell of the box around the piece is mapped before it
     got, partly_outside = raster.cells_near(
         min(a[0], b[0]) - reach,
         min(a[1], b[1]) - reach,

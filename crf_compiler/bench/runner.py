@@ -1,0 +1,104 @@
+"""Run the mission benchmark's scenes in worker processes and write results, table and plots."""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing
+import platform
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from crf_compiler.bench.aggregate import summarise
+from crf_compiler.bench.mission import SceneJob, parse_configs, run_scene
+from crf_compiler.bench.report import markdown_table, write_plots
+
+log = logging.getLogger(__name__)
+
+
+def _progress(enabled: bool):
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    return Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        disable=not enabled,
+    )
+
+
+def _execute(jobs: list[SceneJob], workers: int, show_progress: bool) -> list[dict]:
+    runs: list[dict] = []
+    with _progress(show_progress) as bar:
+        task = bar.add_task("scenes", total=len(jobs))
+        if workers <= 1:
+            for job in jobs:
+                runs += run_scene(job)
+                bar.advance(task)
+            return runs
+        ctx = multiprocessing.get_context("spawn")  # no solver or MuJoCo state shared by fork
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = [pool.submit(run_scene, job) for job in jobs]
+            for fut in as_completed(futures):
+                runs += fut.result()
+                bar.advance(task)
+    return runs
+
+
+def run_mission_bench(
+    out_dir: str | Path,
+    *,
+    scenes: int = 10,
+    seed: int = 0,
+    backend: Any = None,
+    configs: str | None = None,
+    workers: int = 2,
+    settings: Any = None,
+    use_embeddings: bool = True,
+    show_progress: bool = True,
+) -> dict:
+    """The unified mission over scenes generate_scene(seed + i), i < scenes, for each
+    configuration; writes results.json, table.md, msr.png and runs.png into out_dir and
+    returns the results document. Raises BenchError / BackendError on bad options."""
+    from crf_compiler.backends import BackendOptions, check_options
+
+    opts = backend or BackendOptions()
+    check_options(opts)
+    chosen, skipped = parse_configs(configs, opts.name)
+    for msg in skipped:
+        log.warning("%s", msg)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [SceneJob(i, seed + i, chosen, opts, settings, use_embeddings) for i in range(scenes)]
+    t0 = time.perf_counter()
+    runs = _execute(jobs, max(1, workers), show_progress)
+    wall_s = time.perf_counter() - t0
+    order = {c: k for k, c in enumerate(chosen)}
+    runs.sort(key=lambda r: (order[r["config"]], r["scene_index"]))
+    rows = summarise(list(chosen), runs)
+    doc = {
+        "format": "crf-bench-mission/1",
+        "scenes": scenes,
+        "seed": seed,
+        "seeds": [j.seed for j in jobs],
+        "backend": opts.name,
+        "configs": list(chosen),
+        "skipped": skipped,
+        "workers": workers,
+        "settings": asdict(settings) if settings is not None else "runtime defaults",
+        "machine": {"python": platform.python_version(), "cpu": platform.machine()},
+        "wall_s": round(wall_s, 1),
+        "rows": rows,
+        "runs": runs,
+    }
+    (out / "results.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
+    (out / "table.md").write_text(markdown_table(rows, scenes), encoding="utf-8")
+    doc["files"] = [str(out / "results.json"), str(out / "table.md")]
+    doc["files"] += [str(p) for p in write_plots(rows, runs, out)]
+    return doc
