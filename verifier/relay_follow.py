@@ -17,6 +17,7 @@ from verifier.relay_check import (
 LOOK_S = (-20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0)  # sample offsets around the target time
 DETOUR_LOOK_S = 60.0  # wind zones that become active this soon are already avoided
 DETOUR_ROOM_M = 30.0
+AVOID_ROOM_M = 40.0  # the relay keeps this much more than an avoided region's margin
 IDLE_LOOK_S, IDLE_STEP_S = 900.0, 5.0  # how far ahead an idle relay looks for its next UAV
 SAFETY = 0.97  # command a little under every limit, so 1 mm rounding still verifies
 
@@ -63,11 +64,15 @@ def _next_active(prob: RelayProblem, t: float) -> tuple[float, float] | None:
 
 def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float], t: float,
             coast: tuple[float, float]):  # fmt: skip
-    """If the way from p to goal, or to where the relay would stop (coast), crosses an avoided
-    or active wind disc, aim beside it instead."""
-    from verifier.relay_encode import _region_disc  # the same discs the z3 cuts use
-
-    discs = [_region_disc(r, m) for r, m in prob.avoid]
+    """Keep the goal out of avoided regions (nearest point outside), route around them on the
+    corner graph when the way crosses one, and aim beside wind discs that become active."""
+    goal = _outside_avoided(prob, goal)
+    for region, margin_m in prob.avoid:
+        if min(region.segment_distance(p, goal), region.segment_distance(p, coast)) < margin_m + AVOID_ROOM_M:
+            way = _route_around(prob, p, goal)
+            if way is not None:
+                return way
+    discs = []
     for c, radius_m, active_s in prob.winds:
         dz = prob.altitude_m - c[2]
         if t + DETOUR_LOOK_S > active_s and radius_m > abs(dz):
@@ -93,6 +98,42 @@ def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float
         r = radius_m + 2 * DETOUR_ROOM_M
         return (c[0] + nx * r, c[1] + ny * r)
     return goal
+
+
+def _outside_avoided(prob: RelayProblem, goal: tuple[float, float]) -> tuple[float, float]:
+    """The goal, or the nearest point of an avoided region's widened boundary if inside it."""
+    from verifier.keepout import grow
+
+    for region, margin_m in prob.avoid:
+        if region.distance(goal[0], goal[1]) >= margin_m + AVOID_ROOM_M:
+            continue
+        ring = grow(region, margin_m + 2 * AVOID_ROOM_M).boundary()
+        best, best_d = goal, math.inf
+        for a, b in zip(ring, ring[1:] + ring[:1], strict=False):
+            q = _closest(goal, a, b)
+            d = math.dist(goal, q)
+            if d < best_d:
+                best, best_d = q, d
+        goal = best
+    return goal
+
+
+def _closest(p, a, b) -> tuple[float, float]:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    n = dx * dx + dy * dy
+    s = 0.0 if n == 0 else max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / n))
+    return (a[0] + s * dx, a[1] + s * dy)
+
+
+def _route_around(prob: RelayProblem, p, goal):
+    """The first corner of a route around the avoided regions (None if there is none)."""
+    from verifier.routing import route
+
+    avoid = [(r, m + AVOID_ROOM_M / 2) for r, m in prob.avoid]  # the relay may be in the outer band
+    res = route(p, goal, prob.altitude_m, [], avoid, 0.0, prob.box)
+    if res.points is None or len(res.points) < 2:
+        return None
+    return res.points[1]
 
 
 def _step(v: tuple[float, float], want: tuple[float, float], limit: float) -> tuple[float, float]:

@@ -1,0 +1,126 @@
+"""The errors LLMs make, injected into valid missions (text edits) and valid plans (waypoints)."""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, replace
+
+
+@dataclass(frozen=True)
+class ProgramFault:
+    """An edit to the mission text: the first match of `pattern` becomes `replacement`."""
+
+    kind: str
+    description: str
+    pattern: str
+    replacement: str
+    expected: tuple[str, ...]  # the codes a verifier that understood the fault would give
+
+    def inject(self, text: str) -> str | None:
+        """The faulty text, or None when the program has nothing this fault can edit."""
+        new, n = re.subn(self.pattern, self.replacement, text, count=1, flags=re.M)
+        return new if n and new != text else None
+
+
+PROGRAM_FAULTS = (
+    ProgramFault(
+        "wrong-altitude",
+        "the searcher's scan altitude raised above the ceiling (30 m -> 400 m)",
+        r"^(\s*scan [^\n]*with infrared[^\n]*altitude )\d+(\.\d+)? m",
+        r"\g<1>400 m",
+        ("CRF-E303",),
+    ),
+    ProgramFault(
+        "missing-mapping-dependency",
+        "`after mapping.done` (or `.covered(...)`) deleted from the search task",
+        r"^(task \w+ by UAV2) after mapping\.(?:done|covered\([^)]*\))",
+        r"\1",
+        ("CRF-E304",),
+    ),
+    ProgramFault(
+        "relay-out-of-range",
+        "the moving relay replaced by a station at the base (`relay` -> `station base`)",
+        r"^(\s*)relay [\w, ]+? altitude",
+        r"\1station base altitude",
+        ("CRF-E401",),
+    ),
+    ProgramFault(
+        "wrong-role",
+        "the searcher bound to the relay role (`UAV2 as searcher` -> `UAV2 as relay`)",
+        r"^(\s*UAV2 as) searcher\b",
+        r"\1 relay",
+        ("CRF-E104",),
+    ),
+    ProgramFault(
+        "wrong-payload",
+        "the searcher's thermal scan asked of its missing mapping camera (infrared -> scene)",
+        r"^(\s*scan [^\n]*with) infrared\b",
+        r"\1 scene",
+        ("CRF-E104",),
+    ),
+    ProgramFault(
+        "wrong-unit",
+        "a scan altitude in seconds (`altitude 30 m` -> `altitude 30 s`)",
+        r"^(\s*scan [^\n]*altitude \d+(?:\.\d+)?) m\b",
+        r"\1 s",
+        ("CRF-E103",),
+    ),
+    ProgramFault(
+        "deadline-too-short",
+        "the deadline cut to 5 min",
+        r"^(\s*deadline) \d+(?:\.\d+)? (?:min|s|h)\b",
+        r"\1 5 min",
+        ("CRF-E203",),
+    ),
+    ProgramFault(
+        "avoided-region-entered",
+        "sector A avoided, and the searcher sent to its centre first",
+        r"^(constraints \{\n)((?:.*\n)*?)(task \w+ by UAV2[^\n]*\{\n)(\s*takeoff [^\n]*\n)",
+        r"\1  avoid sector A\n\2\3\4  goto center of sector A altitude 60 m\n",
+        ("CRF-E306", "CRF-E308"),
+    ),
+)
+PLAN_FAULT_KINDS = ("route-through-obstacle",)
+
+
+def _inside_point(obstacle) -> tuple[float, float]:
+    solid = obstacle.solid()
+    return float(solid.center[0]), float(solid.center[1])
+
+
+def _nearest_waypoint(plan, point, top_m: float):
+    """(uav, index, distance) of the airborne waypoint below top_m nearest point (x, y),
+    or of any airborne one when none flies that low; None for a plan without flight."""
+    best = None
+    for uid, track in sorted(plan.uavs.items()):
+        wps = track.waypoints
+        for k in range(1, len(wps) - 1):
+            z = wps[k].p[2]
+            if z <= 1.0:
+                continue
+            d = math.dist(wps[k].p[:2], point) + (0.0 if z < top_m else 1e6)
+            if best is None or d < best[2]:
+                best = (uid, k, d)
+    return best
+
+
+def obstacle_fault(plan, scene):
+    """The plan with one waypoint moved into the known obstacle nearest to a low waypoint
+    (inside its footprint, at half its height): (plan, description) or None if none fits."""
+    options = []
+    for obstacle in scene.known_obstacles():
+        point = _inside_point(obstacle)
+        near = _nearest_waypoint(plan, point, obstacle.height_m)
+        if near is not None:
+            options.append((near[2], obstacle.id, point, obstacle.height_m, near))
+    if not options:
+        return None
+    _, oid, (x, y), height_m, (uid, k, _) = min(options)
+    track = plan.uavs[uid]
+    wps = list(track.waypoints)
+    wps[k] = replace(wps[k], p=(round(x, 3), round(y, 3), round(height_m / 2, 3)))
+    uavs = dict(plan.uavs)
+    uavs[uid] = replace(track, waypoints=tuple(wps))
+    desc = f"{uid} waypoint {k} (t = {wps[k].t_s:.1f} s) moved into obstacle {oid}"
+    return replace(plan, uavs=uavs), desc

@@ -1,0 +1,132 @@
+"""In-flight refinement without the simulator: the past is kept exactly, re-routed legs clear
+every revealed obstacle, delays propagate to waiting tasks, the result is re-checked and hashed."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from knowledge_base.generator import generate_scene
+from knowledge_base.kb import load_kb
+from knowledge_base.scene import scene_from_dict
+from runtime.replan import RefineEvent, WorldKnowledge
+from verifier import verify
+from verifier.check import check
+from verifier.exact import segment_solid_distance
+from verifier.plan import UavTrack, Waypoint
+from verifier.refine import make_refiner, scene_as_known
+from verifier.refine_path import pieces_of, split_at
+
+PROGRAM = (Path(__file__).resolve().parents[1] / "examples" / "unified-sar.crf").read_text()
+WIND = {"id": "wind-x", "center": [476.3, -453.4, 40.0], "radius_m": 60.0,
+        "wind_mps": [12.0, 0.0, 0.0], "alert_s": 300.0, "active_s": 340.0}  # fmt: skip
+
+
+class _Ground:
+    class raster:  # noqa: N801 - stands in for the runtime's GroundMap.raster
+        cell = 2.0
+
+
+@pytest.fixture(scope="module")
+def kb():
+    return load_kb()
+
+
+@pytest.fixture(scope="module")
+def seed0(kb):
+    scene = generate_scene(0)
+    res = verify(PROGRAM, "unified-sar.crf", scene, kb)
+    assert res.verdict == "valid"
+    return scene, res.plan
+
+
+def _knowledge(plan, t_s, discovered):
+    return WorldKnowledge(t_s, plan, {}, {}, discovered, (), _Ground())
+
+
+def _hidden(scene):
+    return {o.id: 100.0 for o in scene.obstacles if not scene.is_known(o)}
+
+
+def test_split_keeps_the_past_and_interpolates():
+    wps = (Waypoint(0.0, (0, 0, 0)), Waypoint(10.0, (0, 0, 30)), Waypoint(20.0, (100, 0, 30)))
+    past, future, v = split_at(UavTrack("UAV2", "searcher", wps), 15.0)
+    assert past[:2] == list(wps[:2]) and past[-1] == future[0]
+    assert future[0].p == (50.0, 0.0, 30.0) and future[0].t_s == 15.0
+    assert future[-1] == wps[-1] and v == pytest.approx(10.0)
+    pieces = pieces_of(future)
+    assert len(pieces) == 1 and not pieces[0].hover
+
+
+def test_obstacles_revealed_rerouted_past_kept_and_valid(kb, seed0):
+    scene, plan = seed0
+    t_now = 700.0
+    found = _hidden(scene)
+    refine = make_refiner(PROGRAM, "unified-sar.crf", scene, kb)
+    out = refine(RefineEvent("obstacles_revealed", t_now, ("UAV2",), {}), _knowledge(plan, t_now, found))
+    assert out is not None
+    new, record = out
+    assert record.verdict == "valid" and record.plan_digest == new.digest()
+    assert record.parent_digest == plan.digest() and new.hashes["refined_from"] == plan.digest()
+    assert any("re-routed" in c for c in record.changes)
+    for uav, track in plan.uavs.items():  # the flown past, exactly
+        old = [w for w in track.waypoints if w.t_s <= t_now]
+        assert list(new.uavs[uav].waypoints[: len(old)]) == old
+    need = kb.limits.airframe_radius_m + kb.limits.tracking_margin_m + 10.0  # clearance 10 m
+    for w, nxt in zip(new.uavs["UAV2"].waypoints, new.uavs["UAV2"].waypoints[1:], strict=False):
+        for o in scene.obstacles:
+            assert segment_solid_distance(w.p, nxt.p, o.solid())[0] >= need - 1e-3
+    # the original plan breaks clearance once they are known; the refined one does not
+    known = scene_as_known(scene, found)
+    before = check(plan, record.rules, known, kb, now_s=t_now)
+    assert "CRF-E301" in {d.code for d in before.diagnostics}
+    assert refine.records == [record]
+
+
+def wind_scene(kb):
+    """Scene 7 with a wind zone announced at 300 s across a mapping lane flown after it is
+    active (it does not change the plan compiled before flight, which cannot see it)."""
+    scene = generate_scene(7)
+    plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
+    lane = min((w for w in plan.uavs["UAV1"].waypoints if w.action == "scan"),
+               key=lambda w: abs(w.t_s - 500.0))  # fmt: skip
+    d = scene.to_dict()
+    d["wind_zones"] = [{**WIND, "center": [lane.p[0], lane.p[1], 80.0]}]
+    return scene_from_dict(d, "wind-7"), plan
+
+
+def test_wind_alert_delays_the_tasks_that_wait(kb):
+    scene, plan = wind_scene(kb)
+    WIND["center"] = scene.wind_zones[0].center
+    refine = make_refiner(PROGRAM, "unified-sar.crf", scene, kb)
+    out = refine(RefineEvent("wind_alert", 300.0, ("UAV1",), {"zone": "wind-x"}),
+                 _knowledge(plan, 300.0, {}))  # fmt: skip
+    assert out is not None
+    new, record = out
+    assert record.event == "wind_alert"
+    end = new.tasks["mapping"].end_s
+    assert end != pytest.approx(plan.tasks["mapping"].end_s, abs=1e-3)
+    assert new.tasks["searching"].start_s == pytest.approx(end, abs=2e-3)
+    assert new.tasks["homing"].start_s == pytest.approx(end, abs=2e-3)
+    c = WIND["center"]
+    lim = WIND["radius_m"] + 20.0 + kb.limits.tracking_margin_m
+    for uav, track in new.uavs.items():
+        for w in track.waypoints:
+            if w.t_s >= WIND["active_s"]:
+                assert math.dist(w.p, c) >= lim - 1e-3, (uav, w)
+
+
+def test_refine_is_deterministic(kb, seed0):
+    scene, plan = seed0
+    found = {"obstacle-4": 500.0}
+    ev = RefineEvent("obstacles_revealed", 600.0, ("UAV2",), {})
+    a = make_refiner(PROGRAM, "u.crf", scene, kb)(ev, _knowledge(plan, 600.0, found))
+    b = make_refiner(PROGRAM, "u.crf", scene, kb)(ev, _knowledge(plan, 600.0, found))
+    assert a is not None and b is not None and a[0].dumps() == b[0].dumps()
+
+
+def test_bad_program_is_a_clear_error(kb):
+    with pytest.raises(ValueError, match="bad.crf"):
+        make_refiner("mission \"x\"\nfleet {", "bad.crf", generate_scene(7), kb)
