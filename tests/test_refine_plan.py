@@ -86,14 +86,15 @@ def test_obstacles_revealed_rerouted_past_kept_and_valid(kb, seed0):
 
 
 def wind_scene(kb):
-    """Scene 7 with a wind zone announced at 300 s across a mapping lane flown after it is
-    active (it does not change the plan compiled before flight, which cannot see it)."""
+    """Scene 7 with a wind zone announced at 300 s on the middle of the longest mapping lane
+    flown after the zone is active (the plan compiled before flight cannot see it)."""
     scene = generate_scene(7)
     plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
-    lane = min((w for w in plan.uavs["UAV1"].waypoints if w.action == "scan"),
-               key=lambda w: abs(w.t_s - 500.0))  # fmt: skip
+    wps = plan.uavs["UAV1"].waypoints
+    a, b = max(((a, b) for a, b in zip(wps, wps[1:], strict=False)
+                if a.action == "scan" and a.t_s > 360), key=lambda ab: math.dist(ab[0].p, ab[1].p))  # fmt: skip
     d = scene.to_dict()
-    d["wind_zones"] = [{**WIND, "center": [lane.p[0], lane.p[1], 80.0]}]
+    d["wind_zones"] = [{**WIND, "center": [(a.p[0] + b.p[0]) / 2, (a.p[1] + b.p[1]) / 2, 80.0]}]
     return scene_from_dict(d, "wind-7"), plan
 
 

@@ -40,6 +40,7 @@ from verifier.relay import synthesise_track
 from verifier.resolve import resolve
 
 log = logging.getLogger(__name__)
+RELAY_KNOTS_S = (2.5, 5.0)  # knot periods tried, in order, for a relay track re-made in flight
 
 
 @dataclass(frozen=True)
@@ -69,15 +70,19 @@ class RefineRecord:
         }
 
 
-def make_refiner(program_text: str, filename: str, scene, kb):
+def make_refiner(program_text: str, filename: str, scene, kb, *, wind_alerts: bool = True):
     """The runtime's refine hook for this program over this scene (parsed and resolved once).
-    Raises ValueError naming the file when the program does not parse or resolve."""
+    With wind_alerts=False (a run that ignores alerts: `--no-replan`) refinements know only the
+    wind zones known before flight. Raises ValueError naming the file when the program does not
+    parse or resolve."""
     parsed = parse(program_text, filename)
     if parsed.program is None:
         raise ValueError(f"{filename}: the program does not parse; it cannot be refined")
     resolved = resolve(parsed.program, scene, kb)
     if has_errors(resolved.diagnostics):
         raise ValueError(f"{filename}: the program does not resolve; it cannot be refined")
+    if not wind_alerts and not scene.known.wind_zones:
+        scene = replace(scene, wind_zones=())
     state = _Refiner(resolved, scene, kb)
 
     def refine(event, knowledge):
@@ -181,12 +186,16 @@ class _Refiner:
         cell = float(getattr(getattr(knowledge.ground, "raster", None), "cell", 0.0) or 0.0)
         # the runtime finds conflicts on its map's cells: keep that far more from footprints
         extra = 2.0 * cell * math.sqrt(0.5) + 0.2
+        alts = {w.p[2] for t in knowledge.plan.uavs.values() for w in t.waypoints[:-1]
+                if w.sensor == "scene" and w.action == "scan"}  # fmt: skip
         return Hazards(
             [(o.id, o.solid(), o.footprint()) for o in new],
             list(ctx.winds),
             ctx.clearance_m,
             ctx.clearance_m + extra,
             ctx.wind_margin_m,
+            ctx.limits.safe_transit_altitude_m,
+            tuple(sorted(alts)),
         )
 
     def _future(self, ctx, router, uav, track, t_now: float, changes: list) -> Future:
@@ -278,7 +287,17 @@ def _velocity_xy(track: UavTrack, t_s: float) -> tuple[float, float]:
 
 
 def _synthesise(ctx, flight: Flight, action, served: dict, end: float, v_xy):
-    """The lowering's relay synthesis (same limits and margins), from the relay's state now."""
+    """The lowering's relay synthesis (same limits and margins), from the relay's state now;
+    a finer knot period first (its fast follower candidate succeeds more often in flight)."""
+    res = None
+    for knot_s in RELAY_KNOTS_S:
+        res = _synthesise_once(ctx, flight, action, served, end, v_xy, knot_s)
+        if res.status == "ok":
+            break
+    return res
+
+
+def _synthesise_once(ctx, flight: Flight, action, served: dict, end: float, v_xy, knot_s):
     rules, lim = ctx.resolved.rules, ctx.limits
     links = {}
     for u in action.served:
@@ -304,6 +323,7 @@ def _synthesise(ctx, flight: Flight, action, served: dict, end: float, v_xy):
         ceiling_m=rules.ceiling_m,
         base_area_m=lim.base_area_radius_m,
         start_velocity_mps=v_xy,
+        knot_period_s=knot_s,
     )
 
 

@@ -60,6 +60,15 @@ class Hazards:
     clearance_m: float  # 3-D, from the solid (rule + airframe + tracking margin)
     clear_2d_m: float  # horizontal distance kept from a new footprint wherever it matters
     wind_margin_m: float  # added to a zone's radius (rule margin + tracking margin)
+    low_m: float = 0.0  # below this (the safe transit altitude) legs need mapped ground ...
+    map_alts_m: tuple = ()  # ... and mapping at these altitudes skips the zones' discs there
+
+    def disc(self, zone, z_m: float, extra_m: float = 0.0):
+        """The zone's keep-out disc at z_m; below low_m also its disc at every mapping altitude
+        (the ground there was not mapped), the largest of them."""
+        alts = (z_m, *self.map_alts_m) if z_m < self.low_m else (z_m,)
+        discs = [d for d in (wind_disc(zone, a, self.wind_margin_m + extra_m) for a in alts) if d]
+        return max(discs, key=lambda d: d.radius) if discs else None
 
 
 def split_at(track: UavTrack, t_now: float) -> tuple[list[Waypoint], list[Waypoint], float]:
@@ -129,7 +138,7 @@ def conflicts(hz: Hazards, a, b, t_end_s: float) -> list[str]:
             ):
                 out.append(oid)
         for w in _live_winds(hz, t_end_s):
-            disc = wind_disc(w, z, hz.wind_margin_m)
+            disc = hz.disc(w, z)
             if disc is not None and disc.segment_distance(a[:2], b[:2]) <= 1e-9:
                 out.append(w.id)
         return out
@@ -172,7 +181,7 @@ class Router:
                if oid in ids]  # fmt: skip
         for w in self.hz.winds:
             if w.id in ids:
-                d = wind_disc(w, z_m, self.hz.wind_margin_m + _SLACK_M)
+                d = self.hz.disc(w, z_m, _SLACK_M)
                 if d is not None:
                     out.append(d)
         return out
@@ -246,7 +255,7 @@ class Router:
         avoid += [(fp, hz.clear_2d_m) for _oid, s, fp in hz.solids
                   if s.height_m + hz.clearance_m > z_m]  # fmt: skip
         for w in _live_winds(hz, t_end_s):
-            d = wind_disc(w, z_m, hz.wind_margin_m)
+            d = hz.disc(w, z_m)
             if d is not None:
                 avoid.append((d, 0.0))
         return avoid

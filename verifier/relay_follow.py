@@ -40,7 +40,12 @@ def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[fl
         if nxt is None:
             return last
         xs, ys = [nxt[0]], [nxt[1]]
-    tx, ty = sum(xs) / len(xs), sum(ys) / len(ys)
+    return _within_reach(prob, (sum(xs) / len(xs), sum(ys) / len(ys)))
+
+
+def _within_reach(prob: RelayProblem, p: tuple[float, float]) -> tuple[float, float]:
+    """The point pulled inside the base link's reach and the geofence box."""
+    tx, ty = p
     bx, by, bz = prob.base_xyz
     dz = prob.altitude_m - bz
     reach = math.sqrt(max(prob.base_m**2 - dz * dz, 0.0)) * SAFETY
@@ -66,7 +71,7 @@ def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float
             coast: tuple[float, float]):  # fmt: skip
     """Keep the goal out of avoided regions (nearest point outside), route around them on the
     corner graph when the way crosses one, and aim beside wind discs that become active."""
-    goal = _outside_avoided(prob, goal)
+    goal = _within_reach(prob, _outside_avoided(prob, goal))
     for region, margin_m in prob.avoid:
         if min(region.segment_distance(p, goal), region.segment_distance(p, coast)) < margin_m + AVOID_ROOM_M:
             way = _route_around(prob, p, goal)
@@ -133,7 +138,7 @@ def _route_around(prob: RelayProblem, p, goal):
     res = route(p, goal, prob.altitude_m, [], avoid, 0.0, prob.box)
     if res.points is None or len(res.points) < 2:
         return None
-    return res.points[1]
+    return _within_reach(prob, res.points[1])
 
 
 def _step(v: tuple[float, float], want: tuple[float, float], limit: float) -> tuple[float, float]:

@@ -98,16 +98,18 @@ def run_fault_scene(job: FaultJob) -> dict:
         v = verify(text, FILE, scene, kb)
         codes = sorted({d.code for d in v.errors})
         flight = _flight(v.plan, text, scene, kb, job) if job.fly and v.plan is not None else None
-        cases.append(_case(fault.kind, fault.description, fault.expected, v.verdict, codes,
-                           flight, clean))
+        cases.append(
+            _case(fault.kind, fault.description, fault.expected, v.verdict, codes, flight, clean)
+        )
     moved = obstacle_fault(base.plan, scene)
     if moved is not None:
         plan, desc = moved
         report = check(plan, base.rules, scene, kb)
         codes = sorted({d.code for d in report.diagnostics if d.is_error})
         flight = _flight(plan, pkg.program, scene, kb, job) if job.fly else None
-        cases.append(_case(PLAN_FAULT_KINDS[0], desc, ("CRF-E301",), report.verdict, codes,
-                           flight, clean))
+        cases.append(
+            _case(PLAN_FAULT_KINDS[0], desc, ("CRF-E301",), report.verdict, codes, flight, clean)
+        )
     return {"seed": job.seed, "scene": scene.name, "clean": clean, "cases": cases}
 
 
@@ -120,24 +122,28 @@ def summarise_faults(scenes: list[dict]) -> list[dict]:
         cs = [c for s in scenes for c in s["cases"] if c["kind"] == kind]
         n = len(cs)
         caught = sum(c["caught"] for c in cs)
-        rows.append({
-            "kind": kind,
-            "injected": n,
-            "caught": caught,
-            "recall": round(caught / n, 3) if n else None,
-            "expected_code": sum(c["expected_code"] for c in cs),
-            "flown": sum(c["flown"] for c in cs),
-            "real": sum(bool(c["real"]) for c in cs),
-            "escapes": sum((not c["caught"]) and bool(c["real"]) for c in cs),
-            "false_alarms": sum(c["caught"] and c["real"] is False for c in cs),
-        })
+        rows.append(
+            {
+                "kind": kind,
+                "injected": n,
+                "caught": caught,
+                "recall": round(caught / n, 3) if n else None,
+                "expected_code": sum(c["expected_code"] for c in cs),
+                "flown": sum(c["flown"] for c in cs),
+                "real": sum(bool(c["real"]) for c in cs),
+                "escapes": sum((not c["caught"]) and bool(c["real"]) for c in cs),
+                "false_alarms": sum(c["caught"] and c["real"] is False for c in cs),
+            }
+        )
     return rows
 
 
 def fault_table(rows: list[dict]) -> str:
     """The per-kind figures as a Markdown table."""
-    head = ("| Fault | Injected | Caught (recall) | Expected code | Flown | Real in flight "
-            "| Escapes | False alarms |\n|---|---|---|---|---|---|---|---|")
+    head = (
+        "| Fault | Injected | Caught (recall) | Expected code | Flown | Real in flight "
+        "| Escapes | False alarms |\n|---|---|---|---|---|---|---|---|"
+    )
     lines = [head]
     for r in rows:
         recall = "n/a" if r["recall"] is None else f"{r['caught']} ({100 * r['recall']:.0f}%)"
@@ -148,8 +154,16 @@ def fault_table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_verifier_bench(scenes: int, seed: int, backend, *, fly: bool = True, workers: int = 2,
-                       settings=None, use_embeddings: bool = True) -> dict:
+def run_verifier_bench(
+    scenes: int,
+    seed: int,
+    backend,
+    *,
+    fly: bool = True,
+    workers: int = 2,
+    settings=None,
+    use_embeddings: bool = True,
+) -> dict:
     """Every fault on scenes seed..seed+scenes-1; the cases, the per-kind rows and a table."""
     from crf_compiler.bench.runner import _progress
 
@@ -172,6 +186,12 @@ def run_verifier_bench(scenes: int, seed: int, backend, *, fly: bool = True, wor
                     results.append(res)
                     bar.advance(task)
     rows = summarise_faults(results)
-    return {"format": "crf-bench-verifier/1", "seeds": [j.seed for j in jobs], "fly": fly,
-            "wall_s": round(time.perf_counter() - t0, 1), "rows": rows, "scenes": results,
-            "table": fault_table(rows)}
+    return {
+        "format": "crf-bench-verifier/1",
+        "seeds": [j.seed for j in jobs],
+        "fly": fly,
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "rows": rows,
+        "scenes": results,
+        "table": fault_table(rows),
+    }

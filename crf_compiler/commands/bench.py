@@ -23,10 +23,14 @@ def parse_cmd(repeats: int, fmt: str) -> None:
     if fmt == "json":
         click.echo(json.dumps(r, indent=2))
         return
-    click.echo(f"examples: {r['examples']} files, {r['examples_total_ms']} ms "
-               f"({r['per_example_ms']} ms each, median of {repeats})")
-    click.echo(f"1,000-task program ({r['big_lines']} lines): parse {r['big_parse_ms']} ms "
-               f"({r['big_lines_per_s']} lines/s), format {r['big_format_ms']} ms")
+    click.echo(
+        f"examples: {r['examples']} files, {r['examples_total_ms']} ms "
+        f"({r['per_example_ms']} ms each, median of {repeats})"
+    )
+    click.echo(
+        f"1,000-task program ({r['big_lines']} lines): parse {r['big_parse_ms']} ms "
+        f"({r['big_lines_per_s']} lines/s), format {r['big_format_ms']} ms"
+    )
 
 
 def _usage_error(message: str) -> None:
@@ -41,7 +45,10 @@ def _usage_error(message: str) -> None:
 @click.option("--seed", type=int, default=0, show_default=True, help="Scene i is seed + i.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @click.option(
-    "--backend", type=click.Choice(["tactics", "openai", "hf"]), default="tactics", show_default=True
+    "--backend",
+    type=click.Choice(["tactics", "openai", "hf"]),
+    default="tactics",
+    show_default=True,
 )
 @click.option("--model", help="Model name (openai) or model directory (hf).")
 @click.option("--base-url", help="OpenAI-compatible endpoint (openai backend).")
@@ -63,7 +70,12 @@ def mission_cmd(scenes, seed, out_dir, backend, model, base_url, configs, worker
     opts = BackendOptions(backend, model, base_url)
     try:
         doc = run_mission_bench(
-            out_dir, scenes=scenes, seed=seed, backend=opts, configs=configs, workers=workers,
+            out_dir,
+            scenes=scenes,
+            seed=seed,
+            backend=opts,
+            configs=configs,
+            workers=workers,
             show_progress=fmt == "human",
         )
     except (BenchError, BackendError) as exc:
@@ -76,5 +88,80 @@ def mission_cmd(scenes, seed, out_dir, backend, model, base_url, configs, worker
     from pathlib import Path
 
     click.echo((Path(out_dir) / "table.md").read_text(encoding="utf-8"))
-    click.echo(f"{scenes} scenes in {doc['wall_s']} s with {workers} worker(s); wrote "
-               + ", ".join(doc["files"]))
+    click.echo(
+        f"{scenes} scenes in {doc['wall_s']} s with {workers} worker(s); wrote "
+        + ", ".join(doc["files"])
+    )
+
+
+@bench.command("verifier")
+@click.option("--scenes", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), help="Write results.json.")
+@click.option(
+    "--no-fly", is_flag=True, help="Verifier only: skip the flights that tell real faults."
+)
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
+def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt) -> None:
+    """Fault injection: per LLM-style fault, how often the verifier catches it, and whether the
+    simulation shows it was real (recall, escapes, false alarms)."""
+    import logging
+    from pathlib import Path
+
+    from crf_compiler.backends import BackendOptions
+    from crf_compiler.bench.verifier_bench import run_verifier_bench
+
+    logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
+    doc = run_verifier_bench(scenes, seed, BackendOptions(), fly=not no_fly, workers=workers)
+    if out_dir:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "results.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
+        (out / "table.md").write_text(doc["table"], encoding="utf-8")
+    if fmt == "json":
+        click.echo(json.dumps(doc["rows"], indent=1))
+        return
+    click.echo(doc["table"])
+    if no_fly:
+        click.echo("(--no-fly: 'real', 'escapes' and 'false alarms' need the flights)")
+    click.echo(f"seeds {doc['seeds']}, {doc['wall_s']} s")
+
+
+@bench.command("speed")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option("--no-fly", is_flag=True, help="Skip the flight (no real-time factor).")
+@click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
+def speed_cmd(seed, repeats, no_fly, fmt) -> None:
+    """Phase timings (parse, resolve, lower, check, plan, simulate) and check scaling."""
+    import logging
+
+    from crf_compiler.bench.speed import run_speed
+
+    logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
+    r = run_speed(seed, repeats, fly=not no_fly)
+    if fmt == "json":
+        click.echo(json.dumps(r, indent=1))
+        return
+    m, p = r["mission"], r["parse"]
+    click.echo(f"parse: {p['per_example_ms']} ms per example; 1,000 tasks {p['big_parse_ms']} ms")
+    click.echo(
+        f"unified mission on {m['scene']}: plan_mission {m['plan_mission_s']} s; "
+        f"verify phases (median of {repeats}, ms): {m.get('verify_ms')}; "
+        f"{m.get('segments')} segments"
+    )
+    if "real_time_factor" in m:
+        click.echo(f"simulate: {m['simulate_s']} s wall, {m['real_time_factor']}x real time")
+    for row in r["check_scaling"]:
+        click.echo(
+            f"check {row['uavs']:>2} UAVs, {row['segments']:>6} segments: "
+            f"{row['check_ms']} ms ({row['ms_per_1000_segments']} ms / 1000 segments, "
+            f"{row['ratio_to_3_uavs_1000']}x the 3-UAV 1,000-segment plan)"
+        )
+    d = r["exact_vs_dense"]
+    click.echo(
+        f"exact checks vs dense 0.1 s sampling ({d['segments']} segments): "
+        f"{d['exact_ms']} ms vs {d['dense_ms']} ms = {d['dense_over_exact']}x; "
+        f"exact finds every code sampling finds: {d['exact_finds_all_dense']}"
+    )

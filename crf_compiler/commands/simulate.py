@@ -13,8 +13,8 @@ from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
 
 
-def _verified_plan(mission: Path, scene, kb):
-    """Run the verifier on a mission file: (plan, record) or exit 1 with its verdict."""
+def _verified_plan(mission: Path, scene, kb, wind_alerts: bool = True):
+    """Run the verifier on a mission file: (plan, record, refine hook) or exit 1 with its verdict."""
     try:
         from verifier import verify
     except ImportError:
@@ -35,14 +35,14 @@ def _verified_plan(mission: Path, scene, kb):
             err=True,
         )
         raise click.exceptions.Exit(EXIT_PROBLEMS)
-    return res.plan, res, _refiner(text, str(mission), scene, kb)
+    return res.plan, res, _refiner(text, str(mission), scene, kb, wind_alerts)
 
 
-def _refiner(text: str, filename: str, scene, kb):
+def _refiner(text: str, filename: str, scene, kb, wind_alerts: bool):
     """The in-flight refine hook for this mission (refined plans are verified and hashed)."""
     from verifier.refine import make_refiner
 
-    return make_refiner(text, filename, scene, kb)
+    return make_refiner(text, filename, scene, kb, wind_alerts=wind_alerts)
 
 
 @click.command("simulate")
@@ -111,7 +111,7 @@ def simulate(
             plan = load_plan(plan_path)
             record = load_record(record_path) if record_path else None
         else:
-            plan, record, refine = _verified_plan(mission, scene, kb)
+            plan, record, refine = _verified_plan(mission, scene, kb, not no_replan)
         res = run_sim(
             plan,
             scene,

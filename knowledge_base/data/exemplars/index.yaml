@@ -21,20 +21,19 @@
   scene: {seed: 7}
 - id: search-avoid-sector
   intent: >-
-    Search the zone for survivors but avoid the north-west quadrant; start searching as soon
-    as the first part is mapped.
+    Map sector D and search it for survivors with thermal imaging, but keep out of the
+    north-west quadrant.
   task_type: search
-  keywords: [search, avoid, sector, quadrant, north-west, pipelined, survivors]
+  keywords: [search, avoid, sector, quadrant, north-west, survivors, thermal]
   reasoning:
     analyze: >-
-      The operator excludes sector B (NW). The flyable part of the zone is sectors A, C and D;
-      the searcher may fly low only over mapped ground.
+      The work is sector D (SE); the operator excludes sector B (NW), so every route and the
+      relay's track go around it. The searcher may fly low only over mapped ground.
     retrieve: >-
-      pipelined-map-and-search (search follows mapping sector by sector), moving-relay.
-    assign: UAV1 maps sectors A, D, then C at 100 m; UAV2 searches them at 30 m; UAV3 relays.
+      wide-area-lawnmower-mapping and wide-area-lawnmower-search over sector D, moving-relay.
+    assign: UAV1 maps sector D at 100 m; UAV2 searches it at 30 m; UAV3 relays for both at 110 m.
     sequence: >-
-      Searching of A starts once mapping has covered 95 % of A; D and C after mapping is done; the
-      relay serves both and lands last.
+      Searching starts when mapping is done; the relay serves both and lands last.
   program: search-avoid-sector.crf
   scene: {seed: 11}
 - id: building-inspection
@@ -50,12 +49,12 @@
       has mapped; the landmark is more than 400 m out, so a relay is needed.
     retrieve: >-
       building-orbit-inspection for UAV1 (mapping orbit above the roof) and UAV2 (thermal orbit
-      at 30 m), fixed-relay-station for UAV3 (both orbits lie within 400 m of one point).
+      at 30 m), moving-relay for UAV3 (it follows each orbiting UAV, from take-off to landing).
     assign: >-
       UAV1 orbits at 60 m with the scene camera (footprint radius 60 m maps the ring around the
-      building); UAV2 orbits at 30 m with infrared; UAV3 hovers at (20, 450) at 110 m.
+      building); UAV2 orbits at 30 m with infrared; UAV3 relays for both at 110 m.
     sequence: >-
-      The thermal orbit waits for the mapping orbit; the relay hovers from the start until both
+      The thermal orbit waits for the mapping orbit; the relay flies from the start until both
       have landed; deadline 30 min.
   program: building-inspection.crf
   scene: {seed: 3}

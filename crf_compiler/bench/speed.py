@@ -1,0 +1,126 @@
+"""`crf bench speed`: parse, lower, check, simulate and plan timings on a generated scene, and
+how checking grows with UAVs (3, 10, 30) and segments; medians over repeats, and ratios."""
+
+from __future__ import annotations
+
+import logging
+import statistics
+import time
+
+from crf_compiler.bench.timing import median_ms
+
+log = logging.getLogger(__name__)
+FILE = "mission.crf"
+
+
+def mission_phases(seed: int, repeats: int, settings=None, fly: bool = True) -> dict:
+    """Medians in ms of each verifier phase on the unified mission of generate_scene(seed);
+    the planner's time (once) and one flight's real-time factor."""
+    from crf_compiler.backends import BackendOptions
+    from crf_compiler.bench.mission import _plan, _refiner
+    from knowledge_base.generator import generate_scene
+    from knowledge_base.kb import load_kb
+    from verifier import verify
+
+    kb = load_kb()
+    scene = generate_scene(seed)
+    pkg, plan_s = _plan(scene, kb, BackendOptions(), True)
+    out: dict = {"seed": seed, "scene": scene.name, "plan_mission_s": round(plan_s, 2)}
+    if not pkg.program:
+        out["error"] = f"the planner gave no program ({pkg.status})"
+        return out
+    samples: dict[str, list[float]] = {}
+    v = None
+    for _ in range(repeats):
+        v = verify(pkg.program, FILE, scene, kb)
+        for phase, ms in v.timings_ms.items():
+            samples.setdefault(phase, []).append(ms)
+    out["verify_ms"] = {k: round(statistics.median(s), 1) for k, s in samples.items()}
+    out["verdict"] = v.verdict
+    if v.plan is not None:
+        out["segments"] = v.plan.segment_count
+        out["planned_duration_s"] = round(v.plan.duration_s, 1)
+    if fly and v.plan is not None and v.verdict == "valid":
+        from runtime import simulate
+
+        t0 = time.perf_counter()
+        sim = simulate(
+            v.plan,
+            scene,
+            kb,
+            seed=seed,
+            replan=True,
+            verification=v,
+            settings=settings,
+            refine=_refiner(pkg.program, scene, kb),
+        )
+        wall = time.perf_counter() - t0
+        out["simulate_s"] = round(wall, 2)
+        out["real_time_factor"] = round(sim.metrics["mission_time_s"] / wall, 1)
+    return out
+
+
+def check_scaling(repeats: int, uavs=(3, 10, 30), segments=(1_000, 10_000)) -> list[dict]:
+    """verifier.check on synthetic plans (verifier.bench_checks): median ms, and ms per 1,000
+    segments, for each number of UAVs and of segments."""
+    from verifier.bench_checks import bench_rules, bench_scene, swarm_plan
+    from verifier.check import check
+
+    rows = []
+    for n in uavs:
+        scene, rules = bench_scene(n), bench_rules(n)
+        for segs in segments:
+            plan = swarm_plan(n, segs)
+            ms = median_ms(lambda p=plan, r=rules, s=scene: check(p, r, s), repeats)
+            count = plan.segment_count
+            rows.append(
+                {
+                    "uavs": n,
+                    "segments": count,
+                    "check_ms": round(ms, 1),
+                    "ms_per_1000_segments": round(1000 * ms / count, 2),
+                }
+            )
+    return rows
+
+
+def dense_ratio(repeats: int) -> dict:
+    """Exact checking against dense 0.1 s sampling on the 3-UAV benchmark plan: the ratio of
+    their times and whether they find the same codes."""
+    from verifier.bench_checks import (
+        SAMPLED_CODES,
+        bench_rules,
+        bench_scene,
+        dense_codes,
+        three_uav_plan,
+    )
+    from verifier.check import check
+
+    plan, rules, scene = three_uav_plan(), bench_rules(3), bench_scene(3)
+    exact_ms = median_ms(lambda: check(plan, rules, scene), repeats)
+    dense_ms = median_ms(lambda: dense_codes(plan, rules, scene), 1, warmup=0)
+    exact = {c for c in check(plan, rules, scene).codes() if c in SAMPLED_CODES}
+    dense = dense_codes(plan, rules, scene)
+    return {
+        "segments": plan.segment_count,
+        "exact_ms": round(exact_ms, 1),
+        "dense_ms": round(dense_ms, 1),
+        "dense_over_exact": round(dense_ms / exact_ms, 1),
+        "exact_codes": sorted(exact),
+        "dense_codes": sorted(dense),
+        "exact_finds_all_dense": exact >= dense,
+    }
+
+
+def run_speed(seed: int = 0, repeats: int = 3, fly: bool = True, settings=None) -> dict:
+    """All speed figures, one document."""
+    from crf_compiler.bench.parse_speed import run as parse_run
+
+    out = {"format": "crf-bench-speed/1", "repeats": repeats, "parse": parse_run(repeats)}
+    out["mission"] = mission_phases(seed, repeats, settings, fly)
+    out["check_scaling"] = check_scaling(repeats)
+    base = out["check_scaling"][0]
+    for r in out["check_scaling"]:
+        r["ratio_to_3_uavs_1000"] = round(r["check_ms"] / base["check_ms"], 1)
+    out["exact_vs_dense"] = dense_ratio(repeats)
+    return out
