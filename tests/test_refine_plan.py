@@ -65,7 +65,9 @@ def test_obstacles_revealed_rerouted_past_kept_and_valid(kb, seed0):
     t_now = 700.0
     found = _hidden(scene)
     refine = make_refiner(PROGRAM, "unified-sar.crf", scene, kb)
-    out = refine(RefineEvent("obstacles_revealed", t_now, ("UAV2",), {}), _knowledge(plan, t_now, found))
+    out = refine(
+        RefineEvent("obstacles_revealed", t_now, ("UAV2",), {}), _knowledge(plan, t_now, found)
+    )
     assert out is not None
     new, record = out
     assert record.verdict == "valid" and record.plan_digest == new.digest()
@@ -130,4 +132,4 @@ def test_refine_is_deterministic(kb, seed0):
 
 def test_bad_program_is_a_clear_error(kb):
     with pytest.raises(ValueError, match="bad.crf"):
-        make_refiner("mission \"x\"\nfleet {", "bad.crf", generate_scene(7), kb)
+        make_refiner('mission "x"\nfleet {', "bad.crf", generate_scene(7), kb)

@@ -57,6 +57,7 @@ class RefineRecord:
     timings_ms: dict
     rules: object = None
     report: object = None
+    plan: object = None  # the refined plan itself (verifier.plan.Plan)
 
     def to_json(self) -> dict:
         return {
@@ -128,7 +129,7 @@ class _Refiner:
                         "; ".join(changes))  # fmt: skip
             return None
         record = RefineRecord("valid", plan.digest(), knowledge.plan.digest(), event.kind, t_now,
-                              tuple(changes), timings, self.resolved.rules, report)  # fmt: skip
+                              tuple(changes), timings, self.resolved.rules, report, plan)  # fmt: skip
         self.records.append(record)
         log.info("refined plan %s at t=%.1f s (%s): %s", record.plan_digest, t_now, event.kind,
                  "; ".join(changes))  # fmt: skip
@@ -164,8 +165,10 @@ class _Refiner:
             dt = tracks[uav][-1].t_s - plan.uavs[uav].waypoints[-1].t_s
             if abs(dt) > 5e-4:
                 changes.append(f"{uav}: ends {dt:+.1f} s later")
-        what = ", ".join(sorted(discovered)) if event.kind != "wind_alert" else str(
-            event.details.get("zone", "")
+        what = (
+            ", ".join(sorted(discovered))
+            if event.kind != "wind_alert"
+            else str(event.details.get("zone", ""))
         )
         note = f"refined at t={t_now:.1f} s ({event.kind}: {what}): " + (
             "; ".join(changes) or "re-verified, no change"

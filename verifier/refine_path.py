@@ -18,7 +18,8 @@ from verifier.plan import UavTrack, Waypoint
 _LEVEL_EPS_M = 1e-6
 _SLACK_M = 1.0  # split keep-outs lie this far outside what the router certifies
 _RING_STEP_M = 5.0
-_LEAD_M = 40.0  # re-timed windows reach this far (path length) before and after a change  # hull points of a connector at least this far apart
+_LEAD_M = 40.0
+_UNMAPPED_M = 10.0  # a low leg keeps this far outside the disc a mapping scan went around  # re-timed windows reach this far (path length) before and after a change  # hull points of a connector at least this far apart
 
 
 class RefineError(ValueError):
@@ -66,8 +67,11 @@ class Hazards:
     def disc(self, zone, z_m: float, extra_m: float = 0.0):
         """The zone's keep-out disc at z_m; below low_m also its disc at every mapping altitude
         (the ground there was not mapped), the largest of them."""
-        alts = (z_m, *self.map_alts_m) if z_m < self.low_m else (z_m,)
-        discs = [d for d in (wind_disc(zone, a, self.wind_margin_m + extra_m) for a in alts) if d]
+        discs = [wind_disc(zone, z_m, self.wind_margin_m + extra_m)]
+        if z_m < self.low_m:  # the unmapped ground reaches a little past the mapping disc
+            discs += [wind_disc(zone, a, self.wind_margin_m + extra_m + _UNMAPPED_M)
+                      for a in self.map_alts_m]  # fmt: skip
+        discs = [d for d in discs if d is not None]
         return max(discs, key=lambda d: d.radius) if discs else None
 
 
@@ -340,7 +344,9 @@ def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
             new_pts += pts[k + 1 : j + 1]
             attrs += piece.wps[k:j]
         else:
-            pts2, src = _reroute_level(router, [p[:2] for p in pts[k : j + 1]], z, ids, times[j - 1])
+            pts2, src = _reroute_level(
+                router, [p[:2] for p in pts[k : j + 1]], z, ids, times[j - 1]
+            )
             new_pts += [(x, y, z) for x, y in pts2[1:]]
             attrs += [piece.wps[k + (s if s >= 0 else -1 - s)] for s in src]
             piece.notes.append(f"re-routed at {z:g} m around {', '.join(ids)}")

@@ -147,7 +147,9 @@ def synthesise_track(
     prob = _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, end_t_s,
                     max_speed_mps, accel_limit_mps, geofence,
                     (margin_uav_m, margin_base_m, wind_margin_m), avoid, wind_zones, base_area_m)  # fmt: skip
-    prob = replace(prob, start_velocity=(float(start_velocity_mps[0]), float(start_velocity_mps[1])))
+    prob = replace(
+        prob, start_velocity=(float(start_velocity_mps[0]), float(start_velocity_mps[1]))
+    )
     knots = knot_times(prob, knot_period_s)
     candidate = follow_track(prob, knots) if method == "auto" else None
     margin, problems = verify_track(prob, candidate) if candidate else (None, ["skipped"])
