@@ -197,7 +197,7 @@ class _Refiner:
             ctx.clearance_m,
             ctx.clearance_m + extra,
             ctx.wind_margin_m,
-            ctx.limits.safe_transit_altitude_m,
+            ctx.limits.safe_transit_altitude_m + ctx.limits.tracking_margin_m,
             tuple(sorted(alts)),
         )
 

@@ -61,7 +61,7 @@ class Hazards:
     clearance_m: float  # 3-D, from the solid (rule + airframe + tracking margin)
     clear_2d_m: float  # horizontal distance kept from a new footprint wherever it matters
     wind_margin_m: float  # added to a zone's radius (rule margin + tracking margin)
-    low_m: float = 0.0  # below this (the safe transit altitude) legs need mapped ground ...
+    low_m: float = 0.0  # below this (safe transit + tracking margin) legs need mapped ground ...
     map_alts_m: tuple = ()  # ... and mapping at these altitudes skips the zones' discs there
 
     def disc(self, zone, z_m: float, extra_m: float = 0.0):
