@@ -273,7 +273,11 @@ class Flight:
         ctx = self.ctx
         x, y, z = self.pos
         goal_xy = (float(goal_xy[0]), float(goal_xy[1]))
-        safe = min(ctx.limits.safe_transit_altitude_m, ctx.resolved.rules.ceiling_m)
+        # Transit over unmapped ground flies the tracking margin above the safe altitude, so
+        # that the flown UAV (within the margin of its plan) stays at or above it.
+        lim = ctx.limits
+        safe = min(lim.safe_transit_altitude_m + lim.tracking_margin_m,
+                   ctx.resolved.rules.ceiling_m - lim.tracking_margin_m)
         h = max(z, goal_z)
         if h < safe and ctx.unmapped_on([(x, y), goal_xy], self.t):
             h = safe
