@@ -31,6 +31,7 @@ class FlightRunner:
         self.error = ""
         self.result: dict | None = None
         self.refinements: list[dict] = []
+        self._refiner = None  # built on the first event, for the confirmed program
         self.abort_s: float | None = None
         self.paused_at: float | None = None
         self.generation = 0
@@ -136,44 +137,29 @@ class FlightRunner:
         return {"metrics": res.metrics, "states": _thin(states), "events": others}
 
     def _refine(self, event, knowledge) -> Any:
-        """The runtime's hook: re-lower the confirmed program with what is known at the event;
-        swapped in only when it verifies valid, and logged either way."""
+        """The runtime's hook: refine the confirmed program with what is known at the event
+        (provisional legs re-routed, announced wind zones avoided, the flown past kept); swapped
+        in only when it verifies valid, and logged either way."""
         prop = self.proposal
-        base = {"id": prop.id, "event": event.kind, "uavs": list(event.uavs)}
-        if event.kind != "wind_alert":
-            entry = {
-                **base,
-                "outcome": "declined",
-                "reason": "the review server re-lowers on wind alerts only; the runtime's "
-                "failsafes handle revealed obstacles",
-            }
-            self._log_refinement(event.t_s, entry)
-            return None
-        from runtime import Verification
-        from verifier import verify
+        entry = {"id": prop.id, "event": event.kind, "uavs": list(event.uavs),
+                 "program_hash": self.session.confirmation["hashes"]["program"]}
+        if self._refiner is None:
+            from verifier.refine import make_refiner
 
-        ver = verify(
-            prop.draft.program,
-            "mission.crf",
-            self.session.scene,
-            self.session.kb,
-            known_t_s=event.t_s,
-        )
-        plan = ver.plan
-        entry = {
-            **base,
-            "verdict": ver.verdict,
-            "plan_hash": plan.digest() if plan is not None else None,
-            "program_hash": self.session.confirmation["hashes"]["program"],
-        }
-        if plan is None or ver.verdict != "valid":
-            entry["outcome"] = "rejected"
-            entry["diagnostics"] = [f"{d.code}: {d.message}" for d in ver.errors][:5]
+            self._refiner = make_refiner(prop.draft.program, "mission.crf", self.session.scene,
+                                         self.session.kb)
+        out = self._refiner(event, knowledge)
+        if out is None:
+            entry.update(outcome="rejected", verdict="invalid",
+                         reason="no refined plan keeps every rule; the runtime holds or returns "
+                         "the affected UAVs")
             self._log_refinement(event.t_s, entry)
             return None
-        entry["outcome"] = "swapped in"
+        plan, record = out
+        entry.update(outcome="swapped in", verdict=record.verdict, plan_hash=record.plan_digest,
+                     parent_hash=record.parent_digest, changes=list(record.changes)[:10])
         self._log_refinement(event.t_s, entry)
-        return plan, Verification("valid", entry["plan_hash"], ver.rules)
+        return plan, record
 
     def _log_refinement(self, t_s: float, entry: dict) -> None:
         audit = self.session.audit.append("refinement", t_s=t_s, **entry)
