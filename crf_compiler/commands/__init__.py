@@ -1,1 +1,1 @@
-"""crf_compiler/commands"""
+"""The `crf` subcommands, one module each, imported lazily by `crf_compiler.cli`."""
