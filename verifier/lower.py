@@ -1,6 +1,6 @@
 """Lowering: a resolved program -> a timed Plan. Tasks are scheduled by their conditions; each
-action becomes flyable, time-stamped waypoints (routes via OMPL, scans via the pattern module,
-relay tracks via z3). Every choice is made in a fixed order, so the plan is deterministic."""
+action becomes flyable, time-stamped waypoints (routes on the corner graph or OMPL, scans from
+the pattern module, relay tracks from the follower or z3). Every choice is made in a fixed order, so the plan is deterministic."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ import math
 from dataclasses import dataclass, field
 
 from dsl.diagnostics import Diagnostic, Related
-from dsl.span import Span
 from verifier.lower_flight import Flight, FlightContext
 from verifier.plan import Plan, TaskWindow, UavTrack, sha256_text
 from verifier.resolved import RCondition, Resolved, RTask
@@ -26,10 +25,9 @@ class LowerResult:
 
 @dataclass
 class _Schedule:
-    """What is known so far: task windows and covered-condition times."""
+    """What is known so far: the windows of the tasks lowered."""
 
     windows: dict[str, TaskWindow] = field(default_factory=dict)
-    landed_s: dict[str, float] = field(default_factory=dict)  # uav -> last landing time
 
 
 class _Lowerer:
@@ -66,7 +64,6 @@ class _Lowerer:
                 self.diags.append(
                     Diagnostic("CRF-E101", f"{t.uav} has no pad in scene {self.scene.name}", t.span)
                 )
-        done_uav_tasks: dict[str, int] = {}
         while pending:
             ready = [t for t in pending if self._ready(t, pending)]
             if not ready:
@@ -76,7 +73,6 @@ class _Lowerer:
             task = min(ready, key=lambda t: (self._start_time(t), self.r.tasks.index(t)))
             self._lower_task(task)
             pending.remove(task)
-            done_uav_tasks[task.uav] = done_uav_tasks.get(task.uav, 0) + 1
         return self._finish()
 
     def _refs(self, cond: RCondition | None) -> list[str]:
@@ -202,6 +198,3 @@ def lower(
         resolved, scene, kb, choices=choices, known_t_s=known_t_s, program_text=program_text
     ).run()
 
-
-def span_of(obj) -> Span | None:
-    return getattr(obj, "span", None)
