@@ -18,6 +18,7 @@ LOOK_S = (-20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0)  # sample offsets around th
 DETOUR_LOOK_S = 60.0  # wind zones that become active this soon are already avoided
 DETOUR_ROOM_M = 30.0
 AVOID_ROOM_M = 40.0  # the relay keeps this much more than an avoided region's margin
+REACH_ROOM_M = 60.0  # targets stay this far inside the base link's reach
 IDLE_LOOK_S, IDLE_STEP_S = 900.0, 5.0  # how far ahead an idle relay looks for its next UAV
 SAFETY = 0.97  # command a little under every limit, so 1 mm rounding still verifies
 
@@ -48,7 +49,9 @@ def _within_reach(prob: RelayProblem, p: tuple[float, float]) -> tuple[float, fl
     tx, ty = p
     bx, by, bz = prob.base_xyz
     dz = prob.altitude_m - bz
-    reach = math.sqrt(max(prob.base_m**2 - dz * dz, 0.0)) * SAFETY
+    # Room to turn: a relay turning along the edge of its reach drifts outward before it can
+    # follow, so targets stay a turn's width inside it.
+    reach = math.sqrt(max(prob.base_m**2 - dz * dz, 0.0)) * SAFETY - REACH_ROOM_M
     d = math.hypot(tx - bx, ty - by)
     if d > reach:
         tx, ty = bx + (tx - bx) * reach / d, by + (ty - by) * reach / d

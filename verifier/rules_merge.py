@@ -187,7 +187,7 @@ def contradictions(rules: Rules, program: A.Program, kb) -> list[Diagnostic]:
             s.assert_and_track(h > 0, z3.Bool(f"{ctx}_positive"))
             tracked[f"{ctx}_positive"] = ("flight above the ground", None)
         if s.check() == z3.unsat:
-            core = [tracked[str(c)] for c in s.unsat_core()]
+            core = _ordered(tracked[str(c)] for c in s.unsat_core())
             spans = [sp for _, sp in core if sp is not None]
             if not spans:
                 continue
@@ -220,8 +220,14 @@ def _deadline_contradiction(rules: Rules, program: A.Program, kb) -> list[Diagno
         tracked[name] = (f"climbing to {h:g} m and landing takes {need:g} s", first.span)
     if s.check() != z3.unsat:
         return []
-    core = [tracked[str(c)] for c in s.unsat_core()]
+    core = _ordered(tracked[str(c)] for c in s.unsat_core())
     other = [(w, sp) for w, sp in core if w != "the deadline"]
     return [Diagnostic("CRF-E204", f"the deadline of {rules.deadline_s:g} s is shorter than any "
                        f"flight: {other[0][0] if other else ''}", rules.deadline_span,
                        tuple(Related(w, sp) for w, sp in other), hint="give more time")]
+
+
+def _ordered(core) -> list:
+    """Unsat-core entries in source order (z3 returns them in no fixed order), the KB's last."""
+    return sorted(core, key=lambda e: (e[1] is None, (e[1].line, e[1].column) if e[1] else (0, 0),
+                                       e[0]))
