@@ -101,6 +101,9 @@ def _metres(n: str, unit: str, said: str) -> float | Clarification:
     return float(n)
 
 
+DEFAULT_REGION_MARGIN_M = 20.0  # an avoided sector or area, unless the operator gives one
+
+
 def _avoid(clause: str, original: str, ctx, facts, source: str):
     from crf_compiler.grounding import RE_AVOID, normalise, resolve_place
 
@@ -121,8 +124,9 @@ def _avoid(clause: str, original: str, ctx, facts, source: str):
         return r.question
     margin = RE_MARGIN.search(rest)
     amount = float(margin.group("n")) if margin else None
-    if amount is None and r.target.kind == "object":
-        amount = DEFAULT_OBJECT_MARGIN_M
+    if amount is None:
+        # An operator who says "avoid" means keep well clear: a margin unless one is given.
+        amount = DEFAULT_OBJECT_MARGIN_M if r.target.kind == "object" else DEFAULT_REGION_MARGIN_M
     return IntentConstraint(
         "avoid", value=r.target.region, amount=amount, source=source, text=clause.strip()
     )

@@ -43,8 +43,8 @@ def test_avoid_the_north_west_quadrant(scene, kb):
     base = run(scene, kb)
     pkg = run(scene, kb, "avoid the north-west quadrant")
     rev = pkg.revisions[0]
-    assert rev["honoured"] and rev["constraints"] == ["avoid sector B"]
-    assert "  avoid sector B" in pkg.program.splitlines()
+    assert rev["honoured"] and rev["constraints"] == ["avoid sector B margin 20 m"]
+    assert "  avoid sector B margin 20 m" in pkg.program.splitlines()
     assert "sector B with" not in pkg.program  # no scan of the avoided sector
     assert "scan zone" not in pkg.program and "scan zone" in base.program
     assert any(c.startswith("+") and "avoid sector B" in c for c in rev["changes"])
@@ -87,7 +87,7 @@ def test_feedback_accumulates_in_order(scene, kb):
     pkg = run(scene, kb, "avoid sector B", "keep UAV3 above 80 m", "use a spiral instead")
     assert all(r["honoured"] for r in pkg.revisions)
     lines = pkg.program.splitlines()
-    assert "  avoid sector B" in lines and "  altitude UAV3 >= 80 m" in lines
+    assert "  avoid sector B margin 20 m" in lines and "  altitude UAV3 >= 80 m" in lines
     assert "pattern spiral" in pkg.program and "pattern lawnmower" not in pkg.program
 
 
@@ -159,6 +159,6 @@ def _crashing_on_avoid_verify(text, filename, scene, kb):
 def test_feedback_whose_program_cannot_be_verified_is_not_honoured(scene, kb):
     pkg = run(scene, kb, "avoid the north-west quadrant", verify=_crashing_on_avoid_verify)
     rev = pkg.revisions[0]
-    assert pkg.verdict == "unknown" and "  avoid sector B" in pkg.program.splitlines()
+    assert pkg.verdict == "unknown" and "  avoid sector B margin 20 m" in pkg.program.splitlines()
     assert rev["honoured"] is False and rev["verdict"] == "unknown"  # unknown is never honoured
     assert any(a.verdict == "unknown" and a.stage == "feedback 1" for a in pkg.attempts)
