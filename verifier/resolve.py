@@ -120,7 +120,7 @@ class _Resolver:
             if any(p is None for p in pts):
                 return None
             try:
-                return Polygon(tuple(_ccw(pts)))
+                return Polygon(tuple(pts))  # Polygon orders its vertices counter-clockwise
             except ValueError as exc:
                 self.error("CRF-E103", f"invalid polygon: {exc}", r.span)
                 return None
@@ -398,12 +398,6 @@ def _polygon_centroid(pts) -> tuple[float, float]:
     if abs(a) < 1e-12:
         return (sum(p[0] for p in pts) / n, sum(p[1] for p in pts) / n)
     return (cx / (3 * a), cy / (3 * a))
-
-
-def _ccw(pts):
-    area = sum(pts[i][0] * pts[(i + 1) % len(pts)][1] - pts[(i + 1) % len(pts)][0] * pts[i][1]
-               for i in range(len(pts)))
-    return pts if area >= 0 else list(reversed(pts))
 
 
 def _region_label(r: A.Region) -> str:
