@@ -9,7 +9,8 @@ import math
 from dataclasses import dataclass, field
 
 from dsl.diagnostics import Diagnostic, Related
-from verifier.lower_flight import Flight, FlightContext
+from verifier.lower_context import FlightContext
+from verifier.lower_flight import Flight
 from verifier.plan import Plan, TaskWindow, UavTrack, sha256_text
 from verifier.resolved import RCondition, Resolved, RTask
 

@@ -21,7 +21,8 @@ from dataclasses import dataclass, replace
 from dsl import parse
 from dsl.diagnostics import has_errors
 from verifier.check import check
-from verifier.lower_flight import Flight, FlightContext
+from verifier.lower_context import FlightContext
+from verifier.lower_flight import Flight
 from verifier.plan import Plan, TaskWindow, UavTrack, Waypoint
 from verifier.refine_path import (
     Hazards,
