@@ -184,34 +184,29 @@ class Flight:
         if a.duration_s is not None:
             self.hover_until(self.t + a.duration_s, "hold", task, a.span)
             return []
+        t, diags = self._until(a, lowerer, "hold", self.t)
+        if t is not None:
+            self.hover_until(t, "hold", task, a.span)
+        return diags
+
+    def _until(self, a: RAction, lowerer, what: str, default_s: float):
+        """When an action that lasts `until` a condition ends (default_s without one); None and
+        CRF-E202 when the condition never holds."""
+        if a.until is None:
+            return default_s, []
         t = lowerer.condition_time(a.until)
         if t is None:
-            return [
-                Diagnostic(
-                    "CRF-E202",
-                    "`hold until` waits for a condition that never holds",
-                    a.until.span if a.until else a.span,
-                )
-            ]
-        self.hover_until(t, "hold", task, a.span)
-        return []
+            return None, [Diagnostic("CRF-E202", f"`{what} until` waits for a condition that "
+                                     "never holds", a.until.span)]
+        return t, []
 
     def _do_station(self, a: RAction, task, lowerer):
         if a.point is None or a.altitude_m is None:
             return []
         diags = self.fly_to(a.point, a.altitude_m, None, "transit", task, a.span)
-        if a.until is not None:
-            t = lowerer.condition_time(a.until)
-            if t is None:
-                return diags + [
-                    Diagnostic(
-                        "CRF-E202",
-                        "`station until` waits for a condition that never holds",
-                        a.until.span,
-                    )
-                ]
-        else:
-            t = lowerer.others_end_s(self.uav)
+        t, never = self._until(a, lowerer, "station", lowerer.others_end_s(self.uav))
+        if t is None:
+            return diags + never
         self.hover_until(t, "station", task, a.span)
         return diags
 
@@ -304,18 +299,9 @@ class Flight:
         if a.altitude_m is None:
             return []
         self.vertical_to(a.altitude_m, "transit", task, a.span)
-        if a.until is not None:
-            end = lowerer.condition_time(a.until)
-            if end is None:
-                return [
-                    Diagnostic(
-                        "CRF-E202",
-                        "`relay until` waits for a condition that never holds",
-                        a.until.span,
-                    )
-                ]
-        else:
-            end = lowerer.served_end_s(a.served)
+        end, never = self._until(a, lowerer, "relay", lowerer.served_end_s(a.served))
+        if end is None:
+            return never
         if end <= self.t + 1e-6:
             return []
         rules = ctx.resolved.rules
