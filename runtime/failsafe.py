@@ -3,13 +3,17 @@ abort -> every UAV home. Each is a decision in the trace."""
 
 from __future__ import annotations
 
+import math
+
 from runtime.schedule import BrakeThen, HoldReference, return_home
+from verifier import routing
+from verifier.keepout import wind_disc
 
 
 def failsafes(sim, u: str, U, t: float, S) -> None:
     """Apply the failsafes to UAV u at t (S: the true states)."""
     lim, st = sim.lim, sim.st
-    if U.mode in ("return", "landed"):
+    if U.mode in ("return", "landed", "grounded"):
         return
     if U.airborne and U.flown_s >= lim.usable_endurance_s:
         send_home(sim, [u], t, S, "endurance reserve reached")
@@ -35,15 +39,66 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
 
 
 def send_home(sim, uids: list[str], t: float, S, reason: str) -> None:
-    """Brake, climb to the transit altitude, fly home and land (airborne UAVs not already going)."""
+    """Brake, climb to the transit altitude (with the tracking margin: the ground below may not
+    be mapped), fly home around the announced wind zones and avoided regions, and land
+    (airborne UAVs not already going)."""
     sent = []
+    transit = sim.lim.safe_transit_altitude_m + sim.lim.tracking_margin_m
     for u in uids:
         U = sim.uavs[u]
         if U.mode in ("return", "landed") or not U.airborne:
             continue
         pad = sim.view.pads[u]
         U.mode = "return"
-        U.ref = return_home(t, S[u][0], pad, sim.lim.safe_transit_altitude_m, sim.lim, S[u][2])
+        U.ref = return_home(t, S[u][0], pad, transit, sim.lim, S[u][2], _way_home(sim, pad))
         sent.append(u)
     if sent:
         sim.decision(t, "failsafe_return", uavs=sent, reason=reason)
+        _cancel_launches(sim, t)
+
+
+def _cancel_launches(sim, t: float) -> None:
+    """The confirmed plan no longer holds: a UAV that has not taken off yet stays on its pad
+    (its work may rest on what the returning UAVs were to do, such as mapping)."""
+    kept = []
+    for u, U in sorted(sim.uavs.items()):
+        if U.mode == "plan" and not U.took_off:
+            U.mode, U.ref = "grounded", HoldReference(tuple(sim.view.pads[u]), end_s=t)
+            kept.append(u)
+    if kept:
+        sim.decision(t, "launch_cancelled", uavs=kept, reason="a failsafe return changed the plan")
+
+
+def _way_home(sim, pad):
+    """way(stop_xy, z): the corners of a route home at z around the wind zones announced so far
+    and the program's avoided regions (their margins plus the tracking margin); none (straight
+    home) when no route exists, e.g. from inside one: getting home beats staying out there."""
+    lim, rules = sim.lim, sim.monitor.rules
+    zones = [z for z in sim.view.wind_zones if z.known_at_start or z.zone_id in sim.alerted]
+    wind_m = float(getattr(getattr(rules, "wind", None), "margin_m", 0.0) or 0.0)
+    avoids = [(a.region, a.margin_m + lim.tracking_margin_m)
+              for a in (getattr(rules, "avoids", ()) or ())]  # fmt: skip
+    bounds = (*sim.view.area_min[:2], *sim.view.area_max[:2])
+
+    def way(q, z: float) -> list:
+        discs = [wind_disc(w, z, wind_m + lim.tracking_margin_m) for w in zones]
+        avoid = avoids + [(d, 0.0) for d in discs if d is not None]
+        if not avoid:
+            return []
+        out = []
+        for d in discs:  # inside a zone (not live yet, or it would be too late): leave it first
+            if d is not None and math.dist(q, d.center) < d.radius:
+                out.append(_out_of(d, q))
+                q = out[-1]
+        res = routing.route(q, pad[:2], z, [], avoid, 0.0, bounds)
+        return out + ([tuple(v) for v in res.points[1:-1]] if res.points else [])
+
+    return way
+
+
+def _out_of(disc, q) -> tuple[float, float]:
+    """The point 2 m outside the disc, straight away from its centre."""
+    dx, dy = q[0] - disc.center[0], q[1] - disc.center[1]
+    d = math.hypot(dx, dy) or 1.0
+    r = disc.radius + 2.0
+    return (disc.center[0] + r * dx / d, disc.center[1] + r * dy / d)

@@ -25,6 +25,7 @@ from runtime.schedule import (
 )
 from runtime.sensors import GroundMap, InfraredCamera, MappingCamera
 from runtime.world import INERTIA_KGM2, World, build_world
+from verifier.coverage import scan_altitudes, sensor_segments
 from verifier.plan import Plan
 
 log = logging.getLogger(__name__)
@@ -50,7 +51,7 @@ class SimResult:
 class _Uav:
     uid: str
     ref: Any
-    mode: str = "plan"  # plan | hold | return | landed
+    mode: str = "plan"  # plan | hold | return | landed | grounded (launch cancelled)
     flown_s: float = 0.0
     airborne: bool = False
     took_off: bool = False
@@ -381,6 +382,13 @@ def _finish(sim: _Sim, t_end: float, marks: list[str]) -> SimResult:
         "failsafes": sum(1 for e in sim.trace if e.get("type", "").startswith("failsafe")),
     }
     goals = objectives(sim.monitor.rules, sim.sensors_used, sim.lim.coverage_fraction)
+    zones = [z for z in sim.view.wind_zones if z.known_at_start or z.zone_id in sim.alerted]
+    excluded = {
+        s: sim.cov.excluded_masks(
+            sim.monitor.rules, zones, scan_altitudes(sensor_segments(sim.plan, s))
+        )
+        for s in {g[0] for g in goals}
+    }
     metrics = build_metrics(
         cov=sim.cov,
         goals=goals,
@@ -392,6 +400,7 @@ def _finish(sim: _Sim, t_end: float, marks: list[str]) -> SimResult:
         mission_time_s=max(flown, default=0.0),
         returned=returned,
         extra=extra,
+        excluded=excluded,
     )
     sim.trace.append({"kind": "end", "t_s": round(t_end, 3), "success": metrics["success"]})
     return SimResult(

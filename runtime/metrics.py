@@ -10,6 +10,7 @@ import numpy as np
 
 from runtime.raster import Raster
 from runtime.scene_view import SceneView
+from verifier.coverage import wind_excluded, within_array
 
 
 class CoverageTracker:
@@ -55,6 +56,20 @@ class CoverageTracker:
             xs.shape
         )
 
+    def excluded_masks(self, rules: Any, zones, altitudes) -> dict[str, np.ndarray]:
+        """Cells the verifier excludes from cover objectives, found by the same functions, per
+        reason: avoided regions grown by their margins, and the ground under the wind zones known
+        by the end at the sensor's scan altitudes (`altitudes`)."""
+        r = self.rasters["scene"]
+        xs, ys = np.meshgrid(r.xc, r.yc)
+        out = {}
+        for av in getattr(rules, "avoids", ()) or ():
+            out[f"avoid {av.label}"] = within_array(av.region, xs, ys, av.margin_m)
+        if zones:
+            margin = float(getattr(getattr(rules, "wind", None), "margin_m", 0.0) or 0.0)
+            out["wind zones"] = wind_excluded(xs, ys, zones, altitudes, margin)
+        return out
+
     def fraction(self, sensor: str, mask: np.ndarray | None = None) -> float:
         """Covered fraction of the zone (or mask) by `sensor`'s nominal footprint."""
         return self.rasters[sensor].fraction(self.zone_mask() if mask is None else mask)
@@ -87,11 +102,20 @@ def build_metrics(
     mission_time_s: float,
     returned: dict[str, bool],
     extra: dict,
+    excluded: dict[str, dict[str, np.ndarray]] | None = None,
 ) -> dict:
-    """The metrics.json document (spec/cli.md), plus the runtime's own fields."""
+    """The metrics.json document (spec/cli.md), plus the runtime's own fields. Objectives are
+    measured, as the verifier checks them, over the flyable part of their region: `excluded`
+    gives per sensor the cells left out, per reason (CoverageTracker.excluded_masks)."""
     goal_rows, goals_met = [], True
     for sensor, frac, region, label in goals:
-        got = cov.fraction(sensor, cov.region_mask(region))
+        mask = cov.region_mask(region)
+        cell_area = cov.rasters[sensor].cell ** 2
+        excluded_m2 = {}
+        for why, m in sorted(((excluded or {}).get(sensor) or {}).items()):
+            excluded_m2[why] = round(float((m & mask).sum()) * cell_area, 1)
+            mask = mask & ~m
+        got = cov.fraction(sensor, mask)
         ok = got + 1e-9 >= frac
         goals_met &= ok
         goal_rows.append(
@@ -101,6 +125,7 @@ def build_metrics(
                 "required": frac,
                 "achieved": round(got, 4),
                 "met": ok,
+                "excluded_m2": excluded_m2,
             }
         )
     errors = [v for v in violations if v.code.startswith("CRF-E")]

@@ -126,6 +126,7 @@ def check_provisional(sim, t: float, raised: tuple) -> None:
         sim.reported.update((u, o) for o in new_ids)
         if u not in fresh:  # already reported for these obstacles: stay on the safe side
             sim.uavs[u].blocked_from_s = min(sim.uavs[u].blocked_from_s, t0)
+            sim.event(t, "provisional_leg_blocked", uav=u, obstacles=list(new_ids), from_s=t0)
     if not fresh:
         return
     hits = fresh

@@ -121,11 +121,11 @@ def compile_schedules(plan: Plan) -> dict[str, tuple[TrackReference, list[Sensor
 
 
 class HoldReference:
-    """Stay at a point."""
+    """Stay at a point (for good, or, on the ground, with nothing left to fly after end_s)."""
 
-    def __init__(self, p: tuple[float, float, float]) -> None:
+    def __init__(self, p: tuple[float, float, float], end_s: float = math.inf) -> None:
         self.p = p
-        self.end_s = math.inf
+        self.end_s = end_s
 
     def at(self, t_s: float):
         return self.p, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
@@ -235,13 +235,18 @@ class BrakeThen:
         return "off"
 
 
-def return_home(t0: float, p, pad, transit_m: float, limits, v=(0.0, 0.0, 0.0)) -> BrakeThen:
-    """Brake to a stop, climb to the transit altitude (unless above), fly over the pad, land."""
+def return_home(
+    t0: float, p, pad, transit_m: float, limits, v=(0.0, 0.0, 0.0), way=None
+) -> BrakeThen:
+    """Brake to a stop, climb to the transit altitude (unless above), fly over the pad (through
+    the points `way(stop_xy, z)` gives, around what must be avoided), land."""
 
     def legs(t1: float, q) -> LegsReference:
         z = max(q[2], transit_m)
-        pts = [tuple(q), (q[0], q[1], z), (pad[0], pad[1], z), (pad[0], pad[1], pad[2])]
-        speeds = [limits.climb_rate_mps, limits.cruise_speed_mps, limits.descent_rate_mps]
+        mid = [(x, y, z) for x, y in (way(q[:2], z) if way else [])]
+        pts = [tuple(q), (q[0], q[1], z), *mid, (pad[0], pad[1], z), (pad[0], pad[1], pad[2])]
+        speeds = [limits.climb_rate_mps, *[limits.cruise_speed_mps] * (len(mid) + 1),
+                  limits.descent_rate_mps]  # fmt: skip
         return LegsReference(t1, pts, speeds, limits.horizontal_accel_mps2)  # type: ignore[arg-type]
 
     return BrakeThen(t0, p, v, limits.horizontal_accel_mps2, legs)

@@ -14,7 +14,8 @@ from runtime.world import GROUP_WORLD, World
 
 
 class GroundMap:
-    """What the runtime has learnt of the ground: mapped cells (conservative) and obstacle heights."""
+    """What the runtime has learnt of the ground: mapped cells (conservative), the obstacles seen,
+    and the heights found of those not known before flight."""
 
     def __init__(self, view: SceneView, cell_m: float, base_radius_m: float) -> None:
         self.raster = Raster(
@@ -25,6 +26,7 @@ class GroundMap:
         self.base = view.base
         self.base_r = base_radius_m
         self.discovered: dict[str, float] = {}  # obstacle id -> first seen t_s
+        self.known_before = frozenset(s.obstacle_id for s in view.solids if s.known)
 
     def is_mapped(self, x: float, y: float, t_s: float) -> bool:
         """Known ground at (x, y) by t_s: base area, all-known scenes, or covered by mapping."""
@@ -127,13 +129,15 @@ class MappingCamera:
             hx, hy, hz = pnt + self.dist[k] * d[k]
             ij = self.map.raster.index(hx, hy)
             oid = obst[gid]
+            if oid not in self.map.discovered:
+                self.map.discovered[oid] = t_s
+                new.append(oid)
+            if oid in self.map.known_before:
+                continue  # the plan was verified against its exact shape: not news for legs
             if ij is not None and hz > self.map.height_m[ij[1], ij[0]] + 0.5:
                 self.map.height_m[ij[1], ij[0]] = hz
                 box = [min(box[0], hx), min(box[1], hy), max(box[2], hx), max(box[3], hy)]
                 grew.add(oid)
-            if oid not in self.map.discovered:
-                self.map.discovered[oid] = t_s
-                new.append(oid)
         if grew:
             self.raised = (*box, tuple(sorted(grew)))
         return new

@@ -133,3 +133,28 @@ def test_refine_is_deterministic(kb, seed0):
 def test_bad_program_is_a_clear_error(kb):
     with pytest.raises(ValueError, match="bad.crf"):
         make_refiner('mission "x"\nfleet {', "bad.crf", generate_scene(7), kb)
+
+
+def test_wind_zone_announced_around_the_mapper_is_left_before_it_is_live(kb):
+    """The zone is announced centred on UAV1 in the middle of a mapping lane: the refined plan
+    first takes UAV1 out the shortest way, then finishes the scan around the zone."""
+    scene = generate_scene(7)
+    plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
+    t_alert = 400.0
+    _, future, _ = split_at(plan.uavs["UAV1"], t_alert)
+    here = future[0].p
+    d = scene.to_dict()
+    zone = {**WIND, "center": [here[0], here[1], 80.0], "alert_s": t_alert, "active_s": 440.0}
+    d["wind_zones"] = [zone]
+    scene = scene_from_dict(d, "wind-on-uav1")
+    refine = make_refiner(PROGRAM, "unified-sar.crf", scene, kb)
+    out = refine(RefineEvent("wind_alert", t_alert, ("UAV1",), {"zone": "wind-x"}),
+                 _knowledge(plan, t_alert, {}))  # fmt: skip
+    assert out is not None, "the refinement was declined"
+    new, record = out
+    assert record.verdict == "valid"
+    reach = zone["radius_m"] + 20.0 + kb.limits.tracking_margin_m
+    for uav, track in new.uavs.items():
+        for w in track.waypoints:
+            if w.t_s >= zone["active_s"]:
+                assert math.dist(w.p, zone["center"]) >= reach - 1e-3, (uav, w)

@@ -10,6 +10,7 @@ from runtime import RefineEvent, WorldKnowledge, simulate
 from runtime.gate import Verification
 from runtime.params import Limits
 from tests.runtime_plans import plan_of, scene, track, verified
+from verifier.plan import UavTrack
 
 BOX = {
     "id": "o1",
@@ -168,3 +169,37 @@ def test_mapping_reveals_obstacle_under_provisional_leg():
     ret = _decisions(res, "failsafe_return")
     assert ret and ret[0]["uavs"] == ["UAV3"] and "provisional" in ret[0]["reason"]
     assert "CRF-E301" not in {v["code"] for v in res.metrics["violations"]}
+
+
+def test_failsafe_return_goes_around_an_announced_wind_zone():
+    """No refined plan for an alert: the way home bends around the zone, which lies between
+    the UAVs and the base, instead of crossing it once it is live."""
+    zone = {**WIND, "center": [500, 0, 70], "alert_s": 95.0, "active_s": 105.0}
+    pts = [(850, 0), (860, 0)]
+    plan = plan_of(track("UAV2", "searcher", (0, 0), 70.0, pts),
+                   track("UAV3", "relay", (0, 25), 110.0, pts))  # fmt: skip
+    res = simulate(
+        plan, scene(wind_zones=[zone]), None, verification=verified(plan), refine=lambda e, k: None
+    )
+    ret = _decisions(res, "failsafe_return")
+    assert ret and "UAV2" in ret[0]["uavs"] and ret[0]["t_s"] == pytest.approx(95.0, abs=0.1)
+    assert "CRF-E307" not in {v["code"] for v in res.metrics["violations"]}
+    assert res.metrics["returned"]["UAV2"]
+
+
+def test_failsafe_return_cancels_launches_still_to_come():
+    from tests.runtime_plans import _Builder
+
+    late = _Builder((0, 0))
+    late.wait(120.0)  # on the pad until the mapper is done, say
+    late.move((0, 0, 60.0), 3.0, "off")
+    late.move((0, 0, 0.0), 2.0, "off")
+    plan = plan_of(
+        track("UAV1", "inspector", (0, -25), 80.0, [(30, -25)]),
+        UavTrack("UAV2", "searcher", tuple(late.wps)),
+    )
+    res = simulate(plan, scene(), None, verification=verified(plan), abort_s=20.0)
+    cancelled = _decisions(res, "launch_cancelled")
+    assert cancelled and cancelled[0]["uavs"] == ["UAV2"]
+    assert res.metrics["flight_time_s"]["UAV2"] == 0.0 and all(res.metrics["returned"].values())
+    assert res.metrics["mission_time_s"] < 120.0

@@ -295,9 +295,17 @@ def _length(pts) -> float:
 def _reroute_level(router: Router, pts2: list, z_m: float, ids: list[str], t_end_s: float):
     """Re-route one level polyline around the keep-outs of `ids`: (points, source edge per new
     edge, -1 for a connector)."""
-    cand = patterns.ScanCandidate("refine", "refined leg", tuple(map(tuple, pts2)),
-                                  tuple(str(k) for k in range(len(pts2) - 1)), 0.0)  # fmt: skip
     keep = router.split_keepouts(ids, z_m)
+    kinds = [str(k) for k in range(len(pts2) - 1)]
+    head: list = []
+    if any(k.contains(*pts2[0]) for k in keep):
+        # inside a zone that is not active yet: leave it the shortest way first, then join the
+        # path where it comes out (the check confirms the way out ends before the zone is live)
+        e, out_p = _first_exit(keep, pts2)
+        head, pts2 = [tuple(pts2[0])], [_escape(keep, pts2[0]), out_p, *pts2[e + 1 :]]
+        kinds = ["0", str(e), *kinds[e:]]
+    cand = patterns.ScanCandidate("refine", "refined leg", tuple(map(tuple, pts2)),
+                                  tuple(kinds), 0.0)  # fmt: skip
     try:
         out = patterns.avoid_keepouts(
             cand, keep, lambda p, q: router.connector(keep, p, q, z_m, t_end_s)
@@ -306,11 +314,66 @@ def _reroute_level(router: Router, pts2: list, z_m: float, ids: list[str], t_end
         raise RefineError(f"cannot re-route the leg at {z_m:g} m: {exc}") from None
     if out is None:
         raise RefineError(f"no route at {z_m:g} m around {', '.join(ids)}")
+    if head:
+        out = replace(out, points=(head[0], *out.points), kinds=("0", *out.kinds))
     src, last = [], 0
     for kind in out.kinds:
         last = int(kind) if kind != "connector" else last
         src.append(last if kind != "connector" else -1 - last)
     return list(out.points), src
+
+
+def _escape(keep: list, p) -> tuple[float, float]:
+    """The nearest point just outside the keep-out holding p (radially out of a disc)."""
+    k = next(k for k in keep if k.contains(*p))
+    if hasattr(k, "radius") and hasattr(k, "center"):
+        dx, dy = p[0] - k.center[0], p[1] - k.center[1]
+        d = math.hypot(dx, dy)
+        if d == 0.0:
+            dx, dy, d = 1.0, 0.0, 1.0
+        r = k.radius + _SLACK_M
+        q = (k.center[0] + r * dx / d, k.center[1] + r * dy / d)
+    else:
+        ring = [tuple(v[:2]) for v in k.boundary()]
+        c = min((_nearest_on(a, b, p) for a, b in zip(ring, ring[1:], strict=False)),
+                key=lambda c: math.dist(c, p))  # fmt: skip
+        d = math.dist(c, p) or 1.0
+        q = (c[0] + _SLACK_M * (c[0] - p[0]) / d, c[1] + _SLACK_M * (c[1] - p[1]) / d)
+    if any(o.contains(*q) for o in keep):
+        raise RefineError(f"no short way out of a keep-out from ({p[0]:.0f}, {p[1]:.0f})")
+    return q
+
+
+def _first_exit(keep: list, pts2: list) -> tuple[int, tuple[float, float]]:
+    """Where a polyline that starts inside the keep-outs first comes out: (edge, point just
+    outside). Sampled every metre along each edge, then bisected to 1 cm."""
+
+    def inside(q) -> bool:
+        return any(k.contains(*q) for k in keep)
+
+    for e, (a, b) in enumerate(zip(pts2, pts2[1:], strict=False)):
+        n = max(2, math.ceil(math.dist(a, b)) + 1)
+        for j in range(1, n):
+            s1 = j / (n - 1)
+            if inside(_lerp2(a, b, s1)):
+                continue
+            lo, hi = (j - 1) / (n - 1), s1  # inside at lo, outside at hi
+            while (hi - lo) * math.dist(a, b) > 0.01:
+                mid = (lo + hi) / 2
+                lo, hi = (mid, hi) if inside(_lerp2(a, b, mid)) else (lo, mid)
+            return e, _lerp2(a, b, hi)
+    raise RefineError("the leg lies inside a keep-out from where it is now to its end")
+
+
+def _lerp2(a, b, s: float) -> tuple[float, float]:
+    return (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]))
+
+
+def _nearest_on(a, b, p) -> tuple[float, float]:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    den = dx * dx + dy * dy
+    s = 0.0 if den == 0 else max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / den))
+    return (a[0] + s * dx, a[1] + s * dy)
 
 
 def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:

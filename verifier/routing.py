@@ -60,7 +60,8 @@ def _edge_problem(prob: _Problem, a: Point2, b: Point2, extra_m: float) -> str |
         if segment_distance_3d(fp, a, b, prob.altitude_m) < need:
             return f"obstacle {fp.name}"
     for region, margin_m, name in prob.avoid:
-        if region.segment_distance(a, b) < margin_m + extra_m:
+        d = region.segment_distance(a, b)
+        if d < margin_m + extra_m or d <= 0.0:  # margin 0: crossing is still entering
             return f"avoided region {name}"
     return None
 
@@ -130,12 +131,17 @@ def _graph_path(prob: _Problem, solids: Sequence[Any], start: Point2, goal: Poin
     keepouts = []
     for fp in prob.footprints:
         corners = corners_of_footprint(fp.kind, fp.cx, fp.cy, fp.a, fp.b, fp.yaw_rad, grow)
-        keepouts.append((lambda a, b, fp=fp: segment_distance_3d(fp, a, b, prob.altitude_m) < grow,
-                         corners))
+        keepouts.append(
+            (lambda a, b, fp=fp: segment_distance_3d(fp, a, b, prob.altitude_m) < grow, corners)
+        )
     for region, margin_m, _name in prob.avoid:
         corners = corners_of_region(region, margin_m + PLAN_INFLATION_M)
-        keepouts.append((lambda a, b, r=region, m=margin_m: r.segment_distance(a, b) < m
-                         + PLAN_INFLATION_M, corners))
+        keepouts.append(
+            (
+                lambda a, b, r=region, m=margin_m: r.segment_distance(a, b) < m + PLAN_INFLATION_M,
+                corners,
+            )
+        )
 
     def edge_ok(a: Point2, b: Point2) -> bool:
         return _edge_problem(prob, a, b, PLAN_INFLATION_M) is None
