@@ -8,7 +8,7 @@ import pytest
 
 from crf_compiler.bench.aggregate import CAUSE_ORDER, failure_causes, summarise
 from crf_compiler.bench.mission import OFFLINE_CONFIGS, BenchError, parse_configs
-from crf_compiler.bench.report import HEADINGS, TABLE_ROWS, markdown_table
+from crf_compiler.bench.report import HEADINGS, TABLE_ROWS, forms_table, markdown_table
 
 
 def _run(config, *, success=False, flown=True, codes=(), found=1, total=2, t=500.0, error=None):
@@ -81,7 +81,8 @@ def test_summarise_means_stds_and_counts():
 
 
 def _check_table(table: str, configs) -> None:
-    lines = [ln for ln in table.splitlines() if ln.startswith("|")]
+    first = table.split("\n\n")[0]  # the Table 1 layout; the forms table follows it
+    lines = [ln for ln in first.splitlines() if ln.startswith("|")]
     header = [c.strip() for c in lines[0].strip("|").split("|")]
     assert header == ["Metric"] + [HEADINGS[c] for c in configs]
     labels = [ln.strip("|").split("|")[0].strip() for ln in lines[2:]]
@@ -97,6 +98,17 @@ def test_table_has_every_row_and_column():
     table = markdown_table(summarise(list(OFFLINE_CONFIGS), runs), 1)
     _check_table(table, OFFLINE_CONFIGS)
     assert "100.0" in table and "n/a" not in table
+
+
+def test_forms_table_gives_each_forms_planned_time():
+    a = {**_run("full"), "planned_forms": {"sequential": 3000.0, "pipelined": 2400.0},
+         "chosen_form": "pipelined"}  # fmt: skip
+    b = {**_run("full"), "planned_forms": {"sequential": 3120.0, "pipelined": None},
+         "chosen_form": "sequential"}  # fmt: skip
+    table = forms_table([a, b, _run("no-feedback")])
+    assert "| pipelined | 40.0 | 1 / 2 | 1 |" in table
+    assert "| sequential | 51.0 | 2 / 2 | 1 |" in table
+    assert forms_table([_run("full")]) == ""
 
 
 @pytest.mark.slow

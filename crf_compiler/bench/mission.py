@@ -93,6 +93,17 @@ def _first_program(pkg) -> str:
     return ""
 
 
+def _forms(pkg) -> dict:
+    """Planned mission time (s) of each form the planner first offered (e.g. sequential and
+    pipelined), None where that form did not verify."""
+    out = {}
+    for a in pkg.attempts:
+        if a.stage == "initial" and a.round == 0:
+            ok = a.verdict == "valid" and a.duration_s is not None
+            out[a.name] = round(a.duration_s, 1) if ok else None
+    return out
+
+
 def _refiner(program: str, scene, kb):
     try:
         from verifier.refine import make_refiner
@@ -207,6 +218,7 @@ def _config_run(job, scene, kb, config, pkg, plan_s, first, done) -> dict:
         else:
             _fly(run, pkg.program, scene, kb, job, replan=True, unverified=False)
             _auto_approve(run)
+        run["planned_forms"], run["chosen_form"] = _forms(pkg), pkg.candidate
     elif config == "unverified":
         nf = done.get("no-feedback")
         if nf is not None and _same_flight(run, nf):

@@ -12,17 +12,35 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 def big_program(tasks: int) -> str:
     """A syntactically rich program with this many tasks (four UAV roles cycling)."""
-    lines = ['mission "big"', "", "fleet {", "  UAV1 as inspector", "  UAV2 as searcher",
-             "  UAV3 as relay", "}", "", "constraints {", "  link UAV1 -- UAV3 <= 400 m",
-             "  altitude UAV2 >= 60 m over unmapped", "  cover zone with scene >= 95%", "}"]
+    lines = [
+        'mission "big"',
+        "",
+        "fleet {",
+        "  UAV1 as inspector",
+        "  UAV2 as searcher",
+        "  UAV3 as relay",
+        "}",
+        "",
+        "constraints {",
+        "  link UAV1 -- UAV3 <= 400 m",
+        "  altitude UAV2 >= 60 m over unmapped",
+        "  cover zone with scene >= 95%",
+        "}",
+    ]
     uavs = ("UAV1", "UAV2", "UAV3")
     for i in range(tasks):
         after = f" after t{i - 1}.done and time >= {i} s" if i else ""
-        lines += ["", f"task t{i} by {uavs[i % 3]}{after} {{", "  takeoff 60 m",
-                  f"  goto ({i % 900}, {i % 700}) altitude 60 m speed 9 m/s",
-                  "  scan sector A with scene pattern lawnmower altitude 100 m spacing 150 m",
-                  "  orbit center of zone radius 50 m altitude 80 m laps 2 with scene",
-                  "  hold 10 s", "  return", "}"]
+        lines += [
+            "",
+            f"task t{i} by {uavs[i % 3]}{after} {{",
+            "  takeoff 60 m",
+            f"  goto ({i % 900}, {i % 700}) altitude 60 m speed 9 m/s",
+            "  scan sector A with scene pattern lawnmower altitude 100 m spacing 150 m",
+            "  orbit center of zone radius 50 m altitude 80 m laps 2 with scene",
+            "  hold 10 s",
+            "  return",
+            "}",
+        ]
     return "\n".join(lines) + "\n"
 
 

@@ -55,6 +55,22 @@ def markdown_table(rows: list[dict], scenes: int) -> str:
     return "\n".join(lines) + "\n" + note
 
 
+def forms_table(runs: list[dict]) -> str:
+    """The planned mission time of each form the planner offered on the `full` runs: mean over
+    the scenes where it verified, how often it verified, and how often it was chosen."""
+    full = [r for r in runs if r.get("config") == "full" and r.get("planned_forms")]
+    names = sorted({n for r in full for n in r["planned_forms"]})
+    if not names:
+        return ""
+    lines = ["| Form offered | Planned time (min) | Verified | Chosen |", "|---|---|---|---|"]
+    for n in names:
+        times = [r["planned_forms"][n] for r in full if r["planned_forms"].get(n) is not None]
+        mean = f"{sum(times) / len(times) / 60:.1f}" if times else "n/a"
+        chosen = sum(1 for r in full if r.get("chosen_form") == n)
+        lines.append(f"| {n} | {mean} | {len(times)} / {len(full)} | {chosen} |")
+    return "\n".join(lines) + "\n"
+
+
 def write_plots(rows: list[dict], runs: list[dict], out_dir: Path) -> list[Path]:
     """Success rate per configuration, and per-run coverage and mission time (PNG, Agg)."""
     import matplotlib

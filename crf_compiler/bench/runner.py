@@ -14,7 +14,7 @@ from typing import Any
 
 from crf_compiler.bench.aggregate import summarise
 from crf_compiler.bench.mission import SceneJob, parse_configs, run_scene
-from crf_compiler.bench.report import markdown_table, write_plots
+from crf_compiler.bench.report import forms_table, markdown_table, write_plots
 
 log = logging.getLogger(__name__)
 
@@ -98,7 +98,9 @@ def run_mission_bench(
         "runs": runs,
     }
     (out / "results.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
-    (out / "table.md").write_text(markdown_table(rows, scenes), encoding="utf-8")
+    forms = forms_table(runs)
+    table = markdown_table(rows, scenes) + (f"\n{forms}" if forms else "")
+    (out / "table.md").write_text(table, encoding="utf-8")
     doc["files"] = [str(out / "results.json"), str(out / "table.md")]
     doc["files"] += [str(p) for p in write_plots(rows, runs, out)]
     return doc
