@@ -44,7 +44,8 @@ def _decisions(sim, kind):
 def assert_refined_flight(scene, kb, plan, refine, sim) -> None:
     m = sim.metrics
     assert m["violations"] == [], m["violations"][:3]
-    assert m["success"] and m["search_coverage"] >= 0.95
+    assert m["success"] and all(row["met"] for row in m["objectives"])
+    assert m["search_coverage"] >= 0.9  # the paper's figure, over the whole zone
     swaps = _decisions(sim, "replan")
     assert swaps and len(swaps) == len(refine.records) == m["replans"]
     assert [s["plan_digest"] for s in swaps] == [r.plan_digest for r in refine.records]
@@ -99,13 +100,13 @@ def test_wind_zone_announced_in_flight(kb):
     assert _decisions(blind, "alert_ignored")
 
 
-_KNOWN_FAILURES = {  # measured; strict=False so that a fix shows up as XPASS
-    1: "relay endurance: detours leave UAV3 8 s over its usable endurance (no detour allowance "
-    "for the relay of a UAV with provisional legs); the refinement is declined, UAV2 sent home",
-    2: "the monitor flags UAV2 at 60.0 m on its (unchanged) return over unmapped ground: the "
-    "lowering transits exactly at the `over unmapped` bound, the monitor has no tolerance",
-    6: "relay re-synthesis after the wind alerts dead-ends (z3 windows); refinements declined",
+_KNOWN_FAILURES = {  # measured over seeds 0-23; strict=False so that a fix shows up as XPASS
+    1: "relay endurance: the detours of two wind zones and seven revealed obstacles leave UAV3 "
+    "8 s over its usable endurance; the refinement is declined and UAV2 sent home",
+    6: "relay re-synthesis after the second wind alert hits z3's resource bound in one window; "
+    "the refinement is declined, UAV3 sent home, UAV1 loses its link",
 }
+SWEEP_SEEDS = range(24)  # the issue asks for at least 20 generated scenes
 
 
 @pytest.mark.slow
@@ -115,7 +116,7 @@ _KNOWN_FAILURES = {  # measured; strict=False so that a fix shows up as XPASS
         pytest.param(s, marks=pytest.mark.xfail(reason=_KNOWN_FAILURES[s], strict=False))
         if s in _KNOWN_FAILURES
         else s
-        for s in range(10)
+        for s in SWEEP_SEEDS
     ],
 )
 def test_unified_mission_over_generated_scenes(kb, seed):
