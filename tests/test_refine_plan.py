@@ -158,3 +158,23 @@ def test_wind_zone_announced_around_the_mapper_is_left_before_it_is_live(kb):
         for w in track.waypoints:
             if w.t_s >= zone["active_s"]:
                 assert math.dist(w.p, zone["center"]) >= reach - 1e-3, (uav, w)
+
+
+def test_low_legs_keep_out_of_the_gap_a_mapping_detour_left(kb):
+    """Scene 21: the mapper's lanes bend round wind-1 (announced at 65.6 s) and leave ground
+    unmapped a little past the zone's disc; the searcher's lanes must keep out of that gap too
+    (the first refinement found CRF-E304 there and kept them farther out)."""
+    scene = generate_scene(21)
+    plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
+    t = 65.6
+    knowledge = WorldKnowledge(t, plan, {}, {}, {}, ("wind-1",), _Ground())
+    out = make_refiner(PROGRAM, "unified-sar.crf", scene, kb)(
+        RefineEvent("wind_alert", t, ("UAV1", "UAV2"), {"zone": "wind-1"}), knowledge
+    )
+    assert out is not None, "declined"
+    new, record = out
+    assert record.verdict == "valid"
+    zone = scene.wind_zones[0]
+    low = [w for w in new.uavs["UAV2"].waypoints if 0 < w.p[2] < 60 and w.action == "scan"]
+    closest = min(math.dist(w.p[:2], zone.center[:2]) for w in low)
+    assert closest > zone.radius_m + 20.0 + 10.0  # beyond the 100 m disc plus the default 10 m

@@ -21,10 +21,12 @@ from dataclasses import dataclass, replace
 from dsl import parse
 from dsl.diagnostics import has_errors
 from verifier.check import check
+from verifier.keepout import wind_disc
 from verifier.lower_context import FlightContext
 from verifier.lower_flight import Flight
 from verifier.plan import Plan, TaskWindow, UavTrack, Waypoint
 from verifier.refine_path import (
+    UNMAPPED_M,
     Hazards,
     Piece,
     RefineError,
@@ -41,6 +43,9 @@ from verifier.relay import synthesise_track
 from verifier.resolve import resolve
 
 log = logging.getLogger(__name__)
+UNMAPPED_ROUNDS = 3  # refinements tried, each keeping low legs farther from a zone's gap
+UNMAPPED_REACH_M = 60.0  # a gap farther than this past a zone's mapping disc is not its doing
+UNMAPPED_CELL_M = 5.0  # two raster cell diagonals (the check's conservative cells), and slack
 RELAY_KNOTS_S = (2.5, 5.0)  # knot periods tried, in order, for a relay track re-made in flight
 
 
@@ -112,17 +117,20 @@ class _Refiner:
     def refine(self, event, knowledge):
         t_start = time.perf_counter()
         t_now = float(knowledge.t_s)
-        try:
-            plan, changes, scene_now = self._refined_plan(event, knowledge, t_now)
-        except RefineError as exc:
-            log.warning("refine at t=%.1f s (%s) declined: %s", t_now, event.kind, exc)
-            return None
-        t_lower = time.perf_counter()
-        report = check(plan, self.resolved.rules, scene_now, self.kb, now_s=t_now)
-        timings = {
-            "refine": 1000 * (t_lower - t_start),
-            "check": 1000 * (time.perf_counter() - t_lower),
-        }
+        unmapped: dict[str, float] = {}
+        check_ms = 0.0
+        for _round in range(UNMAPPED_ROUNDS):
+            try:
+                plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, unmapped)
+            except RefineError as exc:
+                log.warning("refine at t=%.1f s (%s) declined: %s", t_now, event.kind, exc)
+                return None
+            t_check = time.perf_counter()
+            report = check(plan, self.resolved.rules, scene_now, self.kb, now_s=t_now)
+            check_ms += 1000 * (time.perf_counter() - t_check)
+            if report.verdict == "valid" or not self._widen(report, knowledge, unmapped):
+                break
+        timings = {"refine": 1000 * (time.perf_counter() - t_start) - check_ms, "check": check_ms}
         if report.verdict != "valid":
             errs = [f"{d.code} {d.message}" for d in report.diagnostics if d.is_error][:3]
             log.warning("refine at t=%.1f s (%s): the refined plan is %s: %s (changes: %s)",
@@ -136,13 +144,39 @@ class _Refiner:
                  "; ".join(changes))  # fmt: skip
         return plan, record
 
+    def _widen(self, report, knowledge, unmapped: dict) -> bool:
+        """A low leg over ground left unmapped where a mapping scan went round a wind zone
+        (CRF-E304 names the cell): keep low legs that much farther from that zone next round.
+        True if some zone's distance grew."""
+        lim = self.kb.limits
+        zones = [w for w in self.scene.wind_zones
+                 if w.id in knowledge.alerted_wind_zones or self.scene.known.wind_zones]  # fmt: skip
+        alts = _mapping_altitudes(knowledge.plan)
+        grew = False
+        for d in report.diagnostics:
+            cell = (d.counterexample.extra or {}).get("cell") if d.counterexample else None
+            if d.code != "CRF-E304" or cell is None:
+                continue
+            for w in zones:
+                discs = [wind_disc(w, a, self.resolved.rules.wind.margin_m + lim.tracking_margin_m)
+                         for a in alts]  # fmt: skip
+                r_map = max((c.radius for c in discs if c is not None), default=0.0)
+                past = math.dist(cell, w.center[:2]) - r_map
+                if r_map == 0.0 or past > UNMAPPED_REACH_M:
+                    continue  # not the gap this zone left
+                need = past + lim.tracking_margin_m + UNMAPPED_CELL_M
+                if need > unmapped.get(w.id, UNMAPPED_M) + 1e-6:
+                    unmapped[w.id], grew = need, True
+        return grew
+
     # -- building the refined plan ----------------------------------------------------------------
-    def _refined_plan(self, event, knowledge, t_now: float):
+    def _refined_plan(self, event, knowledge, t_now: float, unmapped: dict | None = None):
         plan = knowledge.plan
         discovered = dict(knowledge.discovered_obstacles)
         scene_now = scene_as_known(self.scene, discovered)
         ctx = FlightContext.build(self.resolved, scene_now, self.kb, {}, t_now)
-        hz = self._hazards(ctx, scene_now, discovered, knowledge)
+        hz = replace(self._hazards(ctx, scene_now, discovered, knowledge),
+                     unmapped_m=dict(unmapped or {}))  # fmt: skip
         router = Router(ctx, hz)
         changes: list[str] = []
         futures = {}
@@ -190,8 +224,7 @@ class _Refiner:
         cell = float(getattr(getattr(knowledge.ground, "raster", None), "cell", 0.0) or 0.0)
         # the runtime finds conflicts on its map's cells: keep that far more from footprints
         extra = 2.0 * cell * math.sqrt(0.5) + 0.2
-        alts = {w.p[2] for t in knowledge.plan.uavs.values() for w in t.waypoints[:-1]
-                if w.sensor == "scene" and w.action == "scan"}  # fmt: skip
+        alts = _mapping_altitudes(knowledge.plan)
         return Hazards(
             [(o.id, o.solid(), o.footprint()) for o in new],
             list(ctx.winds),
@@ -199,7 +232,7 @@ class _Refiner:
             ctx.clearance_m + extra,
             ctx.wind_margin_m,
             ctx.limits.safe_transit_altitude_m + ctx.limits.tracking_margin_m,
-            tuple(sorted(alts)),
+            alts,
         )
 
     def _future(self, ctx, router, uav, track, t_now: float, changes: list) -> Future:
@@ -264,6 +297,12 @@ class _NoLowerer:
 
     def condition_time(self, cond):
         raise RefineError("a relay's last actions wait on a condition; not refined in flight")
+
+
+def _mapping_altitudes(plan: Plan) -> tuple[float, ...]:
+    """The altitudes the plan maps at (scene-camera scans)."""
+    return tuple(sorted({w.p[2] for t in plan.uavs.values() for w in t.waypoints[:-1]
+                         if w.sensor == "scene" and w.action == "scan"}))  # fmt: skip
 
 
 def _flight(ctx, scene, uav: str, role: str, waypoints=None) -> Flight:

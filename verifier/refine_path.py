@@ -17,9 +17,9 @@ from verifier.plan import UavTrack, Waypoint
 
 _LEVEL_EPS_M = 1e-6
 _SLACK_M = 1.0  # split keep-outs lie this far outside what the router certifies
-_RING_STEP_M = 5.0
-_LEAD_M = 40.0
-_UNMAPPED_M = 10.0  # a low leg keeps this far outside the disc a mapping scan went around  # re-timed windows reach this far (path length) before and after a change  # hull points of a connector at least this far apart
+_RING_STEP_M = 5.0  # hull points of a connector at least this far apart
+_LEAD_M = 40.0  # re-timed windows reach this far (path length) before and after a change
+UNMAPPED_M = 10.0  # a low leg keeps at least this far outside the disc a mapping scan went around
 
 
 class RefineError(ValueError):
@@ -63,13 +63,15 @@ class Hazards:
     wind_margin_m: float  # added to a zone's radius (rule margin + tracking margin)
     low_m: float = 0.0  # below this (safe transit + tracking margin) legs need mapped ground ...
     map_alts_m: tuple = ()  # ... and mapping at these altitudes skips the zones' discs there
+    unmapped_m: dict = field(default_factory=dict)  # zone id -> how far past (UNMAPPED_M)
 
     def disc(self, zone, z_m: float, extra_m: float = 0.0):
         """The zone's keep-out disc at z_m; below low_m also its disc at every mapping altitude
         (the ground there was not mapped), the largest of them."""
         discs = [wind_disc(zone, z_m, self.wind_margin_m + extra_m)]
         if z_m < self.low_m:  # the unmapped ground reaches a little past the mapping disc
-            discs += [wind_disc(zone, a, self.wind_margin_m + extra_m + _UNMAPPED_M)
+            past = self.unmapped_m.get(zone.id, UNMAPPED_M)
+            discs += [wind_disc(zone, a, self.wind_margin_m + extra_m + past)
                       for a in self.map_alts_m]  # fmt: skip
         discs = [d for d in discs if d is not None]
         return max(discs, key=lambda d: d.radius) if discs else None
