@@ -15,6 +15,10 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
     lim, st = sim.lim, sim.st
     if U.mode in ("return", "landed", "grounded"):
         return
+    if U.mode == "escort":
+        if not U.ref.airborne():
+            send_home(sim, [u], t, S, "the UAVs it escorted have landed")
+        return
     if U.airborne and U.flown_s >= lim.usable_endurance_s:
         send_home(sim, [u], t, S, "endurance reserve reached")
         return
@@ -55,6 +59,71 @@ def send_home(sim, uids: list[str], t: float, S, reason: str) -> None:
     if sent:
         sim.decision(t, "failsafe_return", uavs=sent, reason=reason)
         _cancel_launches(sim, t)
+        _escort(sim, sent, t)
+
+
+def served_by(sim, relay: str) -> list[str]:
+    """The UAVs whose link rules name this relay (or any relay)."""
+    out = set()
+    for ln in sim.monitor.links:
+        for a, b in ((ln.a, ln.b), (ln.b, ln.a)):
+            if b in (relay, "@relay") and a not in ("base", "@relay", relay):
+                out.add(a)
+    return sorted(out)
+
+
+def _escort(sim, sent: list[str], t: float) -> None:
+    """A relay still on its plan whose airborne UAVs are all off their plans now stays with them
+    (its planned track followed where they were meant to be): it flies over their mean
+    position, within the base link, and goes home once they have all landed."""
+    for r, U in sorted(sim.uavs.items()):
+        if sim.roles.get(r) != "relay" or U.mode != "plan" or not U.airborne:
+            continue
+        served = served_by(sim, r)
+        up = [u for u in served if sim.uavs[u].airborne]
+        if not any(u in sent for u in served) or any(sim.uavs[u].mode == "plan" for u in up):
+            continue  # its planned track still serves a UAV on its plan
+        U.mode, U.ref = "escort", EscortReference(sim, r, served)
+        sim.decision(t, "relay_escort", uavs=[r], serving=served,
+                     reason="the UAVs it serves were sent home")  # fmt: skip
+
+
+class EscortReference:
+    """Over the mean position of the airborne served UAVs (read from the simulation's last
+    state), at the relay's altitude, kept inside the base link's reach; at most cruise speed."""
+
+    def __init__(self, sim, relay: str, served: list[str]) -> None:
+        self.sim, self.relay, self.served = sim, relay, served
+        self.end_s = math.inf
+        self.z = sim.last_state[relay][0][2]
+
+    def airborne(self) -> list[str]:
+        return [u for u in self.served if self.sim.uavs[u].airborne]
+
+    def at(self, t_s: float):
+        sim, lim = self.sim, self.sim.lim
+        p = sim.last_state[self.relay][0]
+        ups = self.airborne()
+        if not ups:
+            return (p[0], p[1], self.z), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        gx = sum(sim.last_state[u][0][0] for u in ups) / len(ups)
+        gy = sum(sim.last_state[u][0][1] for u in ups) / len(ups)
+        bx, by = sim.view.base[0], sim.view.base[1]
+        reach = max(0.0, lim.relay_base_max_m - 60.0)  # the lowering's room inside the reach
+        d = math.hypot(gx - bx, gy - by)
+        if d > reach:
+            gx, gy = bx + (gx - bx) * reach / d, by + (gy - by) * reach / d
+        dx, dy = gx - p[0], gy - p[1]
+        dist = math.hypot(dx, dy)
+        speed = min(lim.cruise_speed_mps, 0.5 * dist)  # slow down near the goal
+        v = (dx / dist * speed, dy / dist * speed, 0.0) if dist > 1e-6 else (0.0, 0.0, 0.0)
+        lead = min(dist, speed)  # the point one second ahead on the way
+        q = (p[0] + (dx / dist) * lead if dist > 1e-6 else p[0],
+             p[1] + (dy / dist) * lead if dist > 1e-6 else p[1], self.z)  # fmt: skip
+        return q, v, (0.0, 0.0, 0.0)
+
+    def sensor_at(self, t_s: float) -> str:
+        return "off"
 
 
 def _cancel_launches(sim, t: float) -> None:

@@ -51,7 +51,7 @@ class SimResult:
 class _Uav:
     uid: str
     ref: Any
-    mode: str = "plan"  # plan | hold | return | landed | grounded (launch cancelled)
+    mode: str = "plan"  # plan | hold | return | landed | grounded (launch cancelled) | escort
     flown_s: float = 0.0
     airborne: bool = False
     took_off: bool = False
@@ -91,6 +91,7 @@ class _Sim:
     sensors_used: set = field(default_factory=set)
     scene: Any = None
     digest: str = ""
+    last_state: dict = field(default_factory=dict)  # the true states of this control step
 
     # -- trace -------------------------------------------------------------
     def event(self, t_s: float, type_: str, **kw) -> None:
@@ -212,7 +213,7 @@ def _run(sim: _Sim, abort_s: float | None) -> float:
     step = 0
     while True:
         t = step * dt_c
-        S = _state(sim)
+        S = sim.last_state = _state(sim)
         while pending_alerts and pending_alerts[0].alert_s <= t:
             wind_alert(sim, pending_alerts.pop(0), t, S)
         if abort_s is not None and t >= abort_s:

@@ -203,3 +203,23 @@ def test_failsafe_return_cancels_launches_still_to_come():
     assert cancelled and cancelled[0]["uavs"] == ["UAV2"]
     assert res.metrics["flight_time_s"]["UAV2"] == 0.0 and all(res.metrics["returned"].values())
     assert res.metrics["mission_time_s"] < 120.0
+
+
+def test_relay_escorts_the_uavs_sent_home():
+    """UAV2 is sent home (a wind alert, no refined plan); the relay's plan had it linger far
+    out where UAV2 was meant to be. It escorts UAV2 home instead, so the link holds."""
+    zone = {**WIND, "center": [800, 0, 40], "alert_s": 90.0, "active_s": 120.0}
+    linger = [(600, 25)] + [(600, 25 + (k % 2)) for k in range(120)]
+    plan = plan_of(track("UAV2", "searcher", (0, 0), 70.0, [(850, 0), (860, 0)]),
+                   track("UAV3", "relay", (0, 25), 110.0, linger))  # fmt: skip
+    res = simulate(
+        plan, scene(wind_zones=[zone]), None, verification=verified(plan), refine=lambda e, k: None
+    )
+    ret = _decisions(res, "failsafe_return")
+    assert ret and ret[0]["uavs"] == ["UAV2"]
+    escort = _decisions(res, "relay_escort")
+    assert escort and escort[0]["uavs"] == ["UAV3"] and escort[0]["serving"] == ["UAV2"]
+    assert res.metrics["violations"] == [], res.metrics["violations"][:2]
+    assert all(res.metrics["returned"].values())
+    home = [e for e in _decisions(res, "failsafe_return") if e["uavs"] == ["UAV3"]]
+    assert home and "landed" in home[0]["reason"]
