@@ -94,8 +94,11 @@ def oracle(plan, rules, scene):
         grounded = np.zeros(len(ts), bool) if link.b == "base" else ~up[link.b]
         if np.any(out[a] & ((d > lim) | grounded)):
             found.add("CRF-E401")
+    prov = {u for u, t in plan.uavs.items() if any(w.provisional for w in t.waypoints)}
+    relays = {r for ln in rules.links for r, o in ((ln.a, ln.b), (ln.b, ln.a))
+              if o in prov and r in plan.uavs and plan.uavs[r].role == "relay"}  # fmt: skip
     for u, track in plan.uavs.items():
-        allowance = rules.detour_allowance_s if any(w.provisional for w in track.waypoints) else 0
+        allowance = rules.detour_allowance_s if u in prov | relays else 0
         airborne_t = ts[up[u]]
         if len(airborne_t) and rules.deadline_s is not None:
             if airborne_t[-1] + allowance > rules.deadline_s + STEP_S:

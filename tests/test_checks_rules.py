@@ -92,12 +92,31 @@ def test_e203_provisional_legs_keep_the_detour_allowance():
     k = next(i for i, w in enumerate(wps) if w.action == "scan")
     wps[k] = replace(wps[k], provisional=True)
     plan = with_track(plan, replace(plan.uavs["UAV2"], waypoints=tuple(wps)))
-    land = plan.uavs["UAV2"].waypoints[-1].t_s
+    # UAV2 and UAV3, the relay linked to it, keep the allowance
+    land = max(plan.uavs[u].waypoints[-1].t_s for u in ("UAV2", "UAV3"))
     rep = run(plan, make_rules(deadline_s=land + 179.0))
     assert "CRF-E203" in rep.codes()
     assert "detour allowance" in only(rep, "CRF-E203").message
     rep = run(plan, make_rules(deadline_s=land + 181.0))
     assert rep.verdict == "valid" and len(rep.provisional) == 1
+
+
+def test_e203_the_relay_of_a_uav_with_provisional_legs_keeps_the_allowance_too():
+    """Its track follows the detours; in flight (now_s > 0) the allowance is being spent."""
+    plan = make_plan()
+    wps = list(plan.uavs["UAV2"].waypoints)
+    k = next(i for i, w in enumerate(wps) if w.action == "scan")
+    wps[k] = replace(wps[k], provisional=True)
+    plan = with_track(plan, replace(plan.uavs["UAV2"], waypoints=tuple(wps)))
+    t = plan.uavs["UAV3"].waypoints
+    airborne = t[-1].t_s - t[0].t_s
+    rules = make_rules(usable_endurance_s=airborne + 100.0)  # UAV2 is airborne for less
+    assert plan.uavs["UAV3"].role == "relay" and any(ln.a == "UAV2" for ln in rules.links)
+    rep = run(plan, rules)
+    d = only(rep, "CRF-E203")
+    assert "UAV3" in d.message and "kept free for detours" in d.message
+    inflight = check(plan, rules, SCENE, KB, now_s=1.0)
+    assert "CRF-E203" not in inflight.codes()
 
 
 def test_e203_endurance():

@@ -26,12 +26,28 @@ def landing_time_s(a: TrackArrays) -> float:
     return float(a.t[min(last + 1, len(a.t) - 1)])
 
 
+def kept_for_detours(ctx: Context) -> set[str]:
+    """The UAVs the detour allowance is kept for: before flight, those with provisional legs and
+    the relays linked to one (a relay's track follows their detours). In flight (now_s > 0) the
+    allowance is what the detours spend: refined plans are held to the limits themselves."""
+    if ctx.now_s > 0:
+        return set()
+    prov = {u for u, a in ctx.tracks.items() if a.has_provisional}
+    out = set(prov)
+    for link in ctx.rules.links:
+        for relay, other in ((link.a, link.b), (link.b, link.a)):
+            if other in prov and relay in ctx.tracks and ctx.tracks[relay].track.role == "relay":
+                out.add(relay)
+    return out
+
+
 def check(ctx: Context) -> list[Diagnostic]:
-    """Deadline (with the detour allowance for UAVs with provisional legs) and endurance."""
+    """Deadline (with the detour allowance kept where it must be) and endurance."""
     out: list[Diagnostic] = []
     rules = ctx.rules
+    kept = kept_for_detours(ctx)
     for uav, a in ctx.tracks.items():
-        allowance = rules.detour_allowance_s if a.has_provisional else 0.0
+        allowance = rules.detour_allowance_s if uav in kept else 0.0
         land = landing_time_s(a)
         if rules.deadline_s is not None and land + allowance > rules.deadline_s + 1e-9:
             out.append(_deadline(ctx, uav, a, land, allowance))
