@@ -115,12 +115,13 @@ class EscortReference:
             gx, gy = bx + (gx - bx) * reach / d, by + (gy - by) * reach / d
         dx, dy = gx - p[0], gy - p[1]
         dist = math.hypot(dx, dy)
+        if dist < 1e-6:
+            return (p[0], p[1], self.z), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        ux, uy = dx / dist, dy / dist
         speed = min(lim.cruise_speed_mps, 0.5 * dist)  # slow down near the goal
-        v = (dx / dist * speed, dy / dist * speed, 0.0) if dist > 1e-6 else (0.0, 0.0, 0.0)
-        lead = min(dist, speed)  # the point one second ahead on the way
-        q = (p[0] + (dx / dist) * lead if dist > 1e-6 else p[0],
-             p[1] + (dy / dist) * lead if dist > 1e-6 else p[1], self.z)  # fmt: skip
-        return q, v, (0.0, 0.0, 0.0)
+        lead = min(dist, speed)  # aim one second ahead on the way
+        goal = (p[0] + ux * lead, p[1] + uy * lead, self.z)
+        return goal, (ux * speed, uy * speed, 0.0), (0.0, 0.0, 0.0)
 
     def sensor_at(self, t_s: float) -> str:
         return "off"
@@ -140,8 +141,9 @@ def _cancel_launches(sim, t: float) -> None:
 
 def _way_home(sim, pad):
     """way(stop_xy, z): the corners of a route home at z around the wind zones announced so far
-    and the program's avoided regions (their margins plus the tracking margin); none (straight
-    home) when no route exists, e.g. from inside one: getting home beats staying out there."""
+    and the program's avoided regions (their margins plus the tracking margin), leaving a zone
+    the stop point is inside first; straight home when no route exists (getting home beats
+    staying out there)."""
     lim, rules = sim.lim, sim.monitor.rules
     zones = [z for z in sim.view.wind_zones if z.known_at_start or z.zone_id in sim.alerted]
     wind_m = float(getattr(getattr(rules, "wind", None), "margin_m", 0.0) or 0.0)
