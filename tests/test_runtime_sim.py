@@ -151,3 +151,29 @@ def test_gate_refuses_unverified_or_other_plans(empty_scene):
     )
     assert res.metrics["verified"] is False and "UNVERIFIED" in res.metrics["marks"][0]
     assert res.trace_events[0]["verified"] is False and res.trace_events[0]["marks"]
+
+
+def test_invalid_plan_flown_shows_the_violation_when_the_verifier_predicted():
+    """The relay stops at (300, 25) while the searcher flies on to (900, 0): the verifier says
+    CRF-E401 from the instant the link passes 400 m less its tracking margins; flown with the
+    test-only override, the monitor sees the same code for the same pair within a second of it."""
+    from knowledge_base.kb import load_kb
+    from verifier.check import check
+    from verifier.rules import LinkRule, Rules
+
+    kb = load_kb()
+    sc = scene()
+    linger = [(300, 25)] + [(300, 25 + (k % 2)) for k in range(60)]
+    plan = plan_of(track("UAV2", "searcher", (0, 0), 70.0, [(900, 0)]),
+                   track("UAV3", "relay", (0, 25), 110.0, linger))  # fmt: skip
+    rules = Rules(links=(LinkRule("UAV2", "UAV3", 400.0),))
+    report = check(plan, rules, sc, kb)
+    e401 = [d for d in report.diagnostics if d.code == "CRF-E401"]
+    assert report.verdict == "invalid" and e401
+    predicted = min(d.counterexample.window_s[0] for d in e401)
+    record = Verification(report.verdict, plan.digest(), rules)  # the monitor watches its rules
+    res = simulate(plan, sc, kb, allow_invalid=True, verification=record)
+    seen = [v for v in res.metrics["violations"] if v["code"] == "CRF-E401"]
+    assert seen and "UAV2 -- UAV3" in seen[0]["message"]
+    # the verifier plans with 2 x 3 m of tracking margin: it may only be earlier, and barely
+    assert predicted - 0.1 <= seen[0]["t_s"] <= predicted + 1.0, (predicted, seen[0]["t_s"])
