@@ -103,8 +103,6 @@ def test_wind_zone_announced_in_flight(kb):
 _KNOWN_FAILURES = {  # measured over seeds 0-23; strict=False so that a fix shows up as XPASS
     1: "relay endurance: the detours of two wind zones and seven revealed obstacles leave UAV3 "
     "8 s over its usable endurance; the refinement is declined and UAV2 sent home",
-    6: "relay re-synthesis after the second wind alert hits z3's resource bound in one window; "
-    "the refinement is declined, UAV3 sent home, UAV1 loses its link",
 }
 SWEEP_SEEDS = range(24)  # the issue asks for at least 20 generated scenes
 

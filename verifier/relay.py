@@ -4,11 +4,12 @@ circle, imposed at all merged breakpoint times, re-verified exactly before it is
 from __future__ import annotations
 
 import logging
+from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from verifier.relay_check import RelayProblem, Timed, merged_times, verify_track
+from verifier.relay_check import RelayProblem, Timed, merged_times, timed_problems, verify_track
 from verifier.relay_encode import Encoding, knot_times, static_window
 from verifier.relay_follow import follow_track
 
@@ -18,6 +19,10 @@ DEFAULT_RLIMIT = 5_000_000  # z3 resource count per check (deterministic, not a 
 CUT_ROUNDS = 8  # rounds of avoided-region / wind-zone cuts before giving up
 WINDOW_KNOTS = 16  # knots per z3 window
 COMMIT_KNOTS = 8  # knots kept from each window before the next one
+REPAIR_PADS = (4, 6)  # knots each side of a bad stretch of the follower's track re-made by z3
+REPAIR_GAP = 4  # violations fewer knots apart than this are mended in one window
+MAX_REPAIRS = 12  # stretches mended before the follower's track is given up
+MAX_REPAIR_KNOTS = WINDOW_KNOTS  # a longer bad stretch is left to z3's own windows
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,12 +156,23 @@ def synthesise_track(
         prob, start_velocity=(float(start_velocity_mps[0]), float(start_velocity_mps[1]))
     )
     knots = knot_times(prob, knot_period_s)
-    candidate = follow_track(prob, knots) if method == "auto" else None
-    margin, problems = verify_track(prob, candidate) if candidate else (None, ["skipped"])
-    if not problems:
-        stats = {"knots": len(knots), "method": "follow"}
-        return RelayResult(tuple(candidate), "ok", None, "relay track verified", margin, stats)
-    log.debug("relay follow candidate rejected: %s", problems[:3])
+    rejected: list[tuple[int, list[Timed]]] = []  # (violations, candidate)
+    for reach_side in (False, True) if method == "auto" else ():
+        candidate = follow_track(prob, knots, reach_side)
+        if any(c == candidate for _, c in rejected):
+            continue  # no wind disc made the two ways of passing differ
+        margin, problems = verify_track(prob, candidate)
+        if not problems:
+            stats = {"knots": len(knots), "method": "follow"}
+            return RelayResult(tuple(candidate), "ok", None, "relay track verified", margin, stats)
+        log.debug("relay follow candidate rejected: %s", problems[:3])
+        rejected.append((len(problems), candidate))
+    for _, candidate in sorted(rejected, key=lambda r: r[0]):  # the least wrong mended first
+        mended, repairs = _repair(prob, candidate, knots, rlimit)
+        if mended is not None:
+            margin = verify_track(prob, mended)[0]
+            stats = {"knots": len(knots), "method": "follow+z3", "repairs": repairs}
+            return RelayResult(tuple(mended), "ok", None, "relay track verified", margin, stats)
     stats = {"knots": len(knots), "method": "z3"}
     window = static_window(prob, Encoding(prob, knots[:2], rlimit), merged_times(prob, knots))
     if window is not None:
@@ -203,6 +219,67 @@ def _windowed(prob: RelayProblem, knots: list[float], rlimit: int, stats: dict) 
             stats=stats,
         )
     return RelayResult(tuple(track), "ok", None, "relay track verified", margin, stats)
+
+
+def _repair(prob: RelayProblem, track: list[Timed], knots: list[float],
+            rlimit: int) -> tuple[list[Timed] | None, int]:  # fmt: skip
+    """Mend the follower's track where the exact check fails: z3 re-makes a short window around
+    each bad stretch, from the track's state where the window starts to the track's position
+    and velocity where it ends, so the follower's look-ahead keeps the rest out of dead ends
+    (z3's own windows cannot see past their end). (None, n) when a stretch cannot be mended."""
+    for n in range(MAX_REPAIRS + 1):
+        bad = sorted({_knot_at(knots, t) for t, _ in timed_problems(prob, track)[1]})
+        if not bad:
+            return track, n
+        if n == MAX_REPAIRS:
+            break
+        hi = bad[0]  # the first stretch: bad knots less than REPAIR_GAP apart
+        for k in bad[1:]:
+            if k - hi >= REPAIR_GAP:
+                break
+            hi = k
+        lo, hi = bad[0], hi + 1
+        for pad in REPAIR_PADS:
+            a, b = max(0, lo - pad), min(len(knots) - 1, hi + pad)
+            if b - a > MAX_REPAIR_KNOTS:
+                return None, n
+            part = _mend(prob, track, knots, a, b, rlimit)
+            if part is not None:
+                track = track[:a] + part + track[b + 1 :]
+                break
+        else:
+            return None, n
+    return None, MAX_REPAIRS
+
+
+def _knot_at(knots: list[float], t: float) -> int:
+    """The knot at or just before t."""
+    return max(0, bisect_right(knots, t) - 1)
+
+
+def _velocity(track: list[Timed], k: int) -> tuple[float, float]:
+    """The track's velocity on its segment from knot k to k + 1."""
+    (ta, pa), (tb, pb) = track[k], track[k + 1]
+    return ((pb[0] - pa[0]) / (tb - ta), (pb[1] - pa[1]) / (tb - ta))
+
+
+def _mend(prob: RelayProblem, track: list[Timed], knots: list[float], a: int, b: int,
+          rlimit: int) -> list[Timed] | None:  # fmt: skip
+    """z3 over knots a..b, joining the track's state at both ends; None if it finds nothing."""
+    last = b == len(knots) - 1
+    sub = replace(
+        prob,
+        start_t_s=knots[a],
+        start_xy=track[a][1][:2],
+        end_t_s=knots[b],
+        start_velocity=prob.start_velocity if a == 0 else _velocity(track, a - 1),
+        stop_at_end=prob.stop_at_end or not last,
+        end_velocity=prob.end_velocity if last else _velocity(track, b),
+        end_xy=prob.end_xy if last else track[b][1][:2],
+    )
+    status, part, note = _solve_window(sub, Encoding(sub, knots[a : b + 1], rlimit))
+    log.debug("relay repair from t=%g to %g s: %s %s", knots[a], knots[b], status, note)
+    return part if status == "ok" else None
 
 
 def _solve_window(prob: RelayProblem, enc: Encoding) -> tuple[str, list[Timed], str]:

@@ -32,8 +32,10 @@ class RelayProblem:
     avoid: list[tuple[Any, float]] = field(default_factory=list)  # (region, margin_m)
     winds: list[tuple[tuple[float, float, float], float, float]] = field(default_factory=list)
     base_area_m: float = 50.0
-    stop_at_end: bool = True
+    stop_at_end: bool = True  # the last velocity must be able to change to end_velocity
     start_velocity: tuple[float, float] = (0.0, 0.0)  # m/s; hover unless a window continues
+    end_velocity: tuple[float, float] = (0.0, 0.0)  # m/s; hover unless a repair rejoins a track
+    end_xy: tuple[float, float] | None = None  # where a repair must rejoin the track it mends
 
 
 def position(points: Sequence[Timed], t_s: float) -> tuple[float, float, float]:
@@ -82,7 +84,10 @@ def merged_times(prob: RelayProblem, knots: Sequence[float]) -> list[float]:
     return sorted(ts)
 
 
-def _kinematics(prob: RelayProblem, track: Sequence[Timed]) -> list[str]:
+Problem = tuple[float, str]  # (when, what): a violation of the exact check
+
+
+def _kinematics(prob: RelayProblem, track: Sequence[Timed]) -> list[Problem]:
     problems = []
     vels = []
     for (ta, pa), (tb, pb) in zip(track, track[1:], strict=False):
@@ -90,38 +95,40 @@ def _kinematics(prob: RelayProblem, track: Sequence[Timed]) -> list[str]:
         v = ((pb[0] - pa[0]) / dt, (pb[1] - pa[1]) / dt)
         vels.append(v)
         if math.hypot(*v) > prob.max_speed_mps + EPS:
-            problems.append(f"speed {math.hypot(*v):.3f} m/s > {prob.max_speed_mps} at t={ta:g} s")
-    ends = [prob.start_velocity] + vels + ([(0.0, 0.0)] if prob.stop_at_end else [])
+            problems.append(
+                (ta, f"speed {math.hypot(*v):.3f} m/s > {prob.max_speed_mps} at t={ta:g} s")
+            )
+    ends = [prob.start_velocity] + vels + ([prob.end_velocity] if prob.stop_at_end else [])
     for k, (u, w) in enumerate(zip(ends, ends[1:], strict=False)):
         dv = math.hypot(w[0] - u[0], w[1] - u[1])
         if dv > prob.accel_limit_mps + EPS:
-            problems.append(f"velocity change {dv:.3f} m/s at knot {k}")
+            problems.append((track[k][0], f"velocity change {dv:.3f} m/s at knot {k}"))
     return problems
 
 
-def _statics(prob: RelayProblem, track: Sequence[Timed]) -> list[str]:
+def _statics(prob: RelayProblem, track: Sequence[Timed]) -> list[Problem]:
     problems = []
     xmin, ymin, xmax, ymax = prob.box
     for t, p in track:
         if not (xmin - EPS <= p[0] <= xmax + EPS and ymin - EPS <= p[1] <= ymax + EPS):
-            problems.append(f"geofence left at t={t:g} s, {p}")
+            problems.append((t, f"geofence left at t={t:g} s, {p}"))
         if math.dist(p, prob.base_xyz) > prob.base_m + EPS:
-            problems.append(f"base link {math.dist(p, prob.base_xyz):.3f} m at t={t:g} s")
+            problems.append((t, f"base link {math.dist(p, prob.base_xyz):.3f} m at t={t:g} s"))
     for (ta, pa), (tb, pb) in zip(track, track[1:], strict=False):
         a, b = pa[:2], pb[:2]
         for k, (region, margin_m) in enumerate(prob.avoid):
             if region.segment_distance(a, b) < margin_m - EPS:
-                problems.append(f"avoided region #{k} entered between t={ta:g} and {tb:g} s")
+                problems.append((ta, f"avoided region #{k} entered between t={ta:g} and {tb:g} s"))
         for k, (c, radius_m, active_s) in enumerate(prob.winds):
             if tb <= active_s:
                 continue
             d = math.hypot(point_segment_distance(c[0], c[1], a, b), prob.altitude_m - c[2])
             if d < radius_m - EPS:
-                problems.append(f"wind zone #{k} entered between t={ta:g} and {tb:g} s")
+                problems.append((ta, f"wind zone #{k} entered between t={ta:g} and {tb:g} s"))
     return problems
 
 
-def link_slacks(prob: RelayProblem, track: Sequence[Timed]) -> tuple[float, list[str]]:
+def link_slacks(prob: RelayProblem, track: Sequence[Timed]) -> tuple[float, list[Problem]]:
     """Smallest (limit - distance) over every link at every merged breakpoint, and violations."""
     times = merged_times(prob, [t for t, _ in track])
     slack = math.inf
@@ -133,17 +140,26 @@ def link_slacks(prob: RelayProblem, track: Sequence[Timed]) -> tuple[float, list
             d = math.dist(position(track, t), position(prob.served[uav], t))
             slack = min(slack, limit_m - d)
             if d > limit_m + EPS:
-                problems.append(f"link to {uav} {d:.3f} m > {limit_m:g} m at t={t:g} s")
+                problems.append((t, f"link to {uav} {d:.3f} m > {limit_m:g} m at t={t:g} s"))
     return slack, problems
+
+
+def timed_problems(prob: RelayProblem, track: Sequence[Timed]) -> tuple[float, list[Problem]]:
+    """The exact check with each violation's time: (margin achieved in metres, violations)."""
+    problems = []
+    t0, t1 = track[0][0], track[-1][0]
+    if t0 != round(prob.start_t_s, 3) or math.dist(track[0][1][:2], prob.start_xy) > 1e-3:
+        problems.append((t0, f"track does not start at {prob.start_xy} at t={prob.start_t_s:g} s"))
+    if abs(t1 - prob.end_t_s) > 1e-3:
+        problems.append((t1, f"track ends at t={t1:g} s, not {prob.end_t_s:g} s"))
+    if prob.end_xy is not None and math.dist(track[-1][1][:2], prob.end_xy) > 1e-3:
+        problems.append((t1, f"track does not end at {prob.end_xy} at t={t1:g} s"))
+    problems += _kinematics(prob, track) + _statics(prob, track)
+    slack, link_problems = link_slacks(prob, track)
+    return slack, problems + link_problems
 
 
 def verify_track(prob: RelayProblem, track: Sequence[Timed]) -> tuple[float, list[str]]:
     """Exact re-verification: (margin achieved in metres, list of violations, empty if none)."""
-    problems = []
-    if track[0][0] != round(prob.start_t_s, 3) or math.dist(track[0][1][:2], prob.start_xy) > 1e-3:
-        problems.append(f"track does not start at {prob.start_xy} at t={prob.start_t_s:g} s")
-    if abs(track[-1][0] - prob.end_t_s) > 1e-3:
-        problems.append(f"track ends at t={track[-1][0]:g} s, not {prob.end_t_s:g} s")
-    problems += _kinematics(prob, track) + _statics(prob, track)
-    slack, link_problems = link_slacks(prob, track)
-    return slack, problems + link_problems
+    slack, problems = timed_problems(prob, track)
+    return slack, [msg for _, msg in problems]

@@ -168,6 +168,10 @@ class Encoding:
         p = self.prob
         out = [self._decls(), f"(assert (= x0 {_n(_mm(p.start_xy[0]))}))",
                f"(assert (= y0 {_n(_mm(p.start_xy[1]))}))"]  # fmt: skip
+        if p.end_xy is not None:  # a repair rejoins the track it mends
+            n = len(self.knots) - 1
+            out += [f"(assert (= x{n} {_n(_mm(p.end_xy[0]))}))",
+                    f"(assert (= y{n} {_n(_mm(p.end_xy[1]))}))"]  # fmt: skip
         xmin, ymin, xmax, ymax = p.box
         for k in range(1, len(self.knots)):
             out.append(f"(assert (and (<= {_n(math.ceil(xmin * 1000))} x{k}) (<= x{k} {_n(math.floor(xmax * 1000))})"
@@ -197,9 +201,11 @@ class Encoding:
         for j, (nx, ny) in enumerate(NORMALS):  # from the start velocity (hover: zero)
             c = math.floor(a * dts[0] * NORMS[j] + (nx * v0x + ny * v0y) * dts[0])
             out.append(self._assert((None, self._delta(0, nx, ny, 1), c)))
-        if p.stop_at_end:  # and back to hover
+        if p.stop_at_end:  # and to the end velocity (hover, or the mended track's)
             k = len(dts) - 1
-            out += [self._assert((None, self._delta(k, nx, ny, 1), math.floor(a * dts[k] * NORMS[j])))
+            v1x, v1y = p.end_velocity
+            out += [self._assert((None, self._delta(k, nx, ny, 1),
+                                  math.floor(a * dts[k] * NORMS[j] + (nx * v1x + ny * v1y) * dts[k])))
                     for j, (nx, ny) in enumerate(NORMALS)]  # fmt: skip
         for k in range(len(dts) - 1):  # n . (dP_{k+1} dt_k - dP_k dt_{k+1}) <= a dt_k dt_{k+1}
             for j, (nx, ny) in enumerate(NORMALS):

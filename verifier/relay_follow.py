@@ -47,16 +47,44 @@ def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[fl
 def _within_reach(prob: RelayProblem, p: tuple[float, float]) -> tuple[float, float]:
     """The point pulled inside the base link's reach and the geofence box."""
     tx, ty = p
-    bx, by, bz = prob.base_xyz
-    dz = prob.altitude_m - bz
-    # Room to turn: a relay turning along the edge of its reach drifts outward before it can
-    # follow, so targets stay a turn's width inside it.
-    reach = math.sqrt(max(prob.base_m**2 - dz * dz, 0.0)) * SAFETY - REACH_ROOM_M
+    bx, by, _ = prob.base_xyz
+    reach = _reach_m(prob)
     d = math.hypot(tx - bx, ty - by)
     if d > reach:
         tx, ty = bx + (tx - bx) * reach / d, by + (ty - by) * reach / d
     xmin, ymin, xmax, ymax = prob.box
     return (min(max(tx, xmin + 1), xmax - 1), min(max(ty, ymin + 1), ymax - 1))
+
+
+def _reach_m(prob: RelayProblem) -> float:
+    """How far from the base (horizontally) targets may lie: the base link's reach at the relay
+    altitude less room to turn (a relay turning along the edge of its reach drifts outward
+    before it can follow, so targets stay a turn's width inside it)."""
+    dz = prob.altitude_m - prob.base_xyz[2]
+    return math.sqrt(max(prob.base_m**2 - dz * dz, 0.0)) * SAFETY - REACH_ROOM_M
+
+
+def _beside(prob: RelayProblem, p: tuple[float, float], c: tuple[float, float],
+            n: tuple[float, float], radius_m: float) -> tuple[float, float]:  # fmt: skip
+    """Where to aim to pass a wind disc (centre c) on the side n; on the opposite side instead
+    when only that one is within the base link's reach (passing outside it loses the base)."""
+    bx, by, _ = prob.base_xyz
+    r = radius_m + 2 * DETOUR_ROOM_M
+    near = (c[0] + n[0] * r, c[1] + n[1] * r)
+    far = (c[0] - n[0] * r, c[1] - n[1] * r)
+    reach = _reach_m(prob)
+    if not math.hypot(near[0] - bx, near[1] - by) > reach >= math.hypot(far[0] - bx, far[1] - by):
+        return near
+    if point_segment_distance(c[0], c[1], p, far) >= radius_m + DETOUR_ROOM_M:
+        return far
+    # The way there cuts the disc: step round it, by the angle whose chord at r keeps the room.
+    qx, qy = p[0] - c[0], p[1] - c[1]
+    norm = math.hypot(qx, qy)
+    qx, qy = (qx / norm, qy / norm) if norm > 1e-6 else (n[1], -n[0])
+    turn = math.atan2(qy * n[0] - qx * n[1], -qx * n[0] - qy * n[1])  # from q to -n, signed
+    step = math.copysign(min(2 * math.acos((radius_m + DETOUR_ROOM_M) / r), abs(turn)), turn)
+    cs, sn = math.cos(step), math.sin(step)
+    return (c[0] + r * (qx * cs - qy * sn), c[1] + r * (qx * sn + qy * cs))
 
 
 def _next_active(prob: RelayProblem, t: float) -> tuple[float, float] | None:
@@ -71,12 +99,16 @@ def _next_active(prob: RelayProblem, t: float) -> tuple[float, float] | None:
 
 
 def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float], t: float,
-            coast: tuple[float, float]):  # fmt: skip
+            coast: tuple[float, float], reach_side: bool):  # fmt: skip
     """Keep the goal out of avoided regions (nearest point outside), route around them on the
-    corner graph when the way crosses one, and aim beside wind discs that become active."""
+    corner graph when the way crosses one, and aim beside wind discs that become active (on
+    the side the way passes, or with reach_side the side within the base link's reach)."""
     goal = _within_reach(prob, _outside_avoided(prob, goal))
     for region, margin_m in prob.avoid:
-        if min(region.segment_distance(p, goal), region.segment_distance(p, coast)) < margin_m + AVOID_ROOM_M:
+        if (
+            min(region.segment_distance(p, goal), region.segment_distance(p, coast))
+            < margin_m + AVOID_ROOM_M
+        ):
             way = _route_around(prob, p, goal)
             if way is not None:
                 return way
@@ -103,6 +135,8 @@ def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float
             ux, uy = -dy, dx
         norm = math.hypot(ux, uy) or 1.0
         nx, ny = ux / norm, uy / norm  # from the centre towards the side the way passes
+        if reach_side:
+            return _beside(prob, p, c, (nx, ny), radius_m)
         r = radius_m + 2 * DETOUR_ROOM_M
         return (c[0] + nx * r, c[1] + ny * r)
     return goal
@@ -152,8 +186,11 @@ def _step(v: tuple[float, float], want: tuple[float, float], limit: float) -> tu
     return (v[0] + dx * limit / d, v[1] + dy * limit / d)
 
 
-def follow_track(prob: RelayProblem, knots: Sequence[float]) -> list[Timed]:
-    """Knot positions (1 mm) of a relay that chases its target, braking so that it can stop."""
+def follow_track(
+    prob: RelayProblem, knots: Sequence[float], reach_side: bool = False
+) -> list[Timed]:
+    """Knot positions (1 mm) of a relay that chases its target, braking so that it can stop.
+    reach_side: pass wind discs on the side within the base link's reach (see _beside)."""
     vmax = prob.max_speed_mps * SAFETY
     dv = prob.accel_limit_mps * SAFETY
     p, v = prob.start_xy, prob.start_velocity
@@ -163,7 +200,7 @@ def follow_track(prob: RelayProblem, knots: Sequence[float]) -> list[Timed]:
         remaining = len(knots) - 1 - k  # segments left, this one included
         brake_s = (math.hypot(*v) / dv + 1) * dt
         coast = (p[0] + v[0] * brake_s, p[1] + v[1] * brake_s)
-        goal = _detour(prob, p, _target(prob, knots[k + 1], p), knots[k], coast)
+        goal = _detour(prob, p, _target(prob, knots[k + 1], p), knots[k], coast, reach_side)
         gx, gy = goal[0] - p[0], goal[1] - p[1]
         dist = math.hypot(gx, gy)
         # distance needed to brake from speed s in steps of dv per segment of dt: ~ s^2 dt / (2 dv)
