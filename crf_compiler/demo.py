@@ -66,10 +66,13 @@ def run_demo(out_dir: str | Path, *, seed: int = 7, kb=None, fly: bool = True,
         return result
 
     progress("flying the verified plan in MuJoCo")
+    from crf_compiler.recall import auto_approve, make_program_replanner
     from runtime import simulate, write_outputs
 
     refine = _refiner(pkg.program, scene, kb)
-    sim = simulate(v.plan, scene, kb, seed=seed, replan=True, refine=refine, verification=v)
+    sim = simulate(v.plan, scene, kb, seed=seed, replan=True, refine=refine, verification=v,
+                   new_program=make_program_replanner(pkg.program, scene, kb),
+                   approve=auto_approve)  # unattended: the logged policy stands in
     result.files += write_outputs(sim, out)
     result.metrics = sim.metrics
     (out / "summary.json").write_text(json.dumps({

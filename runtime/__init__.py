@@ -3,9 +3,11 @@
 from runtime.flight import RefineEvent, SimResult, WorldKnowledge, simulate
 from runtime.gate import PlanRejected, Verification
 from runtime.output import write_outputs
+from runtime.replan import ProgramChange
 
 __all__ = [
     "PlanRejected",
+    "ProgramChange",
     "RefineEvent",
     "SimResult",
     "Verification",

@@ -92,6 +92,8 @@ class _Sim:
     scene: Any = None
     digest: str = ""
     last_state: dict = field(default_factory=dict)  # the true states of this control step
+    new_program: Callable | None = None  # the planner's hook for a new program in flight
+    approve: Callable | None = None  # who confirms it: the operator or a logged policy
 
     # -- trace -------------------------------------------------------------
     def event(self, t_s: float, type_: str, **kw) -> None:
@@ -150,18 +152,23 @@ def simulate(
     verification: Any = None,
     abort_s: float | None = None,
     settings: SimSettings | None = None,
+    new_program: Callable | None = None,
+    approve: Callable | None = None,
 ) -> SimResult:
     """Fly `plan` over `scene` with the knowledge base's numbers.
 
     The plan flies only with a `verification` record saying valid for plan.digest(); with
     allow_invalid=True anything flies and every output is marked. `refine(event, knowledge)`
     may return a refined verified plan (a (plan, verification) pair or an object with .plan and
-    .report) or None; `replan=False` ignores wind alerts. `abort_s` sends every UAV home then.
+    .report) or None; `replan=False` ignores wind alerts. When there is no refinement,
+    `new_program(event, knowledge)` may offer a ProgramChange (a new program from the planner);
+    it flies only if `approve(change)` returns (True, who) - the operator, or an auto-approve
+    policy in unattended runs - and both answers are logged. `abort_s` sends every UAV home.
     """
     ver, marks = admit(plan, verification, allow_invalid)  # hashes the plan once
     rules = ver.rules if isinstance(ver, Verification) else None
     sim = _setup(plan, scene, kb, seed, replan, refine, allow_invalid, settings, rules)
-    sim.scene = scene
+    sim.scene, sim.new_program, sim.approve = scene, new_program, approve
     sim.digest = ver.plan_digest if ver is not None and not marks else plan.digest()
     sim.trace.append(
         {

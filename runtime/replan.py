@@ -3,6 +3,7 @@ verified plan for the rest of the mission; without one the affected UAVs are sen
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
@@ -57,7 +58,7 @@ def _ask_refine(sim, ev: RefineEvent, S) -> bool:
     res = sim.refine(ev, _knowledge(sim, ev.t_s, S))
     if res is None:
         sim.decision(ev.t_s, "refine_declined", event=ev.kind, uavs=list(ev.uavs))
-        return False
+        return _ask_new_program(sim, ev, S)
     if isinstance(res, tuple):
         new_plan, record = res
     else:
@@ -68,6 +69,47 @@ def _ask_refine(sim, ev: RefineEvent, S) -> bool:
         sim.decision(ev.t_s, "refine_rejected", event=ev.kind, reason=str(exc))
         return False
     _swap(sim, new_plan, ev, as_verification(record).plan_digest)
+    return True
+
+
+@dataclass(frozen=True)
+class ProgramChange:
+    """A new program from the planner, lowered from the current state and verified: what the
+    operator (or an auto-approve policy) is asked to confirm before it flies."""
+
+    program_text: str
+    plan: Plan
+    verification: object  # runtime.gate.Verification (or anything admit() reads)
+    summary: str
+    refine: object = None  # the refine hook of the new program, if it has one
+
+    @property
+    def program_digest(self) -> str:
+        return "sha256:" + hashlib.sha256(self.program_text.encode("utf-8")).hexdigest()
+
+
+def _ask_new_program(sim, ev: RefineEvent, S) -> bool:
+    """No refinement: ask the planner for a new program, have it confirmed, swap it in."""
+    if sim.new_program is None:
+        return False
+    change = sim.new_program(ev, _knowledge(sim, ev.t_s, S))
+    if change is None:
+        sim.decision(ev.t_s, "no_new_program", event=ev.kind)
+        return False
+    sim.decision(ev.t_s, "program_proposed", event=ev.kind, summary=change.summary,
+                 program_digest=change.program_digest, plan_digest=change.plan.digest())  # fmt: skip
+    approved, by = sim.approve(change) if sim.approve else (False, "nobody to confirm it")
+    sim.decision(ev.t_s, "program_approved" if approved else "program_declined", by=by,
+                 program_digest=change.program_digest)  # fmt: skip
+    if not approved:
+        return False
+    try:
+        admit(change.plan, change.verification, allow_invalid=False)
+    except Exception as exc:  # noqa: BLE001 - a bad hook answer is refused, and reported
+        sim.decision(ev.t_s, "program_rejected", event=ev.kind, reason=str(exc))
+        return False
+    sim.refine = change.refine
+    _swap(sim, change.plan, ev, as_verification(change.verification).plan_digest)
     return True
 
 

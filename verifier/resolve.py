@@ -24,8 +24,9 @@ def _did_you_mean(word: str, choices: list[str]) -> str:
 
 
 class _Resolver:
-    def __init__(self, program: A.Program, scene, kb) -> None:
+    def __init__(self, program: A.Program, scene, kb, airborne=frozenset()) -> None:
         self.program = program
+        self.airborne_at_start = frozenset(airborne)
         self.scene = scene
         self.kb = kb
         self.diags: list[Diagnostic] = []
@@ -193,7 +194,7 @@ class _Resolver:
             else:
                 self.task_names[t.name.text] = t
         out = []
-        airborne: dict[str, bool] = {}
+        airborne: dict[str, bool] = dict.fromkeys(self.airborne_at_start, True)
         for t in self.program.tasks:
             uav = t.uav.text
             after = self.condition(t.after, t.name.text)  # reported even if the UAV is wrong
@@ -436,10 +437,11 @@ def find_cycles(tasks: tuple[RTask, ...]) -> list[list[str]]:
     return cycles
 
 
-def resolve(program: A.Program, scene, kb) -> Resolved:
+def resolve(program: A.Program, scene, kb, airborne=frozenset()) -> Resolved:
     """Names, units, roles, payloads and regions; the merged rules. Scene may be None (then
-    scene names are not checked)."""
-    r = _Resolver(program, scene, kb)
+    scene names are not checked). `airborne`: UAVs in the air when the program starts (a
+    continuation of a flight); every other UAV starts on its pad."""
+    r = _Resolver(program, scene, kb, airborne)
     r.fleet()
     tasks = r.tasks()
     by_name = {t.name.text: t for t in program.tasks}

@@ -4,7 +4,8 @@ Configurations (the paper's Table 1 columns that can be run without human operat
   no-feedback  the planner's first program, verified, flown with replan=False (the paper's B3);
                provisional legs are still refined after mapping (part of flying the plan)
   full         the pipeline's verified, repaired program, re-planned at run time; each refined
-               plan is approved by a logged auto-approve policy standing in for the operator
+               plan, and any new program the planner offers in flight, is approved by a logged
+               auto-approve policy standing in for the operator
   unverified   the first program flown even when the verifier rejects it (allow_invalid=True)
   direct       the paper's B2 (--no-kb): LLM backends only
 """
@@ -157,6 +158,9 @@ def _fly(run: dict, text: str, scene, kb, job: SceneJob, *, replan: bool, unveri
         run["note"] = f"not flown: the verifier rejected it ({', '.join(codes) or v.verdict})"
         return None
     t0 = time.perf_counter()
+    from crf_compiler.recall import auto_approve, make_program_replanner
+
+    new_program = make_program_replanner(text, scene, kb, FILE) if replan else None
     sim = simulate(
         v.plan,
         scene,
@@ -167,6 +171,8 @@ def _fly(run: dict, text: str, scene, kb, job: SceneJob, *, replan: bool, unveri
         allow_invalid=unverified,
         verification=v,
         settings=job.settings,
+        new_program=new_program,
+        approve=auto_approve if replan else None,
     )
     run["sim_s"] = round(time.perf_counter() - t0, 3)
     _fill(run, sim)
@@ -191,7 +197,8 @@ def _fill(run: dict, sim) -> None:
 
 
 def _auto_approve(run: dict) -> None:
-    """The operator stand-in: every refined plan the verifier accepted is approved, and logged."""
+    """The operator stand-in: every refined plan the verifier accepted is approved, and so is
+    every new program the planner offered in flight (counted in the decisions), logged."""
     run["auto_approved"] = run["replans"]
     if run["replans"]:
         log.info(

@@ -85,6 +85,17 @@ def run(intent: str, scene_file: Path, out_dir: Path, yes: bool, feedback: tuple
     _fly(pkg, scene, kb, out_dir, seed, not no_replan, "--yes" if yes else "operator")
 
 
+def _ask_operator(change) -> tuple[bool, str]:
+    """A new program in flight needs the operator's confirmation: show it, ask."""
+    click.echo(f"\nthe planner offers a new program: {change.summary}", err=True)
+    click.echo(change.program_text, err=True)
+    try:
+        ok = click.confirm("fly the new program?", default=False, err=True)
+    except click.Abort:
+        return False, "operator (no answer)"
+    return ok, "operator"
+
+
 def _fly(pkg, scene, kb, out_dir: Path, seed: int, replan: bool, confirmed_by: str) -> None:
     """Verify the confirmed program again (what flies is what was reviewed), fly, report."""
     from runtime import simulate, write_outputs
@@ -108,8 +119,13 @@ def _fly(pkg, scene, kb, out_dir: Path, seed: int, replan: bool, confirmed_by: s
         refine = make_refiner(pkg.program, "mission.crf", scene, kb)
     except ImportError:
         pass
+    from crf_compiler.recall import auto_approve, make_program_replanner
+
+    new_program = make_program_replanner(pkg.program, scene, kb) if replan else None
+    approve = auto_approve if confirmed_by == "--yes" else _ask_operator
     click.echo("flying the confirmed plan in MuJoCo ...", err=True)
-    sim = simulate(v.plan, scene, kb, seed=seed, replan=replan, refine=refine, verification=v)
+    sim = simulate(v.plan, scene, kb, seed=seed, replan=replan, refine=refine, verification=v,
+                   new_program=new_program, approve=approve)
     files = write_outputs(sim, out_dir)
     m = sim.metrics
     click.echo(f"success={m.get('success')}; mission time {m.get('mission_time_s', 0):.0f} s; "

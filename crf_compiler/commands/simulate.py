@@ -45,6 +45,19 @@ def _refiner(text: str, filename: str, scene, kb, wind_alerts: bool):
     return make_refiner(text, filename, scene, kb, wind_alerts=wind_alerts)
 
 
+def _replanner(mission: Path, scene, kb):
+    """The planner's hook for a new program in flight (a recall under the relay's cover)."""
+    from crf_compiler.recall import make_program_replanner
+
+    return make_program_replanner(mission.read_text(encoding="utf-8"), scene, kb, str(mission))
+
+
+def _auto_approve_policy():
+    from crf_compiler.recall import auto_approve
+
+    return auto_approve
+
+
 @click.command("simulate")
 @click.argument(
     "mission", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path)
@@ -78,6 +91,12 @@ def _refiner(text: str, filename: str, scene, kb, wind_alerts: bool):
 @click.option(
     "--abort-at", "abort_s", type=float, default=None, help="Send every UAV home at this time [s]."
 )
+@click.option(
+    "--auto-approve",
+    is_flag=True,
+    help="Unattended run: a new program the planner offers in flight (when the confirmed one "
+    "cannot be refined) is approved by a logged policy instead of an operator.",
+)
 @click.option("--no-plots", is_flag=True, help="Write metrics and trace only.")
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
 @kb_option
@@ -91,6 +110,7 @@ def simulate(
     no_replan,
     allow_invalid,
     abort_s,
+    auto_approve,
     no_plots,
     fmt,
     kb_dir,
@@ -106,12 +126,13 @@ def simulate(
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_path, kb)
     try:
-        refine = None  # a compiled plan without its mission cannot be refined in flight
+        refine = new_program = None  # a compiled plan without its mission: neither
         if plan_path is not None:
             plan = load_plan(plan_path)
             record = load_record(record_path) if record_path else None
         else:
             plan, record, refine = _verified_plan(mission, scene, kb, not no_replan)
+            new_program = _replanner(mission, scene, kb) if auto_approve else None
         res = run_sim(
             plan,
             scene,
@@ -122,6 +143,8 @@ def simulate(
             allow_invalid=allow_invalid,
             verification=record,
             abort_s=abort_s,
+            new_program=new_program,
+            approve=_auto_approve_policy() if auto_approve else None,
         )
     except (PlanFileError, PlanRejected, ValueError) as exc:
         click.echo(f"error: {exc}", err=True)
