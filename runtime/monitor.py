@@ -38,6 +38,13 @@ class Violation:
         return out
 
 
+def _solid_distance(s, p) -> float:
+    """Distance from the point p (x, y, altitude) to an obstacle standing on the ground: its
+    footprint distance and the height above its top, combined (exact for a vertical prism)."""
+    above = max(0.0, p[2] - s.top_m)
+    return math.hypot(s.distance_2d(p[0], p[1]), above)
+
+
 @dataclass(frozen=True, slots=True)
 class _Link:
     a: str
@@ -162,8 +169,29 @@ class Monitor:
                     and d < max(lim.separation_m, 2 * lim.airframe_radius_m)
                 )
                 self._flag(("CRF-E302", a, b), close, t_s, f"{a} and {b} {d:.2f} m apart", d)
+        self._check_clearance(t_s, pos, airborne)
         self._check_links(t_s, pos, airborne)
         program_checks(self, t_s, pos, airborne, segs or {})
+
+    def _check_clearance(self, t_s, pos, airborne) -> None:
+        """Rule 1 (CRF-E301) on the true state: no airborne UAV nearer a known obstacle than the
+        clearance from its airframe's edge. Known: before flight, or once mapping has seen it.
+        Contacts alone would pass a UAV that skims an obstacle without touching it."""
+        clearance = float(getattr(self.rules, "clearance_m", self.limits.clearance_m))
+        limit = clearance + self.limits.airframe_radius_m
+        seen = self.ground.discovered
+        for s in self.view.solids:
+            known = s.known or seen.get(s.obstacle_id, math.inf) <= t_s
+            for u, p in sorted(pos.items()):
+                d = _solid_distance(s, p)
+                self._flag(
+                    ("CRF-E301", u, f"clearance:{s.obstacle_id}"),
+                    known and airborne[u] and d < limit,
+                    t_s,
+                    f"{u} {d:.1f} m from obstacle {s.obstacle_id}, clearance {clearance:g} m "
+                    f"from the airframe ({limit:g} m from its centre)",
+                    d,
+                )
 
     def _check_links(self, t_s, pos, airborne) -> None:
         relays = [u for u, r in self.roles.items() if r == "relay" and u in pos]

@@ -2,11 +2,23 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
-from crf_compiler.bench.faults import PROGRAM_FAULTS
-from crf_compiler.bench.verifier_bench import fault_table, real_problem, summarise_faults
+from crf_compiler.bench.faults import PROGRAM_FAULTS, obstacle_fault
+from crf_compiler.bench.verifier_bench import (
+    _case,
+    fault_moments,
+    fault_table,
+    outcome,
+    reached,
+    real_problem,
+    summarise_faults,
+)
 from dsl import parse
+from dsl.diagnostics import Counterexample, Diagnostic
+from tests.runtime_plans import plan_of, scene, track
 
 UNIFIED = """mission "unified-sar"
 
@@ -68,8 +80,16 @@ def test_faulty_programs_still_parse_except_where_meant():
         assert result.program is not None, (fault.kind, result.diagnostics)
 
 
-def _flight(codes=(), success=True, unmet=(), returned=True):
-    return {"codes": list(codes), "success": success, "unmet": list(unmet), "returned": returned}
+def _flight(codes=(), success=True, unmet=(), returned=True, failsafes=(), off=None, refined=()):
+    return {
+        "codes": list(codes),
+        "success": success,
+        "unmet": list(unmet),
+        "returned": returned,
+        "failsafes": list(failsafes),
+        "off_plan_s": dict(off or {}),
+        "refined_s": list(refined),
+    }
 
 
 def test_real_problem_compares_with_the_clean_flight():
@@ -81,6 +101,59 @@ def test_real_problem_compares_with_the_clean_flight():
     assert real_problem(_flight(returned=False), _flight())
 
 
+def test_a_failsafe_for_a_new_reason_is_real():
+    """The runtime taking UAVs off a plan it could not fly shows the fault, even when the clean
+    flight broke the same rule once (a link lapse) and also ended with a failsafe."""
+    lost = "link lost for more than 3 s"
+    blocked = "provisional leg blocked by revealed obstacles, no refined plan"
+    clean = _flight(codes=["CRF-E401"], success=False, failsafes=[blocked])
+    assert real_problem(_flight(codes=["CRF-E401"], success=False, failsafes=[lost]), clean)
+    assert not real_problem(_flight(codes=["CRF-E401"], success=False, failsafes=[blocked]), clean)
+
+
+def _error(code, t, window, uavs):
+    cex = Counterexample(t, window, {u: (0.0, 0.0, 30.0) for u in uavs})
+    return Diagnostic(code, "x", counterexample=cex)
+
+
+def test_a_fault_never_flown_on_plan_is_not_reached():
+    """The route-through-obstacle case of seed 1: the waypoint in the obstacle is at 1703.8 s
+    of UAV2's search, but UAV2 was sent home at 933.8 s (in the clean flight too)."""
+    diags = [_error("CRF-E301", 1703.8, (1701.4, 1706.9), ["UAV2"]), Diagnostic("CRF-E104", "y")]
+    moments = fault_moments(diags)
+    assert moments == [(1701.4, ("UAV2",))]
+    home = _flight(success=False, off={"UAV2": 933.76, "UAV3": 933.76})
+    ok = _flight()
+    assert reached(moments, home) is False
+    assert outcome(True, False, False, home, ok, moments) == "not reached"
+    assert reached(moments, ok) is True
+    assert outcome(True, False, True, ok, ok, moments) == "false alarm"
+    refined = _flight(refined=[260.0])
+    assert outcome(True, False, True, refined, ok, moments) == "handled in flight"
+    assert reached([], ok) is None and outcome(True, None, None, None, ok, []) == "not flown"
+    home["off_plan_why"] = {"UAV2": "provisional leg blocked"}
+    case = _case("route-through-obstacle", "", ("CRF-E301",), "invalid", diags, home, home)
+    assert case["outcome"] == "not reached" and case["codes"] == ["CRF-E104", "CRF-E301"]
+    assert "UAV2 at 933.8 s: provisional leg blocked" in case["note"]
+
+
+def test_a_fault_is_masked_when_the_clean_flight_fails_too():
+    """Seed 1: the clean flight's searcher is sent home before it scans, so a fault that stops
+    the search (or a deadline the monitor does not watch) cannot show against it."""
+    clean = _flight(codes=["CRF-E307"], success=False, unmet=["cover zone (infrared)"])
+    faulty = _flight(codes=["CRF-E307"], success=False, unmet=["cover zone (infrared)"])
+    assert not real_problem(faulty, clean)
+    assert outcome(True, False, None, faulty, clean, []) == "masked"
+    case = _case("deadline-too-short", "", ("CRF-E203",), "invalid", [], faulty, clean)
+    assert case["outcome"] == "masked" and "cover zone (infrared)" in case["note"]
+
+
+def test_a_link_fault_is_reached_when_both_ends_fly_their_plans():
+    moments = fault_moments([_error("CRF-E401", 167.8, (66.4, 1653.7), ["UAV2", "UAV3"])])
+    assert reached(moments, _flight(off={"UAV2": 70.2})) is True
+    assert reached(moments, _flight(off={"UAV2": 60.0})) is False
+
+
 def test_summary_counts_recall_escapes_and_false_alarms():
     case = {
         "kind": "wrong-unit",
@@ -88,20 +161,46 @@ def test_summary_counts_recall_escapes_and_false_alarms():
         "expected_code": True,
         "flown": False,
         "real": None,
+        "outcome": "not flown",
     }
     scenes = [
         {
             "cases": [
                 case,
-                {**case, "caught": False, "flown": True, "real": True},
-                {**case, "flown": True, "real": False},
+                {**case, "caught": False, "flown": True, "real": True, "outcome": "escape"},
+                {**case, "flown": True, "real": False, "outcome": "false alarm"},
+                {**case, "flown": True, "real": False, "outcome": "not reached"},
+                {**case, "flown": True, "real": False, "outcome": "handled in flight"},
+                {**case, "flown": True, "real": False, "outcome": "masked"},
             ]
         }
     ]
     row = next(r for r in summarise_faults(scenes) if r["kind"] == "wrong-unit")
-    assert row["injected"] == 3 and row["caught"] == 2 and row["recall"] == pytest.approx(0.667)
+    assert row["injected"] == 6 and row["caught"] == 5 and row["recall"] == pytest.approx(0.833)
     assert row["escapes"] == 1 and row["false_alarms"] == 1 and row["real"] == 1
-    assert "| wrong-unit | 3 | 2 (67%) |" in fault_table(summarise_faults(scenes))
+    assert row["not_reached"] == 1 and row["handled"] == 1 and row["masked"] == 1
+    assert "| wrong-unit | 6 | 5 (83%) | 6 | 5 | 1 | 1 | 1 | 1 | 1 | 1 |" in fault_table([row])
+
+
+def test_obstacle_fault_moves_a_waypoint_into_the_obstacle_and_stays_flyable():
+    """The moved waypoint is inside the known obstacle at half its height, and the two segments
+    touching it are no faster than before: the rest of the track is delayed instead."""
+    tank = {"id": "tank", "kind": "cylinder", "center": [720, 100], "radius_m": 5,
+            "height_m": 40, "known": True}  # fmt: skip
+    plan = plan_of(track("UAV2", "searcher", (0, 0), 30.0, [(700, 0), (700, 200)]))
+    faulty, desc = obstacle_fault(plan, scene(obstacles=[tank]))
+    old, new = plan.uavs["UAV2"].waypoints, faulty.uavs["UAV2"].waypoints
+    (k,) = [i for i in range(len(old)) if old[i].p != new[i].p]
+    assert new[k].p == (720.0, 100.0, 20.0) and f"waypoint {k}" in desc and "tank" in desc
+
+    def speed(w, j):
+        return math.dist(w[j].p, w[j + 1].p) / (w[j + 1].t_s - w[j].t_s)
+
+    for j in (k - 1, k):  # (times are rounded to the millisecond)
+        assert speed(new, j) == pytest.approx(speed(old, j), rel=1e-3)
+    delay = new[-1].t_s - old[-1].t_s
+    assert delay > 1.0 and "s later" in desc
+    assert all(a.t_s == b.t_s for a, b in zip(old[:k], new[:k], strict=True))
 
 
 @pytest.mark.slow

@@ -82,3 +82,60 @@ def test_program_rules_altitude_and_avoid():
     got = set(codes(mon))
     assert ("CRF-E303", "UAV3") in got and ("CRF-E306", "UAV1") in got
     assert ("CRF-E306", "UAV2") not in got
+
+
+# A 20 m cylinder known before flight, and a 30 m box only mapping can reveal.
+TANK = {"id": "tank", "kind": "cylinder", "center": [600, 0], "radius_m": 5, "height_m": 20,
+        "known": True}  # fmt: skip
+HIDDEN = {"id": "hut", "kind": "box", "center": [800, 0], "size_m": [10, 10], "height_m": 30}
+
+
+def _obstacle_monitor(rules=None):
+    view = scene_view(scene(obstacles=[TANK, HIDDEN]))
+    return Monitor(view, Limits(), ROLES, GroundMap(view, 2.0, 50.0), rules)
+
+
+def _clearance(m, uav="UAV2"):
+    return [v for v in m.violations if v.code == "CRF-E301" and v.uav == uav]
+
+
+def test_clearance_to_a_known_obstacle_without_contact():
+    """Skimming a known obstacle breaks rule 1 though nothing touches: 3 m from the tank's
+    side (limit 5 m + 0.5 m airframe), then 4 m above its top, then clear and above."""
+    m = _obstacle_monitor()
+    base = {"UAV1": (0, -25, 0), "UAV3": (0, 25, 0)}
+    down = {"UAV1": False, "UAV2": True, "UAV3": False}
+    m.tick(1.0, {**base, "UAV2": (608, 0, 10)}, down, [])
+    (v,) = _clearance(m)
+    assert v.t_s == 1.0 and "tank" in v.message and v.worst == pytest.approx(3.0)
+    m.tick(2.0, {**base, "UAV2": (600, 0, 24)}, down, [])
+    assert len(_clearance(m)) == 1 and _clearance(m)[0].end_s is None  # one episode
+    m.tick(3.0, {**base, "UAV2": (600, 0, 26)}, down, [])
+    assert _clearance(m)[0].end_s == 3.0  # 6 m above the top: clear
+
+
+def test_clearance_uses_the_programs_clearance():
+    m = _obstacle_monitor(Rules(clearance_m=10.0))
+    pos = {"UAV1": (0, -25, 0), "UAV2": (613, 0, 10), "UAV3": (0, 25, 0)}
+    m.tick(1.0, pos, {"UAV1": False, "UAV2": True, "UAV3": False}, [])
+    (v,) = _clearance(m)
+    assert "clearance 10 m" in v.message  # 8 m from the side: fine by the KB's 5 m, not by 10 m
+
+
+def test_clearance_to_a_hidden_obstacle_once_mapping_has_seen_it():
+    m = _obstacle_monitor()
+    pos = {"UAV1": (0, -25, 0), "UAV2": (808, 0, 20), "UAV3": (0, 25, 0)}
+    up = {"UAV1": False, "UAV2": True, "UAV3": False}
+    m.tick(1.0, pos, up, [])
+    assert _clearance(m) == []  # not known yet: only a contact would tell
+    m.ground.discovered["hut"] = 1.5
+    m.tick(2.0, pos, up, [])
+    (v,) = _clearance(m)
+    assert v.t_s == 2.0 and "hut" in v.message
+
+
+def test_no_clearance_violation_on_the_ground():
+    m = _obstacle_monitor()
+    pos = {"UAV1": (0, -25, 0), "UAV2": (606, 0, 0), "UAV3": (0, 25, 0)}
+    m.tick(1.0, pos, {"UAV1": False, "UAV2": False, "UAV3": False}, [])
+    assert _clearance(m) == []

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, replace
+from itertools import pairwise
 
 
 @dataclass(frozen=True)
@@ -105,9 +106,33 @@ def _nearest_waypoint(plan, point, top_m: float):
     return best
 
 
+def _speed(a, b) -> float:
+    dt = b.t_s - a.t_s
+    return math.dist(a.p, b.p) / dt if dt > 0 else 0.0
+
+
+def _moved(wps: list, k: int, q: tuple[float, float, float]) -> tuple[list, float]:
+    """The waypoints with wps[k] at q, the two segments touching it slowed to no more than their
+    old speeds (the track's fastest for one that was a hover), later waypoints delayed to
+    match: moved alone, the point would be a jump the UAV could not fly, and the flight would
+    then cut the corner instead of flying into the obstacle. Returns (waypoints, delay_s)."""
+    fastest = max(_speed(a, b) for a, b in pairwise(wps))
+    new = list(wps)
+    new[k] = replace(wps[k], p=q)
+    delay = 0.0
+    for j in (k - 1, k):  # the segments j -> j + 1 that end or start at the moved point
+        old_dt = wps[j + 1].t_s - wps[j].t_s
+        v = _speed(wps[j], wps[j + 1]) or fastest
+        delay += max(0.0, math.dist(new[j].p, new[j + 1].p) / v - old_dt) if v > 0 else 0.0
+        for i in range(j + 1, len(new)):
+            new[i] = replace(new[i], t_s=round(wps[i].t_s + delay, 3))
+    return new, delay
+
+
 def obstacle_fault(plan, scene):
     """The plan with one waypoint moved into the known obstacle nearest to a low waypoint
-    (inside its footprint, at half its height): (plan, description) or None if none fits."""
+    (inside its footprint, at half its height), kept flyable: (plan, description) or None if
+    none fits."""
     options = []
     for obstacle in scene.known_obstacles():
         point = _inside_point(obstacle)
@@ -118,9 +143,11 @@ def obstacle_fault(plan, scene):
         return None
     _, oid, (x, y), height_m, (uid, k, _) = min(options)
     track = plan.uavs[uid]
-    wps = list(track.waypoints)
-    wps[k] = replace(wps[k], p=(round(x, 3), round(y, 3), round(height_m / 2, 3)))
+    q = (round(x, 3), round(y, 3), round(height_m / 2, 3))
+    wps, delay = _moved(list(track.waypoints), k, q)
     uavs = dict(plan.uavs)
     uavs[uid] = replace(track, waypoints=tuple(wps))
     desc = f"{uid} waypoint {k} (t = {wps[k].t_s:.1f} s) moved into obstacle {oid}"
+    if delay > 0:
+        desc += f", the rest of its track {delay:.1f} s later"
     return replace(plan, uavs=uavs), desc
