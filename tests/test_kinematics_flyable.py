@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from verifier import kinematics as K
@@ -185,6 +185,7 @@ def test_lawnmower_is_fast_flyable_and_deterministic():
     ),
     st.sampled_from([None, 3.0, 7.0]),
 )
+@example([(0.0, 0.0, 0.0), (0.0, 0.0, 5.03125)], None)  # 1 ms rounding lifted a climb to 3.013 m/s
 def test_random_polylines_are_flyable(points, speed):
     timed = time_polyline(points, speed_mps=speed)
     assert not flyable_violations(timed)

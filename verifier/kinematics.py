@@ -443,7 +443,7 @@ def _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau):
     vertex_idx = {int(i) for i in np.flatnonzero(np.isin(bounds, path.cum))}
     keep = _merge(pos, times, edge, vertex_idx)
     pos, times, edge, bounds = pos[keep], times[keep], edge[keep], bounds[keep]
-    out = [(_r3(t), _rp(p)) for t, p in zip(times, pos, strict=True)]
+    out = _slow_rounded([(_r3(t), _rp(p)) for t, p in zip(times, pos, strict=True)], lim)
     seg_src = [int(path.src_edge[e]) for e in edge[:-1]]
     problems = flyable_violations(out, lim, start_at_rest=v_start == 0, end_at_rest=v_end == 0)
     bad: set[int] = set()
@@ -454,6 +454,22 @@ def _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau):
             raise KinematicsError(f"time_polyline: internal limit breach: {prob}")
         bad.add(vtx - 1)
     return out, seg_src, sorted(bad)
+
+
+def _slow_rounded(out: list, lim) -> list:
+    """Rounding to 1 mm and 1 ms can lift a short segment a little over a speed limit: lengthen
+    such a segment by whole milliseconds (every later point keeps its place, a little later)."""
+    shift, fixed = 0.0, [out[0]]
+    for (_t0, p0), (t1, p1) in zip(out, out[1:], strict=False):
+        t1 = _r3(t1 + shift)
+        dt = t1 - fixed[-1][0]
+        need = max(math.hypot(p1[0] - p0[0], p1[1] - p0[1]) / lim.max_horizontal_mps,
+                   (p1[2] - p0[2]) / lim.climb_mps, (p0[2] - p1[2]) / lim.descent_mps)  # fmt: skip
+        if dt > 0 and need > dt + 1e-9:
+            extra = math.ceil((need - dt) * 1000.0 - 1e-9) / 1000.0
+            shift, t1 = _r3(shift + extra), _r3(t1 + extra)
+        fixed.append((t1, p1))
+    return fixed
 
 
 def _r3(x: float) -> float:
