@@ -7,7 +7,7 @@ import math
 
 from runtime.schedule import BrakeThen, HoldReference, return_home
 from verifier import routing
-from verifier.keepout import wind_disc
+from verifier.keepout import out_of_disc, wind_disc
 
 
 def failsafes(sim, u: str, U, t: float, S) -> None:
@@ -159,17 +159,10 @@ def _way_home(sim, pad):
         out = []
         for d in discs:  # inside a zone (not live yet, or it would be too late): leave it first
             if d is not None and math.dist(q, d.center) < d.radius:
-                out.append(_out_of(d, q))
+                out.append(out_of_disc(d, q, 2.0))
                 q = out[-1]
         res = routing.route(q, pad[:2], z, [], avoid, 0.0, bounds)
         return out + ([tuple(v) for v in res.points[1:-1]] if res.points else [])
 
     return way
 
-
-def _out_of(disc, q) -> tuple[float, float]:
-    """The point 2 m outside the disc, straight away from its centre."""
-    dx, dy = q[0] - disc.center[0], q[1] - disc.center[1]
-    d = math.hypot(dx, dy) or 1.0
-    r = disc.radius + 2.0
-    return (disc.center[0] + r * dx / d, disc.center[1] + r * dy / d)

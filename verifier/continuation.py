@@ -18,8 +18,8 @@ from dsl.diagnostics import has_errors
 from verifier.check import check
 from verifier.lower_context import FlightContext
 from verifier.plan import Plan, UavTrack, Waypoint
-from verifier.refine import _flight, _NoLowerer, _synthesise, _velocity_xy, _windows, scene_as_known
-from verifier.refine_path import RefineError, split_at
+from verifier.refine import _flight, _NoLowerer, _synthesise, _windows, scene_as_known
+from verifier.refine_path import RefineError, split_at, velocity_at
 from verifier.resolve import resolve
 
 AIRBORNE_M = 0.3  # a UAV this far above its pad is in the air
@@ -101,25 +101,16 @@ def _fly_tasks(ctx, scene, track: UavTrack, tasks, t_now: float) -> list[Waypoin
 def _brake(track: UavTrack, t_now: float, here: Waypoint) -> list[Waypoint]:
     """Waypoints that bring the UAV from its velocity at t_now to rest, straight ahead, losing
     BRAKE_DV_MPS per BRAKE_STEP_S (flyable: consecutive segments differ by at most that)."""
-    v = _velocity(track, t_now)
+    v = velocity_at(track, t_now)
     speed = math.sqrt(sum(c * c for c in v))
+    unit = [c / speed for c in v] if speed > 0 else [0.0, 0.0, 0.0]
     out, p, t = [], here.p, here.t_s
     while speed > BRAKE_DV_MPS + 1e-9:
         speed -= BRAKE_DV_MPS
-        step = [c / math.sqrt(sum(x * x for x in v)) * speed * BRAKE_STEP_S for c in v]
-        p = tuple(round(p[i] + step[i], 3) for i in range(3))
+        p = tuple(round(p[i] + unit[i] * speed * BRAKE_STEP_S, 3) for i in range(3))
         t = round(t + BRAKE_STEP_S, 3)
         out.append(replace(here, t_s=t, p=p, action="brake"))
     return out
-
-
-def _velocity(track: UavTrack, t_s: float) -> tuple[float, float, float]:
-    wps = track.waypoints
-    for a, b in zip(wps, wps[1:], strict=False):
-        if a.t_s <= t_s < b.t_s:
-            dt = b.t_s - a.t_s
-            return tuple((b.p[i] - a.p[i]) / dt for i in range(3))  # type: ignore[return-value]
-    return (0.0, 0.0, 0.0)
 
 
 def _relay(ctx, scene, track: UavTrack, task, t_now: float, tracks: dict) -> list[Waypoint]:
@@ -133,7 +124,7 @@ def _relay(ctx, scene, track: UavTrack, task, t_now: float, tracks: dict) -> lis
     served = {u: _flight(ctx, scene, u, "", tracks[u]) for u in action.served if u in tracks}
     end = max((f.landed_s() for f in served.values()), default=flight.t)
     if end > flight.t + 1e-6:
-        res = _synthesise(ctx, flight, action, served, end, _velocity_xy(track, t_now))
+        res = _synthesise(ctx, flight, action, served, end, velocity_at(track, t_now)[:2])
         if res.status != "ok":
             raise RefineError(f"{track.uav}: no relay track from here: {res.message}")
         flight._append(list(res.waypoints), "off", "relay", task, action.span)

@@ -49,6 +49,16 @@ def _hull(points: np.ndarray) -> list[tuple[float, float]]:
     return lower[:-1] + upper[:-1]
 
 
+def out_of_disc(disc, p, slack_m: float) -> tuple[float, float]:
+    """The point slack_m outside the disc, straight away from its centre (east from the centre)."""
+    dx, dy = p[0] - disc.center[0], p[1] - disc.center[1]
+    d = math.hypot(dx, dy)
+    if d == 0.0:
+        dx, dy, d = 1.0, 0.0, 1.0
+    r = disc.radius + slack_m
+    return (disc.center[0] + r * dx / d, disc.center[1] + r * dy / d)
+
+
 def wind_disc(zone, altitude_m: float, margin_m: float):
     """The horizontal cross-section at altitude_m of a wind sphere widened by margin_m, or None."""
     r = zone.radius_m + margin_m

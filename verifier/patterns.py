@@ -364,7 +364,8 @@ def _rings(region, spacing, r, start_xy, kind) -> list[ScanCandidate]:
 # --- keep-outs -----------------------------------------------------------------------------
 
 
-def _in_keepout(keepouts, xs, ys) -> np.ndarray:
+def in_keepout(keepouts, xs, ys) -> np.ndarray:
+    """Which points (xs, ys) lie in some keep-out."""
     hit = np.zeros(len(xs), dtype=bool)
     for k in keepouts:
         # Test only the points inside the keep-out's bounding box: most are far away.
@@ -375,13 +376,14 @@ def _in_keepout(keepouts, xs, ys) -> np.ndarray:
     return hit
 
 
-def _refine(keepouts, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The point between a (outside) and b (inside) where the path enters a keep-out (1 cm)."""
+def boundary(keepouts, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The point between a (outside) and b (inside) where the path enters a keep-out (1 cm),
+    on a's side."""
     lo, hi = 0.0, 1.0
     while (hi - lo) * np.linalg.norm(b - a) > 0.01:
         mid = (lo + hi) / 2
         p = a + mid * (b - a)
-        if _in_keepout(keepouts, np.array([p[0]]), np.array([p[1]]))[0]:
+        if in_keepout(keepouts, np.array([p[0]]), np.array([p[1]]))[0]:
             hi = mid
         else:
             lo = mid
@@ -393,7 +395,7 @@ def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | 
     pts = np.asarray(cand.points, dtype=float)
     new_pts: list[Point] = [tuple(pts[0])]
     new_kinds: list[str] = []
-    if _in_keepout(keepouts, pts[:1, 0], pts[:1, 1])[0]:
+    if in_keepout(keepouts, pts[:1, 0], pts[:1, 1])[0]:
         raise PatternError(f"{cand.label}: the scan starts inside a keep-out region")
     exit_pt = None  # where the path entered a keep-out (waiting for it to come out)
     for k in range(len(pts) - 1):
@@ -401,15 +403,15 @@ def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | 
         n = max(2, math.ceil(np.linalg.norm(b - a) / _SAMPLE_STEP_M) + 1)
         ts = np.linspace(0.0, 1.0, n)
         xs, ys = a[0] + ts * (b[0] - a[0]), a[1] + ts * (b[1] - a[1])
-        hit = _in_keepout(keepouts, xs, ys)
+        hit = in_keepout(keepouts, xs, ys)
         for j in range(1, n):
             p_prev, p_cur = np.array([xs[j - 1], ys[j - 1]]), np.array([xs[j], ys[j]])
             if exit_pt is None and hit[j] and not hit[j - 1]:
-                exit_pt = _refine(keepouts, p_prev, p_cur)
+                exit_pt = boundary(keepouts, p_prev, p_cur)
                 new_pts.append(tuple(exit_pt))
                 new_kinds.append(cand.kinds[k])
             elif exit_pt is not None and not hit[j] and hit[j - 1]:
-                back = _refine(keepouts, p_cur, p_prev)
+                back = boundary(keepouts, p_cur, p_prev)
                 if connector is None:
                     raise PatternError(
                         f"{cand.label}: crosses a keep-out region and no connector was given"
@@ -430,7 +432,7 @@ def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | 
     if "connector" in new_kinds:
 
         def blocked(xs, ys):
-            return _in_keepout(keepouts, np.asarray(xs), np.asarray(ys))
+            return in_keepout(keepouts, np.asarray(xs), np.asarray(ys))
 
         new_pts, new_kinds = scan_turns.fillet_detours(new_pts, new_kinds, blocked)
     return ScanCandidate(
@@ -537,7 +539,7 @@ def coverage_fraction(
     ys = np.arange(ymin + cell_m / 2, ymax, cell_m)
     gx, gy = np.meshgrid(xs, ys)
     gx, gy = gx.ravel(), gy.ravel()
-    mask = region.contains_array(gx, gy) & ~_in_keepout(keepouts, gx, gy)
+    mask = region.contains_array(gx, gy) & ~in_keepout(keepouts, gx, gy)
     gx, gy = gx[mask], gy[mask]
     if len(gx) == 0:
         return 1.0

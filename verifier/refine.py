@@ -37,6 +37,7 @@ from verifier.refine_path import (
     repair_points,
     retime_local,
     split_at,
+    velocity_at,
 )
 from verifier.refine_schedule import Future, Scheduler
 from verifier.relay import synthesise_track
@@ -275,7 +276,7 @@ class _Refiner:
             past, v_xy = wps[: k0 + 1], (0.0, 0.0)
         else:
             past, _f, _s = split_at(track, t_now)
-            v_xy = _velocity_xy(track, t_now)
+            v_xy = velocity_at(track, t_now)[:2]
         flight = _flight(ctx, self.scene, uav, track.role)
         flight.waypoints = list(past)
         served = {u: _flight(ctx, self.scene, u, "", tracks[u]) for u in action.served}
@@ -318,15 +319,6 @@ def _relay_end(track: UavTrack, task: str) -> float:
     wps = track.waypoints
     ks = [k for k in range(len(wps) - 1) if wps[k].action == "relay" and wps[k].task == task]
     return wps[ks[-1] + 1].t_s if ks else -math.inf
-
-
-def _velocity_xy(track: UavTrack, t_s: float) -> tuple[float, float]:
-    wps = track.waypoints
-    for a, b in zip(wps, wps[1:], strict=False):
-        if a.t_s <= t_s < b.t_s:
-            dt = b.t_s - a.t_s
-            return ((b.p[0] - a.p[0]) / dt, (b.p[1] - a.p[1]) / dt)
-    return (0.0, 0.0)
 
 
 def _synthesise(ctx, flight: Flight, action, served: dict, end: float, v_xy):

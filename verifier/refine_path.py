@@ -11,7 +11,7 @@ import numpy as np
 
 from verifier import patterns, routing
 from verifier.exact import closest_approach, segment_clear
-from verifier.keepout import grow, wind_disc
+from verifier.keepout import grow, out_of_disc, wind_disc
 from verifier.kinematics import KinematicsError, time_polyline
 from verifier.plan import UavTrack, Waypoint
 
@@ -94,6 +94,16 @@ def split_at(track: UavTrack, t_now: float) -> tuple[list[Waypoint], list[Waypoi
     p = tuple(round(a.p[i] + s * (b.p[i] - a.p[i]), 3) + 0.0 for i in range(3))
     mid = replace(a, t_s=round(t_now, 3), p=p)
     return wps[: k + 1] + [mid], [mid] + wps[k + 1 :], speed
+
+
+def velocity_at(track: UavTrack, t_s: float) -> tuple[float, float, float]:
+    """The track's velocity on the segment flown at t_s (at rest outside it)."""
+    wps = track.waypoints
+    for a, b in zip(wps, wps[1:], strict=False):
+        if a.t_s <= t_s < b.t_s:
+            dt = b.t_s - a.t_s
+            return ((b.p[0] - a.p[0]) / dt, (b.p[1] - a.p[1]) / dt, (b.p[2] - a.p[2]) / dt)
+    return (0.0, 0.0, 0.0)
 
 
 def _speed(a: Waypoint, b: Waypoint) -> float:
@@ -329,12 +339,7 @@ def _escape(keep: list, p) -> tuple[float, float]:
     """The nearest point just outside the keep-out holding p (radially out of a disc)."""
     k = next(k for k in keep if k.contains(*p))
     if hasattr(k, "radius") and hasattr(k, "center"):
-        dx, dy = p[0] - k.center[0], p[1] - k.center[1]
-        d = math.hypot(dx, dy)
-        if d == 0.0:
-            dx, dy, d = 1.0, 0.0, 1.0
-        r = k.radius + _SLACK_M
-        q = (k.center[0] + r * dx / d, k.center[1] + r * dy / d)
+        q = out_of_disc(k, p, _SLACK_M)
     else:
         ring = [tuple(v[:2]) for v in k.boundary()]
         c = min((_nearest_on(a, b, p) for a, b in zip(ring, ring[1:], strict=False)),
@@ -348,27 +353,17 @@ def _escape(keep: list, p) -> tuple[float, float]:
 
 def _first_exit(keep: list, pts2: list) -> tuple[int, tuple[float, float]]:
     """Where a polyline that starts inside the keep-outs first comes out: (edge, point just
-    outside). Sampled every metre along each edge, then bisected to 1 cm."""
-
-    def inside(q) -> bool:
-        return any(k.contains(*q) for k in keep)
-
+    outside), sampled every metre along each edge, then found to 1 cm (patterns.boundary)."""
     for e, (a, b) in enumerate(zip(pts2, pts2[1:], strict=False)):
         n = max(2, math.ceil(math.dist(a, b)) + 1)
-        for j in range(1, n):
-            s1 = j / (n - 1)
-            if inside(_lerp2(a, b, s1)):
-                continue
-            lo, hi = (j - 1) / (n - 1), s1  # inside at lo, outside at hi
-            while (hi - lo) * math.dist(a, b) > 0.01:
-                mid = (lo + hi) / 2
-                lo, hi = (mid, hi) if inside(_lerp2(a, b, mid)) else (lo, mid)
-            return e, _lerp2(a, b, hi)
+        s = np.linspace(0.0, 1.0, n)
+        xs, ys = a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])
+        out = np.flatnonzero(~patterns.in_keepout(keep, xs, ys))
+        if len(out):
+            j = int(out[0])  # inside at j - 1, outside at j
+            q = patterns.boundary(keep, np.array([xs[j], ys[j]]), np.array([xs[j - 1], ys[j - 1]]))
+            return e, (float(q[0]), float(q[1]))
     raise RefineError("the leg lies inside a keep-out from where it is now to its end")
-
-
-def _lerp2(a, b, s: float) -> tuple[float, float]:
-    return (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]))
 
 
 def _nearest_on(a, b, p) -> tuple[float, float]:
