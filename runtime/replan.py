@@ -97,7 +97,8 @@ def _ask_new_program(sim, ev: RefineEvent, S) -> bool:
         sim.decision(ev.t_s, "no_new_program", event=ev.kind)
         return False
     sim.decision(ev.t_s, "program_proposed", event=ev.kind, summary=change.summary,
-                 program_digest=change.program_digest, plan_digest=change.plan.digest())  # fmt: skip
+                 program=change.program_text, program_digest=change.program_digest,
+                 plan_digest=change.plan.digest())  # fmt: skip
     approved, by = sim.approve(change) if sim.approve else (False, "nobody to confirm it")
     sim.decision(ev.t_s, "program_approved" if approved else "program_declined", by=by,
                  program_digest=change.program_digest)  # fmt: skip
