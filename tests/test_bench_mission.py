@@ -111,10 +111,9 @@ def test_forms_table_gives_each_forms_planned_time():
     assert forms_table([_run("full")]) == ""
 
 
-@pytest.mark.slow
 def test_two_scene_run_writes_results_table_and_plots(tmp_path):
     """The real thing: 2 generated scenes, every offline configuration, flown in MuJoCo with a
-    coarser physics step (planning alone takes 30-60 s per scene on this machine)."""
+    coarser physics step (about 80 s here: planning alone takes 30-60 s per scene)."""
     from crf_compiler.bench.runner import run_mission_bench
     from runtime.params import SimSettings
 
