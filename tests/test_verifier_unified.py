@@ -42,3 +42,23 @@ def test_plans_are_byte_identical_whatever_ran_before(kb) -> None:
     verify((EXAMPLES / "sector-search.crf").read_text(), "sector-search.crf", scene, kb)
     again = verify(UNIFIED, "unified-sar.crf", scene, kb).plan.dumps()
     assert first == again
+
+
+def test_an_action_that_cannot_be_timed_is_unknown_not_a_crash(kb, monkeypatch) -> None:
+    """A timing failure inside the lowering (seen on a generated pipelined candidate) becomes
+    CRF-U901 at the action, and the UAV's later tasks are not lowered; never a traceback."""
+    import verifier.lower_flight as lf
+    from verifier.kinematics import KinematicsError
+
+    real = lf.time_polyline
+
+    def failing(points, *args, **kw):
+        if len(points) > 50:  # the search lanes, not the climbs and transits
+            raise KinematicsError("time_polyline: internal limit breach: dv 3.466 > 2.000")
+        return real(points, *args, **kw)
+
+    monkeypatch.setattr(lf, "time_polyline", failing)
+    res = verify(UNIFIED, "unified-sar.crf", generate_scene(7), kb)
+    u901 = [d for d in res.diagnostics if d.code == "CRF-U901"]
+    assert u901 and "could not be timed" in u901[0].message and res.verdict != "valid"
+    assert UNIFIED.splitlines()[u901[0].span.line - 1].strip().startswith("scan zone")

@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass, field
 
 from dsl.diagnostics import Diagnostic, Related
+from verifier.kinematics import KinematicsError
 from verifier.lower_context import FlightContext
 from verifier.lower_flight import Flight
 from verifier.plan import Plan, TaskWindow, UavTrack, sha256_text
@@ -144,7 +145,15 @@ class _Lowerer:
         t0 = max(f.t, start)
         f.hover_until(t0)
         for action in task.actions:
-            self.diags.extend(f.fly(action, task, self))
+            try:
+                self.diags.extend(f.fly(action, task, self))
+            except KinematicsError as exc:  # the timing could not finish: unknown, never valid
+                self.diags.append(Diagnostic(
+                    "CRF-U901", f"{task.uav}'s `{action.kind}` could not be timed within the "
+                    f"flight limits ({exc}); this task and {task.uav}'s later ones are not lowered",
+                    action.span, hint="try another pattern, spacing or altitude for this action"))
+                self.blocked.add(task.uav)
+                break
         self.sched.windows[task.name] = TaskWindow(task.name, task.uav, t0, f.t, task.span)
 
     def served_end_s(self, served: tuple[str, ...]) -> float:
