@@ -15,7 +15,7 @@ from dsl import ast as A
 from dsl import parse
 from runtime.gate import Verification
 from runtime.replan import ProgramChange
-from verifier.continuation import ContinuationError, lower_continuation
+from verifier.continuation import AIRBORNE_M, ContinuationError, lower_continuation
 
 log = logging.getLogger(__name__)
 AUTO_APPROVE = "auto-approve policy (unattended run)"
@@ -59,7 +59,7 @@ def make_program_replanner(program_text: str, scene, kb, filename: str = "missio
     from there and verified; None (and the reason logged) when it does not verify."""
 
     def new_program(event, knowledge) -> ProgramChange | None:
-        up = {u for u, p in knowledge.positions.items() if p[2] > 0.3}
+        up = {u for u, p in knowledge.positions.items() if p[2] > AIRBORNE_M}
         text = recall_program(program_text, up, filename)
         name = filename.rsplit(".", 1)[0] + "-recall.crf"
         try:
