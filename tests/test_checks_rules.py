@@ -86,12 +86,17 @@ def test_e203_deadline_and_near_miss():
     assert run(plan, make_rules(deadline_s=end + 0.01)).verdict == "valid"
 
 
-def test_e203_provisional_legs_keep_the_detour_allowance():
+def _with_provisional_scan():
+    """The reference plan with UAV2's first scan segment provisional."""
     plan = make_plan()
     wps = list(plan.uavs["UAV2"].waypoints)
     k = next(i for i, w in enumerate(wps) if w.action == "scan")
     wps[k] = replace(wps[k], provisional=True)
-    plan = with_track(plan, replace(plan.uavs["UAV2"], waypoints=tuple(wps)))
+    return with_track(plan, replace(plan.uavs["UAV2"], waypoints=tuple(wps)))
+
+
+def test_e203_provisional_legs_keep_the_detour_allowance():
+    plan = _with_provisional_scan()
     # UAV2 and UAV3, the relay linked to it, keep the allowance
     land = max(plan.uavs[u].waypoints[-1].t_s for u in ("UAV2", "UAV3"))
     rep = run(plan, make_rules(deadline_s=land + 179.0))
@@ -103,11 +108,7 @@ def test_e203_provisional_legs_keep_the_detour_allowance():
 
 def test_e203_the_relay_of_a_uav_with_provisional_legs_keeps_the_allowance_too():
     """Its track follows the detours; in flight (now_s > 0) the allowance is being spent."""
-    plan = make_plan()
-    wps = list(plan.uavs["UAV2"].waypoints)
-    k = next(i for i, w in enumerate(wps) if w.action == "scan")
-    wps[k] = replace(wps[k], provisional=True)
-    plan = with_track(plan, replace(plan.uavs["UAV2"], waypoints=tuple(wps)))
+    plan = _with_provisional_scan()
     t = plan.uavs["UAV3"].waypoints
     airborne = t[-1].t_s - t[0].t_s
     rules = make_rules(usable_endurance_s=airborne + 100.0)  # UAV2 is airborne for less

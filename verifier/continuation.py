@@ -18,7 +18,7 @@ from dsl.diagnostics import has_errors
 from verifier.check import check
 from verifier.lower_context import FlightContext
 from verifier.plan import Plan, UavTrack, Waypoint
-from verifier.refine import _flight, _NoLowerer, _synthesise, _windows, scene_as_known
+from verifier.refine import NoLowerer, flight_for, relay_from, scene_as_known, task_windows
 from verifier.refine_path import RefineError, split_at, velocity_at
 from verifier.resolve import resolve
 
@@ -75,7 +75,7 @@ def lower_continuation(program_text: str, filename: str, scene, kb, knowledge) -
         resolved.program.name,
         old.scene,
         {u: UavTrack(u, old.uavs[u].role, tuple(tracks[u])) for u in old.uavs},
-        _windows(old, tracks),
+        task_windows(old, tracks),
         {**old.hashes, "continues": old.digest()},
         (*old.notes, f"continued at t={t_now:.1f} s by {filename}"),
     )
@@ -89,10 +89,10 @@ def _fly_tasks(ctx, scene, track: UavTrack, tasks, t_now: float) -> list[Waypoin
         if past[-1].p[2] > 1e-6:
             raise RefineError(f"{track.uav} is airborne and the program gives it nothing to do")
         return past  # on its pad: it stays there
-    flight = _flight(ctx, scene, track.uav, track.role, past + _brake(track, t_now, past[-1]))
+    flight = flight_for(ctx, scene, track.uav, track.role, past + _brake(track, t_now, past[-1]))
     for task in tasks:
         for a in task.actions:
-            diags = flight.fly(a, task, _NoLowerer())
+            diags = flight.fly(a, task, NoLowerer())
             if has_errors(diags):
                 raise RefineError(f"{track.uav}: {diags[0].message}")
     return flight.waypoints
@@ -116,20 +116,8 @@ def _brake(track: UavTrack, t_now: float, here: Waypoint) -> list[Waypoint]:
 def _relay(ctx, scene, track: UavTrack, task, t_now: float, tracks: dict) -> list[Waypoint]:
     """The relay's track from its state now, serving the others' continued tracks."""
     k = next(i for i, a in enumerate(task.actions) if a.kind == "relay")
-    before, action, after = task.actions[:k], task.actions[k], task.actions[k + 1 :]
-    if before:
+    action = task.actions[k]
+    if k:
         raise RefineError(f"`{task.name}`: a continuation's relay must relay first")
     past, _f, _s = split_at(track, t_now)
-    flight = _flight(ctx, scene, track.uav, track.role, past)
-    served = {u: _flight(ctx, scene, u, "", tracks[u]) for u in action.served if u in tracks}
-    end = max((f.landed_s() for f in served.values()), default=flight.t)
-    if end > flight.t + 1e-6:
-        res = _synthesise(ctx, flight, action, served, end, velocity_at(track, t_now)[:2])
-        if res.status != "ok":
-            raise RefineError(f"{track.uav}: no relay track from here: {res.message}")
-        flight._append(list(res.waypoints), "off", "relay", task, action.span)
-    for a in after:
-        diags = flight.fly(a, task, _NoLowerer())
-        if has_errors(diags):
-            raise RefineError(f"{track.uav}: {diags[0].message}")
-    return flight.waypoints
+    return relay_from(ctx, scene, track, past, velocity_at(track, t_now)[:2], task, action, tracks)

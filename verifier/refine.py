@@ -213,7 +213,7 @@ class _Refiner:
             plan.mission,
             plan.scene,
             {u: UavTrack(u, plan.uavs[u].role, tuple(tracks[u])) for u in plan.uavs},
-            _windows(plan, tracks),
+            task_windows(plan, tracks),
             {**plan.hashes, "refined_from": plan.digest()},
             (*plan.notes, note),
         )
@@ -239,7 +239,7 @@ class _Refiner:
     def _future(self, ctx, router, uav, track, t_now: float, changes: list) -> Future:
         past, future, v0 = split_at(track, t_now)
         pieces = pieces_of(future)
-        flight = _flight(ctx, self.scene, uav, track.role)
+        flight = flight_for(ctx, self.scene, uav, track.role)
         speeds = {a.span: a.speed_mps for t in self.resolved.tasks for a in t.actions}
         for i, piece in enumerate(pieces):
             if piece.hover:
@@ -277,23 +277,28 @@ class _Refiner:
         else:
             past, _f, _s = split_at(track, t_now)
             v_xy = velocity_at(track, t_now)[:2]
-        flight = _flight(ctx, self.scene, uav, track.role)
-        flight.waypoints = list(past)
-        served = {u: _flight(ctx, self.scene, u, "", tracks[u]) for u in action.served}
-        end = max(f.landed_s() for f in served.values())
-        if end > flight.t + 1e-6:
-            res = _synthesise(ctx, flight, action, served, end, v_xy)
-            if res.status != "ok":
-                raise RefineError(f"{uav}: no relay track for the refined plan: {res.message}")
-            flight._append(list(res.waypoints), "off", "relay", task, action.span)
-        for a in task.actions[task.actions.index(action) + 1 :]:
-            diags = flight.fly(a, task, _NoLowerer())
-            if has_errors(diags):
-                raise RefineError(f"{uav}: {diags[0].message}")
-        return flight.waypoints
+        return relay_from(ctx, self.scene, track, past, v_xy, task, action, tracks)
 
 
-class _NoLowerer:
+def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, tracks: dict) -> list:
+    """The relay's waypoints: `past`, then a track synthesised from there (velocity v_xy) that
+    serves the UAVs in `tracks` until they land, then the task's actions after `relay`."""
+    flight = flight_for(ctx, scene, track.uav, track.role, past)
+    served = {u: flight_for(ctx, scene, u, "", tracks[u]) for u in action.served if u in tracks}
+    end = max((f.landed_s() for f in served.values()), default=flight.t)
+    if end > flight.t + 1e-6:
+        res = _synthesise(ctx, flight, action, served, end, v_xy)
+        if res.status != "ok":
+            raise RefineError(f"{track.uav}: no relay track from t={flight.t:.1f} s: {res.message}")
+        flight._append(list(res.waypoints), "off", "relay", task, action.span)
+    for a in task.actions[task.actions.index(action) + 1 :]:
+        diags = flight.fly(a, task, NoLowerer())
+        if has_errors(diags):
+            raise RefineError(f"{track.uav}: {diags[0].message}")
+    return flight.waypoints
+
+
+class NoLowerer:
     """What the relay's last actions may ask of the lowerer: nothing that waits on others."""
 
     def condition_time(self, cond):
@@ -306,7 +311,8 @@ def _mapping_altitudes(plan: Plan) -> tuple[float, ...]:
                          if w.sensor == "scene" and w.action == "scan"}))  # fmt: skip
 
 
-def _flight(ctx, scene, uav: str, role: str, waypoints=None) -> Flight:
+def flight_for(ctx, scene, uav: str, role: str, waypoints=None) -> Flight:
+    """A Flight of the lowering for `uav`, from its pad or carrying on from `waypoints`."""
     pad = scene.uav_start(uav).position
     f = Flight(uav, role, pad, ctx)
     if waypoints is not None:
@@ -362,7 +368,7 @@ def _synthesise_once(ctx, flight: Flight, action, served: dict, end: float, v_xy
     )
 
 
-def _windows(plan: Plan, tracks: dict[str, list[Waypoint]]) -> dict[str, TaskWindow]:
+def task_windows(plan: Plan, tracks: dict[str, list[Waypoint]]) -> dict[str, TaskWindow]:
     """Task windows read off the refined tracks (first segment of the task to its end)."""
     out = {}
     for name, win in plan.tasks.items():

@@ -157,10 +157,10 @@ def _fly(run: dict, text: str, scene, kb, job: SceneJob, *, replan: bool, unveri
         codes = sorted({d.code for d in v.errors})
         run["note"] = f"not flown: the verifier rejected it ({', '.join(codes) or v.verdict})"
         return None
-    t0 = time.perf_counter()
     from crf_compiler.recall import auto_approve, make_program_replanner
 
     new_program = make_program_replanner(text, scene, kb, FILE) if replan else None
+    t0 = time.perf_counter()
     sim = simulate(
         v.plan,
         scene,
