@@ -1,0 +1,171 @@
+"""QGroundControl export and the `crf simulate` / `crf export` commands."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from click.testing import CliRunner
+
+from crf_compiler.cli import cli
+from knowledge_base.scene import scene_to_json
+from runtime.qgc import ExportError, enu_to_geodetic, export_qgc
+from tests.support.runtime_plans import plan_of, scene, track, verified
+
+
+@pytest.fixture
+def plan():
+    return plan_of(
+        track("UAV1", "inspector", (0, -25), 100.0, [(400, -25), (400, 300)], sensor="scene"),
+        track("UAV3", "relay", (0, 25), 110.0, [(200, 25)]),
+        track("UAV2", "searcher", (0, 0), 0.0, []),
+    )
+
+
+def test_qgc_files_follow_the_plan_format(plan, tmp_path):
+    sc = scene()
+    files = export_qgc(plan, sc, tmp_path)
+    assert [f.name for f in files] == ["UAV1.plan", "UAV3.plan"]  # UAV2 never takes off
+    doc = json.loads(files[0].read_text())
+    assert (
+        doc["fileType"] == "Plan"
+        and doc["version"] == 1
+        and doc["groundStation"] == "QGroundControl"
+    )
+    mission = doc["mission"]
+    assert (
+        mission["version"] == 2
+        and mission["vehicleType"] == 2
+        and len(mission["plannedHomePosition"]) == 3
+    )
+    items = mission["items"]
+    assert [i["command"] for i in items] == [22, 16, 16, 16, 21]  # takeoff, 3 corners, land
+    for n, it in enumerate(items, 1):
+        assert it["type"] == "SimpleItem" and it["frame"] == 3 and it["doJumpId"] == n
+        assert len(it["params"]) == 7 and it["params"][6] == it["Altitude"]
+    assert items[0]["params"][6] == 100.0 and items[-1]["params"][6] == 0.0
+    lat0, lon0 = sc.geo_origin.lat, sc.geo_origin.lon
+    corner = items[1]["params"]  # (400, -25, 100)
+    assert corner[4] < lat0 and corner[5] > lon0
+    # 400 m east at 34.26 N is about 0.00435 deg of longitude
+    assert (corner[5] - lon0) * 111320 * math.cos(math.radians(lat0)) == pytest.approx(
+        400.0, rel=2e-3
+    )
+    fence = doc["geoFence"]["polygons"][0]
+    assert fence["inclusion"] is True and len(fence["polygon"]) == 4
+    assert doc["rallyPoints"]["points"][0][:2] == pytest.approx([lat0, lon0])
+
+
+def test_enu_round_numbers():
+    lat, lon = enu_to_geodetic(0.0, 1000.0, (0.0, 0.0, 0.0))
+    assert lat == pytest.approx(1000 / 110574.3, rel=1e-4) and lon == 0.0
+
+
+def test_export_needs_geo_origin(plan, tmp_path):
+    with pytest.raises(ExportError, match="geo_origin"):
+        export_qgc(plan, scene(geo_origin=None), tmp_path)
+
+
+def _files(tmp_path, plan, sc):
+    p, s = tmp_path / "plan.json", tmp_path / "scene.json"
+    p.write_text(plan.dumps())
+    s.write_text(scene_to_json(sc))
+    return p, s
+
+
+def test_cli_export_and_errors(plan, tmp_path):
+    p, s = _files(tmp_path, plan, scene())
+    r = CliRunner().invoke(cli, ["export", str(p), "--scene", str(s), "--qgc", str(tmp_path / "q")])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "q" / "UAV1.plan").exists()
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "crf-plan/1", "uavs": {}}')
+    r = CliRunner().invoke(
+        cli, ["export", str(bad), "--scene", str(s), "--qgc", str(tmp_path / "q")]
+    )
+    assert r.exit_code == 1 and "not a crf-plan/1 plan" in r.output
+
+
+def test_cli_simulate_plan(tmp_path):
+    plan = plan_of(track("UAV2", "searcher", (0, 0), 15.0, [], hover_s=3.0))
+    p, s = _files(tmp_path, plan, scene())
+    out = tmp_path / "out"
+    runner = CliRunner()
+    r = runner.invoke(cli, ["simulate", "--plan", str(p), "--scene", str(s), "--out", str(out)])
+    assert r.exit_code == 1 and "may not fly" in r.output  # no verification record
+    rec = tmp_path / "record.json"
+    rec.write_text(json.dumps({"verdict": "valid", "plan_digest": verified(plan).plan_digest}))
+    r = runner.invoke(
+        cli,
+        [
+            "simulate",
+            "--plan",
+            str(p),
+            "--record",
+            str(rec),
+            "--scene",
+            str(s),
+            "--out",
+            str(out),
+            "--format",
+            "json",
+            "--seed",
+            "4",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    assert m["success"] and m["seed"] == 4 and m["verified"]
+    for name in ("metrics.json", "trace.jsonl", "trajectories.png", "coverage.png", "links.png"):
+        assert (out / name).exists()
+    lines = [json.loads(x) for x in (out / "trace.jsonl").read_text().splitlines()]
+    assert lines[0]["kind"] == "header" and lines[-1]["kind"] == "end"
+    r = runner.invoke(
+        cli,
+        [
+            "simulate",
+            "--plan",
+            str(p),
+            "--scene",
+            str(s),
+            "--out",
+            str(tmp_path / "o2"),
+            "--allow-invalid",
+            "--no-plots",
+        ],
+    )
+    assert r.exit_code == 0 and "UNVERIFIED" in r.output
+    assert (tmp_path / "o2" / "UNVERIFIED.txt").exists()
+
+
+def test_bad_inputs_give_clear_errors(tmp_path):
+    from runtime import simulate
+    from runtime.plan_io import PlanFileError, load_plan
+
+    bad = tmp_path / "p.json"
+    bad.write_text("{not json")
+    with pytest.raises(PlanFileError, match=r"p.json:1:2: not JSON"):
+        load_plan(bad)
+    stray = plan_of(track("UAV7", "searcher", (0, 0), 10.0, []))
+    with pytest.raises(ValueError, match=r"UAV7.*no pad"):
+        simulate(stray, scene(), allow_invalid=True)
+
+
+@pytest.mark.slow
+def test_cli_simulate_verifies_a_mission_end_to_end(tmp_path):
+    from knowledge_base.generator import generate_scene
+
+    s = tmp_path / "scene.json"
+    s.write_text(scene_to_json(generate_scene(7)))
+    from importlib.resources import files
+
+    mission = files("knowledge_base") / "data" / "exemplars" / "unified-sar.crf"
+    out = tmp_path / "out"
+    r = CliRunner().invoke(
+        cli, ["simulate", str(mission), "--scene", str(s), "--out", str(out), "--format", "json"]
+    )
+    assert r.exit_code in (0, 1), r.output
+    m = json.loads(r.stdout)
+    assert m["verified"] and m["mapping_coverage"] >= 0.95
+    assert (out / "trace.jsonl").exists() and (out / "links.png").exists()
