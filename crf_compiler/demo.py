@@ -58,7 +58,7 @@ def run_demo(out_dir: str | Path, *, seed: int = 7, kb=None, fly: bool = True,
     if v.plan is not None:
         (out / "plan.json").write_text(v.plan.dumps(), encoding="utf-8")
         files.append(out / "plan.json")
-        from verifier.planview import plan_png
+        from runtime.planview import plan_png
 
         files.append(plan_png(v.plan, scene, out / "plan.png", diagnostics=v.diagnostics))
     result = DemoResult(out, v.verdict, v.plan.duration_s if v.plan else None, files=files)
@@ -86,7 +86,7 @@ def run_demo(out_dir: str | Path, *, seed: int = 7, kb=None, fly: bool = True,
 def _refiner(program_text: str, scene, kb):
     """The run-time refinement hook (same program, more known world), when available."""
     try:
-        from verifier.refine import make_refiner
+        from verifier.inflight.refine import make_refiner
     except ImportError:
         log.warning("run-time refinement is not available; provisional legs will be held")
         return None

@@ -15,7 +15,7 @@ from dsl import ast as A
 from dsl import parse
 from runtime.gate import Verification
 from runtime.replan import ProgramChange
-from verifier.continuation import AIRBORNE_M, ContinuationError, lower_continuation
+from verifier.inflight.continuation import AIRBORNE_M, ContinuationError, lower_continuation
 
 log = logging.getLogger(__name__)
 AUTO_APPROVE = "auto-approve policy (unattended run)"

@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 
 from runtime.schedule import BrakeThen, HoldReference, return_home
-from verifier import routing
-from verifier.keepout import out_of_disc, wind_disc
+from verifier.geometry.keepout import out_of_disc, wind_disc
+from verifier.routing import router as routing
 
 
 def failsafes(sim, u: str, U, t: float, S) -> None:

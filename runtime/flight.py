@@ -25,7 +25,7 @@ from runtime.schedule import (
 )
 from runtime.sensors import GroundMap, InfraredCamera, MappingCamera
 from runtime.world import INERTIA_KGM2, World, build_world
-from verifier.coverage import scan_altitudes, sensor_segments
+from verifier.geometry.coverage import scan_altitudes, sensor_segments
 from verifier.plan import Plan
 
 log = logging.getLogger(__name__)

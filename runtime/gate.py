@@ -18,7 +18,7 @@ class Verification:
 
     verdict: str
     plan_digest: str
-    rules: Any = None  # verifier.rules.Rules, when known (objectives come from it)
+    rules: Any = None  # verifier.resolution.rules.Rules, when known (objectives come from it)
 
 
 def _get(obj: Any, name: str) -> Any:

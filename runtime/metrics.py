@@ -10,7 +10,7 @@ import numpy as np
 
 from runtime.raster import Raster
 from runtime.scene_view import SceneView
-from verifier.coverage import wind_excluded, within_array
+from verifier.geometry.coverage import wind_excluded, within_array
 
 
 class CoverageTracker:

@@ -2,9 +2,9 @@
 
 The phases, in order (see verifier.verify): resolve -> lower -> check."""
 
-from verifier.check import check
-from verifier.lower import lower
-from verifier.resolve import resolve
+from verifier.checks.run import check
+from verifier.lowering.lower import lower
+from verifier.resolution.resolve import resolve
 from verifier.verify import Verification, verify
 
 __all__ = ["Verification", "check", "lower", "resolve", "verify"]

@@ -15,10 +15,11 @@ from dataclasses import dataclass, field
 from dsl import ast as A
 from dsl import parse
 from dsl.diagnostics import Diagnostic, has_errors, sort_key
-from verifier.lower import lower
+from verifier.checks.run import check
+from verifier.lowering.lower import lower
 from verifier.plan import Plan
-from verifier.resolve import resolve
-from verifier.rules import Rules
+from verifier.resolution.resolve import resolve
+from verifier.resolution.rules import Rules
 
 
 @dataclass
@@ -97,8 +98,6 @@ def verify(
     plan = lowered.plan
     report = None
     if plan is not None:
-        from verifier.check import check
-
         t0 = time.perf_counter()
         report = check(plan, resolved.rules, scene, kb, now_s=known_t_s)
         timings["check"] = (time.perf_counter() - t0) * 1000

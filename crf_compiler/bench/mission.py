@@ -107,9 +107,9 @@ def _forms(pkg) -> dict:
 
 def _refiner(program: str, scene, kb):
     try:
-        from verifier.refine import make_refiner
+        from verifier.inflight.refine import make_refiner
     except ImportError:  # pragma: no cover - the refiner ships with the verifier
-        log.warning("verifier.refine is not available: provisional legs will be held")
+        log.warning("verifier.inflight.refine is not available: provisional legs will be held")
         return None
     return make_refiner(program, FILE, scene, kb)
 

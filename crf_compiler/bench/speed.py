@@ -61,10 +61,10 @@ def mission_phases(seed: int, repeats: int, settings=None, fly: bool = True) -> 
 
 
 def check_scaling(repeats: int, uavs=(3, 10, 30), segments=(1_000, 10_000)) -> list[dict]:
-    """verifier.check on synthetic plans (verifier.bench_checks): median ms, and ms per 1,000
+    """verifier.checks.run on synthetic plans (crf_compiler.bench.synthetic): median ms, and ms per 1,000
     segments, for each number of UAVs and of segments."""
-    from verifier.bench_checks import bench_rules, bench_scene, swarm_plan
-    from verifier.check import check
+    from crf_compiler.bench.synthetic import bench_rules, bench_scene, swarm_plan
+    from verifier.checks.run import check
 
     rows = []
     for n in uavs:
@@ -87,14 +87,14 @@ def check_scaling(repeats: int, uavs=(3, 10, 30), segments=(1_000, 10_000)) -> l
 def dense_ratio(repeats: int) -> dict:
     """Exact checking against dense 0.1 s sampling on the 3-UAV benchmark plan: the ratio of
     their times and whether they find the same codes."""
-    from verifier.bench_checks import (
+    from crf_compiler.bench.synthetic import (
         SAMPLED_CODES,
         bench_rules,
         bench_scene,
         dense_codes,
         three_uav_plan,
     )
-    from verifier.check import check
+    from verifier.checks.run import check
 
     plan, rules, scene = three_uav_plan(), bench_rules(3), bench_scene(3)
     exact_ms = median_ms(lambda: check(plan, rules, scene), repeats)

@@ -169,7 +169,7 @@ def run_fault_scene(job: FaultJob) -> dict:
     from knowledge_base.generator import generate_scene
     from knowledge_base.kb import load_kb
     from verifier import verify
-    from verifier.check import check
+    from verifier.checks.run import check
 
     kb = load_kb()
     scene = generate_scene(job.seed)

@@ -2,25 +2,27 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_UNPROVEN, EXIT_USAGE
-from dsl.diagnostics import render_human
+from dsl.diagnostics import render_human, strict_json
+from dsl.source import SourceError, read_source
 from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
 
 _EXIT = {"valid": EXIT_OK, "invalid": EXIT_PROBLEMS, "unknown": EXIT_UNPROVEN}
 
 
 def _read(path: Path) -> str:
+    """The mission's text (UTF-8, at most dsl.source.MAX_SOURCE_BYTES), or one line, exit 2."""
     try:
-        return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        click.echo(f"error: cannot read {path}: {getattr(exc, 'strerror', None) or exc}", err=True)
+        return read_source(path)
+    except SourceError as exc:
+        click.echo(f"error: cannot read {path}: {exc}", err=True)
         sys.exit(EXIT_USAGE)
+
 
 
 def run_verification(mission: Path, scene_file: Path | None, kb_dir: Path | None):
@@ -35,7 +37,7 @@ def run_verification(mission: Path, scene_file: Path | None, kb_dir: Path | None
 def report(v, text: str, fmt: str, verbose: bool) -> None:
     """Print a verification for people (diagnostics with source lines) or as JSON."""
     if fmt == "json":
-        click.echo(json.dumps(v.to_json(), indent=2))
+        click.echo(strict_json(v.to_json()))  # NaN / inf become null: strict JSON for tools
         return
     shown = [d for d in v.diagnostics if verbose or d.code != "CRF-W602"]
     for d in shown:

@@ -27,7 +27,7 @@ def _fail(message: str) -> None:
 def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
     from crf_compiler.context import AnnotationError, load_annotations
     from knowledge_base.kb import KBError, load_kb
-    from knowledge_base.scene import SceneError, load_scene
+    from knowledge_base import SceneError, load_scene
 
     try:
         kb = load_kb(kb_dir)

@@ -22,8 +22,8 @@ from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or
 def plan_show(source: Path, scene_file: Path, output: Path | None, kb_dir: Path | None) -> None:
     """Draw PLAN.json (crf-plan/1), or a MISSION.crf after verifying it, on the scene map;
     violations are marked where they happen."""
+    from runtime.planview import plan_png
     from verifier.plan import Plan
-    from verifier.planview import plan_png
 
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_file, kb)

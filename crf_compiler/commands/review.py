@@ -15,8 +15,9 @@ from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or
 EXIT_USAGE = 2
 
 
-def build_app(scene, kb, workdir: Path, token: str, seed: int = 0):
-    """The review app with the default pipeline planner and the MuJoCo flight."""
+def build_app(scene, kb, workdir: Path, token: str, seed: int = 0, hosts: tuple = ()):
+    """The review app with the default pipeline planner and the MuJoCo flight; `hosts`: names
+    besides the loopback ones that a request's Host header may give."""
     from crf_compiler.review.flight import FlightRunner
     from crf_compiler.review.planner import PipelinePlanner
     from crf_compiler.review.server import create_app
@@ -25,7 +26,15 @@ def build_app(scene, kb, workdir: Path, token: str, seed: int = 0):
     session = ReviewSession(
         scene, kb, workdir, PipelinePlanner(scene, kb), seed=seed, flight_factory=FlightRunner
     )
-    return create_app(session, token)
+    return create_app(session, token, hosts=hosts)
+
+
+def _host_names(host: str) -> tuple[str, ...]:
+    """The Host names to accept besides the loopback ones: the bound address, unless it is a
+    wildcard (then only loopback names: no DNS name can be trusted to be this machine)."""
+    if host in ("0.0.0.0", "::", ""):
+        return ()
+    return (f"[{host}]" if ":" in host and not host.startswith("[") else host,)
 
 
 @click.command("review")
@@ -69,12 +78,14 @@ def review(scene_path, port, host, workdir, seed, verbose, kb_dir) -> None:
     token = os.environ.get("CRF_REVIEW_TOKEN") or secrets.token_urlsafe(24)
     try:
         workdir.mkdir(parents=True, exist_ok=True)
-        app = build_app(scene, kb, workdir, token, seed)
+        app = build_app(scene, kb, workdir, token, seed, _host_names(host))
     except (OSError, AuditError) as exc:
         click.echo(f"error: work dir {workdir}: {exc}", err=True)
         raise click.exceptions.Exit(EXIT_USAGE) from None
     if host not in ("127.0.0.1", "localhost", "::1"):
         click.echo(f"warning: binding {host}: the page is reachable from other machines", err=True)
+    if not os.environ.get("CRF_AUDIT_KEY"):
+        click.echo("note: CRF_AUDIT_KEY is not set: the audit chain is unkeyed", err=True)
     shown = "(from CRF_REVIEW_TOKEN)" if os.environ.get("CRF_REVIEW_TOKEN") else token
     click.echo(f"crf review: http://{host}:{port}/#token={token}", err=True)
     click.echo(f"token: {shown}; work dir: {workdir}", err=True)

@@ -114,7 +114,7 @@ def _fly(pkg, scene, kb, out_dir: Path, seed: int, replan: bool, confirmed_by: s
     (out_dir / "plan.json").write_text(v.plan.dumps(), encoding="utf-8")
     refine = None
     try:
-        from verifier.refine import make_refiner
+        from verifier.inflight.refine import make_refiner
 
         refine = make_refiner(pkg.program, "mission.crf", scene, kb)
     except ImportError:

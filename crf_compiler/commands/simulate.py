@@ -40,7 +40,7 @@ def _verified_plan(mission: Path, scene, kb, wind_alerts: bool = True):
 
 def _refiner(text: str, filename: str, scene, kb, wind_alerts: bool):
     """The in-flight refine hook for this mission (refined plans are verified and hashed)."""
-    from verifier.refine import make_refiner
+    from verifier.inflight.refine import make_refiner
 
     return make_refiner(text, filename, scene, kb, wind_alerts=wind_alerts)
 

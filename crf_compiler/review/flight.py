@@ -141,23 +141,36 @@ class FlightRunner:
         (provisional legs re-routed, announced wind zones avoided, the flown past kept); swapped
         in only when it verifies valid, and logged either way."""
         prop = self.proposal
-        entry = {"id": prop.id, "event": event.kind, "uavs": list(event.uavs),
-                 "program_hash": self.session.confirmation["hashes"]["program"]}
+        entry = {
+            "id": prop.id,
+            "event": event.kind,
+            "uavs": list(event.uavs),
+            "program_hash": self.session.confirmation["hashes"]["program"],
+        }
         if self._refiner is None:
-            from verifier.refine import make_refiner
+            from verifier.inflight.refine import make_refiner
 
-            self._refiner = make_refiner(prop.draft.program, "mission.crf", self.session.scene,
-                                         self.session.kb)
+            self._refiner = make_refiner(
+                prop.draft.program, "mission.crf", self.session.scene, self.session.kb
+            )
         out = self._refiner(event, knowledge)
         if out is None:
-            entry.update(outcome="rejected", verdict="invalid",
-                         reason="no refined plan keeps every rule; the runtime holds or returns "
-                         "the affected UAVs")
+            entry.update(
+                outcome="rejected",
+                verdict="invalid",
+                reason="no refined plan keeps every rule; the runtime holds or returns "
+                "the affected UAVs",
+            )
             self._log_refinement(event.t_s, entry)
             return None
         plan, record = out
-        entry.update(outcome="swapped in", verdict=record.verdict, plan_hash=record.plan_digest,
-                     parent_hash=record.parent_digest, changes=list(record.changes)[:10])
+        entry.update(
+            outcome="swapped in",
+            verdict=record.verdict,
+            plan_hash=record.plan_digest,
+            parent_hash=record.parent_digest,
+            changes=list(record.changes)[:10],
+        )
         self._log_refinement(event.t_s, entry)
         return plan, record
 

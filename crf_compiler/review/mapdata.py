@@ -31,7 +31,8 @@ def _obstacle(o) -> dict[str, Any]:
 
 def scene_for_map(scene, kb=None) -> dict:
     """Area, zone and its sectors, base, pads, known obstacles (footprint polygons) and wind
-    zones known at the start. Hidden obstacles, later alerts and survivors are never sent."""
+    zones known at the start. Hidden obstacles (not even how many), later alerts and survivors
+    are never sent."""
     d = scene.to_dict()
     return {
         "name": scene.name,
@@ -45,7 +46,6 @@ def scene_for_map(scene, kb=None) -> dict:
             {"id": w.id, "center": list(w.center), "radius_m": w.radius_m}
             for w in scene.known_wind_zones(0.0)
         ],
-        "hidden_obstacles": len(scene.obstacles) - len(scene.known_obstacles()),
         "limits": _limits(kb),
     }
 

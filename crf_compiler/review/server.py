@@ -15,8 +15,9 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from crf_compiler.review.audit import verify_chain
+from crf_compiler.review.guards import host_check, inside, size_limit
 from crf_compiler.review.mapdata import scene_for_map
 from crf_compiler.review.state import ReviewError, ReviewSession
 
@@ -24,6 +25,11 @@ log = logging.getLogger(__name__)
 MAX_JSON_BYTES = 256 * 1024
 MAX_AUDIO_BYTES = 16 * 1024 * 1024
 STATIC = resources.files("crf_compiler.review") / "static"
+FASTAPI_PARSE_ERROR = "There was an error parsing the body"  # FastAPI's 400 detail
+BODY_UNREADABLE = (
+    "bad request: the body is not JSON this server reads (nested too deeply, a number with "
+    "too many digits, or not UTF-8)"
+)
 
 
 class ProposeBody(BaseModel):
@@ -53,38 +59,16 @@ class TimeBody(BaseModel):
     t_s: float = Field(ge=0, le=1e6, description="The playback time, seconds from start.")
 
 
-def _size_limit(app_inner, limit_json: int, limit_audio: int):
-    """ASGI middleware: a body over the limit is refused with 413 before it is read; a body
-    without Content-Length is refused with 411."""
-
-    async def middleware(scope, receive, send):
-        if scope["type"] == "http" and scope["method"] in ("POST", "PUT", "PATCH"):
-            headers = dict(scope.get("headers") or [])
-            limit = limit_audio if scope["path"].endswith("/audio") else limit_json
-            raw = headers.get(b"content-length")
-            problem = None
-            if raw is None:
-                problem = (411, "a request body needs a Content-Length header")
-            elif not raw.isdigit():
-                problem = (400, "Content-Length is not a number")
-            elif int(raw) > limit:
-                problem = (413, f"the body is {int(raw)} bytes, the limit is {limit} bytes")
-            if problem:
-                resp = JSONResponse({"error": problem[1]}, status_code=problem[0])
-                await resp(scope, receive, send)
-                return
-        await app_inner(scope, receive, send)
-
-    return middleware
-
-
 def _proposal_json(session: ReviewSession, prop) -> dict:
     return prop.to_json(session.scene, session.kb)
 
 
-def create_app(session: ReviewSession, token: str, transcribe=None) -> FastAPI:
+def create_app(
+    session: ReviewSession, token: str, transcribe=None, hosts: tuple[str, ...] = ()
+) -> FastAPI:
     """The review app over `session`; state-changing requests need `Authorization: Bearer token`.
-    `transcribe(path) -> text` turns an uploaded audio file into an intent."""
+    `transcribe(path) -> text` turns an uploaded audio file into an intent. Requests must name
+    this server in their Host header: a loopback name or one of `hosts`, with the port served."""
     app = FastAPI(
         title="crf operator review",
         version="1",
@@ -94,7 +78,9 @@ def create_app(session: ReviewSession, token: str, transcribe=None) -> FastAPI:
     bearer = HTTPBearer(auto_error=False)
 
     def auth(creds: HTTPAuthorizationCredentials | None = Depends(bearer)) -> None:  # noqa: B008
-        if creds is None or not secrets.compare_digest(creds.credentials, token):
+        # bytes: compare_digest refuses a str with non-ASCII characters
+        given = creds.credentials.encode("utf-8") if creds is not None else b""
+        if creds is None or not secrets.compare_digest(given, token.encode("utf-8")):
             raise ReviewError(401, "missing or wrong bearer token (CRF_REVIEW_TOKEN)")
 
     authed = [Depends(auth)]
@@ -103,6 +89,22 @@ def create_app(session: ReviewSession, token: str, transcribe=None) -> FastAPI:
     async def _review_error(request: Request, exc: ReviewError):
         headers = {"WWW-Authenticate": "Bearer"} if exc.status == 401 else None
         return JSONResponse({"error": exc.message}, status_code=exc.status, headers=headers)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException):
+        # FastAPI's own refusals (unknown route, wrong method, a body that is not JSON) in the
+        # documented {"error": ...} shape
+        message = exc.detail if isinstance(exc.detail, str) else "bad request"
+        if exc.status_code == 400 and message == FASTAPI_PARSE_ERROR:
+            message = BODY_UNREADABLE
+        elif exc.status_code == 404 and message == "Not Found":
+            message = f"not found: {request.url.path[:200]}"
+        return JSONResponse({"error": message}, status_code=exc.status_code, headers=exc.headers)
+
+    @app.exception_handler(Exception)
+    async def _internal(request: Request, exc: Exception):
+        log.error("internal error on %s %s", request.method, request.url.path, exc_info=exc)
+        return JSONResponse({"error": f"internal error: {type(exc).__name__}"}, status_code=500)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError):
@@ -191,27 +193,24 @@ def create_app(session: ReviewSession, token: str, transcribe=None) -> FastAPI:
 
     @app.get("/api/audit", summary="The audit log's entries and whether its chain holds")
     def audit() -> dict:
-        rep = verify_chain(session.audit.path)
-        return {
-            "entries": session.audit.entries(),
-            "chain": {
-                "ok": rep.ok,
-                "entries": rep.entries,
-                "line": rep.line,
-                "message": rep.message,
-            },
-        }
+        return {"entries": session.audit.entries(), "chain": session.audit.verify().to_json()}
 
     @app.get("/api/files/{name:path}", summary="A file of the work dir (never outside it)")
     def workfile(name: str) -> FileResponse:
-        return FileResponse(_inside(Path(session.workdir), name))
+        return FileResponse(inside(Path(session.workdir), name))
 
-    return _wrap(app)
+    return _wrap(app, hosts)
 
 
-def _wrap(app: FastAPI) -> FastAPI:
+def _wrap(app: FastAPI, hosts: tuple[str, ...]) -> FastAPI:
+    """The guards run outside FastAPI: the Host check first, then the size limit, so a request
+    they refuse is never read or routed."""
     inner = app.build_middleware_stack
-    app.build_middleware_stack = lambda: _size_limit(inner(), MAX_JSON_BYTES, MAX_AUDIO_BYTES)
+
+    def build():
+        return host_check(size_limit(inner(), MAX_JSON_BYTES, MAX_AUDIO_BYTES), hosts)
+
+    app.build_middleware_stack = build
     return app
 
 
@@ -229,16 +228,6 @@ def _marks(session: ReviewSession, raw: list[dict]) -> tuple:
         return annotations_from_json(raw, (*area.min, *area.max))
     except AnnotationError as exc:
         raise ReviewError(422, "marks: " + "; ".join(exc.problems)) from None
-
-
-def _inside(root: Path, name: str) -> Path:
-    base = root.resolve()
-    target = (base / name).resolve()
-    if not target.is_relative_to(base):
-        raise ReviewError(403, f"{name!r} is outside the work dir")
-    if not target.is_file():
-        raise ReviewError(404, f"no file {name!r} in the work dir")
-    return target
 
 
 def _transcribe(session: ReviewSession, audio: UploadFile, transcribe) -> str:

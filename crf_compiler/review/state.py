@@ -200,7 +200,16 @@ class ReviewSession:
             prop.state = "confirmed"
             hashes = prop.hashes(self.scene, self.kb)
             entry = self.audit.append("confirmation", id=pid, hashes=hashes)
-            self.confirmation = {"id": pid, "hashes": hashes, "audit_hash": entry["hash"]}
+            # The head at confirmation, kept outside the log: cutting the log back past this
+            # confirmation, or rewriting anything before it, no longer matches the record.
+            head = {"entries": entry["seq"] + 1, "hash": entry["hash"]}
+            self.confirmation = {
+                "id": pid,
+                "hashes": hashes,
+                "audit_hash": entry["hash"],
+                "audit_head": head,
+            }
+            self.audit.record_confirmation(self.confirmation)
             if self._flight_factory is not None:
                 self.flight = self._flight_factory(self, prop)
                 self.flight.start()

@@ -97,12 +97,12 @@ def test_every_exemplar_resolves_against_its_scene(kb):
     dsl = pytest.importorskip("dsl")
     verifier = pytest.importorskip("verifier")
     if not hasattr(dsl, "parse") or not hasattr(verifier, "resolve"):
-        pytest.skip("dsl.parse or verifier.resolve does not exist yet")
+        pytest.skip("dsl.parse or verifier.resolution.resolve does not exist yet")
     from knowledge_base.generator import generate_scene
 
     for ex in kb.exemplars:
         program = dsl.parse(ex.program, ex.program_file).program
-        resolved = verifier.resolve(program, generate_scene(ex.scene_seed), kb)
+        resolved = verifier.resolution.resolve(program, generate_scene(ex.scene_seed), kb)
         errors = [d for d in resolved.diagnostics if d.code.startswith("CRF-E")]
         assert not errors, (ex.id, errors)
 

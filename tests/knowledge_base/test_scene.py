@@ -7,7 +7,8 @@ import json
 import pytest
 
 from knowledge_base.geometry import Circle, Polygon, QuarterDisc
-from knowledge_base.scene import SceneError, load_scene, scene_from_dict, scene_to_json
+from knowledge_base.scene import SceneError, scene_to_json
+from knowledge_base.scene_io import load_scene, scene_from_dict
 from tests.support.paths import DATA as TEST_DATA
 
 DATA = TEST_DATA / "scenes"

@@ -16,7 +16,7 @@ from crf_compiler.context import (
 )
 from crf_compiler.grounding import RulesGrounder
 from crf_compiler.intent import Clarification, Intent, IntentError, intent_from_xml
-from knowledge_base.scene import scene_from_dict
+from knowledge_base.scene_io import scene_from_dict
 
 SCENE = {
     "format": "crf-scene/1",

@@ -1,5 +1,5 @@
 """Run-time re-planning with a new program: the recall program, lowered from the state of the
-flight (verifier.continuation), verified, confirmed by the operator or the logged auto-approve
+flight (verifier.inflight.continuation), verified, confirmed by the operator or the logged auto-approve
 policy, and flown in MuJoCo."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from runtime import ProgramChange, Verification, WorldKnowledge, simulate
 from tests.support.runtime_plans import plan_of, scene, track, verified
 from tests.verifier.test_refine_plan import PROGRAM, _Ground, wind_scene
 from verifier import verify
-from verifier.continuation import ContinuationError, lower_continuation
+from verifier.inflight.continuation import ContinuationError, lower_continuation
 
 
 @pytest.fixture(scope="module")

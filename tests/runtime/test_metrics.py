@@ -12,7 +12,7 @@ from knowledge_base.geometry import Circle
 from runtime.metrics import CoverageTracker, build_metrics
 from runtime.scene_view import scene_view
 from tests.support.runtime_plans import scene
-from verifier.rules import AvoidRule, CoverRule, Rules, WindRule
+from verifier.resolution.rules import AvoidRule, CoverRule, Rules, WindRule
 
 ZONE = {"id": "w1", "center": [700, 0, 40], "radius_m": 60, "wind_mps": [12, 0, 0],
         "alert_s": 10, "active_s": 40}  # fmt: skip

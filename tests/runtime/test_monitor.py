@@ -12,7 +12,7 @@ from runtime.params import Limits
 from runtime.scene_view import scene_view
 from runtime.sensors import GroundMap
 from tests.support.runtime_plans import scene
-from verifier.rules import AltitudeRule, AvoidRule, Rules
+from verifier.resolution.rules import AltitudeRule, AvoidRule, Rules
 
 ROLES = {"UAV1": "inspector", "UAV2": "searcher", "UAV3": "relay"}
 UP = dict.fromkeys(ROLES, True)

@@ -16,8 +16,8 @@ from knowledge_base.scene import scene_to_json
 from runtime import simulate
 from tests.support.paths import EXAMPLES
 from verifier import verify
-from verifier.exact import segment_solid_distance
-from verifier.refine import make_refiner
+from verifier.geometry.exact import segment_solid_distance
+from verifier.inflight.refine import make_refiner
 
 EXAMPLE = EXAMPLES / "unified-sar.crf"
 PROGRAM = EXAMPLE.read_text()

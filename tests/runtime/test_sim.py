@@ -158,8 +158,8 @@ def test_invalid_plan_flown_shows_the_violation_when_the_verifier_predicted():
     CRF-E401 from the instant the link passes 400 m less its tracking margins; flown with the
     test-only override, the monitor sees the same code for the same pair within a second of it."""
     from knowledge_base.kb import load_kb
-    from verifier.check import check
-    from verifier.rules import LinkRule, Rules
+    from verifier.checks.run import check
+    from verifier.resolution.rules import LinkRule, Rules
 
     kb = load_kb()
     sc = scene()

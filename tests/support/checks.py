@@ -19,7 +19,14 @@ from knowledge_base.scene import (
     Zone,
 )
 from verifier.plan import Plan, UavTrack, Waypoint
-from verifier.rules import AltitudeBand, AltitudeRule, CoverRule, LinkRule, Rules, WindRule
+from verifier.resolution.rules import (
+    AltitudeBand,
+    AltitudeRule,
+    CoverRule,
+    LinkRule,
+    Rules,
+    WindRule,
+)
 
 CRUISE = 9.5
 CLIMB, DESCENT = 3.0, 2.0

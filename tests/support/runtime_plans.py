@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from knowledge_base.scene import scene_from_dict
+from knowledge_base.scene_io import scene_from_dict
 from runtime.gate import Verification
 from verifier.plan import Plan, UavTrack, Waypoint
 

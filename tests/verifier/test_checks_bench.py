@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from verifier.bench_checks import (
+from crf_compiler.bench.synthetic import (
     SAMPLED_CODES,
     bench_rules,
     bench_scene,
@@ -10,7 +10,7 @@ from verifier.bench_checks import (
     per_check_ms,
     three_uav_plan,
 )
-from verifier.check import check
+from verifier.checks.run import check
 
 
 def test_three_uav_bench_plan_exact_covers_dense_sampling():

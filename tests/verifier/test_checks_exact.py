@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from knowledge_base.geometry import Circle, Solid, rect
-from verifier.exact import (
+from verifier.geometry.exact import (
     closest_approach,
     linear_violation,
     outside_disc_pieces,

@@ -8,10 +8,10 @@ import numpy as np
 
 from knowledge_base.geometry import Circle, rect
 from tests.support.checks import make_plan, make_rules, make_scene
-from verifier.coverage import _paint, _point_segment_distance, coverage_of
-from verifier.mapping import MappedRaster
+from verifier.geometry.coverage import _paint, _point_segment_distance, coverage_of
+from verifier.geometry.raster import MappedRaster
 from verifier.plan import Plan, UavTrack, Waypoint
-from verifier.rules import AvoidRule, CoverRule
+from verifier.resolution.rules import AvoidRule, CoverRule
 
 
 def _one_segment_plan(p0, p1, t1=10.0, sensor="scene"):

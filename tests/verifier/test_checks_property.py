@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.support.checks import make_kb, make_plan, make_rules, make_scene, move_waypoint
-from verifier.check import check
+from verifier.checks.run import check
 
 SCENE = make_scene()
 KB = make_kb()

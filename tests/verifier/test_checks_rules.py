@@ -21,10 +21,17 @@ from tests.support.checks import (
     with_track,
 )
 from verifier import checks
-from verifier.check import check
 from verifier.checks.common import CheckIncomplete
+from verifier.checks.run import check
 from verifier.plan import Plan
-from verifier.rules import AltitudeBand, AltitudeRule, AvoidRule, LinkRule, Rules, WindRule
+from verifier.resolution.rules import (
+    AltitudeBand,
+    AltitudeRule,
+    AvoidRule,
+    LinkRule,
+    Rules,
+    WindRule,
+)
 
 SCENE = make_scene()
 MAPPED_SCENE = make_scene(known_obstacles=True)

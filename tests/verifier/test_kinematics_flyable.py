@@ -10,8 +10,13 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from verifier import kinematics as K
-from verifier.kinematics import FlightLimits, KinematicsError, flyable_violations, time_polyline
+from verifier.lowering import kinematics as K
+from verifier.lowering.kinematics import (
+    FlightLimits,
+    KinematicsError,
+    flyable_violations,
+    time_polyline,
+)
 
 LIM = FlightLimits()
 V = LIM.cruise_mps * K._SPEED_MARGIN  # the speed the generator targets

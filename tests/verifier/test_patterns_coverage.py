@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from knowledge_base.geometry import Circle, Polygon, QuarterDisc
-from verifier.patterns import (
+from verifier.lowering.patterns import (
     PatternError,
     lane_overlap,
     orbit_path,

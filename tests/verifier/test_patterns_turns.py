@@ -1,4 +1,4 @@
-"""Lawnmower turns (verifier.scan_turns): tangent arc-line-arc shapes inside a tight fence,
+"""Lawnmower turns (verifier.lowering.scan_turns): tangent arc-line-arc shapes inside a tight fence,
 coverage kept, flyable, and faster than the equalised-semicircle layout they replace."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from knowledge_base.geometry import Circle, rect
-from verifier import scan_turns
-from verifier.keepout import Intersection
-from verifier.kinematics import flyable_violations, time_polyline
-from verifier.patterns import coverage_fraction, scan_paths
+from verifier.geometry.keepout import Intersection
+from verifier.lowering import scan_turns
+from verifier.lowering.kinematics import flyable_violations, time_polyline
+from verifier.lowering.patterns import coverage_fraction, scan_paths
 
 ALT = 30.0
 REGION = Circle((0.0, 0.0), 300.0)

@@ -8,15 +8,15 @@ import math
 import pytest
 
 from knowledge_base.generator import generate_scene
-from knowledge_base.scene import scene_from_dict
+from knowledge_base.scene_io import scene_from_dict
 from runtime.replan import RefineEvent, WorldKnowledge
 from tests.support.paths import EXAMPLES
 from verifier import verify
-from verifier.check import check
-from verifier.exact import segment_solid_distance
+from verifier.checks.run import check
+from verifier.geometry.exact import segment_solid_distance
+from verifier.inflight.path import pieces_of, split_at
+from verifier.inflight.refine import make_refiner, scene_as_known
 from verifier.plan import UavTrack, Waypoint
-from verifier.refine import make_refiner, scene_as_known
-from verifier.refine_path import pieces_of, split_at
 
 PROGRAM = (EXAMPLES / "unified-sar.crf").read_text()
 WIND = {"id": "wind-x", "center": [476.3, -453.4, 40.0], "radius_m": 60.0,

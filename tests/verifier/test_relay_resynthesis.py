@@ -14,10 +14,10 @@ from knowledge_base.kb import load_kb
 from runtime.replan import RefineEvent, WorldKnowledge
 from tests.support.paths import EXAMPLES
 from verifier import verify
-from verifier.refine import make_refiner
-from verifier.relay import _problem, synthesise_track
-from verifier.relay_check import verify_track
-from verifier.relay_follow import follow_track
+from verifier.inflight.refine import make_refiner
+from verifier.relay.follow import follow_track
+from verifier.relay.synthesis import _problem, synthesise_track
+from verifier.relay.track_check import verify_track
 
 PROGRAM = (EXAMPLES / "unified-sar.crf").read_text()
 
@@ -34,7 +34,7 @@ def _knowledge(plan, t_s, discovered):
 @pytest.fixture(scope="module")
 def relay_calls():
     """Every relay synthesis of the two refinements flown on scene 6: (kwargs, result)."""
-    import verifier.refine as refine_module
+    import verifier.inflight.refine as refine_module
 
     kb, scene = load_kb(), generate_scene(6)
     plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
@@ -79,7 +79,7 @@ def test_follower_keeps_within_the_base_link_beside_wind_1(relay_calls):
     """Wind-1's centre is 911 m from the base (990 m being the base link's reach at 110 m):
     passing it on the side the way passes loses the base link; the follower that passes it on
     the side within reach serves the whole window alone with 2.5 s knots."""
-    from verifier.relay_encode import knot_times
+    from verifier.relay.encode import knot_times
 
     calls, _ = relay_calls
     args, kw, _res = calls[-1]

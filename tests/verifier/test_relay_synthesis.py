@@ -8,9 +8,9 @@ from types import SimpleNamespace
 
 import pytest
 
-from verifier.relay import synthesise_track
-from verifier.relay_check import verify_track
-from verifier.relay_encode import Encoding, _static_ok
+from verifier.relay.encode import Encoding, _static_ok
+from verifier.relay.synthesis import synthesise_track
+from verifier.relay.track_check import verify_track
 
 BOX = (-1000.0, -1000.0, 1000.0, 1000.0)
 START = (0.0, (0.0, 25.0, 110.0))
@@ -45,7 +45,7 @@ def test_feasible_track_is_ok_and_passes_an_independent_recheck():
     )
     # the relay keeps the UAV within 400 - 6 m at every served breakpoint and relay knot
     times = sorted({t for t, _ in r.waypoints} | {t for t, _ in tracks[0][1]})
-    from verifier.relay_check import position
+    from verifier.relay.track_check import position
 
     for t in times:
         u = position(tracks[0][1], t)
@@ -76,7 +76,7 @@ def test_out_of_reach_gives_the_exact_window():
     assert t_back - 0.002 <= leave <= t_back + 1.5
     assert "t=" in r.message
     # the window's edges are exact to 1 ms for the model: infeasible inside, feasible just outside
-    from verifier.relay import _problem
+    from verifier.relay.synthesis import _problem
 
     prob = _problem([("UAV1", track)], {"UAV1": 400.0}, (0, 0, 0), 1000.0, 110.0, START, track[-1][0],
                     10.0, 2.0, BOX, (6.0, 3.0, 0.0), [], [], 50.0)  # fmt: skip
@@ -100,7 +100,7 @@ def test_solver_bound_is_unknown_never_ok():
 
 
 def _clear_of(waypoints, centre, radius_m):
-    from verifier.routing_exact import point_segment_distance
+    from verifier.geometry.solids import point_segment_distance
 
     return all(point_segment_distance(centre[0], centre[1], a[:2], b[:2]) >= radius_m
                for (_, a), (_, b) in zip(waypoints, waypoints[1:], strict=False))  # fmt: skip
@@ -123,7 +123,7 @@ def test_wind_zone_across_the_way_is_never_entered_by_an_ok_track():
 
 
 def test_z3_path_gives_a_verified_track_on_a_short_horizon():
-    from verifier.relay import _problem
+    from verifier.relay.synthesis import _problem
 
     track = out_and_back((350.0, 150.0, 50.0), hover_s=10.0)
     r = synth([("UAV1", track)], method="z3")
@@ -170,7 +170,7 @@ def test_realistic_two_lawnmowers_are_served():
 
 
 def test_checker_rejects_a_corrupted_track():
-    from verifier.relay import _problem
+    from verifier.relay.synthesis import _problem
 
     track = out_and_back((600.0, 200.0, 50.0))
     r = synth([("UAV1", track)])

@@ -8,13 +8,13 @@ from types import SimpleNamespace
 
 import pytest
 
-from verifier.routing import route, route_length_m
-from verifier.routing_exact import (
+from verifier.geometry.solids import (
     footprint_of,
     planar_distance,
     point_segment_distance,
     segment_distance_3d,
 )
+from verifier.routing.router import route, route_length_m
 
 BOUNDS = (-1000.0, -1000.0, 1000.0, 1000.0)
 CLEAR = 8.5  # 5 m clearance + 0.5 m airframe + 3 m tracking
@@ -140,7 +140,7 @@ def test_planar_distance_matches_dense_sampling():
 
 
 def test_own_exact_distance_agrees_with_verifier_exact():
-    exact = pytest.importorskip("verifier.exact")
+    exact = pytest.importorskip("verifier.geometry.exact")
     geometry = pytest.importorskip("knowledge_base.geometry")
     rng = random.Random(11)
     for _ in range(200):
@@ -163,7 +163,7 @@ def test_own_exact_distance_agrees_with_verifier_exact():
 def test_route_does_not_depend_on_what_was_planned_before(monkeypatch):
     """The corner graph is deterministic whatever OMPL solved earlier in the process."""
     first = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS)
-    import verifier.routing as routing
+    import verifier.routing.router as routing
 
     with monkeypatch.context() as m:  # an OMPL solve in between moves its global generator
         m.setattr(routing, "_graph_path", lambda *a: None)
@@ -172,7 +172,7 @@ def test_route_does_not_depend_on_what_was_planned_before(monkeypatch):
 
 
 def test_ompl_is_the_fallback_and_is_certified(monkeypatch):
-    import verifier.routing as routing
+    import verifier.routing.router as routing
 
     monkeypatch.setattr(routing, "_graph_path", lambda *a: None)
     r = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS, seed=1)

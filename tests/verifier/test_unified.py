@@ -39,8 +39,8 @@ def test_plans_are_byte_identical_whatever_ran_before(kb) -> None:
 def test_an_action_that_cannot_be_timed_is_unknown_not_a_crash(kb, monkeypatch) -> None:
     """A timing failure inside the lowering (seen on a generated pipelined candidate) becomes
     CRF-U901 at the action, and the UAV's later tasks are not lowered; never a traceback."""
-    import verifier.lower_flight as lf
-    from verifier.kinematics import KinematicsError
+    import verifier.lowering.flight as lf
+    from verifier.lowering.kinematics import KinematicsError
 
     real = lf.time_polyline
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dsl.diagnostics import Diagnostic
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
-from verifier.exact import intersect, linear_violation, outside_disc_pieces
+from verifier.geometry.exact import intersect, linear_violation, outside_disc_pieces
 
 CODES = ("CRF-E303",)
 BAND_ACTIONS = ("scan", "orbit")

@@ -8,7 +8,7 @@ import numpy as np
 from dsl.diagnostics import Diagnostic
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
-from verifier.exact import segment_region_distance, sublevel_interval
+from verifier.geometry.exact import segment_region_distance, sublevel_interval
 
 CODES = ("CRF-E306",)
 _GOLDEN = 0.6180339887498949

@@ -7,7 +7,7 @@ import numpy as np
 from dsl.diagnostics import Diagnostic
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
-from verifier.exact import (
+from verifier.geometry.exact import (
     segments_solid_distance,
     solid_aabb,
     solid_params,

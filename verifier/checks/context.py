@@ -10,7 +10,7 @@ import numpy as np
 
 from dsl.span import Span
 from verifier.plan import Plan, UavTrack, Waypoint
-from verifier.rules import Rules
+from verifier.resolution.rules import Rules
 
 AIRBORNE_EPS_M = 1e-6  # z above this is airborne (plans are rounded to 1 mm)
 
@@ -68,7 +68,7 @@ class Context:
     rules: Rules
     scene: Any
     kb: Any = None
-    mapped: Any = None  # verifier.mapping.MappedRaster
+    mapped: Any = None  # verifier.geometry.raster.MappedRaster
     tracks: dict[str, TrackArrays] = field(default_factory=dict)
     breakpoints: np.ndarray = field(default_factory=lambda: np.zeros(0))
     now_s: float = 0.0  # what is known: wind zones alerted by now_s (0: before flight)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dsl.diagnostics import Counterexample, Diagnostic
 from verifier.checks.context import Context
 from verifier.checks.wind import known_zones
-from verifier.coverage import coverage_of
+from verifier.geometry.coverage import coverage_of
 
 CODES = ("CRF-E501", "CRF-E502")
 

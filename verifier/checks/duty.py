@@ -6,7 +6,7 @@ from dsl.diagnostics import Diagnostic
 from verifier.checks.altitude import BAND_ACTIONS, _segment_hit
 from verifier.checks.common import diagnostics_from_hits, fmt_m
 from verifier.checks.context import Context
-from verifier.exact import linear_violation
+from verifier.geometry.exact import linear_violation
 
 CODES = ("CRF-W601",)
 

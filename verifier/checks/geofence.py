@@ -10,7 +10,7 @@ import numpy as np
 from dsl.diagnostics import Diagnostic
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
-from verifier.exact import (
+from verifier.geometry.exact import (
     disc_inside_interval,
     outside_disc_pieces,
     point_segment_distance_2d,

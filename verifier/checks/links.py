@@ -9,7 +9,12 @@ import numpy as np
 from dsl.diagnostics import Counterexample, Diagnostic, Related
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, merge_hits, pos
 from verifier.checks.context import AIRBORNE_EPS_M, Context
-from verifier.exact import intersect, linear_violation, outside_disc_pieces, roots_at_distance
+from verifier.geometry.exact import (
+    intersect,
+    linear_violation,
+    outside_disc_pieces,
+    roots_at_distance,
+)
 
 CODES = ("CRF-E401",)
 

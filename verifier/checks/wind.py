@@ -8,7 +8,7 @@ import numpy as np
 from dsl.diagnostics import Diagnostic
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
-from verifier.exact import closest_approach, roots_at_distance
+from verifier.geometry.exact import closest_approach, roots_at_distance
 
 CODES = ("CRF-E307",)
 

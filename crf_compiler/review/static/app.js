@@ -67,7 +67,7 @@ function drawScene() {
   const b = sc.base.position;
   sv("rect", { x: X(b[0]) - 12, y: Y(b[1]) - 12, width: 24, height: 24, fill: "#1f2d3d" }, g);
   for (const u of sc.uavs) sv("circle", { cx: X(u.position[0]), cy: Y(u.position[1]), r: 6, fill: "#fff", stroke: "#333" }, g);
-  $("scene-name").textContent = `scene ${sc.name}` + (sc.hidden_obstacles ? ` (${sc.hidden_obstacles} obstacles not yet known)` : "");
+  $("scene-name").textContent = `scene ${sc.name}`;
 }
 function uavColor(uid) { const ids = Object.keys(S.scene.limits.roles || {}).sort(); const i = Math.max(0, ids.indexOf(uid)); return COLORS[i % COLORS.length]; }
 

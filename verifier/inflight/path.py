@@ -9,11 +9,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from verifier import patterns, routing
-from verifier.exact import closest_approach, segment_clear
-from verifier.keepout import grow, out_of_disc, wind_disc
-from verifier.kinematics import KinematicsError, time_polyline
+from verifier.geometry.exact import closest_approach, segment_clear
+from verifier.geometry.keepout import grow, out_of_disc, wind_disc
+from verifier.lowering import patterns
+from verifier.lowering.kinematics import KinematicsError, time_polyline
 from verifier.plan import UavTrack, Waypoint
+from verifier.routing import router as routing
 
 _LEVEL_EPS_M = 1e-6
 _SLACK_M = 1.0  # split keep-outs lie this far outside what the router certifies
@@ -185,7 +186,7 @@ def piece_conflicts(hz: Hazards, piece: Piece) -> list[str]:
 
 @dataclass(frozen=True)
 class Router:
-    """Connectors for the repair: verifier.routing with the lowering's world (FlightContext)
+    """Connectors for the repair: verifier.routing.router with the lowering's world (FlightContext)
     plus the new footprints as avoided regions (2-D, hz.clear_2d_m)."""
 
     ctx: object

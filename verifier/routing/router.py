@@ -9,7 +9,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from verifier.routing_exact import Footprint, Point2, footprint_of, segment_distance_3d
+from verifier.geometry.exact import segment_clear
+from verifier.geometry.solids import Footprint, Point2, footprint_of, segment_distance_3d
+from verifier.routing.graph import corners_of_footprint, corners_of_region, graph_route
 
 log = logging.getLogger(__name__)
 
@@ -17,7 +19,7 @@ PLAN_INFLATION_M = 0.05  # planning keeps this much extra room, so 1 mm rounding
 MAX_ATTEMPTS = 4  # OMPL solves with seeds seed, seed+1, ... before giving up
 PLANNER_BUDGET = 4000  # termination-condition polls per solve (a count, never wall-clock)
 SIMPLIFY_BUDGET = 400
-EXTERNAL_CHECK_BAND_M = 5.0  # verifier.exact re-checks every solid this close to an edge
+EXTERNAL_CHECK_BAND_M = 5.0  # verifier.geometry.exact re-checks every solid this close to an edge
 DENSIFY_MIN_STEP_M = 10.0  # shortcut candidates along the planner's path
 DENSIFY_MAX_POINTS = 200
 
@@ -67,11 +69,7 @@ def _edge_problem(prob: _Problem, a: Point2, b: Point2, extra_m: float) -> str |
 
 
 def _external_clear(prob: _Problem, solids: Sequence[Any], a: Point2, b: Point2) -> bool:
-    """The exact checker of verifier.exact, when it is there: a second, independent opinion."""
-    try:
-        from verifier.exact import segment_clear
-    except ImportError:
-        return True
+    """The exact checker of verifier.geometry.exact: a second, independent opinion."""
     z = prob.altitude_m
     pa, pb = (a[0], a[1], z), (b[0], b[1], z)
     near = prob.clearance_m + EXTERNAL_CHECK_BAND_M
@@ -124,9 +122,7 @@ def _point_ok(prob: _Problem, p: Point2) -> bool:
 
 
 def _graph_path(prob: _Problem, solids: Sequence[Any], start: Point2, goal: Point2):
-    """The deterministic corner-graph route (verifier.routing_graph), edges certified exactly."""
-    from verifier.routing_graph import corners_of_footprint, corners_of_region, graph_route
-
+    """The deterministic corner-graph route (verifier.routing.graph), edges certified exactly."""
     grow = prob.clearance_m + PLAN_INFLATION_M
     keepouts = []
     for fp in prob.footprints:

@@ -1,5 +1,5 @@
 """Benchmark of the plan checks: a 3-UAV ~3000 s plan, 30 UAVs x 10,000 segments, and the exact
-checks against dense 0.1 s sampling on the same plans (`python -m verifier.bench_checks`).
+checks against dense 0.1 s sampling on the same plans (`python -m crf_compiler.bench.synthetic`).
 
 Times are CPU seconds of this process (time.process_time), best of 3: the machine is shared."""
 
@@ -22,12 +22,12 @@ from knowledge_base.scene import (
     WindZone,
     Zone,
 )
-from verifier.check import check
 from verifier.checks import CHECK_MODULES, all_checks
 from verifier.checks.context import Context
-from verifier.mapping import MappedRaster
+from verifier.checks.run import check
+from verifier.geometry.raster import MappedRaster
 from verifier.plan import Plan, UavTrack, Waypoint
-from verifier.rules import AltitudeRule, CoverRule, LinkRule, Rules, WindRule
+from verifier.resolution.rules import AltitudeRule, CoverRule, LinkRule, Rules, WindRule
 
 SPEED = 9.5
 SAMPLED_CODES = ("CRF-E301", "CRF-E302", "CRF-E303", "CRF-E305", "CRF-E307", "CRF-E401")
@@ -185,7 +185,7 @@ def dense_codes(plan, rules, scene, dt: float = 0.1) -> set[str]:
     found: set[str] = set()
     m = rules.tracking_margin_m
     clear = rules.clearance_m + rules.airframe_radius_m + m
-    from verifier.exact import solid_point_distance
+    from verifier.geometry.exact import solid_point_distance
 
     for ob in scene.known_obstacles():
         if any(np.any(solid_point_distance(p, ob.solid()) < clear) for p in pos.values()):

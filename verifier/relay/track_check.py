@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from verifier.routing_exact import point_segment_distance
+from verifier.geometry.solids import point_segment_distance
 
 Timed = tuple[float, tuple[float, float, float]]
 EPS = 1e-6

@@ -9,11 +9,11 @@ import math
 from dataclasses import dataclass, field
 
 from dsl.diagnostics import Diagnostic, Related
-from verifier.kinematics import KinematicsError
-from verifier.lower_context import FlightContext
-from verifier.lower_flight import Flight
+from verifier.lowering.context import FlightContext
+from verifier.lowering.flight import Flight
+from verifier.lowering.kinematics import KinematicsError
 from verifier.plan import Plan, TaskWindow, UavTrack, sha256_text
-from verifier.resolved import RCondition, Resolved, RTask
+from verifier.resolution.resolved import RCondition, Resolved, RTask
 
 log = logging.getLogger(__name__)
 

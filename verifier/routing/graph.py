@@ -11,6 +11,8 @@ import heapq
 import math
 from collections.abc import Callable, Sequence
 
+from verifier.geometry.keepout import grow
+
 Point2 = tuple[float, float]
 EdgeOk = Callable[[Point2, Point2], bool]
 
@@ -42,8 +44,6 @@ def corners_of_footprint(kind: str, cx: float, cy: float, a: float, b: float, ya
 
 def corners_of_region(region, margin_m: float) -> list[Point2]:
     """Points just outside a 2-D region widened by margin_m."""
-    from verifier.keepout import grow
-
     if not hasattr(region, "boundary"):  # a region that only knows its box
         x0, y0, x1, y1 = region.bounds()
         d = (margin_m + CORNER_ROOM_M) * math.sqrt(2.0)

@@ -6,8 +6,8 @@ make_refiner(program, file, scene, kb) -> refine(event, knowledge), the runtime'
 1. the world as known now: discovered obstacles marked known, wind zones alerted by now;
 2. the flown past kept exactly (the segment in progress split at t_now);
 3. conflicting runs of future segments re-routed (OMPL), their motion runs re-timed, later
-   pieces shifted and waiting tasks of other UAVs delayed (verifier.refine_schedule);
-4. the relay track re-synthesised for the remaining window, then verifier.check.check.
+   pieces shifted and waiting tasks of other UAVs delayed (verifier.inflight.schedule);
+4. the relay track re-synthesised for the remaining window, then verifier.checks.run.check.
 It returns (plan, RefineRecord) when the refined plan is valid, else None with the reason logged.
 """
 
@@ -20,12 +20,9 @@ from dataclasses import dataclass, replace
 
 from dsl import parse
 from dsl.diagnostics import has_errors
-from verifier.check import check
-from verifier.keepout import wind_disc
-from verifier.lower_context import FlightContext
-from verifier.lower_flight import Flight
-from verifier.plan import Plan, TaskWindow, UavTrack, Waypoint
-from verifier.refine_path import (
+from verifier.checks.run import check
+from verifier.geometry.keepout import wind_disc
+from verifier.inflight.path import (
     UNMAPPED_M,
     Hazards,
     Piece,
@@ -39,9 +36,12 @@ from verifier.refine_path import (
     split_at,
     velocity_at,
 )
-from verifier.refine_schedule import Future, Scheduler
-from verifier.relay import synthesise_track
-from verifier.resolve import resolve
+from verifier.inflight.schedule import Future, Scheduler
+from verifier.lowering.context import FlightContext
+from verifier.lowering.flight import Flight
+from verifier.plan import Plan, TaskWindow, UavTrack, Waypoint
+from verifier.relay.synthesis import synthesise_track
+from verifier.resolution.resolve import resolve
 
 log = logging.getLogger(__name__)
 UNMAPPED_ROUNDS = 3  # refinements tried, each keeping low legs farther from a zone's gap

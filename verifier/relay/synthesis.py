@@ -9,9 +9,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from verifier.relay_check import RelayProblem, Timed, merged_times, timed_problems, verify_track
-from verifier.relay_encode import Encoding, knot_times, static_window
-from verifier.relay_follow import follow_track
+from verifier.relay.encode import Encoding, knot_times, static_window
+from verifier.relay.follow import follow_track
+from verifier.relay.track_check import (
+    RelayProblem,
+    Timed,
+    merged_times,
+    timed_problems,
+    verify_track,
+)
 
 log = logging.getLogger(__name__)
 

@@ -9,7 +9,7 @@ the other end). That makes the whole band covered whenever spacing < 2r, so the 
 covered up to its boundary; lanes reach past the boundary where the band is wider than the
 region at the lane. Lanes stop at their coverage ends (not equalised); consecutive lanes are
 joined by the fastest tangent arc-line-arc turn that stays inside the geofence
-(`verifier.scan_turns`), else a straight connector. Lane ends are clipped to the geofence.
+(`verifier.lowering.scan_turns`), else a straight connector. Lane ends are clipped to the geofence.
 Detours around keep-outs get their corners filleted where a fillet stays clear of them.
 
 Spiral and perimeter work on convex regions: rings are inward offsets of the boundary. The
@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from verifier import scan_turns
+from verifier.lowering import scan_turns
 
 log = logging.getLogger(__name__)
 

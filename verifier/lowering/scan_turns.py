@@ -14,7 +14,7 @@ Candidate order (fixed, deterministic): every (rho1, rho2) pair of a fixed radiu
 sorted by an estimate of its flight time (arcs at min(cruise, sqrt(a rho)), the line at cruise,
 plus the time lost slowing down for the arcs); the first one whose points (sampled every
 `_CHECK_STEP_M`) are all inside the fence wins. When none fits, the straight connector A-B.
-The estimate only ranks shapes; the real timing is `verifier.kinematics.time_polyline`.
+The estimate only ranks shapes; the real timing is `verifier.lowering.kinematics.time_polyline`.
 """
 
 from __future__ import annotations

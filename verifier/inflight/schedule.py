@@ -8,9 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from verifier.inflight.path import Piece, RefineError
 from verifier.plan import Plan, Waypoint
-from verifier.refine_path import Piece, RefineError
-from verifier.resolved import RCondition, Resolved
+from verifier.resolution.resolved import RCondition, Resolved
 
 
 @dataclass

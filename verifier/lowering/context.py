@@ -8,10 +8,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from verifier import routing
-from verifier.keepout import grow, wind_disc
-from verifier.mapping import MappedRaster
-from verifier.resolved import Resolved
+from verifier.geometry.keepout import grow, wind_disc
+from verifier.geometry.raster import MappedRaster
+from verifier.plan import Plan
+from verifier.resolution.resolved import Resolved
+from verifier.routing import router as routing
 
 _SAMPLE_M = 4.0  # spacing of the samples that decide whether a leg flies over unmapped ground
 _COVER_CELL_M = 4.0
@@ -167,6 +168,4 @@ class FlightContext:
 
 
 def _empty_plan():
-    from verifier.plan import Plan
-
     return Plan("", "", {})

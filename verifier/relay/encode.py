@@ -9,7 +9,7 @@ from fractions import Fraction
 
 import z3
 
-from verifier.relay_check import (
+from verifier.relay.track_check import (
     RelayProblem,
     Timed,
     merged_times,

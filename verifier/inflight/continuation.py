@@ -15,12 +15,12 @@ from dataclasses import dataclass, replace
 
 from dsl import parse
 from dsl.diagnostics import has_errors
-from verifier.check import check
-from verifier.lower_context import FlightContext
+from verifier.checks.run import check
+from verifier.inflight.path import RefineError, split_at, velocity_at
+from verifier.inflight.refine import NoLowerer, flight_for, relay_from, scene_as_known, task_windows
+from verifier.lowering.context import FlightContext
 from verifier.plan import Plan, UavTrack, Waypoint
-from verifier.refine import NoLowerer, flight_for, relay_from, scene_as_known, task_windows
-from verifier.refine_path import RefineError, split_at, velocity_at
-from verifier.resolve import resolve
+from verifier.resolution.resolve import resolve
 
 AIRBORNE_M = 0.3  # a UAV this far above its pad is in the air
 BRAKE_STEP_S = 1.0  # braking is flown in steps this long ...
@@ -35,7 +35,7 @@ class ContinuationError(ValueError):
 class Continuation:
     plan: Plan
     report: object  # verifier.report.Report
-    rules: object  # verifier.rules.Rules
+    rules: object  # verifier.resolution.rules.Rules
 
 
 def lower_continuation(program_text: str, filename: str, scene, kb, knowledge) -> Continuation:

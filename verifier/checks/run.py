@@ -10,10 +10,10 @@ from dsl.diagnostics import Diagnostic
 from verifier.checks import CHECK_MODULES, all_checks
 from verifier.checks.common import CheckIncomplete
 from verifier.checks.context import Context
-from verifier.mapping import MappedRaster
+from verifier.geometry.raster import MappedRaster
 from verifier.plan import Plan
 from verifier.report import ProvisionalLeg, Report
-from verifier.rules import Rules
+from verifier.resolution.rules import Rules
 
 log = logging.getLogger(__name__)
 

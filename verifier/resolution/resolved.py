@@ -9,7 +9,7 @@ from typing import Any
 from dsl import ast as A
 from dsl.diagnostics import Diagnostic
 from dsl.span import Span
-from verifier.rules import Rules
+from verifier.resolution.rules import Rules
 
 
 @dataclass(frozen=True, slots=True)

@@ -9,10 +9,11 @@ import math
 from dsl import ast as A
 from dsl.ast import UNITS_OF_KIND
 from dsl.diagnostics import Diagnostic, Related, sort_key
+from dsl.formatter import fmt_quantity, fmt_region
 from dsl.span import Span
 from knowledge_base.geometry import Circle, Polygon
-from verifier.resolved import RAction, RCondition, Resolved, RTask
-from verifier.rules_merge import merge_rules
+from verifier.resolution.merge import merge_rules
+from verifier.resolution.resolved import RAction, RCondition, Resolved, RTask
 
 ROLE_PAYLOAD = {"inspector": "scene", "searcher": "infrared", "relay": "comms"}
 AIRBORNE_ONLY = {"goto", "scan", "orbit", "station", "relay", "return", "land"}
@@ -365,8 +366,6 @@ def _payload_name(sensor: str) -> str:
 
 
 def _q(q: A.Quantity) -> str:
-    from dsl.formatter import fmt_quantity
-
     return fmt_quantity(q)
 
 
@@ -402,8 +401,6 @@ def _polygon_centroid(pts) -> tuple[float, float]:
 
 
 def _region_label(r: A.Region) -> str:
-    from dsl.formatter import fmt_region
-
     return fmt_region(r)
 
 

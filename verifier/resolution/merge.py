@@ -7,7 +7,8 @@ import z3
 
 from dsl import ast as A
 from dsl.diagnostics import Diagnostic, Related
-from verifier.rules import (
+from dsl.formatter import fmt_region
+from verifier.resolution.rules import (
     AltitudeBand,
     AltitudeRule,
     AvoidRule,
@@ -115,8 +116,6 @@ def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnos
             m = res.qty(c.margin, "length", "a margin", nonnegative=True) if c.margin else 0.0
             reg = res.region(c.region)
             if reg is not None and m is not None:
-                from dsl.formatter import fmt_region
-
                 avoids.append(AvoidRule(reg, m, fmt_region(c.region), c.span))
         elif isinstance(c, A.AvoidWindConstraint):
             m = res.qty(c.margin, "length", "a margin", nonnegative=True) if c.margin else 0.0
@@ -138,8 +137,6 @@ def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnos
             f = res.qty(c.percent, "percentage", "a coverage objective")
             reg = res.region(c.region)
             if f is not None:
-                from dsl.formatter import fmt_region
-
                 covers.append(CoverRule(reg, c.sensor, f, fmt_region(c.region), c.span))
         else:
             raise TypeError(c)

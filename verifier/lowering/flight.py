@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import math
 
-from dsl.diagnostics import Diagnostic
+from dsl.diagnostics import Counterexample, Diagnostic
 from knowledge_base.geometry import rect
-from verifier import patterns
-from verifier.keepout import Intersection, grow
-from verifier.kinematics import FlightLimits, time_polyline
-from verifier.lower_context import FlightContext
+from verifier.geometry.keepout import Intersection, grow
+from verifier.lowering import patterns
+from verifier.lowering.context import FlightContext
+from verifier.lowering.kinematics import FlightLimits, time_polyline
 from verifier.plan import UavTrack, Waypoint
-from verifier.relay import synthesise_track
-from verifier.resolved import RAction, RTask
+from verifier.relay.synthesis import synthesise_track
+from verifier.resolution.resolved import RAction, RTask
 
 
 class Flight:
@@ -343,8 +343,6 @@ class Flight:
                 Diagnostic("CRF-U901", f"relay synthesis did not finish: {res.message}", a.span)
             ]
         w = res.window_s
-        from dsl.diagnostics import Counterexample
-
         return [
             Diagnostic(
                 "CRF-E402",

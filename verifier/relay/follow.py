@@ -6,13 +6,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from verifier.relay_check import (
+from verifier.geometry.keepout import grow
+from verifier.relay.track_check import (
     RelayProblem,
     Timed,
     outside_base,
     point_segment_distance,
     position,
 )
+from verifier.routing.router import route
 
 LOOK_S = (-20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0)  # sample offsets around the target time
 DETOUR_LOOK_S = 60.0  # wind zones that become active this soon are already avoided
@@ -144,8 +146,6 @@ def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float
 
 def _outside_avoided(prob: RelayProblem, goal: tuple[float, float]) -> tuple[float, float]:
     """The goal, or the nearest point of an avoided region's widened boundary if inside it."""
-    from verifier.keepout import grow
-
     for region, margin_m in prob.avoid:
         if region.distance(goal[0], goal[1]) >= margin_m + AVOID_ROOM_M:
             continue
@@ -169,8 +169,6 @@ def _closest(p, a, b) -> tuple[float, float]:
 
 def _route_around(prob: RelayProblem, p, goal):
     """The first corner of a route around the avoided regions (None if there is none)."""
-    from verifier.routing import route
-
     avoid = [(r, m + AVOID_ROOM_M / 2) for r, m in prob.avoid]  # the relay may be in the outer band
     res = route(p, goal, prob.altitude_m, [], avoid, 0.0, prob.box)
     if res.points is None or len(res.points) < 2:

@@ -1,0 +1,5 @@
+"""In flight: the confirmed plan refined around what became known (revealed obstacles, announced
+wind zones), and a new program lowered from the state of a flight; both re-checked at `now_s`.
+
+Entry points: `make_refiner(...)` (verifier.inflight.refine) and `lower_continuation(...)`
+(verifier.inflight.continuation)."""
