@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import numbers
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -116,10 +118,13 @@ def render_human(d: Diagnostic, source: str | None = None) -> str:
 
 
 def _snippet(source: str, span: Span) -> list[str]:
-    src_lines = source.splitlines()
+    # Lines as the parser counts them: `\n` only (splitlines would also split at \f, \r, ...).
+    src_lines = source.removeprefix("\ufeff").split("\n")
     if not 1 <= span.line <= len(src_lines):
         return []
-    text = src_lines[span.line - 1]
+    # A control character (\r, \f, a tab, an escape sequence) would move the cursor or drive the
+    # terminal: each is shown as one space, which also keeps the caret under the span.
+    text = "".join(c if c.isprintable() else " " for c in src_lines[span.line - 1].rstrip("\r"))
     width = len(str(span.line))
     if span.end_line == span.line:
         length = max(1, span.end_column - span.column)
@@ -143,4 +148,29 @@ def _describe_counterexample(c: Counterexample) -> str:
 
 
 def render_json(diagnostics: Iterable[Diagnostic]) -> str:
-    return json.dumps([d.to_json() for d in diagnostics], indent=2)
+    return strict_json([d.to_json() for d in diagnostics])
+
+
+def strict_json(data: Any, indent: int | None = 2) -> str:
+    """JSON that every parser accepts: a non-finite number (a NaN or infinite measurement) is
+    written as null, never as the `NaN` / `Infinity` that json.dumps writes by default."""
+    return json.dumps(_finite(data), indent=indent, allow_nan=False, default=_real)
+
+
+def _finite(data: Any) -> Any:
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, Mapping):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [_finite(v) for v in data]
+    return data
+
+
+def _real(obj: Any) -> Any:
+    """numpy scalars and the like: a real number becomes a float (or null when not finite)."""
+    if isinstance(obj, numbers.Integral):
+        return int(obj)
+    if isinstance(obj, numbers.Real):
+        return _finite(float(obj))
+    raise TypeError(f"{type(obj).__name__} is not JSON serialisable")

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from decimal import Decimal
 
 from dsl import ast as A
 
@@ -18,9 +20,15 @@ class _Line:
 
 
 def fmt_number(v: float) -> str:
-    if float(v).is_integer() and abs(v) < 1e15:
-        return str(int(v))
-    return repr(float(v))
+    """Plain decimal, the only form the grammar's NUMBER has (no exponent, no `inf`), with the
+    digits of `repr`: the shortest text that reads back as the same float."""
+    v = float(v)
+    if not math.isfinite(v):  # the parser never builds one; an AST made elsewhere might
+        raise ValueError(f"{v} cannot be written in the mission language")
+    if v == 0:
+        return "0"  # and not "-0"
+    text = format(Decimal(repr(v)), "f")
+    return text.rstrip("0").rstrip(".") if "." in text else text
 
 
 def fmt_quantity(q: A.Quantity) -> str:
@@ -100,8 +108,10 @@ def fmt_constraint(c: A.Constraint) -> str:
         tail = " over unmapped" if c.over_unmapped else ""
         return f"altitude {c.uav.text} {c.op} {fmt_quantity(c.limit)}{tail}"
     if isinstance(c, A.BandConstraint):
-        return (f"altitude {c.uav.text} in {fmt_quantity(c.low)} .. {fmt_quantity(c.high)} "
-                f"during {c.task.text}")
+        return (
+            f"altitude {c.uav.text} in {fmt_quantity(c.low)} .. {fmt_quantity(c.high)} "
+            f"during {c.task.text}"
+        )
     if isinstance(c, A.SeparationConstraint):
         return f"separation >= {fmt_quantity(c.distance)}"
     if isinstance(c, A.ClearanceConstraint):
@@ -127,18 +137,26 @@ def fmt_action(a: A.Action) -> str:
     if isinstance(a, A.Goto):
         return f"goto {fmt_point(a.target)}{_options(a.options)}"
     if isinstance(a, A.Scan):
-        return (f"scan {fmt_region(a.region)} with {a.sensor} pattern {a.pattern} "
-                f"altitude {fmt_quantity(a.altitude)}{_options(a.options)}")
+        return (
+            f"scan {fmt_region(a.region)} with {a.sensor} pattern {a.pattern} "
+            f"altitude {fmt_quantity(a.altitude)}{_options(a.options)}"
+        )
     if isinstance(a, A.Orbit):
-        return (f"orbit {fmt_point(a.center)} radius {fmt_quantity(a.radius)} "
-                f"altitude {fmt_quantity(a.altitude)}{_options(a.options)}")
+        return (
+            f"orbit {fmt_point(a.center)} radius {fmt_quantity(a.radius)} "
+            f"altitude {fmt_quantity(a.altitude)}{_options(a.options)}"
+        )
     if isinstance(a, A.Station):
         return f"station {fmt_point(a.point)} altitude {fmt_quantity(a.altitude)}{_until(a.until)}"
     if isinstance(a, A.Relay):
         served = ", ".join(n.text for n in a.served)
         return f"relay {served} altitude {fmt_quantity(a.altitude)}{_until(a.until)}"
     if isinstance(a, A.Hold):
-        return f"hold {fmt_quantity(a.duration)}" if a.duration is not None else f"hold{_until(a.until)}"
+        return (
+            f"hold {fmt_quantity(a.duration)}"
+            if a.duration is not None
+            else f"hold{_until(a.until)}"
+        )
     if isinstance(a, A.Return):
         return "return"
     if isinstance(a, A.Land):
@@ -149,8 +167,10 @@ def fmt_action(a: A.Action) -> str:
 def _item_lines(item: A.Item) -> list[_Line]:
     s = item.span
     if isinstance(item, A.FleetBlock):
-        body = [_Line(f"{b.uav.text} as {b.role.text}", 1, b.span.line, b.span.end_line)
-                for b in item.bindings]
+        body = [
+            _Line(f"{b.uav.text} as {b.role.text}", 1, b.span.line, b.span.end_line)
+            for b in item.bindings
+        ]
         header = "fleet {"
     elif isinstance(item, A.ConstraintsBlock):
         body = [_Line(fmt_constraint(c), 1, c.span.line, c.span.end_line) for c in item.constraints]
@@ -165,8 +185,9 @@ def _item_lines(item: A.Item) -> list[_Line]:
 def format_program(program: A.Program) -> str:
     """The canonical text of a program: one statement per line, two-space indents, one blank
     line between top-level items; every comment kept, before or after the statement it was at."""
-    blocks: list[list[_Line]] = [[_Line(f"mission {fmt_string(program.name)}", 0,
-                                        program.span.line, program.span.line)]]
+    blocks: list[list[_Line]] = [
+        [_Line(f"mission {fmt_string(program.name)}", 0, program.span.line, program.span.line)]
+    ]
     blocks += [_item_lines(item) for item in program.items]
     lines: list[_Line | None] = []  # None is a blank line
     for i, block in enumerate(blocks):

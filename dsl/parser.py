@@ -15,6 +15,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
 from dsl import ast as A
 from dsl.ast import UNITS_OF_KIND
+from dsl.bounds import check_tree
 from dsl.diagnostics import Diagnostic
 from dsl.span import Span
 from dsl.transform import build_ast
@@ -23,14 +24,57 @@ _UNIT_TERMINALS = {"M", "KM", "S", "MIN", "MPS", "PERCENT"}
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 # The quantity kind a keyword's number must have, for the missing-unit hint.
 _KIND_AFTER = {
-    "TAKEOFF": "length", "ALTITUDE": "length", "RADIUS": "length", "SPACING": "length",
-    "MARGIN": "length", "SEPARATION": "length", "CLEARANCE": "length", "LINK": "length",
-    "__ANON_1": "length", "DEADLINE": "duration", "HOLD": "duration", "TIME": "duration",
-    "SPEED": "speed", "COVER": "percentage", "COVERED": "percentage",
+    "TAKEOFF": "length",
+    "ALTITUDE": "length",
+    "RADIUS": "length",
+    "SPACING": "length",
+    "MARGIN": "length",
+    "SEPARATION": "length",
+    "CLEARANCE": "length",
+    "LINK": "length",
+    "__ANON_1": "length",
+    "DEADLINE": "duration",
+    "HOLD": "duration",
+    "TIME": "duration",
+    "SPEED": "speed",
+    "COVER": "percentage",
+    "COVERED": "percentage",
 }
-_UNKNOWN_UNITS = {"ft", "feet", "foot", "mi", "mph", "kn", "kt", "kts", "h", "hr", "hrs", "sec",
-                  "secs", "meter", "meters", "metre", "metres", "mins", "minute", "minutes",
-                  "kmh", "deg", "percent", "pct", "cm", "mm", "ms", "nm", "yd"}
+# A lone surrogate is not a character: it cannot be encoded, printed or written back by `fmt`.
+_SURROGATE_RE = re.compile("[\ud800-\udfff]")
+_BOM = "\ufeff"
+_SHOWN_MAX = 40  # longest token text quoted in a message
+_UNKNOWN_UNITS = {
+    "ft",
+    "feet",
+    "foot",
+    "mi",
+    "mph",
+    "kn",
+    "kt",
+    "kts",
+    "h",
+    "hr",
+    "hrs",
+    "sec",
+    "secs",
+    "meter",
+    "meters",
+    "metre",
+    "metres",
+    "mins",
+    "minute",
+    "minutes",
+    "kmh",
+    "deg",
+    "percent",
+    "pct",
+    "cm",
+    "mm",
+    "ms",
+    "nm",
+    "yd",
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,11 +97,21 @@ class _Parser:
         self._comments: list[lark.Token] = []
         self._lock = threading.Lock()
         self.lark = lark.Lark(
-            grammar_text(), parser="lalr", lexer="basic", propagate_positions=True,
+            grammar_text(),
+            parser="lalr",
+            lexer="basic",
+            propagate_positions=True,
             lexer_callbacks={"COMMENT": self._comments.append},
         )
 
     def parse(self, text: str, filename: str) -> ParseResult:
+        # Editors show the text after a byte-order mark from column 1, so it goes before lexing:
+        # every span stays where the user sees it.
+        if text.startswith(_BOM):
+            text = text[1:]
+        bad = _SURROGATE_RE.search(text)
+        if bad is not None:
+            return ParseResult(None, (_surrogate(text, bad.start(), filename),))
         with self._lock:
             self._comments.clear()
             try:
@@ -65,9 +119,14 @@ class _Parser:
             except (UnexpectedCharacters, UnexpectedToken, UnexpectedEOF) as exc:
                 return ParseResult(None, (self._diagnose(exc, text, filename),))
             comments = tuple(
-                A.Comment(str(t).rstrip(), Span(t.line, t.column, t.end_line, t.end_column, filename))
+                A.Comment(
+                    str(t).rstrip(), Span(t.line, t.column, t.end_line, t.end_column, filename)
+                )
                 for t in self._comments
             )
+        problem = check_tree(tree, filename)
+        if problem is not None:
+            return ParseResult(None, (problem,))
         try:
             program = build_ast(tree, filename)
         except VisitError as exc:  # a grammar rule without a builder: our bug, said plainly
@@ -76,7 +135,12 @@ class _Parser:
 
     # -- error messages ---------------------------------------------------------------------------
     def _describe_terminal(self, name: str) -> str:
-        special = {"NAME": "a name", "NUMBER": "a number", "STRING": "a string", "$END": "end of file"}
+        special = {
+            "NAME": "a name",
+            "NUMBER": "a number",
+            "STRING": "a string",
+            "$END": "end of file",
+        }
         if name in special:
             return special[name]
         try:
@@ -113,8 +177,12 @@ class _Parser:
         if isinstance(exc, UnexpectedEOF):
             end = _end_position(text)
             span = Span(end[0], end[1], end[0], end[1] + 1, filename)
-            return Diagnostic("CRF-E001", "unexpected end of file", span,
-                              hint="a block may be missing its closing `}`")
+            return Diagnostic(
+                "CRF-E001",
+                "unexpected end of file",
+                span,
+                hint="a block may be missing its closing `}`",
+            )
         assert isinstance(exc, UnexpectedToken)
         return self._syntax(exc, text, filename)
 
@@ -122,15 +190,25 @@ class _Parser:
         span = Span(exc.line, exc.column, exc.line, exc.column + 1, filename)
         char = exc.char
         if char == '"':
-            line_text = text.splitlines()[exc.line - 1]
-            span = Span(exc.line, exc.column, exc.line, len(line_text) + 1, filename)
-            return Diagnostic("CRF-E002", "unterminated string", span,
-                              hint='close the string with `"` on the same line')
+            # Lines as the lexer counts them (`\n` only): a form feed or a lone `\r` is inside
+            # the line, and the string runs to its end.
+            line_text = text.split("\n")[exc.line - 1].rstrip("\r")
+            end = max(exc.column + 1, len(line_text) + 1)
+            span = Span(exc.line, exc.column, exc.line, end, filename)
+            return Diagnostic(
+                "CRF-E002",
+                "unterminated string",
+                span,
+                hint='close the string with `"` on the same line',
+            )
         if char == "=":
             toks = self._tokens_before(text, exc.line, exc.column)
             in_fleet = _innermost_block(toks) == "FLEET"
-            hint = ("bind a role with `as`: `UAV1 as inspector`" if in_fleet
-                    else "comparisons are written `<=` or `>=`")
+            hint = (
+                "bind a role with `as`: `UAV1 as inspector`"
+                if in_fleet
+                else "comparisons are written `<=` or `>=`"
+            )
             return Diagnostic("CRF-E002", "`=` is not part of the language", span, hint=hint)
         return Diagnostic("CRF-E002", f"the character {char!r} starts no token", span)
 
@@ -143,7 +221,7 @@ class _Parser:
             found = "end of file"
         else:
             span = Span(tok.line, tok.column, tok.end_line, tok.end_column, filename)
-            found = f"`{tok}`"
+            found = f"`{_shown(tok)}`"
         wanted = sorted({self._describe_terminal(e) for e in expected})
         expected_text = ", ".join(wanted[:12]) + (", ..." if len(wanted) > 12 else "")
         message = f"unexpected {found}, expected {expected_text}"
@@ -152,35 +230,81 @@ class _Parser:
 
         if expected & _UNIT_TERMINALS:
             kind = _kind_before(toks)
-            units = " or ".join(f"`{u}`" for u in UNITS_OF_KIND.get(kind, ("m", "km", "s", "min", "m/s", "%")))
+            units = " or ".join(
+                f"`{u}`" for u in UNITS_OF_KIND.get(kind, ("m", "km", "s", "min", "m/s", "%"))
+            )
             if tok.type == "NAME":
                 return Diagnostic(
-                    "CRF-E002", f"unit `{tok}` does not exist", span,
-                    hint=f"units here: {units}" if kind else "units: m, km, s, min, m/s, %")
+                    "CRF-E002",
+                    f"unit `{_shown(tok)}` does not exist",
+                    span,
+                    hint=f"units here: {units}" if kind else "units: m, km, s, min, m/s, %",
+                )
             what = f"a {kind}" if kind else "a quantity"
             if toks and toks[-1].type == "NUMBER":
                 num = toks[-1]
                 span = Span(num.line, num.column, num.end_line, num.end_column, filename)
-                found = f"`{num}` with no unit"
-            return Diagnostic("CRF-E001", f"{what} needs a unit: {found}", span,
-                              hint=f"write the unit after the number: {units}")
+                found = f"`{_shown(num)}` with no unit"
+            return Diagnostic(
+                "CRF-E001",
+                f"{what} needs a unit: {found}",
+                span,
+                hint=f"write the unit after the number: {units}",
+            )
         if "NAME" in expected and tok.type != "NAME" and _NAME_RE.match(str(tok)):
-            return Diagnostic("CRF-E001", f"`{tok}` is a reserved keyword and cannot be used as a name",
-                              span, hint="choose another name")
+            return Diagnostic(
+                "CRF-E001",
+                f"`{_shown(tok)}` is a reserved keyword and cannot be used as a name",
+                span,
+                hint="choose another name",
+            )
         if "AS" in expected and tok.type == "NAME":
             hint = "bind a role with `as`: `UAV1 as inspector`"
-        elif tok.type == "NAME" and str(tok).lower() in _UNKNOWN_UNITS and toks and toks[-1].type == "NUMBER":
-            return Diagnostic("CRF-E002", f"unit `{tok}` does not exist", span,
-                              hint="units: m, km, s, min, m/s, %")
+        elif (
+            tok.type == "NAME"
+            and str(tok).lower() in _UNKNOWN_UNITS
+            and toks
+            and toks[-1].type == "NUMBER"
+        ):
+            return Diagnostic(
+                "CRF-E002",
+                f"unit `{_shown(tok)}` does not exist",
+                span,
+                hint="units: m, km, s, min, m/s, %",
+            )
         elif tok.type == "NAME":
             close = difflib.get_close_matches(str(tok), self._keywords(expected), n=1, cutoff=0.6)
             if close:
                 hint = f"did you mean `{close[0]}`?"
-        if hint is None and "RBRACE" in expected and tok.type in {"$END", "TASK", "FLEET", "CONSTRAINTS", "MISSION"}:
+        if (
+            hint is None
+            and "RBRACE" in expected
+            and tok.type in {"$END", "TASK", "FLEET", "CONSTRAINTS", "MISSION"}
+        ):
             opened = _open_brace_line(toks)
             where = f" opened on line {opened}" if opened else ""
             hint = f"missing `}}` closing the block{where}"
         return Diagnostic("CRF-E001", message, span, hint=hint)
+
+
+def _shown(tok: object) -> str:
+    """Token text for a message: control characters escaped (a diagnostic must not drive the
+    terminal) and a long token cut, so that one huge name cannot make a huge message."""
+    text = str(tok)
+    cut = len(text) > _SHOWN_MAX
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[:_SHOWN_MAX])
+    return text + "..." if cut else text
+
+
+def _surrogate(text: str, index: int, filename: str) -> Diagnostic:
+    line = text.count("\n", 0, index) + 1
+    column = index - (text.rfind("\n", 0, index) + 1) + 1
+    return Diagnostic(
+        "CRF-E002",
+        f"U+{ord(text[index]):04X} is a lone surrogate, not a character",
+        Span(line, column, line, column + 1, filename),
+        hint="the text is not valid Unicode; re-save it as UTF-8",
+    )
 
 
 def _end_position(text: str) -> tuple[int, int]:
@@ -224,5 +348,7 @@ def _parser() -> _Parser:
 
 
 def parse(text: str, filename: str = "<input>") -> ParseResult:
-    """Parse mission source. Syntax and lexical errors come back as CRF-E001 / CRF-E002."""
+    """Parse mission source. Never raises on bad input: syntax and lexical errors come back as
+    CRF-E001 / CRF-E002 (too deep a nesting is CRF-E001), a number too large for a float as
+    CRF-E103. A leading byte-order mark is ignored."""
     return _parser().parse(text, filename)

@@ -24,7 +24,6 @@ def _read(path: Path) -> str:
         sys.exit(EXIT_USAGE)
 
 
-
 def run_verification(mission: Path, scene_file: Path | None, kb_dir: Path | None):
     from verifier import verify
 
@@ -46,8 +45,10 @@ def report(v, text: str, fmt: str, verbose: bool) -> None:
     stats = v.to_json()["stats"]
     parts = [f"verdict: {v.verdict}"]
     if v.plan is not None:
-        parts.append(f"{stats.get('uavs', 0)} UAVs, {stats.get('segments', 0)} segments, "
-                     f"mission {v.plan.duration_s / 60:.1f} min")
+        parts.append(
+            f"{stats.get('uavs', 0)} UAVs, {stats.get('segments', 0)} segments, "
+            f"mission {v.plan.duration_s / 60:.1f} min"
+        )
     errors = sum(d.is_error for d in v.diagnostics)
     warnings = sum(d.severity == "warning" for d in v.diagnostics)
     parts.append(f"{errors} error(s), {warnings} warning(s)")
@@ -64,11 +65,20 @@ def exit_code(v) -> int:
 
 _common = [
     click.argument("mission", type=click.Path(exists=True, dir_okay=False, path_type=Path)),
-    click.option("--scene", "scene_file", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-                 help="The scene to verify against (crf-scene/1 JSON)."),
+    click.option(
+        "--scene",
+        "scene_file",
+        type=click.Path(exists=True, dir_okay=False, path_type=Path),
+        help="The scene to verify against (crf-scene/1 JSON).",
+    ),
     kb_option,
-    click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human",
-                 help="Output for people, or one JSON document on stdout."),
+    click.option(
+        "--format",
+        "fmt",
+        type=click.Choice(["human", "json"]),
+        default="human",
+        help="Output for people, or one JSON document on stdout.",
+    ),
     click.option("-v", "--verbose", is_flag=True, help="Also list provisional legs (CRF-W602)."),
 ]
 
@@ -81,7 +91,9 @@ def _with_common(f):
 
 @click.command()
 @_with_common
-def check(mission: Path, scene_file: Path | None, kb_dir: Path | None, fmt: str, verbose: bool) -> None:
+def check(
+    mission: Path, scene_file: Path | None, kb_dir: Path | None, fmt: str, verbose: bool
+) -> None:
     """Verify a mission. Exit 0 valid, 1 problems, 2 usage error, 3 not proven."""
     text, v = run_verification(mission, scene_file, kb_dir)
     report(v, text, fmt, verbose)
@@ -90,10 +102,21 @@ def check(mission: Path, scene_file: Path | None, kb_dir: Path | None, fmt: str,
 
 @click.command("compile")
 @_with_common
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="Where to write the plan (crf-plan/1 JSON).")
-def compile_cmd(mission: Path, scene_file: Path | None, kb_dir: Path | None, fmt: str,
-                verbose: bool, output: Path) -> None:
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="Where to write the plan (crf-plan/1 JSON).",
+)
+def compile_cmd(
+    mission: Path,
+    scene_file: Path | None,
+    kb_dir: Path | None,
+    fmt: str,
+    verbose: bool,
+    output: Path,
+) -> None:
     """Verify a mission and write its plan when it is valid."""
     if scene_file is None:
         click.echo("error: compile needs --scene", err=True)

@@ -23,7 +23,9 @@ from dsl.source import SourceError, read_source
 
 @click.command()
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--check", "check_only", is_flag=True, help="Report files that would change; write nothing.")
+@click.option(
+    "--check", "check_only", is_flag=True, help="Report files that would change; write nothing."
+)
 def fmt(files: tuple[Path, ...], check_only: bool) -> None:
     """Rewrite mission files in canonical form."""
     # Every file is handled; the exit code is the worst one (0 < 1 problems < 2 errors).
@@ -67,8 +69,11 @@ def _checked_format(program, path: Path) -> str | None:
         return None
     again = parse(formatted, str(path))
     if again.program is None or strip_spans(again.program) != strip_spans(program):
-        click.echo(f"error: internal: the formatted text of {path} does not parse back to the "
-                   "same program; file left untouched", err=True)
+        click.echo(
+            f"error: internal: the formatted text of {path} does not parse back to the "
+            "same program; file left untouched",
+            err=True,
+        )
         return None
     return formatted
 
