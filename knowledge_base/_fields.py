@@ -8,6 +8,11 @@ from typing import Any
 
 _MISSING = object()
 
+# The largest magnitude a number in a scene or KB file may have (in its SI unit: 1,000 km,
+# 11.6 days). Real files stay far below it; past it sums and distances lose all precision
+# and, near 1e308, overflow to infinity inside the geometry.
+MAX_MAGNITUDE = 1e6
+
 
 def show(value: Any) -> str:
     """A value as the user wrote it, for messages: JSON where possible."""
@@ -36,7 +41,9 @@ def join(path: str, key: str | int) -> str:
 
 def is_number(value: Any) -> bool:
     """A finite int or float, never a bool."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    return isinstance(value, int) or math.isfinite(value)  # isfinite(10**400) would overflow
 
 
 class Reader:
@@ -74,7 +81,17 @@ class Reader:
         if not is_number(value):
             self.problem(join(path, key), f"expected a number, got {show(value)}")
             return None
+        if not self.in_range(join(path, key), value):
+            return None
         return float(value)
+
+    def in_range(self, path: str, value: float) -> bool:
+        """False (and a problem) when |value| is above MAX_MAGNITUDE."""
+        if abs(value) <= MAX_MAGNITUDE:
+            return True
+        text = repr(value) if isinstance(value, float) else show(value)  # 1e308 as written
+        self.problem(path, f"{text} is out of range (at most {MAX_MAGNITUDE:,.0f} in size)")
+        return False
 
     def integer(self, d: dict, key: str, path: str, default: Any = _MISSING) -> int | None:
         """An integer field."""
@@ -123,7 +140,8 @@ class Reader:
         ):
             self.problem(join(path, key), f"expected {want} numbers {shape}, got {show(value)}")
             return None
-        return tuple(float(v) for v in value)
+        in_range = [self.in_range(join(join(path, key), i), v) for i, v in enumerate(value)]
+        return tuple(float(v) for v in value) if all(in_range) else None
 
     def items(self, d: dict, key: str, path: str) -> list:
         """A list field (missing: empty)."""

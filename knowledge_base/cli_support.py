@@ -8,7 +8,8 @@ from typing import Any
 import click
 
 from knowledge_base.kb import KBError, KnowledgeBase, load_kb
-from knowledge_base.scene import Scene, SceneError, load_scene
+from knowledge_base.scene import Scene, SceneError
+from knowledge_base.scene_io import load_scene
 
 EXIT_PROBLEMS = 1
 

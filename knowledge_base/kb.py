@@ -5,11 +5,11 @@ from __future__ import annotations
 import importlib.resources
 import json
 import logging
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from dsl.codes import CODES
 from knowledge_base._fields import Reader, join, show
 from knowledge_base.kb_model import (
     PAYLOADS,
@@ -25,12 +25,15 @@ from knowledge_base.kb_model import (
     TacticParameter,
     UavSpec,
 )
+from knowledge_base.safe_input import InputError, load_yaml, read_text
 from knowledge_base.units import UnitError, parse_quantity
 
 log = logging.getLogger(__name__)
 
 __all__ = ["KBError", "KnowledgeBase", "load_kb", "builtin_kb_dir"]
 
+# A KB file is a few KB; 1 MiB is generous and keeps the pure-Python YAML parser quick.
+MAX_KB_FILE_BYTES = 1024 * 1024
 FILES = ("fleet.yaml", "limits.yaml", "rules.yaml", "objectives.yaml", "tactics.yaml")
 EXEMPLAR_INDEX = "exemplars/index.yaml"
 
@@ -74,10 +77,16 @@ class _Loader:
         return node
 
     def read_text(self, name: str) -> str | None:
-        try:
-            return self._file(name).read_text(encoding="utf-8")
-        except FileNotFoundError:
+        node = self._file(name)
+        if not (node.exists() if isinstance(node, Path) else node.is_file()):
             self.problems.append(f"{name}: missing (the knowledge base needs this file)")
+            return None
+        try:
+            if isinstance(node, Path):  # bounded, so that /dev/zero or a 2 GB file cannot hang
+                return read_text(node, MAX_KB_FILE_BYTES)
+            return node.read_text(encoding="utf-8")  # the built-in KB inside a wheel
+        except InputError as exc:
+            self.problems.extend(f"{name}: {p}" for p in exc.problems)
         except (OSError, UnicodeDecodeError) as exc:
             self.problems.append(f"{name}: cannot read it: {exc}")
         return None
@@ -87,11 +96,9 @@ class _Loader:
         if text is None:
             return None
         try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f"line {mark.line + 1} column {mark.column + 1}: " if mark else ""
-            self.problems.append(f"{name}: {where}not valid YAML: {getattr(exc, 'problem', exc)}")
+            data = load_yaml(text)
+        except InputError as exc:
+            self.problems.extend(f"{name}: {p}" for p in exc.problems)
             return None
         self.raw[name] = data
         return data
@@ -145,8 +152,6 @@ class _Loader:
 
 
 def _replace_max_speed(limits: Limits, max_speed_mps: float) -> Limits:
-    from dataclasses import replace
-
     return replace(limits, max_speed_mps=max_speed_mps)
 
 
@@ -343,8 +348,6 @@ def _rules_from(r: Reader, data: Any) -> list[Rule]:
 
 
 def _check_code(r: Reader, path: str, code: str) -> None:
-    from dsl.codes import CODES
-
     if code not in CODES:
         r.problem(path, f"{code!r} is not a diagnostic code")
 
@@ -448,6 +451,4 @@ def _exemplar_from(r: Reader, item: Any, path: str) -> Exemplar | None:
 
 
 def _with_program(ex: Exemplar, text: str) -> Exemplar:
-    from dataclasses import replace
-
     return replace(ex, program=text)

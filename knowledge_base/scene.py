@@ -7,7 +7,6 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from knowledge_base.geometry import Circle, Polygon, QuarterDisc, Region, Solid, oriented_rect, rect
@@ -362,19 +361,3 @@ def scene_to_json(scene: Scene) -> str:
         _INLINE_LIST.sub(lambda m: "[" + ", ".join(_SPLIT.split(m.group(1).strip())) + "]", text)
         + "\n"
     )
-
-
-def scene_from_dict(data: Any, file: str = "<scene>", fleet_ids: Any = None) -> Scene:
-    """Build and validate a Scene from parsed JSON; raises SceneError listing every problem.
-
-    `fleet_ids`, when given, are the knowledge base's UAV ids that `uavs` must use."""
-    from knowledge_base.scene_parse import parse_scene
-
-    return parse_scene(data, file, fleet_ids)
-
-
-def load_scene(path: str | Path, fleet_ids: Any = None) -> Scene:
-    """Read and validate a crf-scene/1 JSON file; raises SceneError (never a traceback)."""
-    from knowledge_base.scene_parse import read_scene_file
-
-    return read_scene_file(Path(path), fleet_ids)

@@ -1,12 +1,11 @@
-"""Reading crf-scene/1 JSON into a Scene, with a problem message naming every bad field."""
+"""Validating parsed crf-scene/1 JSON into a Scene, with a problem naming every bad field."""
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 from typing import Any
 
 from knowledge_base._fields import Reader, join, show
+from knowledge_base.feasibility import feasibility_problems
 from knowledge_base.scene import (
     DEFAULT_SECTORS,
     FORMAT,
@@ -33,22 +32,6 @@ OBSTACLE_KEYS = {
     "cylinder": (("radius_m", "center"), ()),
     "wall": (("start", "end", "thickness_m"), ()),
 }
-
-
-def read_scene_file(path: Path, fleet_ids: Any = None) -> Scene:
-    """Read a scene file; every failure (unreadable, bad JSON, bad fields) is a SceneError."""
-    file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError([f"cannot read the file: {exc.strerror or exc}"], file) from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise SceneError(
-            [f"line {exc.lineno} column {exc.colno}: not valid JSON: {exc.msg}"], file
-        ) from None
-    return parse_scene(data, file, fleet_ids)
 
 
 def parse_scene(data: Any, file: str = "<scene>", fleet_ids: Any = None) -> Scene:
@@ -92,8 +75,6 @@ def parse_scene(data: Any, file: str = "<scene>", fleet_ids: Any = None) -> Scen
         seed=seed,
         geo_origin=geo,
     )
-    from knowledge_base.feasibility import feasibility_problems
-
     problems = feasibility_problems(scene, fleet_ids)
     if problems:
         raise SceneError(problems, file)

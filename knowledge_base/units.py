@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import re
 
+from knowledge_base._fields import MAX_MAGNITUDE
+
 # kind -> {unit: factor to SI}
 UNITS: dict[str, dict[str, float]] = {
     "length": {"m": 1.0, "km": 1000.0},
@@ -39,4 +41,7 @@ def parse_quantity(value: object, kind: str) -> float:
         known = next((k for k, units in UNITS.items() if unit in units), None)
         what = f"a unit of {known}" if known else "not a unit"
         raise UnitError(f"expected {expected(kind)}, got {value!r} ({unit!r} is {what})")
-    return number * UNITS[kind][unit]
+    si = number * UNITS[kind][unit]
+    if not math.isfinite(si) or abs(si) > MAX_MAGNITUDE:
+        raise UnitError(f"{value!r} is out of range (at most {MAX_MAGNITUDE:,.0f} in SI units)")
+    return si

@@ -25,9 +25,9 @@ def _fail(message: str) -> None:
 
 
 def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
-    from crf_compiler.context import AnnotationError, load_annotations
-    from knowledge_base.kb import KBError, load_kb
+    from crf_compiler.grounding.context import AnnotationError, load_annotations
     from knowledge_base import SceneError, load_scene
+    from knowledge_base.kb import KBError, load_kb
 
     try:
         kb = load_kb(kb_dir)
@@ -50,8 +50,8 @@ def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
 
 
 def _backend(opts, kb):
-    from crf_compiler.backends import BackendError, build_backend
     from crf_compiler.llm import LlmError
+    from crf_compiler.planning.factory import BackendError, build_backend
 
     try:
         return build_backend(opts, kb)
@@ -88,7 +88,7 @@ def _utterance(intent: str | None, audio: str | None, fmt: str):
         return intent, None
     if intent:
         _fail("give either the INTENT text or --audio, not both")
-    from crf_compiler.voice import VoiceError, transcribe
+    from crf_compiler.grounding.voice import VoiceError, transcribe
 
     try:
         heard = transcribe(audio)
@@ -185,10 +185,10 @@ def plan(
 ) -> None:
     """Ground INTENT, plan it, verify, repair, apply feedback; write the solution package."""
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, stream=sys.stderr)
-    from crf_compiler.backends import BackendOptions
-    from crf_compiler.context import ContextPackage, world_state_from_scene
+    from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
     from crf_compiler.llm import LlmError
     from crf_compiler.pipeline import plan_mission
+    from crf_compiler.planning.factory import BackendOptions
 
     opts = BackendOptions(
         backend, model, base_url, grammar_mode, record, replay, not no_kb, grounder_name

@@ -17,9 +17,9 @@ from knowledge_base.scene import (
     BoxObstacle,
     CylinderObstacle,
     WallObstacle,
-    scene_from_dict,
     scene_to_json,
 )
+from knowledge_base.scene_io import scene_from_dict
 
 seeds = st.integers(min_value=0, max_value=2**31)
 

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from crf_compiler.context import (
+from crf_compiler.grounding.context import (
     AnnotationError,
     ContextPackage,
     DialogueTurn,
@@ -14,8 +14,8 @@ from crf_compiler.context import (
     load_annotations,
     world_state_from_scene,
 )
-from crf_compiler.grounding import RulesGrounder
-from crf_compiler.intent import Clarification, Intent, IntentError, intent_from_xml
+from crf_compiler.grounding.intent import Clarification, Intent, IntentError, intent_from_xml
+from crf_compiler.grounding.rules import RulesGrounder
 from knowledge_base.scene_io import scene_from_dict
 
 SCENE = {
@@ -282,8 +282,8 @@ def test_annotation_file_validation(tmp_path):
 
 
 def test_an_llm_grounders_intent_is_checked_against_the_scene(scene, kb):
-    from crf_compiler.grounding import check_intent, scene_facts
-    from crf_compiler.intent import SpatialContext, Target
+    from crf_compiler.grounding.intent import SpatialContext, Target
+    from crf_compiler.grounding.places import check_intent, scene_facts
 
     facts = scene_facts(scene, kb)
     ghost = Intent(
