@@ -110,7 +110,7 @@ def test_audit_5000_digit_integer_is_reported_with_its_line(tmp_path, kb):
 
 def test_audit_deleting_the_last_entries_is_found(tmp_path, kb):
     session_with_entries(tmp_path, kb)
-    assert verify(tmp_path) == (0, verify(tmp_path)[1])
+    assert verify(tmp_path)[0] == 0
     write_lines(tmp_path, log_lines(tmp_path)[:1])
     code, doc = verify(tmp_path)
     assert code == 1 and doc["line"] == 2 and "cut off the end" in doc["message"]
