@@ -106,7 +106,10 @@ def parse_record(data: Any, where: str) -> ProofRecord:
         )
     scene = kb = None
     if isinstance(hashes, dict):
-        scene, kb = _field(hashes, "scene", f"{where}: hashes"), _field(hashes, "kb", f"{where}: hashes")
+        scene, kb = (
+            _field(hashes, "scene", f"{where}: hashes"),
+            _field(hashes, "kb", f"{where}: hashes"),
+        )
     return ProofRecord("verification", verdict, digest, scene, kb)
 
 

@@ -1,24 +1,49 @@
-"""Export a plan as QGroundControl .plan files (one per UAV: takeoff, waypoints, land, geofence),
-placed on the Earth by the scene's geo_origin."""
+"""Export a verified plan as QGroundControl .plan files, one per UAV, placed on the Earth by the
+scene's geo_origin: the plan's timing as delay, hold and speed items, known hazards as exclusion
+fences, and a warning (WARNINGS.txt) for what a per-vehicle mission cannot carry.
+
+Timing model, which the round-trip test reads back: every vehicle's mission starts at plan time
+0 on its pad. NAV_DELAY waits on the ground, NAV_LOITER_TIME holds in the air, each for its
+param1 seconds; a navigation item is flown in a straight line and takes
+max(horizontal / ground speed, vertical / climb or descent speed), with the speeds last set by
+DO_CHANGE_SPEED (speed types 1, 2 and 3)."""
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from runtime.params import Limits, limits_from_kb
+from runtime.qgc_fence import fences
+from runtime.qgc_gate import ExportError, check_flyable, check_proof, plan_file
+from runtime.qgc_legs import AXIS_M, Leg, max_deviation_m, timed_legs
 from runtime.scene_view import scene_view
 from verifier.plan import Plan, UavTrack
 
-CMD_WAYPOINT, CMD_LAND, CMD_TAKEOFF = 16, 21, 22
-FRAME_GLOBAL_RELATIVE_ALT = 3
-FIRMWARE_PX4, VEHICLE_MULTIROTOR = 12, 2
+__all__ = ["ExportError", "ExportResult", "enu_to_geodetic", "export_qgc", "qgc_plan"]
+
+CMD_WAYPOINT, CMD_LOITER_TIME, CMD_LAND, CMD_TAKEOFF = 16, 19, 21, 22
+CMD_DELAY, CMD_CHANGE_SPEED = 93, 178
+SPEED_GROUND, SPEED_CLIMB, SPEED_DESCENT = 1, 2, 3  # MAV_SPEED_TYPE
+FRAME_MISSION, FRAME_GLOBAL_RELATIVE_ALT = 2, 3
+# ArduPilot implements every item written here: a delay before take-off, climb and descent
+# speed types. PX4 ignores speed types 2 and 3 (WARNINGS.txt says so).
+FIRMWARE_ARDUPILOT, VEHICLE_MULTIROTOR = 3, 2
 WGS84_A_M, WGS84_E2 = 6378137.0, 6.69437999014e-3
+EXPORT_TOL_M = 1.0  # legs stay within this of the plan: a third of the 3 m tracking margin
+MANY_ITEMS = 700  # about what an autopilot with a small mission store holds
+WARNINGS_FILE = "WARNINGS.txt"
 
 
-class ExportError(ValueError):
-    """The plan or scene cannot be exported; the message says what is missing."""
+@dataclass
+class ExportResult:
+    """The files written (the .plan files, then WARNINGS.txt) and the warnings, one per line."""
+
+    files: list[Path] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
 
 def enu_to_geodetic(
@@ -33,129 +58,179 @@ def enu_to_geodetic(
     return origin[0] + math.degrees(y_m / m), origin[1] + math.degrees(x_m / (n * math.cos(lat0)))
 
 
-def _corners(track: UavTrack, tol_m: float = 0.5) -> list[tuple[float, float, float]]:
-    """Airborne waypoints where the path changes direction (ramp splits merged)."""
-    pts = [w.p for w in track.waypoints]
-    out: list[tuple[float, float, float]] = []
-    for p in pts:
-        if out and math.dist(out[-1], p) < 1e-6:
-            continue
-        if len(out) >= 2 and _collinear(out[-2], out[-1], p, tol_m):
-            out[-1] = p
-        else:
-            out.append(p)
-    return out
-
-
-def _collinear(a, b, c, tol_m: float) -> bool:
-    """b lies on the way from a to c: same direction (within ~1 deg) and within tol_m of ac."""
-    ab = [b[i] - a[i] for i in range(3)]
-    bc = [c[i] - b[i] for i in range(3)]
-    ac = [c[i] - a[i] for i in range(3)]
-    nab, nbc, nac = (math.sqrt(sum(v * v for v in x)) for x in (ab, bc, ac))
-    if nab == 0 or nbc == 0:
-        return True
-    if sum(ab[i] * bc[i] for i in range(3)) < 0.99985 * nab * nbc:
-        return False
-    cross = (
-        ab[1] * ac[2] - ab[2] * ac[1],
-        ab[2] * ac[0] - ab[0] * ac[2],
-        ab[0] * ac[1] - ab[1] * ac[0],
-    )
-    return math.sqrt(sum(v * v for v in cross)) / nac <= tol_m
-
-
-def _item(seq: int, cmd: int, lat: float, lon: float, alt: float, p1: float = 0.0) -> dict:
+def _nav(cmd: int, lat: float, lon: float, alt: float, p1: float = 0.0) -> dict:
     return {
         "AMSLAltAboveTerrain": None,
         "Altitude": round(alt, 3),
         "AltitudeMode": 1,
         "autoContinue": True,
         "command": cmd,
-        "doJumpId": seq,
         "frame": FRAME_GLOBAL_RELATIVE_ALT,
         "params": [p1, 0, 0, None, round(lat, 8), round(lon, 8), round(alt, 3)],
         "type": "SimpleItem",
     }
 
 
-def qgc_plan(track: UavTrack, view, origin, cruise_mps: float) -> dict:
-    """One UAV's QGC plan document."""
-    pts = _corners(track)
-    air = [p for p in pts if p[2] > 0.0]
-    if not air:
-        raise ExportError(f"uavs.{track.uav}: the UAV never takes off; nothing to export")
-    pad = pts[0]
-    home = enu_to_geodetic(pad[0], pad[1], origin)
-    items, seq = [], 1
-    first = air[0]
-    la, lo = enu_to_geodetic(first[0], first[1], origin)
-    items.append(_item(seq, CMD_TAKEOFF, la, lo, first[2]))
-    for p in air[1:]:
-        seq += 1
-        la, lo = enu_to_geodetic(p[0], p[1], origin)
-        items.append(_item(seq, CMD_WAYPOINT, la, lo, p[2]))
-    last = pts[-1]
-    la, lo = enu_to_geodetic(last[0], last[1], origin)
-    items.append(_item(seq + 1, CMD_LAND, la, lo, 0.0))
-    fence = [
-        list(enu_to_geodetic(x, y, origin))
-        for x, y in (
-            (view.area_min[0], view.area_min[1]),
-            (view.area_max[0], view.area_min[1]),
-            (view.area_max[0], view.area_max[1]),
-            (view.area_min[0], view.area_max[1]),
+def _do(cmd: int, params: list[float]) -> dict:
+    return {
+        "autoContinue": True,
+        "command": cmd,
+        "frame": FRAME_MISSION,
+        "params": params,
+        "type": "SimpleItem",
+    }
+
+
+class _Items:
+    """Mission items for one UAV's legs, with speed changes only where the speed changes."""
+
+    def __init__(self, origin) -> None:
+        self.origin = origin
+        self.items: list[dict] = []
+        self.speed: dict[int, float] = {}
+
+    def geo(self, p) -> tuple[float, float]:
+        return enu_to_geodetic(p[0], p[1], self.origin)
+
+    def set_speed(self, kind: int, v_mps: float) -> None:
+        v = round(v_mps, 4)
+        if self.speed.get(kind) != v:
+            self.speed[kind] = v
+            self.items.append(_do(CMD_CHANGE_SPEED, [kind, v, -1, 0, 0, 0, 0]))
+
+    def leg(self, leg: Leg) -> None:
+        dt = leg.duration_s
+        if leg.is_hold:
+            if leg.a[2] <= 0.0:  # on the pad: wait for the plan's take-off time
+                self.items.append(_do(CMD_DELAY, [round(dt, 3), -1, -1, -1, 0, 0, 0]))
+            else:
+                la, lo = self.geo(leg.a)
+                self.items.append(_nav(CMD_LOITER_TIME, la, lo, leg.a[2], round(dt, 3)))
+            return
+        if leg.horizontal_m >= AXIS_M:
+            self.set_speed(SPEED_GROUND, leg.horizontal_m / dt)
+        if abs(leg.vertical_m) >= AXIS_M:
+            kind = SPEED_CLIMB if leg.vertical_m > 0 else SPEED_DESCENT
+            self.set_speed(kind, abs(leg.vertical_m) / dt)
+        la, lo = self.geo(leg.b)
+        if leg.a[2] <= 0.0:
+            cmd = CMD_TAKEOFF
+        elif leg.b[2] <= 0.0:
+            cmd = CMD_LAND
+        else:
+            cmd = CMD_WAYPOINT
+        self.items.append(_nav(cmd, la, lo, max(leg.b[2], 0.0)))
+
+
+def _flight_legs(track: UavTrack, tol_m: float) -> list[Leg]:
+    """The legs from mission start to touch-down; one flight only (a mission ends at its land)."""
+    legs = timed_legs(track, tol_m)
+    while legs and legs[-1].is_hold and legs[-1].a[2] <= 0.0:
+        legs.pop()  # resting on the pad after landing: nothing to fly
+    landed = [k for k, g in enumerate(legs) if g.b[2] <= 0.0 and not g.is_hold]
+    if landed and landed[0] != len(legs) - 1:
+        t = legs[landed[0]].t1_s
+        raise ExportError(
+            f"uavs.{track.uav}: lands at {t:.1f} s and flies again; an autopilot mission ends "
+            "at its landing, so this plan needs one mission per flight"
         )
-    ]
+    if not landed:
+        raise ExportError(f"uavs.{track.uav}: does not land at the end of its track")
+    return legs
+
+
+def qgc_plan(track: UavTrack, view, limits: Limits, tol_m: float = EXPORT_TOL_M) -> dict:
+    """One UAV's QGC plan document (view: the scene's SceneView with a geo_origin)."""
+    origin = view.geo_origin
+    legs = _flight_legs(track, tol_m)
+    worst = max_deviation_m(track, legs)
+    if worst > tol_m + 1e-6:  # the simplification's own promise, kept honest
+        raise ExportError(f"uavs.{track.uav}: the exported legs are {worst:.2f} m off the plan")
+    items = _Items(origin)
+    for leg in legs:
+        items.leg(leg)
+    for n, it in enumerate(items.items, 1):
+        it["doJumpId"] = n
+    pad = track.waypoints[0].p
+    home = enu_to_geodetic(pad[0], pad[1], origin)
     base = enu_to_geodetic(view.base[0], view.base[1], origin)
+    polygons, circles = fences(view, [track], origin, limits.airframe_radius_m)
     return {
         "fileType": "Plan",
         "version": 1,
         "groundStation": "QGroundControl",
         "mission": {
             "version": 2,
-            "firmwareType": FIRMWARE_PX4,
+            "firmwareType": FIRMWARE_ARDUPILOT,
             "vehicleType": VEHICLE_MULTIROTOR,
-            "cruiseSpeed": cruise_mps,
-            "hoverSpeed": cruise_mps,
+            "cruiseSpeed": limits.cruise_speed_mps,
+            "hoverSpeed": limits.cruise_speed_mps,
             "globalPlanAltitudeMode": 1,
-            "plannedHomePosition": [round(home[0], 8), round(home[1], 8), origin[2]],
-            "items": items,
+            # home is above sea level (the pad on the origin's ground); items are relative
+            "plannedHomePosition": [round(home[0], 8), round(home[1], 8), origin[2] + pad[2]],
+            "items": items.items,
         },
-        "geoFence": {
-            "version": 2,
-            "circles": [],
-            "polygons": [
-                {
-                    "inclusion": True,
-                    "version": 1,
-                    "polygon": [[round(a, 8), round(b, 8)] for a, b in fence],
-                }
-            ],
-        },
+        "geoFence": {"version": 2, "circles": circles, "polygons": polygons},
+        # QGC uploads rally points relative to home: the base at the safe transit altitude
         "rallyPoints": {
             "version": 2,
-            "points": [[round(base[0], 8), round(base[1], 8), origin[2]]],
+            "points": [[round(base[0], 8), round(base[1], 8), limits.safe_transit_altitude_m]],
         },
     }
 
 
-def export_qgc(plan: Plan, scene: Any, out_dir: str | Path, cruise_mps: float = 9.5) -> list[Path]:
-    """Write <out_dir>/<UAV>.plan for every UAV that flies; raise ExportError without geo_origin."""
+def export_qgc(
+    plan: Plan,
+    scene: Any,
+    out_dir: str | Path,
+    record: Any,
+    kb: Any = None,
+    *,
+    file_hash: str | None = None,
+) -> ExportResult:
+    """Write <out_dir>/<UAV>.plan for every UAV that flies, and WARNINGS.txt. Nothing is
+    written unless `record` (a ProofRecord or runtime Verification) proves this plan valid on
+    this scene and KB; ExportError says why not, in one line."""
+    from runtime.qgc_warnings import warnings_for
+
     view = scene_view(scene)
     if view.geo_origin is None:
         raise ExportError(
             f"scene {view.name!r} has no geo_origin: it cannot be placed on the Earth "
             '(add "geo_origin": {"lat": ..., "lon": ..., "alt_m": ...})'
         )
+    limits = limits_from_kb(kb)
+    check_proof(plan, record, _digest(scene, "scene"), _digest(kb, "kb") if kb else None, file_hash)
+    check_flyable(plan, limits.max_speed_mps)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    files = []
+    docs: dict[str, dict] = {}
     for uid in sorted(plan.uavs):
         if all(w.p[2] <= 0.0 for w in plan.uavs[uid].waypoints):
             continue  # stays on its pad: no mission to upload
-        doc = qgc_plan(plan.uavs[uid], view, view.geo_origin, cruise_mps)
-        path = out / f"{uid}.plan"
-        path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        files.append(path)
-    return files
+        docs[uid] = qgc_plan(plan.uavs[uid], view, limits)
+    texts = {}
+    for uid, doc in docs.items():  # all documents are built and strict before any is written
+        try:
+            texts[uid] = json.dumps(doc, indent=2, allow_nan=False) + "\n"
+        except ValueError:
+            raise ExportError(f"uavs.{uid}: a value is not a finite number") from None
+    result = ExportResult(warnings=warnings_for(plan, view, docs, limits, out))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {uid: plan_file(out, uid) for uid in texts}
+        for uid, text in texts.items():
+            paths[uid].write_text(text, encoding="utf-8")
+            result.files.append(paths[uid])
+        note = out.resolve() / WARNINGS_FILE
+        note.write_text("\n".join(result.warnings) + "\n", encoding="utf-8")
+        result.files.append(note)
+    except OSError as exc:
+        raise ExportError(f"{out}: cannot write: {exc.strerror or exc}") from None
+    return result
+
+
+def _digest(obj: Any, what: str) -> str:
+    digest = getattr(obj, "digest", None)
+    if not callable(digest):
+        raise ExportError(f"the {what} has no digest: give a loaded {what}, not a view of it")
+    return digest()

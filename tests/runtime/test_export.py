@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -9,24 +10,34 @@ import pytest
 from click.testing import CliRunner
 
 from crf_compiler.cli import cli
+from knowledge_base.kb import load_kb
 from knowledge_base.scene import scene_to_json
 from runtime.qgc import ExportError, enu_to_geodetic, export_qgc
 from tests.support.runtime_plans import plan_of, scene, track, verified
 
 
+def on_scene(plan, sc):
+    """The plan as `crf compile` would stamp it: verified on this scene and the built-in KB."""
+    return dataclasses.replace(plan, hashes={"scene": sc.digest(), "kb": load_kb().digest()})
+
+
 @pytest.fixture
 def plan():
-    return plan_of(
-        track("UAV1", "inspector", (0, -25), 100.0, [(400, -25), (400, 300)], sensor="scene"),
-        track("UAV3", "relay", (0, 25), 110.0, [(200, 25)]),
-        track("UAV2", "searcher", (0, 0), 0.0, []),
+    return on_scene(
+        plan_of(
+            track("UAV1", "inspector", (0, -25), 100.0, [(400, -25), (400, 300)], sensor="scene"),
+            track("UAV3", "relay", (0, 25), 110.0, [(200, 25)]),
+            track("UAV2", "searcher", (0, 0), 0.0, []),
+        ),
+        scene(),
     )
 
 
 def test_qgc_files_follow_the_plan_format(plan, tmp_path):
     sc = scene()
-    files = export_qgc(plan, sc, tmp_path)
-    assert [f.name for f in files] == ["UAV1.plan", "UAV3.plan"]  # UAV2 never takes off
+    files = export_qgc(plan, sc, tmp_path, verified(plan)).files
+    # UAV2 never takes off
+    assert [f.name for f in files] == ["UAV1.plan", "UAV3.plan", "WARNINGS.txt"]
     doc = json.loads(files[0].read_text())
     assert (
         doc["fileType"] == "Plan"
@@ -39,14 +50,17 @@ def test_qgc_files_follow_the_plan_format(plan, tmp_path):
         and mission["vehicleType"] == 2
         and len(mission["plannedHomePosition"]) == 3
     )
-    items = mission["items"]
-    assert [i["command"] for i in items] == [22, 16, 16, 16, 21]  # takeoff, 3 corners, land
-    for n, it in enumerate(items, 1):
-        assert it["type"] == "SimpleItem" and it["frame"] == 3 and it["doJumpId"] == n
-        assert len(it["params"]) == 7 and it["params"][6] == it["Altitude"]
-    assert items[0]["params"][6] == 100.0 and items[-1]["params"][6] == 0.0
+    for n, it in enumerate(mission["items"], 1):
+        assert it["type"] == "SimpleItem" and it["doJumpId"] == n and len(it["params"]) == 7
+    items = [i for i in mission["items"] if i["command"] != 178]  # speed changes aside
+    # take-off (the climb ramp as a few vertical legs), the corners, land
+    assert items[0]["command"] == 22 and items[-1]["command"] == 21
+    assert {i["command"] for i in items[1:-1]} == {16}
+    for it in items:
+        assert it["frame"] == 3 and it["params"][6] == it["Altitude"]
+    assert max(i["params"][6] for i in items) == 100.0 and items[-1]["params"][6] == 0.0
     lat0, lon0 = sc.geo_origin.lat, sc.geo_origin.lon
-    corner = items[1]["params"]  # (400, -25, 100)
+    corner = max((i["params"] for i in items), key=lambda p: p[5])  # (400, -25, 100)
     assert corner[4] < lat0 and corner[5] > lon0
     # 400 m east at 34.26 N is about 0.00435 deg of longitude
     assert (corner[5] - lon0) * 111320 * math.cos(math.radians(lat0)) == pytest.approx(
@@ -64,7 +78,7 @@ def test_enu_round_numbers():
 
 def test_export_needs_geo_origin(plan, tmp_path):
     with pytest.raises(ExportError, match="geo_origin"):
-        export_qgc(plan, scene(geo_origin=None), tmp_path)
+        export_qgc(plan, scene(geo_origin=None), tmp_path, verified(plan))
 
 
 def _files(tmp_path, plan, sc):
@@ -76,14 +90,15 @@ def _files(tmp_path, plan, sc):
 
 def test_cli_export_and_errors(plan, tmp_path):
     p, s = _files(tmp_path, plan, scene())
-    r = CliRunner().invoke(cli, ["export", str(p), "--scene", str(s), "--qgc", str(tmp_path / "q")])
+    rec = tmp_path / "record.json"
+    rec.write_text(json.dumps({"verdict": "valid", "plan_hash": plan.digest()}))
+    q = ["--qgc", str(tmp_path / "q"), "--record", str(rec)]
+    r = CliRunner().invoke(cli, ["export", str(p), "--scene", str(s), *q])
     assert r.exit_code == 0, r.output
     assert (tmp_path / "q" / "UAV1.plan").exists()
     bad = tmp_path / "bad.json"
     bad.write_text('{"format": "crf-plan/1", "uavs": {}}')
-    r = CliRunner().invoke(
-        cli, ["export", str(bad), "--scene", str(s), "--qgc", str(tmp_path / "q")]
-    )
+    r = CliRunner().invoke(cli, ["export", str(bad), "--scene", str(s), *q])
     assert r.exit_code == 1 and "not a crf-plan/1 plan" in r.output
 
 
