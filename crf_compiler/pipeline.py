@@ -16,17 +16,25 @@ import logging
 from collections.abc import Sequence
 from typing import Any
 
-from crf_compiler.context import ContextPackage
-from crf_compiler.feedback import FeedbackConflict, apply_feedback, program_diff
-from crf_compiler.grounding import RulesGrounder, check_intent, scene_facts
-from crf_compiler.intent import Clarification, Intent
-from crf_compiler.package import SolutionPackage
+from crf_compiler.grounding.constraints import FeedbackConflict
+from crf_compiler.grounding.context import ContextPackage
+from crf_compiler.grounding.feedback import apply_feedback, program_diff
+from crf_compiler.grounding.intent import Clarification, Intent
+from crf_compiler.grounding.places import check_intent, scene_facts
+from crf_compiler.grounding.rules import RulesGrounder
 from crf_compiler.planning.backend import PlanAttempt
 from crf_compiler.planning.emit import TemplateError
+from crf_compiler.planning.package import SolutionPackage
+from crf_compiler.planning.repair import (
+    RepairResult,
+    VerifyFn,
+    default_verify,
+    make_checker,
+    repair_loop,
+)
+from crf_compiler.planning.retrieval import find_most_similar_exemplar, retrieve_knowledge
 from crf_compiler.planning.tactics import TacticsPlanner
 from crf_compiler.planning.tree import PlanningError
-from crf_compiler.repair import RepairResult, VerifyFn, default_verify, make_checker, repair_loop
-from crf_compiler.retrieval import find_most_similar_exemplar, retrieve_knowledge
 
 log = logging.getLogger(__name__)
 DEFAULT = object()

@@ -36,7 +36,7 @@ class SceneJob:
     index: int
     seed: int
     configs: tuple[str, ...]
-    backend: Any  # crf_compiler.backends.BackendOptions
+    backend: Any  # crf_compiler.planning.factory.BackendOptions
     settings: Any = None  # runtime.params.SimSettings, None for the defaults
     use_embeddings: bool = True
 
@@ -65,10 +65,10 @@ def parse_configs(text: str | None, backend_name: str) -> tuple[tuple[str, ...],
 
 def _plan(scene, kb, opts, use_embeddings: bool):
     """The solution package for the unified mission on this scene, and the seconds it took."""
-    from crf_compiler.backends import build_backend
-    from crf_compiler.context import ContextPackage, world_state_from_scene
-    from crf_compiler.demo import UNIFIED_INTENT
+    from crf_compiler.bench.demo_run import UNIFIED_INTENT
+    from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
     from crf_compiler.pipeline import plan_mission
+    from crf_compiler.planning.factory import build_backend
 
     backend = build_backend(opts, kb)
     try:
@@ -157,7 +157,7 @@ def _fly(run: dict, text: str, scene, kb, job: SceneJob, *, replan: bool, unveri
         codes = sorted({d.code for d in v.errors})
         run["note"] = f"not flown: the verifier rejected it ({', '.join(codes) or v.verdict})"
         return None
-    from crf_compiler.recall import auto_approve, make_program_replanner
+    from crf_compiler.planning.recall import auto_approve, make_program_replanner
 
     new_program = make_program_replanner(text, scene, kb, FILE) if replan else None
     t0 = time.perf_counter()

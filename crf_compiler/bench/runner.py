@@ -66,7 +66,7 @@ def run_mission_bench(
     """The unified mission over scenes generate_scene(seed + i), i < scenes, for each
     configuration; writes results.json, table.md, msr.png and runs.png into out_dir and
     returns the results document. Raises BenchError / BackendError on bad options."""
-    from crf_compiler.backends import BackendOptions, check_options
+    from crf_compiler.planning.factory import BackendOptions, check_options
 
     opts = backend or BackendOptions()
     check_options(opts)

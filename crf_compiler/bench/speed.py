@@ -16,8 +16,8 @@ FILE = "mission.crf"
 def mission_phases(seed: int, repeats: int, settings=None, fly: bool = True) -> dict:
     """Medians in ms of each verifier phase on the unified mission of generate_scene(seed);
     the planner's time (once) and one flight's real-time factor."""
-    from crf_compiler.backends import BackendOptions
     from crf_compiler.bench.mission import _plan, _refiner
+    from crf_compiler.planning.factory import BackendOptions
     from knowledge_base.generator import generate_scene
     from knowledge_base.kb import load_kb
     from verifier import verify

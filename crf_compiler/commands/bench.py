@@ -62,9 +62,9 @@ def mission_cmd(scenes, seed, out_dir, backend, model, base_url, configs, worker
     """The unified mission over generated scenes, per configuration (the paper's Table 1)."""
     import logging
 
-    from crf_compiler.backends import BackendError, BackendOptions
     from crf_compiler.bench.mission import BenchError
     from crf_compiler.bench.runner import run_mission_bench
+    from crf_compiler.planning.factory import BackendError, BackendOptions
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     opts = BackendOptions(backend, model, base_url)
@@ -109,8 +109,8 @@ def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt) -> None:
     import logging
     from pathlib import Path
 
-    from crf_compiler.backends import BackendOptions
     from crf_compiler.bench.verifier_bench import run_verifier_bench
+    from crf_compiler.planning.factory import BackendOptions
 
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     doc = run_verifier_bench(scenes, seed, BackendOptions(), fly=not no_fly, workers=workers)

@@ -20,7 +20,7 @@ from knowledge_base.cli_support import kb_option, load_kb_or_exit
 @kb_option
 def demo(out_dir: Path, seed: int, no_fly: bool, kb_dir: Path | None) -> None:
     """Generate a scene, plan the paper's unified mission offline, verify it, fly it, report."""
-    from crf_compiler.demo import run_demo
+    from crf_compiler.bench.demo_run import run_demo
 
     kb = load_kb_or_exit(kb_dir)
     r = run_demo(out_dir, seed=seed, kb=kb, fly=not no_fly,

@@ -59,7 +59,7 @@ def _ask(valid: bool) -> str:
 def run(intent: str, scene_file: Path, out_dir: Path, yes: bool, feedback: tuple[str, ...],
         seed: int, no_replan: bool, kb_dir: Path | None) -> None:
     """Plan INTENT, review it here, fly what was confirmed, and report."""
-    from crf_compiler.context import ContextPackage, world_state_from_scene
+    from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
     from crf_compiler.pipeline import plan_mission
 
     kb = load_kb_or_exit(kb_dir)
@@ -119,7 +119,7 @@ def _fly(pkg, scene, kb, out_dir: Path, seed: int, replan: bool, confirmed_by: s
         refine = make_refiner(pkg.program, "mission.crf", scene, kb)
     except ImportError:
         pass
-    from crf_compiler.recall import auto_approve, make_program_replanner
+    from crf_compiler.planning.recall import auto_approve, make_program_replanner
 
     new_program = make_program_replanner(pkg.program, scene, kb) if replan else None
     approve = auto_approve if confirmed_by == "--yes" else _ask_operator

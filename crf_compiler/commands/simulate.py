@@ -47,13 +47,13 @@ def _refiner(text: str, filename: str, scene, kb, wind_alerts: bool):
 
 def _replanner(mission: Path, scene, kb):
     """The planner's hook for a new program in flight (a recall under the relay's cover)."""
-    from crf_compiler.recall import make_program_replanner
+    from crf_compiler.planning.recall import make_program_replanner
 
     return make_program_replanner(mission.read_text(encoding="utf-8"), scene, kb, str(mission))
 
 
 def _auto_approve_policy():
-    from crf_compiler.recall import auto_approve
+    from crf_compiler.planning.recall import auto_approve
 
     return auto_approve
 

@@ -22,8 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
-from crf_compiler.context import ContextPackage
-from crf_compiler.intent import Clarification, Intent
+from crf_compiler.grounding.context import ContextPackage
+from crf_compiler.grounding.intent import Clarification, Intent
 
 
 @dataclass(frozen=True, slots=True)

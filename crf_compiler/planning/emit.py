@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-from crf_compiler.context import fmt_num
+from crf_compiler.grounding.context import fmt_num
 
 _SLOT = re.compile(r"\{([A-Za-z_]+)\}")
 

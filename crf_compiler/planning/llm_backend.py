@@ -25,11 +25,11 @@ from typing import Any
 
 import dsl
 import prompts
-from crf_compiler.context import ContextPackage, fmt_num, fmt_point
-from crf_compiler.intent import Intent
+from crf_compiler.grounding.context import ContextPackage, fmt_num, fmt_point
+from crf_compiler.grounding.intent import Intent
 from crf_compiler.llm import LlmClient, LlmReply, generation_grammar, make_request
 from crf_compiler.planning.backend import PlanAttempt
-from crf_compiler.retrieval import field_of
+from crf_compiler.planning.retrieval import field_of
 
 log = logging.getLogger(__name__)
 

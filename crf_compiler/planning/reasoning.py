@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from crf_compiler.intent import Intent
+from crf_compiler.grounding.intent import Intent
 
 
 def analyze(intent: Intent, scene: Any, exemplar: Any) -> str:

@@ -8,8 +8,8 @@ import re
 from dataclasses import dataclass, replace
 from typing import Any
 
-from crf_compiler.context import ContextPackage, fmt_num, fmt_point
-from crf_compiler.intent import Intent
+from crf_compiler.grounding.context import ContextPackage, fmt_num, fmt_point
+from crf_compiler.grounding.intent import Intent
 from crf_compiler.planning import reasoning
 from crf_compiler.planning.backend import Alternative, PlanAttempt
 from crf_compiler.planning.emit import Draft, TaskBlock, duration, emit_program, fill_template, slug

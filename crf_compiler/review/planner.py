@@ -64,7 +64,7 @@ class PipelinePlanner:
         self.verify = CachingVerify()
 
     def __call__(self, intent: str, marks: tuple, feedback: tuple[str, ...]) -> Draft:
-        from crf_compiler.context import ContextPackage, world_state_from_scene
+        from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
         from crf_compiler.pipeline import plan_mission
 
         context = ContextPackage(intent, world_state_from_scene(self.scene, self.kb), tuple(marks))

@@ -221,7 +221,7 @@ def _flight(session: ReviewSession):
 
 
 def _marks(session: ReviewSession, raw: list[dict]) -> tuple:
-    from crf_compiler.context import AnnotationError, annotations_from_json
+    from crf_compiler.grounding.context import AnnotationError, annotations_from_json
 
     area = session.scene.area
     try:
@@ -247,8 +247,8 @@ def _transcribe(session: ReviewSession, audio: UploadFile, transcribe) -> str:
     path.write_bytes(data)
     if transcribe is None:
         try:
-            from crf_compiler.voice import VoiceError
-            from crf_compiler.voice import transcribe as whisper
+            from crf_compiler.grounding.voice import VoiceError
+            from crf_compiler.grounding.voice import transcribe as whisper
         except ImportError as exc:
             raise ReviewError(501, f"speech to text needs crf[voice] ({exc.name})") from None
 

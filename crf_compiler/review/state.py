@@ -99,7 +99,7 @@ class Proposal:
 
 
 def _diff(before: str, after: str) -> list[str]:
-    from crf_compiler.feedback import program_diff
+    from crf_compiler.grounding.feedback import program_diff
 
     return list(program_diff(before, after))
 

@@ -205,8 +205,8 @@ def test_obstacle_fault_moves_a_waypoint_into_the_obstacle_and_stays_flyable():
 
 @pytest.mark.slow
 def test_verifier_catches_every_fault_on_a_generated_scene():
-    from crf_compiler.backends import BackendOptions
     from crf_compiler.bench.verifier_bench import FaultJob, run_fault_scene
+    from crf_compiler.planning.factory import BackendOptions
 
     res = run_fault_scene(FaultJob(1, BackendOptions(), fly=False, use_embeddings=False))
     kinds = {c["kind"] for c in res["cases"]}

@@ -9,8 +9,8 @@ pytest.importorskip("torch")
 pytest.importorskip("llguidance")
 
 import dsl  # noqa: E402
-from crf_compiler.context import ContextPackage, world_state_from_scene  # noqa: E402
-from crf_compiler.grounding import RulesGrounder  # noqa: E402
+from crf_compiler.grounding.context import ContextPackage, world_state_from_scene  # noqa: E402
+from crf_compiler.grounding.rules import RulesGrounder  # noqa: E402
 from crf_compiler.llm.hf_client import HfClient  # noqa: E402
 from crf_compiler.pipeline import plan_mission  # noqa: E402
 from crf_compiler.planning.llm_backend import DOES_NOT_VERIFY, LlmPlanner, attempt_failure  # noqa: E402

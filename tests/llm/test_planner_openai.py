@@ -11,12 +11,12 @@ import pytest
 from click.testing import CliRunner
 
 from crf_compiler.cli import cli as crf_main
-from crf_compiler.context import ContextPackage, world_state_from_scene
-from crf_compiler.grounding import RulesGrounder
-from crf_compiler.intent import Clarification, Intent
+from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
+from crf_compiler.grounding.intent import Clarification, Intent
+from crf_compiler.grounding.llm_grounder import LlmGrounder
+from crf_compiler.grounding.rules import RulesGrounder
 from crf_compiler.llm import generation_grammar
 from crf_compiler.llm.openai_client import OpenAIClient
-from crf_compiler.llm_grounding import LlmGrounder
 from crf_compiler.pipeline import plan_mission
 from crf_compiler.planning.backend import Grounder, PlannerBackend
 from crf_compiler.planning.llm_backend import (

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from crf_compiler.backends import BackendError, BackendOptions, build_backend, check_options
-from crf_compiler.grounding import RulesGrounder
+from crf_compiler.grounding.llm_grounder import LlmGrounder
+from crf_compiler.grounding.rules import RulesGrounder
 from crf_compiler.llm.replay import RecordingClient, ReplayClient
-from crf_compiler.llm_grounding import LlmGrounder
+from crf_compiler.planning.factory import BackendError, BackendOptions, build_backend, check_options
 from crf_compiler.planning.llm_backend import (
     DOES_NOT_PARSE,
     DOES_NOT_VERIFY,

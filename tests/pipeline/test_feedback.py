@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import pytest
 
 import dsl
-from crf_compiler.context import ContextPackage, world_state_from_scene
+from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
 from crf_compiler.pipeline import plan_mission
 from dsl.diagnostics import Diagnostic
 from knowledge_base.generator import generate_scene

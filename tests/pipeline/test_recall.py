@@ -8,7 +8,12 @@ import math
 
 import pytest
 
-from crf_compiler.recall import AUTO_APPROVE, auto_approve, make_program_replanner, recall_program
+from crf_compiler.planning.recall import (
+    AUTO_APPROVE,
+    auto_approve,
+    make_program_replanner,
+    recall_program,
+)
 from dsl import parse
 from knowledge_base.generator import generate_scene
 from runtime import ProgramChange, Verification, WorldKnowledge, simulate

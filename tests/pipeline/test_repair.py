@@ -7,10 +7,10 @@ import json
 import pytest
 
 from crf_compiler.cli import main
-from crf_compiler.context import ContextPackage, world_state_from_scene
+from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
 from crf_compiler.pipeline import plan_mission
 from crf_compiler.planning.backend import PlanAttempt
-from crf_compiler.repair import concise_diagnostics, make_checker, repair_loop
+from crf_compiler.planning.repair import concise_diagnostics, make_checker, repair_loop
 from knowledge_base.generator import generate_scene
 from knowledge_base.scene import scene_to_json
 

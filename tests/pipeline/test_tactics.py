@@ -7,17 +7,17 @@ import re
 import pytest
 
 import dsl
-from crf_compiler.context import ContextPackage, world_state_from_scene
-from crf_compiler.grounding import RulesGrounder
-from crf_compiler.intent import Intent
+from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
+from crf_compiler.grounding.intent import Intent
+from crf_compiler.grounding.rules import RulesGrounder
 from crf_compiler.pipeline import plan_mission
 from crf_compiler.planning.backend import PlannerBackend
-from crf_compiler.planning.tactics import TacticsPlanner, sector_tour
-from crf_compiler.retrieval import (
+from crf_compiler.planning.retrieval import (
     find_most_similar_exemplar,
     lexical_similarity,
     retrieve_knowledge,
 )
+from crf_compiler.planning.tactics import TacticsPlanner, sector_tour
 from knowledge_base.generator import generate_scene
 
 UNIFIED = "map the zone, then search it for survivors with thermal, keep a relay link"

@@ -7,7 +7,7 @@ import subprocess
 
 import pytest
 
-from crf_compiler.voice import VoiceError, transcribe
+from crf_compiler.grounding.voice import VoiceError, transcribe
 
 COMMAND = "Map the disaster zone, then search it for survivors with thermal imaging"
 

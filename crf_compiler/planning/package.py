@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from crf_compiler.intent import Clarification, Intent
+from crf_compiler.grounding.intent import Clarification, Intent
 
 FORMAT = "crf-package/1"
 

@@ -9,8 +9,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
-from crf_compiler.grounding import STOPWORDS, normalise, stem
-from crf_compiler.intent import Intent
+from crf_compiler.grounding.intent import Intent
+from crf_compiler.grounding.text import STOPWORDS, normalise, stem
 
 log = logging.getLogger(__name__)
 

@@ -8,10 +8,21 @@ import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
+from crf_compiler.pipeline import plan_mission
+from crf_compiler.planning.recall import auto_approve, make_program_replanner
+from knowledge_base.generator import generate_scene
+from knowledge_base.kb import load_kb
+from knowledge_base.mapview import render_scene_png
+from knowledge_base.scene import scene_to_json
+from verifier import verify
+
 log = logging.getLogger(__name__)
 
-UNIFIED_INTENT = ("Map the disaster zone, then search it for survivors with thermal imaging, "
-                  "and keep a relay link to the base.")
+UNIFIED_INTENT = (
+    "Map the disaster zone, then search it for survivors with thermal imaging, "
+    "and keep a relay link to the base."
+)
 
 
 @dataclass
@@ -23,17 +34,10 @@ class DemoResult:
     files: list[Path] = field(default_factory=list)
 
 
-def run_demo(out_dir: str | Path, *, seed: int = 7, kb=None, fly: bool = True,
-             progress=lambda msg: None) -> DemoResult:
+def run_demo(
+    out_dir: str | Path, *, seed: int = 7, kb=None, fly: bool = True, progress=lambda msg: None
+) -> DemoResult:
     """Every phase of the pipeline in order; returns what was written."""
-    from crf_compiler.context import ContextPackage, world_state_from_scene
-    from crf_compiler.pipeline import plan_mission
-    from knowledge_base.generator import generate_scene
-    from knowledge_base.kb import load_kb
-    from knowledge_base.mapview import render_scene_png
-    from knowledge_base.scene import scene_to_json
-    from verifier import verify
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     kb = kb or load_kb()
@@ -58,7 +62,7 @@ def run_demo(out_dir: str | Path, *, seed: int = 7, kb=None, fly: bool = True,
     if v.plan is not None:
         (out / "plan.json").write_text(v.plan.dumps(), encoding="utf-8")
         files.append(out / "plan.json")
-        from runtime.planview import plan_png
+        from runtime.planview import plan_png  # the runtime loads only when drawing
 
         files.append(plan_png(v.plan, scene, out / "plan.png", diagnostics=v.diagnostics))
     result = DemoResult(out, v.verdict, v.plan.duration_s if v.plan else None, files=files)
@@ -66,19 +70,35 @@ def run_demo(out_dir: str | Path, *, seed: int = 7, kb=None, fly: bool = True,
         return result
 
     progress("flying the verified plan in MuJoCo")
-    from crf_compiler.recall import auto_approve, make_program_replanner
-    from runtime import simulate, write_outputs
+    from runtime import simulate, write_outputs  # MuJoCo (the sim extra) only when flying
 
     refine = _refiner(pkg.program, scene, kb)
-    sim = simulate(v.plan, scene, kb, seed=seed, replan=True, refine=refine, verification=v,
-                   new_program=make_program_replanner(pkg.program, scene, kb),
-                   approve=auto_approve)  # unattended: the logged policy stands in
+    sim = simulate(
+        v.plan,
+        scene,
+        kb,
+        seed=seed,
+        replan=True,
+        refine=refine,
+        verification=v,
+        new_program=make_program_replanner(pkg.program, scene, kb),
+        approve=auto_approve,
+    )  # unattended: the logged policy stands in
     result.files += write_outputs(sim, out)
     result.metrics = sim.metrics
-    (out / "summary.json").write_text(json.dumps({
-        "scene": scene.name, "verdict": v.verdict, "plan_hash": v.plan.digest(),
-        "planned_duration_s": round(v.plan.duration_s, 3), "metrics": sim.metrics}, indent=1),
-        encoding="utf-8")
+    (out / "summary.json").write_text(
+        json.dumps(
+            {
+                "scene": scene.name,
+                "verdict": v.verdict,
+                "plan_hash": v.plan.digest(),
+                "planned_duration_s": round(v.plan.duration_s, 3),
+                "metrics": sim.metrics,
+            },
+            indent=1,
+        ),
+        encoding="utf-8",
+    )
     result.files.append(out / "summary.json")
     return result
 

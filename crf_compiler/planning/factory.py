@@ -7,8 +7,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from crf_compiler.grounding.llm_grounder import LlmGrounder
+from crf_compiler.grounding.rules import RulesGrounder
 from crf_compiler.llm import LlmClient
-from crf_compiler.llm.openai_client import GRAMMAR_MODES
+from crf_compiler.llm.hf_client import HfClient  # torch is imported only when a model loads
+from crf_compiler.llm.openai_client import GRAMMAR_MODES, OpenAIClient
+from crf_compiler.llm.replay import RecordingClient, ReplayClient
+from crf_compiler.planning.llm_backend import LlmPlanner
+from crf_compiler.planning.tactics import TacticsPlanner
 
 log = logging.getLogger(__name__)
 
@@ -96,13 +102,9 @@ def _check_live(opts: BackendOptions) -> None:
 
 def make_client(opts: BackendOptions) -> LlmClient:
     """The LLM client the options describe, wrapped for recording or replaced by a replay."""
-    from crf_compiler.llm.replay import RecordingClient, ReplayClient
-
     if opts.replay is not None:
         return ReplayClient(opts.replay)
     if opts.name == "openai":
-        from crf_compiler.llm.openai_client import OpenAIClient
-
         client: LlmClient = OpenAIClient(
             str(opts.base_url),
             str(opts.model),
@@ -110,8 +112,6 @@ def make_client(opts: BackendOptions) -> LlmClient:
             timeout_s=opts.timeout_s,
         )
     else:
-        from crf_compiler.llm.hf_client import HfClient
-
         client = HfClient(str(opts.model))
     return RecordingClient(client, opts.record) if opts.record is not None else client
 
@@ -119,15 +119,8 @@ def make_client(opts: BackendOptions) -> LlmClient:
 def build_backend(opts: BackendOptions, kb: Any) -> Backend:
     """The planner and grounder for these options (raises BackendError or LlmConfigError)."""
     check_options(opts)
-    from crf_compiler.grounding import RulesGrounder
-
     if opts.name == "tactics":
-        from crf_compiler.planning.tactics import TacticsPlanner
-
         return Backend(TacticsPlanner(kb), RulesGrounder(kb))
-    from crf_compiler.llm_grounding import LlmGrounder
-    from crf_compiler.planning.llm_backend import LlmPlanner
-
     client = make_client(opts)
     name = opts.name if opts.use_kb else f"{opts.name}-direct"
     planner = LlmPlanner(client, kb, use_kb=opts.use_kb, name=name, seed=opts.seed)

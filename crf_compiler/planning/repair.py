@@ -29,7 +29,7 @@ class CheckOutcome:
 
 def default_verify() -> VerifyFn | None:
     """`verifier.verify` when the verifier is installed, else None (parse-only checks)."""
-    try:
+    try:  # an optional-install guard, not a cycle: the verifier imports nothing of ours
         from verifier import verify
     except ImportError:
         return None

@@ -15,15 +15,9 @@ import re
 from typing import Any
 
 import prompts
-from crf_compiler.context import ContextPackage, fmt_point
-from crf_compiler.grounding import (
-    RE_RELAY_LINK,
-    RE_THERMAL,
-    SceneFacts,
-    normalise,
-    scene_facts,
-)
-from crf_compiler.intent import (
+from crf_compiler.grounding.constraints import FeedbackConflict, parse_constraints
+from crf_compiler.grounding.context import ContextPackage, fmt_point
+from crf_compiler.grounding.intent import (
     PRIORITIES,
     TASK_TYPES,
     Clarification,
@@ -33,6 +27,8 @@ from crf_compiler.intent import (
     SpatialContext,
     Target,
 )
+from crf_compiler.grounding.places import SceneFacts, scene_facts
+from crf_compiler.grounding.text import RE_RELAY_LINK, RE_THERMAL, normalise
 from crf_compiler.llm import LlmClient, make_request
 
 log = logging.getLogger(__name__)
@@ -149,8 +145,6 @@ def constraints_from(
 ) -> list[IntentConstraint] | Clarification:
     """The model's constraint phrases as IntentConstraints, read by the same rules that read
     the operator's words; a phrase the rules cannot read is asked about, not dropped."""
-    from crf_compiler.feedback import FeedbackConflict, parse_constraints
-
     if phrases is None:
         return []
     if not isinstance(phrases, list) or not all(isinstance(p, str) for p in phrases):
