@@ -6,6 +6,7 @@ base link's reach, and z3's sliding windows then ran into a dead end."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -16,7 +17,7 @@ from tests.support.paths import EXAMPLES
 from verifier import verify
 from verifier.inflight.refine import make_refiner
 from verifier.relay.follow import follow_track
-from verifier.relay.synthesis import _problem, synthesise_track
+from verifier.relay.synthesis import relay_problem, synthesise_track
 from verifier.relay.track_check import verify_track
 
 PROGRAM = (EXAMPLES / "unified-sar.crf").read_text()
@@ -33,16 +34,16 @@ def _knowledge(plan, t_s, discovered):
 
 @pytest.fixture(scope="module")
 def relay_calls():
-    """Every relay synthesis of the two refinements flown on scene 6: (kwargs, result)."""
+    """Every relay synthesis of the two refinements flown on scene 6: (request, result)."""
     import verifier.inflight.refine as refine_module
 
     kb, scene = load_kb(), generate_scene(6)
     plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
     calls = []
 
-    def spy(*args, **kw):
-        res = synthesise_track(*args, **kw)
-        calls.append((args, kw, res))
+    def spy(request):
+        res = synthesise_track(request)
+        calls.append((request, res))
         return res
 
     refine = make_refiner(PROGRAM, "unified-sar.crf", scene, kb)
@@ -63,16 +64,9 @@ def test_relay_is_re_synthesised_after_the_second_wind_alert(relay_calls):
     calls, second = relay_calls
     assert second is not None, "the refinement at t=309.9 s was declined"
     assert "UAV3: relay track re-synthesised from t=309.9 s" in second[1].changes
-    args, kw, res = calls[-1]
-    assert args[5][0] == pytest.approx(309.92) and res.status == "ok", res.message
+    req, res = calls[-1]
+    assert req.start[0] == pytest.approx(309.92) and res.status == "ok", res.message
     assert res.margin_m > 0
-
-
-def _prob(args, kw):
-    margins = (kw["margin_uav_m"], kw["margin_base_m"], kw["wind_margin_m"])
-    prob = _problem(*args[:10], margins, kw["avoid"], kw["wind_zones"], kw["base_area_m"])
-    prob.start_velocity = tuple(kw["start_velocity_mps"])
-    return prob
 
 
 def test_follower_keeps_within_the_base_link_beside_wind_1(relay_calls):
@@ -82,8 +76,8 @@ def test_follower_keeps_within_the_base_link_beside_wind_1(relay_calls):
     from verifier.relay.encode import knot_times
 
     calls, _ = relay_calls
-    args, kw, _res = calls[-1]
-    prob = _prob(args, kw)
+    req, _res = calls[-1]
+    prob = relay_problem(req)
     knots = knot_times(prob, 2.5)
     outer = verify_track(prob, follow_track(prob, knots))[1]
     assert outer and all(p.startswith("base link") for p in outer)
@@ -97,8 +91,8 @@ def test_z3_mends_the_follower_where_it_fails(relay_calls):
     """With 5 s knots the follower clips wind-1 (the relay turns too slowly); z3 re-makes only
     that stretch, joining the follower's track at both ends."""
     calls, _ = relay_calls
-    args, kw, _res = calls[-1]
-    res = synthesise_track(*args, **{**kw, "knot_period_s": 5.0})
+    req, _res = calls[-1]
+    res = synthesise_track(replace(req, knot_period_s=5.0))
     assert res.status == "ok", res.message
     assert res.stats["method"] == "follow+z3" and res.stats["repairs"] >= 1
-    assert verify_track(_prob(args, {**kw, "knot_period_s": 5.0}), res.waypoints)[1] == []
+    assert verify_track(relay_problem(req), res.waypoints)[1] == []

@@ -9,7 +9,8 @@ from types import SimpleNamespace
 import pytest
 
 from verifier.relay.encode import Encoding, _static_ok
-from verifier.relay.synthesis import synthesise_track
+from verifier.relay.request import RelayRequest
+from verifier.relay.synthesis import relay_problem, synthesise_track
 from verifier.relay.track_check import verify_track
 
 BOX = (-1000.0, -1000.0, 1000.0, 1000.0)
@@ -27,13 +28,17 @@ def out_and_back(far_xyz, speed=9.5, hover_s=20.0, t0=0.0):
     return pts
 
 
-def synth(tracks, **kw):
+def request(tracks, **kw) -> RelayRequest:
     end = max(p[-1][0] for _, p in tracks)
     args = dict(link_limits_m={u: 400.0 for u, _ in tracks}, base_xyz=(0, 0, 0), base_limit_m=1000.0,
                 altitude_m=110.0, start=START, end_t_s=end, max_speed_mps=10.0, accel_limit_mps=2.0,
                 geofence=BOX)  # fmt: skip
     args.update(kw)
-    return synthesise_track(tracks, **args)
+    return RelayRequest(tuple(tracks), **args)
+
+
+def synth(tracks, **kw):
+    return synthesise_track(request(tracks, **kw))
 
 
 def test_feasible_track_is_ok_and_passes_an_independent_recheck():
@@ -76,10 +81,7 @@ def test_out_of_reach_gives_the_exact_window():
     assert t_back - 0.002 <= leave <= t_back + 1.5
     assert "t=" in r.message
     # the window's edges are exact to 1 ms for the model: infeasible inside, feasible just outside
-    from verifier.relay.synthesis import _problem
-
-    prob = _problem([("UAV1", track)], {"UAV1": 400.0}, (0, 0, 0), 1000.0, 110.0, START, track[-1][0],
-                    10.0, 2.0, BOX, (6.0, 3.0, 0.0), [], [], 50.0)  # fmt: skip
+    prob = relay_problem(request([("UAV1", track)]))
     enc = Encoding(prob, [prob.start_t_s, prob.end_t_s], 5_000_000)
     assert not _static_ok(enc, enter) and _static_ok(enc, round(enter - 0.001, 3))
     assert not _static_ok(enc, leave) and _static_ok(enc, round(leave + 0.001, 3))
@@ -100,9 +102,9 @@ def test_solver_bound_is_unknown_never_ok():
 
 
 def _clear_of(waypoints, centre, radius_m):
-    from verifier.geometry.solids import point_segment_distance
+    from knowledge_base.distance import point_segment_distance
 
-    return all(point_segment_distance(centre[0], centre[1], a[:2], b[:2]) >= radius_m
+    return all(point_segment_distance(centre, a, b) >= radius_m
                for (_, a), (_, b) in zip(waypoints, waypoints[1:], strict=False))  # fmt: skip
 
 
@@ -123,13 +125,10 @@ def test_wind_zone_across_the_way_is_never_entered_by_an_ok_track():
 
 
 def test_z3_path_gives_a_verified_track_on_a_short_horizon():
-    from verifier.relay.synthesis import _problem
-
     track = out_and_back((350.0, 150.0, 50.0), hover_s=10.0)
     r = synth([("UAV1", track)], method="z3")
     assert r.stats["method"] == "z3" and r.status == "ok", r.message
-    prob = _problem([("UAV1", track)], {"UAV1": 400.0}, (0, 0, 0), 1000.0, 110.0, START,
-                    track[-1][0], 10.0, 2.0, BOX, (6.0, 3.0, 0.0), [], [], 50.0)  # fmt: skip
+    prob = relay_problem(request([("UAV1", track)]))
     assert verify_track(prob, r.waypoints)[1] == [] and r.margin_m > 0
 
 
@@ -170,12 +169,9 @@ def test_realistic_two_lawnmowers_are_served():
 
 
 def test_checker_rejects_a_corrupted_track():
-    from verifier.relay.synthesis import _problem
-
     track = out_and_back((600.0, 200.0, 50.0))
     r = synth([("UAV1", track)])
-    prob = _problem([("UAV1", track)], {"UAV1": 400.0}, (0, 0, 0), 1000.0, 110.0, START, track[-1][0],
-                    10.0, 2.0, BOX, (6.0, 3.0, 0.0), [], [], 50.0)  # fmt: skip
+    prob = relay_problem(request([("UAV1", track)]))
     assert verify_track(prob, r.waypoints)[1] == []
     bad = list(r.waypoints)
     k = len(bad) // 2

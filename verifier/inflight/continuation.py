@@ -3,9 +3,12 @@ confirmed program cannot be refined around what became known): the flown past is
 moving UAVs brake to rest, then each UAV flies its tasks of the new program from where it is.
 
 Only what can start now may be asked of a continuation: tasks without conditions, and actions
-that need no other task's time (`return`, `land`, `goto`, `hold` for a time, `station` and
-`relay` until their UAVs land). The result is checked like any plan (`now_s` = the current
-time), and must still be confirmed (or auto-approved) before it flies.
+that need no other task's time (`return`, `land`, `goto`, `hold` for a time or until a mission
+time, `relay` until its UAVs land; `station` until the others land only when every other UAV is
+continued before it: UAVs in name order, relays last). Its flights ask an InFlightScheduler
+(verifier.inflight.known), which names what it cannot answer. The result is checked like any
+plan (`now_s` = the current time), and must still be confirmed (or auto-approved) before it
+flies.
 """
 
 from __future__ import annotations
@@ -16,8 +19,9 @@ from dataclasses import dataclass, replace
 from dsl import parse
 from dsl.diagnostics import has_errors
 from verifier.checks.run import check
+from verifier.inflight.known import InFlightScheduler
 from verifier.inflight.path import RefineError, split_at, velocity_at
-from verifier.inflight.refine import NoLowerer, flight_for, relay_from, scene_as_known, task_windows
+from verifier.inflight.refine import flight_for, relay_from, scene_as_known, task_windows
 from verifier.lowering.context import FlightContext
 from verifier.plan import Plan, UavTrack, Waypoint
 from verifier.resolution.resolve import resolve
@@ -66,7 +70,7 @@ def lower_continuation(program_text: str, filename: str, scene, kb, knowledge) -
             tasks = [t for t in resolved.tasks if t.uav == uav]
             if any(t in relays for t in tasks):
                 continue
-            tracks[uav] = _fly_tasks(ctx, scene_now, old.uavs[uav], tasks, t_now)
+            tracks[uav] = _fly_tasks(ctx, scene_now, old.uavs[uav], tasks, t_now, tracks)
         for task in relays:
             tracks[task.uav] = _relay(ctx, scene_now, old.uavs[task.uav], task, t_now, tracks)
     except RefineError as exc:
@@ -83,16 +87,18 @@ def lower_continuation(program_text: str, filename: str, scene, kb, knowledge) -
     return Continuation(plan, report, resolved.rules)
 
 
-def _fly_tasks(ctx, scene, track: UavTrack, tasks, t_now: float) -> list[Waypoint]:
+def _fly_tasks(ctx, scene, track: UavTrack, tasks, t_now: float, tracks: dict) -> list[Waypoint]:
+    """The UAV's tasks flown from its state now; `tracks`: the others' continued so far."""
     past, _future, _v = split_at(track, t_now)
     if not tasks:
         if past[-1].p[2] > 1e-6:
             raise RefineError(f"{track.uav} is airborne and the program gives it nothing to do")
         return past  # on its pad: it stays there
     flight = flight_for(ctx, scene, track.uav, track.role, past + _brake(track, t_now, past[-1]))
+    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs])
     for task in tasks:
         for a in task.actions:
-            diags = flight.fly(a, task, NoLowerer())
+            diags = flight.fly(a, task, sched)
             if has_errors(diags):
                 raise RefineError(f"{track.uav}: {diags[0].message}")
     return flight.waypoints

@@ -22,6 +22,7 @@ from dsl import parse
 from dsl.diagnostics import has_errors
 from verifier.checks.run import check
 from verifier.geometry.keepout import wind_disc
+from verifier.inflight.known import InFlightScheduler
 from verifier.inflight.path import (
     UNMAPPED_M,
     Hazards,
@@ -38,9 +39,10 @@ from verifier.inflight.path import (
 )
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.lowering.context import FlightContext
-from verifier.lowering.flight import Flight
+from verifier.lowering.flight import Flight, landed_s
 from verifier.plan import Plan, TaskWindow, UavTrack, Waypoint
-from verifier.relay.synthesis import synthesise_track
+from verifier.relay.request import RelayRequest
+from verifier.relay.synthesis import RelayResult, synthesise_track
 from verifier.resolution.resolve import resolve
 
 log = logging.getLogger(__name__)
@@ -284,25 +286,19 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
     """The relay's waypoints: `past`, then a track synthesised from there (velocity v_xy) that
     serves the UAVs in `tracks` until they land, then the task's actions after `relay`."""
     flight = flight_for(ctx, scene, track.uav, track.role, past)
-    served = {u: flight_for(ctx, scene, u, "", tracks[u]) for u in action.served if u in tracks}
-    end = max((f.landed_s() for f in served.values()), default=flight.t)
+    served = [(u, UavTrack(u, "", tuple(tracks[u]))) for u in action.served if u in tracks]
+    end = max((landed_s(tr.waypoints) for _u, tr in served), default=flight.t)
     if end > flight.t + 1e-6:
-        res = _synthesise(ctx, flight, action, served, end, v_xy)
+        res = _synthesise(flight.relay_request(action, served, end, v_xy))
         if res.status != "ok":
             raise RefineError(f"{track.uav}: no relay track from t={flight.t:.1f} s: {res.message}")
         flight._append(list(res.waypoints), "off", "relay", task, action.span)
+    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs])
     for a in task.actions[task.actions.index(action) + 1 :]:
-        diags = flight.fly(a, task, NoLowerer())
+        diags = flight.fly(a, task, sched)
         if has_errors(diags):
             raise RefineError(f"{track.uav}: {diags[0].message}")
     return flight.waypoints
-
-
-class NoLowerer:
-    """What the relay's last actions may ask of the lowerer: nothing that waits on others."""
-
-    def condition_time(self, cond):
-        raise RefineError("a relay's last actions wait on a condition; not refined in flight")
 
 
 def _mapping_altitudes(plan: Plan) -> tuple[float, ...]:
@@ -327,45 +323,15 @@ def _relay_end(track: UavTrack, task: str) -> float:
     return wps[ks[-1] + 1].t_s if ks else -math.inf
 
 
-def _synthesise(ctx, flight: Flight, action, served: dict, end: float, v_xy):
-    """The lowering's relay synthesis (same limits and margins), from the relay's state now;
+def _synthesise(request: RelayRequest) -> RelayResult:
+    """The lowering's relay request (same limits and margins) from the relay's state now, with
     a finer knot period first (its fast follower candidate succeeds more often in flight)."""
     res = None
     for knot_s in RELAY_KNOTS_S:
-        res = _synthesise_once(ctx, flight, action, served, end, v_xy, knot_s)
+        res = synthesise_track(replace(request, knot_period_s=knot_s))
         if res.status == "ok":
             break
     return res
-
-
-def _synthesise_once(ctx, flight: Flight, action, served: dict, end: float, v_xy, knot_s):
-    rules, lim = ctx.resolved.rules, ctx.limits
-    links = {}
-    for u in action.served:
-        given = [r.max_m for r in rules.links if {r.a, r.b} == {u, flight.uav}]
-        links[u] = min(given) if given else lim.relay_link_m
-    base_lim = [r.max_m for r in rules.links if r.a == flight.uav and r.b == "base"]
-    return synthesise_track(
-        [(u, f.track()) for u, f in served.items()],
-        links,
-        ctx.scene.base,
-        min(base_lim) if base_lim else lim.relay_base_m,
-        action.altitude_m,
-        (flight.t, flight.pos),
-        end,
-        flight.flimits.cruise_mps,
-        flight.flimits.dv_max_mps,
-        ctx.bounds,
-        margin_uav_m=2 * lim.tracking_margin_m,
-        margin_base_m=lim.tracking_margin_m,
-        avoid=ctx.avoids,
-        wind_zones=ctx.winds,
-        wind_margin_m=ctx.wind_margin_m,
-        ceiling_m=rules.ceiling_m,
-        base_area_m=lim.base_area_radius_m,
-        start_velocity_mps=v_xy,
-        knot_period_s=knot_s,
-    )
 
 
 def task_windows(plan: Plan, tracks: dict[str, list[Waypoint]]) -> dict[str, TaskWindow]:

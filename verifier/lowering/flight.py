@@ -1,8 +1,11 @@
-"""One UAV's flight as it is lowered: actions -> flyable, time-stamped waypoints."""
+"""One UAV's flight as it is lowered: actions -> flyable, time-stamped waypoints. Each action kind
+has one method (the table `_ACTIONS`); what an action needs of other UAVs or tasks it asks its
+FlightScheduler (verifier.lowering.scheduling)."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 from dsl.diagnostics import Counterexample, Diagnostic
 from knowledge_base.geometry import rect
@@ -10,7 +13,9 @@ from verifier.geometry.keepout import Intersection, grow
 from verifier.lowering import patterns
 from verifier.lowering.context import FlightContext
 from verifier.lowering.kinematics import FlightLimits, time_polyline
+from verifier.lowering.scheduling import FlightScheduler
 from verifier.plan import UavTrack, Waypoint
+from verifier.relay.request import RelayRequest
 from verifier.relay.synthesis import synthesise_track
 from verifier.resolution.resolved import RAction, RTask
 
@@ -45,13 +50,7 @@ class Flight:
         return self.waypoints[-1].p
 
     def landed_s(self) -> float:
-        """Time of the final landing (the last time it came down), or its last time if it never
-        lands."""
-        wps = self.waypoints
-        for k in range(len(wps) - 1, 0, -1):
-            if wps[k].p[2] <= 0.0 < wps[k - 1].p[2]:
-                return wps[k].t_s
-        return wps[-1].t_s if wps[-1].p[2] > 0 else 0.0
+        return landed_s(self.waypoints)
 
     def track(self) -> UavTrack:
         return UavTrack(self.uav, self.role, tuple(self.waypoints))
@@ -154,23 +153,26 @@ class Flight:
         return diags
 
     # -- actions -----------------------------------------------------------------------------------
-    def fly(self, a: RAction, task: RTask, lowerer) -> list[Diagnostic]:
-        handler = getattr(self, f"_do_{a.kind}")
-        return handler(a, task, lowerer) or []
+    def fly(self, a: RAction, task: RTask, sched: FlightScheduler) -> list[Diagnostic]:
+        """Lower one action of `task`; its diagnostics (errors: the action was not flown)."""
+        handler = _ACTIONS.get(a.kind)
+        if handler is None:
+            raise ValueError(f"no lowering for the action kind {a.kind!r}")
+        return handler(self, a, task, sched) or []
 
-    def _do_takeoff(self, a: RAction, task, lowerer):
+    def _do_takeoff(self, a: RAction, task: RTask, sched: FlightScheduler):
         if a.altitude_m is not None:
             self.vertical_to(a.altitude_m, "takeoff", task, a.span)
 
-    def _do_land(self, a: RAction, task, lowerer):
+    def _do_land(self, a: RAction, task: RTask, sched: FlightScheduler):
         self.vertical_to(0.0, "land", task, a.span)
 
-    def _do_return(self, a: RAction, task, lowerer):
+    def _do_return(self, a: RAction, task: RTask, sched: FlightScheduler):
         diags = self.fly_to(self.pad[:2], self.pos[2], None, "return", task, a.span)
         self.vertical_to(0.0, "land", task, a.span)
         return diags
 
-    def _do_goto(self, a: RAction, task, lowerer):
+    def _do_goto(self, a: RAction, task: RTask, sched: FlightScheduler):
         if a.point is None:
             return []
         z = (
@@ -180,37 +182,37 @@ class Flight:
         )
         return self.fly_to(a.point, z, a.speed_mps, "goto", task, a.span)
 
-    def _do_hold(self, a: RAction, task, lowerer):
+    def _do_hold(self, a: RAction, task: RTask, sched: FlightScheduler):
         if a.duration_s is not None:
             self.hover_until(self.t + a.duration_s, "hold", task, a.span)
             return []
-        t, diags = self._until(a, lowerer, "hold", self.t)
+        t, diags = self._until(a, sched, "hold", self.t)
         if t is not None:
             self.hover_until(t, "hold", task, a.span)
         return diags
 
-    def _until(self, a: RAction, lowerer, what: str, default_s: float):
+    def _until(self, a: RAction, sched: FlightScheduler, what: str, default_s: float):
         """When an action that lasts `until` a condition ends (default_s without one); None and
         CRF-E202 when the condition never holds."""
         if a.until is None:
             return default_s, []
-        t = lowerer.condition_time(a.until)
+        t = sched.condition_time(a.until)
         if t is None:
             return None, [Diagnostic("CRF-E202", f"`{what} until` waits for a condition that "
                                      "never holds", a.until.span)]
         return t, []
 
-    def _do_station(self, a: RAction, task, lowerer):
+    def _do_station(self, a: RAction, task: RTask, sched: FlightScheduler):
         if a.point is None or a.altitude_m is None:
             return []
         diags = self.fly_to(a.point, a.altitude_m, None, "transit", task, a.span)
-        t, never = self._until(a, lowerer, "station", lowerer.others_end_s(self.uav))
+        t, never = self._until(a, sched, "station", sched.others_end_s(self.uav))
         if t is None:
             return diags + never
         self.hover_until(t, "station", task, a.span)
         return diags
 
-    def _do_orbit(self, a: RAction, task, lowerer):
+    def _do_orbit(self, a: RAction, task: RTask, sched: FlightScheduler):
         if a.point is None or a.radius_m is None or a.altitude_m is None:
             return []
         ring = patterns.orbit_path(a.point, a.radius_m, a.laps, entry_from_xy=self.pos[:2])
@@ -219,7 +221,7 @@ class Flight:
         self._append(self._timed(pts3, a.speed_mps), a.sensor or "off", "orbit", task, a.span)
         return diags
 
-    def _do_scan(self, a: RAction, task, lowerer):
+    def _do_scan(self, a: RAction, task: RTask, sched: FlightScheduler):
         ctx = self.ctx
         if a.region is None or a.altitude_m is None:
             return []
@@ -294,42 +296,51 @@ class Flight:
         order.sort(key=key)
         return order
 
-    def _do_relay(self, a: RAction, task, lowerer):
+    def relay_request(self, a: RAction, served: Sequence[tuple[str, UavTrack]], end_s: float,
+                      start_velocity_mps: Sequence[float] = (0.0, 0.0)) -> RelayRequest:  # fmt: skip
+        """What this flight's relay action `a` asks of verifier.relay, from where it is now until
+        end_s: the rules' link limits (else the knowledge base's), the lowering's margins and
+        the world known to its context. The lowering and in-flight refinement both ask this."""
+        ctx, lim = self.ctx, self.ctx.limits
+        rules = ctx.resolved.rules
+        links = {}
+        for u in a.served:
+            given = [r.max_m for r in rules.links if {r.a, r.b} == {u, self.uav}]
+            links[u] = min(given) if given else lim.relay_link_m
+        base_lim = [r.max_m for r in rules.links if r.a == self.uav and r.b == "base"]
+        return RelayRequest(
+            served=tuple(served),
+            link_limits_m=links,
+            base_xyz=ctx.scene.base,
+            base_limit_m=min(base_lim) if base_lim else lim.relay_base_m,
+            altitude_m=a.altitude_m,
+            start=(self.t, self.pos),
+            end_t_s=end_s,
+            max_speed_mps=self.flimits.cruise_mps,
+            accel_limit_mps=self.flimits.dv_max_mps,
+            geofence=ctx.bounds,
+            margin_uav_m=2 * lim.tracking_margin_m,
+            margin_base_m=lim.tracking_margin_m,
+            avoid=tuple(ctx.avoids),
+            wind_zones=tuple(ctx.winds),
+            wind_margin_m=ctx.wind_margin_m,
+            ceiling_m=rules.ceiling_m,
+            base_area_m=lim.base_area_radius_m,
+            start_velocity_mps=tuple(start_velocity_mps),
+        )
+
+    def _do_relay(self, a: RAction, task: RTask, sched: FlightScheduler):
         ctx = self.ctx
         if a.altitude_m is None:
             return []
         self.vertical_to(a.altitude_m, "transit", task, a.span)
-        end, never = self._until(a, lowerer, "relay", lowerer.served_end_s(a.served))
+        end, never = self._until(a, sched, "relay", sched.served_end_s(a.served))
         if end is None:
             return never
         if end <= self.t + 1e-6:
             return []
-        rules = ctx.resolved.rules
-        limits = {}
-        for u in a.served:
-            lim = [r.max_m for r in rules.links if {r.a, r.b} == {u, self.uav}]
-            limits[u] = min(lim) if lim else ctx.limits.relay_link_m
-        base_lim = [r.max_m for r in rules.links if r.a == self.uav and r.b == "base"]
-        served = [(u, lowerer.flights[u].track()) for u in a.served]
-        res = synthesise_track(
-            served,
-            limits,
-            ctx.scene.base,
-            min(base_lim) if base_lim else ctx.limits.relay_base_m,
-            a.altitude_m,
-            (self.t, self.pos),
-            end,
-            self.flimits.cruise_mps,
-            self.flimits.dv_max_mps,
-            ctx.bounds,
-            margin_uav_m=2 * ctx.limits.tracking_margin_m,
-            margin_base_m=ctx.limits.tracking_margin_m,
-            avoid=ctx.avoids,
-            wind_zones=ctx.winds,
-            wind_margin_m=ctx.wind_margin_m,
-            ceiling_m=rules.ceiling_m,
-            base_area_m=ctx.limits.base_area_radius_m,
-        )
+        served = [(u, sched.track(u)) for u in a.served]
+        res = synthesise_track(self.relay_request(a, served, end))
         if res.status == "ok":
             self._append(list(res.waypoints), "off", "relay", task, a.span)
             ctx.notes.append(
@@ -354,3 +365,28 @@ class Flight:
                 hint="keep the served UAVs closer together, or give them separate relays",
             )
         ]
+
+
+def landed_s(waypoints: Sequence[Waypoint]) -> float:
+    """Time of the final landing (the last time it came down), or its last time if it never
+    lands."""
+    wps = waypoints
+    for k in range(len(wps) - 1, 0, -1):
+        if wps[k].p[2] <= 0.0 < wps[k - 1].p[2]:
+            return wps[k].t_s
+    return wps[-1].t_s if wps[-1].p[2] > 0 else 0.0
+
+
+_Handler = Callable[[Flight, RAction, RTask, FlightScheduler], "list[Diagnostic] | None"]
+# action kind -> how a Flight lowers it (every kind the resolver makes)
+_ACTIONS: dict[str, _Handler] = {
+    "takeoff": Flight._do_takeoff,
+    "land": Flight._do_land,
+    "return": Flight._do_return,
+    "goto": Flight._do_goto,
+    "hold": Flight._do_hold,
+    "station": Flight._do_station,
+    "orbit": Flight._do_orbit,
+    "scan": Flight._do_scan,
+    "relay": Flight._do_relay,
+}

@@ -1,6 +1,9 @@
-"""Lowering: a resolved program -> a timed Plan. Tasks are scheduled by their conditions; each
-action becomes flyable, time-stamped waypoints (routes on the corner graph or OMPL, scans from
-the pattern module, relay tracks from the follower or z3). Every choice is made in a fixed order, so the plan is deterministic."""
+"""Lowering: a resolved program -> a timed Plan. Tasks are scheduled by their conditions, earliest
+possible start first; each action becomes flyable, time-stamped waypoints of its UAV's Flight
+(verifier.lowering.flight: routes on the corner graph or OMPL, scans from the pattern module,
+relay tracks from verifier.relay). The lowerer is the flights' FlightScheduler
+(verifier.lowering.scheduling): it answers when conditions hold and when UAVs land. Every choice
+is made in a fixed order, so the plan is deterministic."""
 
 from __future__ import annotations
 
@@ -33,6 +36,8 @@ class _Schedule:
 
 
 class _Lowerer:
+    """Schedules the tasks and lowers each on its UAV's Flight; the flights' FlightScheduler."""
+
     def __init__(
         self,
         resolved: Resolved,
@@ -156,12 +161,18 @@ class _Lowerer:
                 break
         self.sched.windows[task.name] = TaskWindow(task.name, task.uav, t0, f.t, task.span)
 
+    # -- what the flights ask (FlightScheduler) --------------------------------------------------
     def served_end_s(self, served: tuple[str, ...]) -> float:
         """When the last of these UAVs has landed (for `relay` without `until`)."""
         return max((self.flights[u].landed_s() for u in served if u in self.flights), default=0.0)
 
     def others_end_s(self, uav: str) -> float:
+        """When the last other UAV has landed (for `station` without `until`)."""
         return max((f.landed_s() for u, f in self.flights.items() if u != uav), default=0.0)
+
+    def track(self, uav: str) -> UavTrack:
+        """The track of `uav` as lowered so far."""
+        return self.flights[uav].track()
 
     def _deadlock(self, pending: list[RTask]) -> None:
         names = [t.name for t in pending]

@@ -11,6 +11,7 @@ from typing import Any
 
 from verifier.relay.encode import Encoding, knot_times, static_window
 from verifier.relay.follow import follow_track
+from verifier.relay.request import RelayRequest
 from verifier.relay.track_check import (
     RelayProblem,
     Timed,
@@ -21,7 +22,6 @@ from verifier.relay.track_check import (
 
 log = logging.getLogger(__name__)
 
-DEFAULT_RLIMIT = 5_000_000  # z3 resource count per check (deterministic, not a timer)
 CUT_ROUNDS = 8  # rounds of avoided-region / wind-zone cuts before giving up
 WINDOW_KNOTS = 16  # knots per z3 window
 COMMIT_KNOTS = 8  # knots kept from each window before the next one
@@ -76,94 +76,60 @@ def _wind_discs(wind_zones: Sequence[Any], margin_m: float) -> list:
     return out
 
 
-def _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, end_t_s,
-             max_speed_mps, accel_limit_mps, geofence, margins, avoid, winds,
-             base_area_m) -> RelayProblem:  # fmt: skip
-    margin_uav_m, margin_base_m, wind_margin_m = margins
-    tracks = {uav: _timed_points(tr, uav) for uav, tr in served}
-    missing = [u for u in tracks if u not in link_limits_m]
+def relay_problem(req: RelayRequest) -> RelayProblem:
+    """The request checked and in the solver's terms (link and base limits less their margins,
+    the box less the base margin, wind zones as discs). Raises ValueError naming the field."""
+    tracks = {uav: _timed_points(tr, uav) for uav, tr in req.served}
+    missing = [u for u in tracks if u not in req.link_limits_m]
     if missing:
         raise ValueError(f"link_limits_m: no limit for served UAV(s) {', '.join(missing)}")
-    t0, p0 = float(start[0]), tuple(float(v) for v in start[1])
-    if abs(p0[2] - altitude_m) > 0.01:
+    t0, p0 = float(req.start[0]), tuple(float(v) for v in req.start[1])
+    if abs(p0[2] - req.altitude_m) > 0.01:
         raise ValueError(
-            f"start: the relay must be at its altitude {altitude_m:g} m, got z={p0[2]:g}"
+            f"start: the relay must be at its altitude {req.altitude_m:g} m, got z={p0[2]:g}"
         )
-    if not end_t_s > t0:
-        raise ValueError(f"end_t_s: {end_t_s:g} s is not after the start {t0:g} s")
-    xmin, ymin, xmax, ymax = (float(v) for v in geofence)
-    m = margin_base_m
+    if not req.end_t_s > t0:
+        raise ValueError(f"end_t_s: {req.end_t_s:g} s is not after the start {t0:g} s")
+    xmin, ymin, xmax, ymax = (float(v) for v in req.geofence)
+    m = req.margin_base_m
     return RelayProblem(
         served=tracks,
-        link_m={u: float(link_limits_m[u]) - margin_uav_m for u in tracks},
-        base_xyz=tuple(float(v) for v in base_xyz),  # type: ignore[arg-type]
-        base_m=float(base_limit_m) - margin_base_m,
-        altitude_m=float(altitude_m),
+        link_m={u: float(req.link_limits_m[u]) - req.margin_uav_m for u in tracks},
+        base_xyz=tuple(float(v) for v in req.base_xyz),  # type: ignore[arg-type]
+        base_m=float(req.base_limit_m) - req.margin_base_m,
+        altitude_m=float(req.altitude_m),
         start_t_s=t0,
         start_xy=(p0[0], p0[1]),
-        end_t_s=float(end_t_s),
-        max_speed_mps=float(max_speed_mps),
-        accel_limit_mps=float(accel_limit_mps),
+        end_t_s=float(req.end_t_s),
+        max_speed_mps=float(req.max_speed_mps),
+        accel_limit_mps=float(req.accel_limit_mps),
         box=(xmin + m, ymin + m, xmax - m, ymax - m),
-        avoid=[(r, float(mm)) for r, mm in avoid],
-        winds=_wind_discs(winds, wind_margin_m),
-        base_area_m=float(base_area_m),
+        avoid=[(r, float(mm)) for r, mm in req.avoid],
+        winds=_wind_discs(req.wind_zones, req.wind_margin_m),
+        base_area_m=float(req.base_area_m),
+        start_velocity=(float(req.start_velocity_mps[0]), float(req.start_velocity_mps[1])),
     )
 
 
-def synthesise_track(
-    served: Sequence[tuple[str, Any]],
-    link_limits_m: dict[str, float],
-    base_xyz: Sequence[float],
-    base_limit_m: float,
-    altitude_m: float,
-    start: tuple[float, Sequence[float]],
-    end_t_s: float,
-    max_speed_mps: float,
-    accel_limit_mps: float,
-    geofence: Sequence[float],
-    margin_uav_m: float = 6.0,
-    margin_base_m: float = 3.0,
-    avoid: Sequence[tuple[Any, float]] = (),
-    wind_zones: Sequence[Any] = (),
-    wind_margin_m: float = 0.0,
-    ceiling_m: float | None = None,
-    rlimit: int = DEFAULT_RLIMIT,
-    knot_period_s: float = 5.0,
-    base_area_m: float = 50.0,
-    method: str = "auto",
-    start_velocity_mps: Sequence[float] = (0.0, 0.0),
-) -> RelayResult:
-    """Synthesise a relay track at altitude_m from `start` = (t_s, xyz) until end_t_s.
-
-    It keeps every served UAV (while airborne outside the base area) within its link limit
-    less margin_uav_m, the base within base_limit_m less margin_base_m, the geofence box
-    (xmin, ymin, xmax, ymax) less margin_base_m, speed and velocity-change limits (hover at
-    both ends), and stays out of avoided regions (region, margin_m) and known wind zones
-    (radius + wind_margin_m, from active_s on) by cuts added until the exact check passes.
-    method "auto" first tries a fast follower candidate, then z3; "z3" goes straight to z3.
-    `start_velocity_mps` (vx, vy): the relay's velocity at `start` (a track re-synthesised in
-    flight continues from the relay's current state; default: hover).
-    Every returned track has passed the exact re-verification of relay_check.
-    """
-    if method not in ("auto", "z3"):
-        raise ValueError(f"method: expected 'auto' or 'z3', got {method!r}")
-    if ceiling_m is not None and altitude_m > ceiling_m:
+def synthesise_track(req: RelayRequest) -> RelayResult:
+    """A relay track for `req` (verifier.relay.request.RelayRequest): "ok" with waypoints that
+    passed the exact re-verification of verifier.relay.track_check, else "infeasible" (with the
+    window where no track can serve) or "unknown". With method "auto" a follower candidate is
+    tried first (and mended by z3 where it fails), then z3's sliding windows."""
+    if req.method not in ("auto", "z3"):
+        raise ValueError(f"method: expected 'auto' or 'z3', got {req.method!r}")
+    if req.ceiling_m is not None and req.altitude_m > req.ceiling_m:
         return RelayResult(
             None,
             "infeasible",
             None,
-            f"relay altitude {altitude_m:g} m is above the ceiling {ceiling_m:g} m",
+            f"relay altitude {req.altitude_m:g} m is above the ceiling {req.ceiling_m:g} m",
         )
-    prob = _problem(served, link_limits_m, base_xyz, base_limit_m, altitude_m, start, end_t_s,
-                    max_speed_mps, accel_limit_mps, geofence,
-                    (margin_uav_m, margin_base_m, wind_margin_m), avoid, wind_zones, base_area_m)  # fmt: skip
-    prob = replace(
-        prob, start_velocity=(float(start_velocity_mps[0]), float(start_velocity_mps[1]))
-    )
-    knots = knot_times(prob, knot_period_s)
+    prob = relay_problem(req)
+    rlimit = req.rlimit
+    knots = knot_times(prob, req.knot_period_s)
     rejected: list[tuple[int, list[Timed]]] = []  # (violations, candidate)
-    for reach_side in (False, True) if method == "auto" else ():
+    for reach_side in (False, True) if req.method == "auto" else ():
         candidate = follow_track(prob, knots, reach_side)
         if any(c == candidate for _, c in rejected):
             continue  # no wind disc made the two ways of passing differ

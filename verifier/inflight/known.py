@@ -1,0 +1,47 @@
+"""The FlightScheduler of a flight lowered again in flight (a refined relay's actions after
+`relay`, a continuation's tasks): it answers from the tracks known at that point and raises
+RefineError, naming what is missing, where the answer needs a track not made yet or another
+task's time."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+
+from verifier.inflight.path import RefineError
+from verifier.lowering.flight import landed_s
+from verifier.plan import UavTrack, Waypoint
+from verifier.resolution.resolved import RCondition
+
+
+class InFlightScheduler:
+    """Answers from `tracks` (uav -> waypoints, as made so far; read as it grows) among `uavs`
+    (every UAV of the scene)."""
+
+    def __init__(self, tracks: Mapping[str, Sequence[Waypoint]], uavs: Iterable[str]) -> None:
+        self.tracks, self.uavs = tracks, tuple(uavs)
+
+    def condition_time(self, cond: RCondition | None) -> float | None:
+        """A condition on the mission time only; one on another task raises RefineError."""
+        if cond is None:
+            return 0.0
+        for atom in cond.atoms:
+            if atom[0] != "time":
+                raise RefineError(f"an action waits until task `{atom[1]}` is {atom[0]}; "
+                                  "conditions on other tasks are not lowered in flight")  # fmt: skip
+        return max([0.0] + [float(atom[1]) for atom in cond.atoms])
+
+    def served_end_s(self, served: tuple[str, ...]) -> float:
+        return max((landed_s(self._known(u, "a relay serves")) for u in served
+                    if u in self.uavs), default=0.0)  # fmt: skip
+
+    def others_end_s(self, uav: str) -> float:
+        return max((landed_s(self._known(u, "a station waits for")) for u in self.uavs
+                    if u != uav), default=0.0)  # fmt: skip
+
+    def track(self, uav: str) -> UavTrack:
+        return UavTrack(uav, "", tuple(self._known(uav, "a relay serves")))
+
+    def _known(self, uav: str, who: str) -> Sequence[Waypoint]:
+        if uav not in self.tracks:
+            raise RefineError(f"{who} {uav}, whose track is not made yet at this point")
+        return self.tracks[uav]
