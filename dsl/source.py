@@ -7,9 +7,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-# Far above any hand-written or generated mission (the largest example is a few KiB), and small
-# enough that reading `/dev/zero` or a disk image stops at once instead of filling memory.
-MAX_SOURCE_BYTES = 4 * 1024 * 1024
+# About 250 times the largest example (a few KiB), so no real mission comes near it, and small
+# enough that reading `/dev/zero` or a disk image stops at once instead of filling memory, and
+# that parsing stays within seconds (the parser takes about 6 s per MiB of statements; 4 MiB
+# took 25-110 s on the shared machine).
+MAX_SOURCE_BYTES = 1024 * 1024
 
 
 class SourceError(Exception):

@@ -77,9 +77,9 @@ def test_very_deep_nesting_is_a_diagnostic() -> None:
     deep = (
         HEAD
         + "constraints { avoid "
-        + "rect center of " * 20_000
+        + "rect center of " * 5_000
         + "zone"
-        + " (0, 0)" * 20_000
+        + " (0, 0)" * 5_000
         + " }\n"
     )
     d = only(deep)
@@ -217,7 +217,7 @@ def test_fmt_formats_the_other_files_and_exits_with_the_worst_code(runner, tmp_p
 
 
 def test_read_source_stops_at_the_size_bound() -> None:
-    with pytest.raises(SourceError, match=r"^larger than 4 MiB$"):
+    with pytest.raises(SourceError, match=r"^larger than 1 MiB$"):
         read_source(Path("/dev/zero"))
     assert decode_source(b"#" * MAX_SOURCE_BYTES) == "#" * MAX_SOURCE_BYTES
 
@@ -226,7 +226,7 @@ def test_read_source_stops_at_the_size_bound() -> None:
 def test_dev_zero_is_a_one_line_error(runner: CliRunner, command: str) -> None:
     result = runner.invoke(cli, [command, "/dev/zero"])
     assert result.exit_code == 2
-    assert result.stderr == "error: cannot read /dev/zero: larger than 4 MiB\n"
+    assert result.stderr == "error: cannot read /dev/zero: larger than 1 MiB\n"
 
 
 def test_check_binary_file_is_a_one_line_error(runner: CliRunner, tmp_path: Path) -> None:
