@@ -63,16 +63,22 @@ class PipelinePlanner:
         self.use_embeddings = use_embeddings
         self.verify = CachingVerify()
 
-    def __call__(self, intent: str, marks: tuple, feedback: tuple[str, ...]) -> Draft:
+    def __call__(
+        self, intent: str, marks: tuple, feedback: tuple[str, ...], progress=None
+    ) -> Draft:
+        """`progress(stage, detail)`, when given, hears each stage as it begins (grounding,
+        planning, verifying, repairing; the detail names the round and attempt)."""
         from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
         from crf_compiler.pipeline import plan_mission
 
         context = ContextPackage(intent, world_state_from_scene(self.scene, self.kb), tuple(marks))
+        staged = _Stages(progress, len(feedback))
         pkg = plan_mission(
             context,
             self.kb,
-            backend=self.backend,
-            verify=self.verify,
+            backend=staged.backend(self.backend, self.kb),
+            grounder=staged.grounder(self.kb),
+            verify=staged.verify(self.verify),
             feedback=tuple(feedback),
             use_embeddings=self.use_embeddings,
         )
@@ -88,3 +94,74 @@ class PipelinePlanner:
             list(pkg.revisions),
             pkg.to_json(),
         )
+
+
+class _Stages:
+    """Reports the pipeline's stages to `progress` by wrapping what plan_mission calls (the
+    grounder, the backend's plan, the verifier): no change to the pipeline itself. A backend
+    call without diagnostics starts a round: the request, then each piece of feedback."""
+
+    def __init__(self, progress, n_feedback: int):
+        self.progress, self.n_feedback = progress, n_feedback
+        self.round, self.attempt, self.checked = 0, 0, 0
+
+    def _say(self, stage: str, detail: str = "") -> None:
+        if self.progress is not None:
+            try:
+                self.progress(stage, detail)
+            except Exception:  # noqa: BLE001 - reporting must never stop planning
+                log.debug("progress callback failed", exc_info=True)
+
+    def _where(self) -> str:
+        if self.round <= 1:
+            return "the request"
+        return f"feedback {self.round - 1} of {self.n_feedback}"
+
+    def grounder(self, kb):
+        from crf_compiler.grounding.rules import RulesGrounder
+
+        return _Proxy(
+            RulesGrounder(kb), "ground", lambda *a, **k: self._say("grounding", "the request")
+        )
+
+    def backend(self, backend, kb):
+        if backend is None:
+            from crf_compiler.planning.tactics import TacticsPlanner
+
+            backend = TacticsPlanner(kb)
+
+        def before(*args, **kwargs):
+            diagnostics = args[4] if len(args) > 4 else kwargs.get("diagnostics")
+            if not diagnostics:
+                self.round, self.attempt = self.round + 1, 0
+            self.attempt += 1
+            stage = "planning" if self.attempt == 1 else "repairing"
+            self._say(stage, f"{self._where()}, attempt {self.attempt}")
+
+        return _Proxy(backend, "plan", before)
+
+    def verify(self, verify):
+        def staged(text, filename, scene, kb):
+            self.checked += 1
+            self._say("verifying", f"{self._where()}, candidate {self.checked}")
+            return verify(text, filename, scene, kb)
+
+        return staged
+
+
+class _Proxy:
+    """`target` with `before()` called ahead of its method `method`; everything else as is."""
+
+    def __init__(self, target, method: str, before):
+        self._target, self._method, self._before = target, method, before
+
+    def __getattr__(self, name):
+        attr = getattr(self._target, name)
+        if name != self._method:
+            return attr
+
+        def call(*args, **kwargs):
+            self._before(*args, **kwargs)
+            return attr(*args, **kwargs)
+
+        return call

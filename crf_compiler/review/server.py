@@ -130,6 +130,18 @@ def create_app(
     def snapshot() -> dict:
         return session.snapshot()
 
+    @app.get("/api/status", summary="What the planner is doing now: stage and elapsed time")
+    def planning_status() -> dict:
+        out = session.progress.to_json()
+        fl = session.flight
+        out["confirmed"] = session.confirmation["id"] if session.confirmation else None
+        out["flight"] = (
+            {"id": fl.proposal.id, "state": fl.state, "generation": fl.generation}
+            if fl is not None
+            else None
+        )
+        return out
+
     @app.post("/api/propose", dependencies=authed, summary="Plan an intent (text and marks)")
     def propose(body: ProposeBody) -> dict:
         marks = _marks(session, body.marks)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import hashlib
+import inspect
 import logging
 import threading
+import time
 from dataclasses import dataclass, field
 
 from crf_compiler.review.audit import AuditLog
@@ -70,6 +72,30 @@ class Proposal:
             return {"verdict": self.verdict, "diagnostics": [], "stats": {}}
         return ver.to_json()
 
+    def not_confirmable(self) -> str:
+        """Why this proposal cannot be confirmed ("" when it can): the page shows it in place
+        of the confirm button."""
+        if self.state != "proposed":
+            return f"this proposal is {self.state}"
+        if self.draft.status == "clarification" or (self.draft.question and self.plan is None):
+            return "the planner asks a question first: answer it in a new request"
+        if self.draft.status == "error":
+            return self.draft.summary or "the planner failed"
+        if self.plan is None:
+            return f"there is no plan to confirm (verdict {self.verdict})"
+        if self.verdict == "valid":
+            return ""
+        diags = self.report().get("diagnostics", [])
+        bad = [d for d in diags if d.get("severity") in ("error", "unknown")] or diags
+        first = "; ".join(f"{d.get('code')}: {d.get('message')}" for d in bad[:2])
+        more = f" (+{len(bad) - 2} more)" if len(bad) > 2 else ""
+        what = {
+            "invalid": "the verifier found a violation",
+            "unknown": "the verifier could not prove every rule",
+            "unverified": "the plan was not verified",
+        }.get(self.verdict, f"the verdict is {self.verdict}")
+        return f"only a valid plan can be confirmed: {what}" + (f": {first}{more}" if first else "")
+
     def to_json(self, scene, kb, with_plan: bool = True) -> dict:
         """The proposal as the page and the API see it."""
         plan = self.plan
@@ -92,10 +118,95 @@ class Proposal:
             "changes": list(self.changes),
             "revisions": self.draft.revisions,
             "confirmable": self.verdict == "valid" and plan is not None,
+            "not_confirmable": self.not_confirmable(),
         }
         if with_plan:
             out["plan"] = plan.to_json() if plan is not None else None
         return out
+
+
+def _utc(epoch: float) -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(epoch))
+
+
+class Progress:
+    """What the planner is doing now (GET /api/status): the kind of request, the stage and
+    when each began. Kept under its own lock, so it is read while a proposal is planned."""
+
+    def __init__(self, clock=time.monotonic, wall=time.time):
+        self._clock, self._wall = clock, wall
+        self._lock = threading.Lock()
+        self._job: dict | None = None
+        self._last: dict | None = None
+
+    def begin(self, kind: str, intent: str, parent: str | None) -> None:
+        now, wall = self._clock(), self._wall()
+        with self._lock:
+            self._job = {
+                "kind": kind,
+                "intent": intent[:200],
+                "parent": parent,
+                "stage": "starting",
+                "detail": "",
+                "t0": now,
+                "started_at": wall,
+                "stage_t0": now,
+                "stages": [{"stage": "starting", "detail": "", "at_s": 0.0}],
+            }
+
+    def stage(self, stage: str, detail: str = "") -> None:
+        """The planner's report: the stage it entered (a short name) and a detail."""
+        now = self._clock()
+        with self._lock:
+            job = self._job
+            if job is None:
+                return
+            if (job["stage"], job["detail"]) == (stage, detail):
+                return
+            job.update(stage=str(stage)[:60], detail=str(detail)[:200], stage_t0=now)
+            if len(job["stages"]) < 200:
+                job["stages"].append(
+                    {"stage": job["stage"], "detail": job["detail"], "at_s": now - job["t0"]}
+                )
+
+    def end(self, pid: str | None, verdict: str) -> None:
+        now = self._clock()
+        with self._lock:
+            job, self._job = self._job, None
+            if job is not None:
+                self._last = {
+                    "id": pid,
+                    "kind": job["kind"],
+                    "verdict": verdict,
+                    "elapsed_s": round(now - job["t0"], 2),
+                    "finished_at": _utc(self._wall()),
+                }
+
+    def to_json(self) -> dict:
+        now = self._clock()
+        with self._lock:
+            job, last = self._job, self._last
+            planning = None
+            if job is not None:
+                planning = {
+                    "kind": job["kind"],
+                    "intent": job["intent"],
+                    "parent": job["parent"],
+                    "stage": job["stage"],
+                    "detail": job["detail"],
+                    "started_at": _utc(job["started_at"]),
+                    "elapsed_s": round(now - job["t0"], 2),
+                    "stage_elapsed_s": round(now - job["stage_t0"], 2),
+                    "stages": [{**s, "at_s": round(s["at_s"], 2)} for s in job["stages"]],
+                }
+            return {"planning": planning, "last": dict(last) if last else None}
+
+
+def _takes_progress(planner) -> bool:
+    try:
+        return "progress" in inspect.signature(planner).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def _diff(before: str, after: str) -> list[str]:
@@ -117,17 +228,32 @@ class ReviewSession:
         self.flight = None
         self._flight_factory = flight_factory
         self._lock = threading.RLock()
+        self.progress = Progress()
+        self._progress_kw = _takes_progress(planner)
 
     # -- proposals ------------------------------------------------------------
     def _plan(self, intent, marks, feedback) -> Draft:
+        kw = {"progress": self.progress.stage} if self._progress_kw else {}
         try:
-            return self.planner(intent, tuple(marks), tuple(feedback))
+            return self.planner(intent, tuple(marks), tuple(feedback), **kw)
         except Exception as exc:  # noqa: BLE001 - a planner crash is reported, not raised
             log.exception("the planner failed")
             return Draft("error", summary=f"the planner failed: {type(exc).__name__}: {exc}")
 
     def _add(self, intent, marks, feedback, parent: Proposal | None) -> Proposal:
+        self.progress.begin("reject" if parent else "propose", intent, parent and parent.id)
+        try:
+            prop = self._add_planned(intent, marks, feedback, parent)
+        except BaseException:
+            self.progress.end(None, "error")
+            raise
+        self.progress.end(prop.id, prop.verdict)
+        return prop
+
+    def _add_planned(self, intent, marks, feedback, parent: Proposal | None) -> Proposal:
+        self.progress.stage("planning")
         draft = self._plan(intent, marks, feedback)
+        self.progress.stage("recording", "audit log")
         pid = f"p{len(self.proposals) + 1}"
         prop = Proposal(pid, intent, tuple(feedback), tuple(marks), draft, parent and parent.id)
         if parent is not None:
@@ -235,4 +361,5 @@ class ReviewSession:
             ],
             "confirmation": self.confirmation,
             "flight": self.flight.status() if self.flight is not None else None,
+            "planning": self.progress.to_json()["planning"],
         }
