@@ -132,9 +132,36 @@ def _avoid(clause: str, original: str, ctx, facts, source: str):
     )
 
 
+RE_KEEP_DISTANCE = re.compile(
+    r"\b(?:(?:keep|stay|remain|hold|fly)\s+(?:at least\s+|a minimum of\s+|a\s+|some\s+)?"
+    r"(?P<a>\d+(?:\.\d+)?)\s*(?:m|metres|meters)\s+(?:away\s+)?(?:from|clear of|off|of)|"
+    r"no closer than\s+(?P<b>\d+(?:\.\d+)?)\s*(?:m|metres|meters)\s+(?:to|from)|"
+    r"(?:a|an)\s+(?P<c>\d+(?:\.\d+)?)\s*(?:m|metres|meters)\s+(?:buffer|margin|keep out)\s+"
+    r"(?:around|from|of))\s+(?P<rest>.+)"
+)
+RE_GENERIC = re.compile(r"(?:the\s+)?(?:obstacles|buildings|everything|structures)\b")
+
+
+def _keep_distance(norm: str, clause: str, ctx, facts, source: str):
+    """`keep at least 80 m from the hospital` -> a keep-out of 80 m around that place."""
+    m = RE_KEEP_DISTANCE.search(norm)
+    if m is None or RE_GENERIC.match(m.group("rest")):
+        return None
+    r = resolve_place(m.group("rest"), ctx, facts, object_required=True)
+    if r.question is not None:
+        return r.question
+    amount = float(m.group("a") or m.group("b") or m.group("c"))
+    return IntentConstraint(
+        "avoid", value=r.target.region, amount=amount, source=source, text=clause.strip()
+    )
+
+
 def _clause_constraints(clause: str, original: str, ctx, facts, source: str) -> list:
     norm = normalise(clause)
     out: list = []
+    kept = _keep_distance(norm, clause, ctx, facts, source)
+    if kept is not None:
+        return [kept]
     if RE_AVOID.search(norm):
         return [_avoid(clause, original, ctx, facts, source)]
     for m in RE_ALT.finditer(norm):

@@ -24,6 +24,9 @@ CONSTRAINT_KINDS: dict[str, tuple[str, ...]] = {
     "deadline": ("amount",),  # amount in s
     "pattern": ("value", "applies_to"),
     "schedule": ("value",),  # "sequential" | "pipelined"
+    "team": ("amount",),  # how many field UAVs (not counting the relay) work on the task
+    "relay_altitude": ("amount",),  # the relay's altitude in m ("a high-altitude relay")
+    "direct": (),  # urgent: straight to the landmark, no mapping first
 }
 
 
@@ -83,6 +86,12 @@ class IntentConstraint:
             return f"pattern {self.value} ({self.applies_to} scans)"
         if k == "schedule":
             return f"schedule {self.value}"
+        if k == "team":
+            return f"{_num(self.amount)} field UAVs"
+        if k == "relay_altitude":
+            return f"relay at {_num(self.amount)} m"
+        if k == "direct":
+            return "straight to the target, no mapping first"
         return k.replace("_", " ")
 
 

@@ -43,6 +43,7 @@ class SceneFacts:
     sectors: dict[str, str]  # scene name -> compass quadrant
     uav_ids: tuple[str, ...]
     roles: dict[str, str]  # role -> first UAV id with it
+    zone_center: tuple[float, float] = (0.0, 0.0)
 
 
 def scene_facts(scene, kb=None) -> SceneFacts:
@@ -57,7 +58,8 @@ def scene_facts(scene, kb=None) -> SceneFacts:
     for uid, spec in fleet.items():
         roles.setdefault(str(getattr(spec, "role", "")), uid)
     uav_ids = tuple(u.id for u in scene.uavs)
-    return SceneFacts(tuple(objects), dict(scene.zone.sectors), uav_ids, roles)
+    center = (float(scene.zone.center[0]), float(scene.zone.center[1]))
+    return SceneFacts(tuple(objects), dict(scene.zone.sectors), uav_ids, roles, center)
 
 
 @dataclass(frozen=True, slots=True)
@@ -258,3 +260,56 @@ def check_intent(intent: Intent, facts: SceneFacts) -> Clarification | None:
                 f"The scene has no {region!r}; it has {', '.join(options)}.", region, options
             )
     return None
+
+
+RE_VICINITY = re.compile(
+    r"\b(?:within (?P<n>\d+(?:\.\d+)?)\s*(?:m|metres|meters) (?:of|from|around)|near(?:by)?|"
+    r"around|close to|next to|in the vicinity of|surrounding|the area around)\s+(?P<rest>.+)"
+)
+
+
+def resolve_vicinity(text: str, ctx: ContextPackage, facts: SceneFacts) -> Resolved | None:
+    """`near the water tower` -> the point at its centre (the planner's search disc);
+    `within 200 m of it` -> that circle; None when no vicinity word precedes a place."""
+    m = RE_VICINITY.search(re.sub(r"\s+", " ", text.lower()))  # keeps `-453`
+    if m is None:
+        return None
+    r = resolve_place(m.group("rest"), ctx, facts, object_required=False)
+    if r is None or r.question is not None or r.target.coordinates is None:
+        return r
+    c, name = r.target.coordinates, r.target.label or fmt_point(r.target.coordinates)
+    if m.group("n"):
+        region = f"circle {fmt_point(c)} radius {m.group('n')} m"
+        return Resolved(
+            Target(
+                "region", label=f"within {m.group('n')} m of {name}", coordinates=c, region=region
+            )
+        )
+    return Resolved(Target("point", label=f"around {name}", coordinates=c, region=fmt_point(c)))
+
+
+def quadrant_of(point: tuple[float, float], facts: SceneFacts) -> str:
+    """The compass quadrant of the zone a point lies in."""
+    dx, dy = point[0] - facts.zone_center[0], point[1] - facts.zone_center[1]
+    return ("N" if dy >= 0 else "S") + ("E" if dx >= 0 else "W")
+
+
+def sector_mismatch(text: str, target: Target, facts: SceneFacts) -> Clarification | None:
+    """An object named together with a sector it is not in: ask which one is meant."""
+    if target.kind != "object" or target.coordinates is None:
+        return None
+    r = resolve_sector(text, facts)
+    if r is None or r.target is None:
+        return None
+    named = r.target.region.removeprefix("sector ")
+    quadrant = facts.sectors.get(named, named)
+    actual = quadrant_of(target.coordinates, facts)
+    if quadrant == actual:
+        return None
+    where = next((f"sector {n}" for n, q in facts.sectors.items() if q == actual), actual)
+    return Clarification(
+        f"The {target.label!r} is in {where}, not in {r.target.region}; which do you mean: "
+        f"the {target.label!r} or {r.target.region}?",
+        target.label,
+        (f'object "{target.label}"', r.target.region),
+    )

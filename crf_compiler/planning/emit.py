@@ -71,3 +71,28 @@ def emit_program(draft: Draft) -> str:
 def slug(text: str) -> str:
     """A mission name part: lower case letters, digits and hyphens."""
     return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "mission"
+
+
+def clamp_altitudes(action: str, op: str, limit: float) -> str:
+    """An action's altitudes moved inside an operator's bound."""
+
+    def repl(m: re.Match) -> str:
+        h = float(m.group(2))
+        h = max(h, limit) if op == ">=" else min(h, limit)
+        return f"{m.group(1)} {fmt_num(h)} m"
+
+    if action.startswith(("takeoff", "scan", "orbit", "relay", "station", "goto")):
+        return re.sub(r"(takeoff|altitude) (\d+(?:\.\d+)?) m", repl, action)
+    return action
+
+
+_LAP_WORDS = {"once": 1, "twice": 2, "three times": 3, "four times": 4}
+
+
+def laps_asked(utterance: str) -> int | None:
+    """Laps the operator asked for (`3 laps`, `twice`), else None (the tactic's default)."""
+    t = utterance.lower()
+    m = re.search(r"\b(\d+)\s+(laps?|times|circles)\b", t)
+    if m and int(m.group(1)) > 0:
+        return int(m.group(1))
+    return next((n for w, n in _LAP_WORDS.items() if re.search(rf"\b{w}\b", t)), None)

@@ -12,7 +12,16 @@ from crf_compiler.grounding.context import ContextPackage, fmt_num, fmt_point
 from crf_compiler.grounding.intent import Intent
 from crf_compiler.planning import reasoning
 from crf_compiler.planning.backend import Alternative, PlanAttempt
-from crf_compiler.planning.emit import Draft, TaskBlock, duration, emit_program, fill_template, slug
+from crf_compiler.planning.emit import (
+    Draft,
+    TaskBlock,
+    clamp_altitudes,
+    duration,
+    emit_program,
+    fill_template,
+    laps_asked,
+    slug,
+)
 from crf_compiler.planning.tree import Decomposition, PlanningError, decompose_and_assign, sequence
 
 log = logging.getLogger(__name__)
@@ -30,6 +39,8 @@ class Policy:
     point_search_radius_m: float = 150.0  # a search "around a point" covers this disc
     orbit_min_radius_m: float = 40.0
     relay_standoff_m: float = 200.0  # a fixed station this far short of the target
+    orbit_separation_m: float = 20.0  # a second orbiter flies this much wider ...
+    orbit_altitude_step_m: float = 15.0  # ... and the camera this much higher
 
 
 def sector_tour(
@@ -188,10 +199,13 @@ class TacticsPlanner:
         else:
             sectors_split = ()
         sensor = "infrared" if intent.has("use_thermal_imaging") else "scene"
+        team = [c.amount for c in intent.of_kind("team")]
+        pair = intent.task_type == "inspect" and bool(team) and team[0] >= 2
         base = Decomposition(
             intent.task_type,
             region,
             sensor_for_inspection=sensor,
+            inspect_sensors=("scene", "infrared") if pair else (),
             sectors=sectors_split,
             ground_known=bool(scene.known.obstacles),
             relay_needed=intent.task_type != "relay",
@@ -261,8 +275,9 @@ class TacticsPlanner:
         if leaf.duty == "relay":
             t = tactics["relay"]
             served = ", ".join(u for u, role in fleet if role != "relay")
+            high = [c.amount for c in intent.of_kind("relay_altitude")]
             slots = {
-                "altitude": _param(t, "altitude") or "110 m",
+                "altitude": f"{fmt_num(high[0])} m" if high else _param(t, "altitude") or "110 m",
                 "SERVED": served,
                 "POINT": self._station_point(intent, scene),
             }
@@ -306,9 +321,16 @@ class TacticsPlanner:
             template = template.replace('object "{LABEL}"', "{POINT}")
             slots["POINT"] = fmt_point(target.coordinates or (0.0, 0.0))
         radius = tweaks.get("orbit_radius_m", radius)
-        laps = _laps(intent.utterance)
+        laps = laps_asked(intent.utterance)
         if laps is not None:
             slots["laps"] = str(laps)
+        if intent.of_kind("team") and intent.of_kind("team")[0].amount >= 2:
+            # two orbiters: separated radially and in height (the camera above the infrared)
+            base_alt = _number(slots.get("altitude")) or self.kb.limits.safe_transit_altitude_m
+            if leaf.sensor == "infrared":
+                radius += self.policy.orbit_separation_m
+            else:
+                slots["altitude"] = f"{fmt_num(base_alt + self.policy.orbit_altitude_step_m)} m"
         slots["radius"] = f"{fmt_num(radius)} m"
         lines = fill_template(template, slots)
         altitude = _number(slots.get("altitude")) or self.kb.limits.safe_transit_altitude_m
@@ -348,7 +370,7 @@ class TacticsPlanner:
             for b in blocks:
                 if b.uav != c.uav:
                     continue
-                b.actions = [_clamp_altitudes(a, c.op, c.amount) for a in b.actions]
+                b.actions = [clamp_altitudes(a, c.op, c.amount) for a in b.actions]
 
     @staticmethod
     def _apply_patterns(blocks, leaves, intent: Intent) -> None:
@@ -415,26 +437,3 @@ class TacticsPlanner:
         if "CRF-E301" in codes and m:
             tweaks["orbit_radius_m"] = float(m.group(1)) + 20.0  # widen the orbit's clearance
         return tweaks
-
-
-def _clamp_altitudes(action: str, op: str, limit: float) -> str:
-    def repl(m: re.Match) -> str:
-        h = float(m.group(2))
-        h = max(h, limit) if op == ">=" else min(h, limit)
-        return f"{m.group(1)} {fmt_num(h)} m"
-
-    if action.startswith(("takeoff", "scan", "orbit", "relay", "station", "goto")):
-        return re.sub(r"(takeoff|altitude) (\d+(?:\.\d+)?) m", repl, action)
-    return action
-
-
-_LAP_WORDS = {"once": 1, "twice": 2, "three times": 3, "four times": 4}
-
-
-def _laps(utterance: str) -> int | None:
-    """Laps the operator asked for (`3 laps`, `twice`), else None (the tactic's default)."""
-    t = utterance.lower()
-    m = re.search(r"\b(\d+)\s+(laps?|times|circles)\b", t)
-    if m and int(m.group(1)) > 0:
-        return int(m.group(1))
-    return next((n for w, n in _LAP_WORDS.items() if re.search(rf"\b{w}\b", t)), None)

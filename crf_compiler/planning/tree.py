@@ -59,6 +59,7 @@ class Decomposition:
     task_type: str
     region: str
     sensor_for_inspection: str = "scene"
+    inspect_sensors: tuple[str, ...] = ()  # several inspectors: one orbit per sensor
     sectors: tuple[str, ...] = ()  # sector names, in scan order, when split by sector
     pipelined: bool = False
     follow: str = ""  # search the whole region once mapping has covered this sector
@@ -90,7 +91,10 @@ def _root_children(d: Decomposition) -> list[TaskNode]:
     if tt == "search":
         return [TaskNode(f"search {region}", "search", scope(d))]
     if tt == "inspect":
-        return [TaskNode(f"inspect {region}", "inspection", region, sensor=d.sensor_for_inspection)]
+        sensors = d.inspect_sensors or (d.sensor_for_inspection,)
+        return [
+            TaskNode(f"inspect {region} with {s}", "inspection", region, sensor=s) for s in sensors
+        ]
     return []
 
 
