@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from typing import Any
 
 _MISSING = object()
@@ -32,10 +33,18 @@ def _tidy(value: Any) -> Any:
     return value
 
 
+_NAME = re.compile(r"[A-Za-z_][\w-]*")
+
+
 def join(path: str, key: str | int) -> str:
-    """`a.b`, `a[2]`; the empty path is the document root."""
+    """`a.b`, `a[2]`, `a["odd key"]`; the empty path is the document root.
+
+    Keys that are not names are quoted, so that a key with `: ` or a newline in it cannot
+    make a message ambiguous."""
     if isinstance(key, int):
         return f"{path}[{key}]"
+    if not _NAME.fullmatch(key):
+        return f"{path}[{json.dumps(key, ensure_ascii=False)}]"
     return f"{path}.{key}" if path else key
 
 
@@ -143,10 +152,13 @@ class Reader:
         in_range = [self.in_range(join(join(path, key), i), v) for i, v in enumerate(value)]
         return tuple(float(v) for v in value) if all(in_range) else None
 
-    def items(self, d: dict, key: str, path: str) -> list:
-        """A list field (missing: empty)."""
+    def items(self, d: dict, key: str, path: str, limit: int | None = None) -> list:
+        """A list field (missing: empty) of at most `limit` entries."""
         value = d.get(key, [])
         if not isinstance(value, list):
             self.problem(join(path, key), f"expected a list, got {show(value)}")
+            return []
+        if limit is not None and len(value) > limit:
+            self.problem(join(path, key), f"at most {limit:,} entries, got {len(value):,}")
             return []
         return value

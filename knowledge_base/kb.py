@@ -262,7 +262,8 @@ def _sensors_from(r: Reader, data: Any) -> dict[str, SensorSpec] | None:
             )
         if fov is not None:
             out[name] = SensorSpec(name, fov, bool(maps), threshold)
-    if "maps" in d.get("infrared", {}) and d["infrared"].get("maps"):
+    infrared = d.get("infrared")
+    if isinstance(infrared, dict) and infrared.get("maps"):
         r.problem("sensors.infrared.maps", "the infrared camera does not map the ground")
     return out if len(out) == len(d) else None
 
@@ -273,7 +274,7 @@ def _fleet_from(r: Reader, data: Any, limits: Limits | None) -> dict[str, UavSpe
         return None
     out = {}
     for uid, value in data.items():
-        path = str(uid)
+        path = join("", str(uid))  # a UAV id that is not a name is quoted
         u = r.obj(value, path, ("role", "max_speed", "payload", "duty", "duty_band"))
         if u is None:
             continue

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -197,8 +198,6 @@ class KnowledgeBase:
 
     def digest(self) -> str:
         """`sha256:` of a canonical serialisation of the content (not of comments or layout)."""
-        import hashlib
-
         return "sha256:" + hashlib.sha256(self.canonical.encode("utf-8")).hexdigest()
 
     def uav(self, uav_id: str) -> UavSpec | None:

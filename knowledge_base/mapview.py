@@ -8,6 +8,9 @@ from typing import Any
 
 from knowledge_base.scene import Scene
 
+# matplotlib is imported inside the drawing functions on purpose (not to dodge a cycle): it
+# takes about half a second to import, and most commands that import this module never draw.
+
 # Colours and z-orders, shared so overlays (plans, traces) can sit above or below the scene.
 COLOURS = {
     "area": "#555555",

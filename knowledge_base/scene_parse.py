@@ -27,6 +27,9 @@ from knowledge_base.scene import (
 TOP_KEYS = ("format", "name", "area", "zone", "uavs")
 TOP_OPTIONAL = ("seed", "geo_origin", "base", "obstacles", "survivors", "wind_zones", "known")
 COMMON_OBSTACLE = ("id", "kind", "height_m")
+# Entries per list: the feasibility checks compare every pair of obstacles (and every survivor
+# with every obstacle), so 1,000 keeps a check under about a second; real sites have dozens.
+MAX_ENTRIES = 1000
 OBSTACLE_KEYS = {
     "box": (("center", "size_m"), ("yaw_deg",)),
     "cylinder": (("radius_m", "center"), ()),
@@ -49,15 +52,20 @@ def parse_scene(data: Any, file: str = "<scene>", fleet_ids: Any = None) -> Scen
     area = _area(r, d.get("area"))
     base = _base(r, d)
     zone = _zone(r, d.get("zone"))
-    uavs = tuple(_uav(r, u, join("uavs", i)) for i, u in enumerate(r.items(d, "uavs", "")))
+    uavs = tuple(
+        _uav(r, u, join("uavs", i)) for i, u in enumerate(r.items(d, "uavs", "", MAX_ENTRIES))
+    )
     obstacles = tuple(
-        _obstacle(r, o, join("obstacles", i)) for i, o in enumerate(r.items(d, "obstacles", ""))
+        _obstacle(r, o, join("obstacles", i))
+        for i, o in enumerate(r.items(d, "obstacles", "", MAX_ENTRIES))
     )
     survivors = tuple(
-        _survivor(r, s, join("survivors", i)) for i, s in enumerate(r.items(d, "survivors", ""))
+        _survivor(r, s, join("survivors", i))
+        for i, s in enumerate(r.items(d, "survivors", "", MAX_ENTRIES))
     )
     winds = tuple(
-        _wind(r, w, join("wind_zones", i)) for i, w in enumerate(r.items(d, "wind_zones", ""))
+        _wind(r, w, join("wind_zones", i))
+        for i, w in enumerate(r.items(d, "wind_zones", "", MAX_ENTRIES))
     )
     known = _known(r, d)
     if r.problems:
@@ -173,7 +181,7 @@ def _obstacle(r: Reader, value: Any, path: str) -> Obstacle | None:
         r.problem(path, f"expected an object, got {show(value)}")
         return None
     kind = value.get("kind")
-    if kind not in OBSTACLE_KEYS:
+    if not isinstance(kind, str) or kind not in OBSTACLE_KEYS:  # a list is unhashable
         r.problem(join(path, "kind"), f"expected one of box, cylinder, wall, got {show(kind)}")
         return None
     required, optional = OBSTACLE_KEYS[kind]
