@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import json
 import logging
-import multiprocessing
 import platform
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from crf_compiler.bench.aggregate import summarise
-from crf_compiler.bench.mission import SceneJob, parse_configs, run_scene
+from crf_compiler.bench.executors import describe, run_jobs
+from crf_compiler.bench.mission import SceneJob, parse_configs
 from crf_compiler.bench.report import forms_table, markdown_table, write_plots
 
 log = logging.getLogger(__name__)
@@ -33,21 +32,13 @@ def _progress(enabled: bool):
     )
 
 
-def _execute(jobs: list[SceneJob], workers: int, show_progress: bool) -> list[dict]:
+def _execute(jobs: list[SceneJob], show_progress: bool, **where) -> list[dict]:
     runs: list[dict] = []
     with _progress(show_progress) as bar:
         task = bar.add_task("scenes", total=len(jobs))
-        if workers <= 1:
-            for job in jobs:
-                runs += run_scene(job)
-                bar.advance(task)
-            return runs
-        ctx = multiprocessing.get_context("spawn")  # no solver or MuJoCo state shared by fork
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = [pool.submit(run_scene, job) for job in jobs]
-            for fut in as_completed(futures):
-                runs += fut.result()
-                bar.advance(task)
+        for job_runs in run_jobs(jobs, **where):
+            runs += job_runs
+            bar.advance(task)
     return runs
 
 
@@ -59,13 +50,17 @@ def run_mission_bench(
     backend: Any = None,
     configs: str | None = None,
     workers: int = 2,
+    executor: str = "local",
+    scheduler: str | None = None,
     settings: Any = None,
     use_embeddings: bool = True,
     show_progress: bool = True,
 ) -> dict:
     """The unified mission over scenes generate_scene(seed + i), i < scenes, for each
     configuration; writes results.json, table.md, msr.png and runs.png into out_dir and
-    returns the results document. Raises BenchError / BackendError on bad options."""
+    returns the results document. `executor` is "local" (a process pool) or "dask" (the
+    cluster at `scheduler`, else a LocalCluster). Raises BenchError / BackendError /
+    ExecutorError on bad options."""
     from crf_compiler.planning.factory import BackendOptions, check_options
 
     opts = backend or BackendOptions()
@@ -77,7 +72,8 @@ def run_mission_bench(
     out.mkdir(parents=True, exist_ok=True)
     jobs = [SceneJob(i, seed + i, chosen, opts, settings, use_embeddings) for i in range(scenes)]
     t0 = time.perf_counter()
-    runs = _execute(jobs, max(1, workers), show_progress)
+    where = {"executor": executor, "workers": max(1, workers), "scheduler": scheduler}
+    runs = _execute(jobs, show_progress, **where)
     wall_s = time.perf_counter() - t0
     order = {c: k for k, c in enumerate(chosen)}
     runs.sort(key=lambda r: (order[r["config"]], r["scene_index"]))
@@ -91,6 +87,7 @@ def run_mission_bench(
         "configs": list(chosen),
         "skipped": skipped,
         "workers": workers,
+        "executor": describe(executor, max(1, workers), scheduler),
         "settings": asdict(settings) if settings is not None else "runtime defaults",
         "machine": {"python": platform.python_version(), "cpu": platform.machine()},
         "wall_s": round(wall_s, 1),

@@ -57,11 +57,22 @@ def _usage_error(message: str) -> None:
     help="Comma-separated: no-feedback,full,unverified,direct (default: all that apply).",
 )
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option(
+    "--executor",
+    type=click.Choice(["local", "dask"]),
+    default="local",
+    show_default=True,
+    help="local: a process pool here; dask: a Dask cluster (--scheduler), else a LocalCluster.",
+)
+@click.option("--scheduler", help="Dask scheduler address (host:port), with --executor dask.")
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
-def mission_cmd(scenes, seed, out_dir, backend, model, base_url, configs, workers, fmt) -> None:
+def mission_cmd(
+    scenes, seed, out_dir, backend, model, base_url, configs, workers, executor, scheduler, fmt
+) -> None:
     """The unified mission over generated scenes, per configuration (the paper's Table 1)."""
     import logging
 
+    from crf_compiler.bench.executors import ExecutorError
     from crf_compiler.bench.mission import BenchError
     from crf_compiler.bench.runner import run_mission_bench
     from crf_compiler.planning.factory import BackendError, BackendOptions
@@ -76,9 +87,11 @@ def mission_cmd(scenes, seed, out_dir, backend, model, base_url, configs, worker
             backend=opts,
             configs=configs,
             workers=workers,
+            executor=executor,
+            scheduler=scheduler,
             show_progress=fmt == "human",
         )
-    except (BenchError, BackendError) as exc:
+    except (BenchError, BackendError, ExecutorError) as exc:
         _usage_error(str(exc))
     for msg in doc["skipped"]:
         click.echo(msg, err=True)
@@ -89,7 +102,7 @@ def mission_cmd(scenes, seed, out_dir, backend, model, base_url, configs, worker
 
     click.echo((Path(out_dir) / "table.md").read_text(encoding="utf-8"))
     click.echo(
-        f"{scenes} scenes in {doc['wall_s']} s with {workers} worker(s); wrote "
+        f"{scenes} scenes in {doc['wall_s']} s on {doc['executor']}; wrote "
         + ", ".join(doc["files"])
     )
 
