@@ -162,6 +162,11 @@ def _utterance(intent: str | None, audio: str | None, fmt: str):
     help="Repair rounds after the first attempt.",
 )
 @click.option("--format", "fmt", default="human", type=click.Choice(["human", "json"]))
+@click.option(
+    "--explain-grounding",
+    is_flag=True,
+    help="Show which words became which part of the Intention XML.",
+)
 @click.option("-v", "--verbose", is_flag=True)
 def plan(
     intent,
@@ -181,6 +186,7 @@ def plan(
     replay,
     max_rounds,
     fmt,
+    explain_grounding,
     verbose,
 ) -> None:
     """Ground INTENT, plan it, verify, repair, apply feedback; write the solution package."""
@@ -219,6 +225,10 @@ def plan(
         pkg.write(out_dir)
     except OSError as exc:
         _fail(f"cannot write to {out_dir}: {exc.strerror}")
+    if explain_grounding and pkg.intent is not None:
+        from crf_compiler.grounding.explain import explain_grounding as explain
+
+        click.echo("grounding:\n  " + "\n  ".join(explain(pkg.intent)), err=fmt == "json")
     if fmt == "json":
         click.echo(json.dumps(pkg.to_json(), indent=2))
     else:

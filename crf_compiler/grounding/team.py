@@ -21,7 +21,7 @@ RE_ALL = re.compile(
     r"\b(all of them|all (?:the |our |three |\d+ )?(?:drones|uavs)|the whole fleet|"
     r"the entire fleet|every (?:drone|uav)|everyone)\b"
 )
-RE_RELAY_CLAUSE = re.compile(r"\b(relay|comms|communications?|radio|link)\b")
+RE_RELAY_CLAUSE = re.compile(r"\b(relay\w*|comms|communications?|radio|link)\b")
 HIGH_RELAY_MARGIN_M = 5.0  # a "high" relay flies this far under the lower of ceiling and band
 
 
