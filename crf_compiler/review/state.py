@@ -251,7 +251,6 @@ class ReviewSession:
         return prop
 
     def _add_planned(self, intent, marks, feedback, parent: Proposal | None) -> Proposal:
-        self.progress.stage("planning")
         draft = self._plan(intent, marks, feedback)
         self.progress.stage("recording", "audit log")
         pid = f"p{len(self.proposals) + 1}"

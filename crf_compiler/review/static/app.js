@@ -7,7 +7,7 @@ const COLORS = ["#1f6feb", "#d1242f", "#8250df", "#bf8700", "#1a7f37", "#e16f24"
 const KW = new Set("after altitude and area as avoid base by center circle clearance constraints cover covered deadline done during fleet geofence goto hold in infrared inspector land laps lawnmower link margin mission object of orbit over pattern perimeter polygon radius rect relay return scan scene searcher sector separation spacing speed spiral station takeoff task time unmapped until wind_zones with zone".split(" "));
 const NS = "http://www.w3.org/2000/svg";
 const $ = (id) => document.getElementById(id);
-const LAYERS = ["l-base", "l-sectors", "l-obst", "l-cover", "l-prev", "l-plan", "l-viol", "l-links", "l-uavs", "l-marks", "l-labels"];
+const LAYERS = ["l-base", "l-sectors", "l-obst", "l-cover", "l-prev", "l-plan", "l-viol", "l-links", "l-sector-labels", "l-uavs", "l-marks", "l-labels"];
 
 function tokenFromUrl() {
   const m = /token=([^&]+)/.exec(location.hash);
@@ -62,15 +62,23 @@ function fitBox(box, margin) {
   const [x0, y0, x1, y1] = box, m = margin * Math.max(x1 - x0, y1 - y0);
   setView({ x: x0 - m, y: y0 - m, w: x1 - x0 + 2 * m, h: y1 - y0 + 2 * m });
 }
-function fitZone() { fitBox(zoneBox(), 0.08); }
-function fitArea() { const [w, h] = areaSize(); fitBox([0, 0, w, h], 0.01); }
+function fitZone() { fitBox(zoneBox(), 0.08); S.fit = fitZone; }
+function fitArea() { const [w, h] = areaSize(); fitBox([0, 0, w, h], 0.01); S.fit = fitArea; }
+/** A resized map keeps its fit (zone, area), or else its centre and scale. */
+function resized() {
+  if (!S.view) return;
+  if (S.fit) { S.fit(); return; }
+  const k = S.view.k || upp(), [pw, ph] = mapPx(), v = S.view;
+  setView({ x: v.x + v.w / 2 - k * pw / 2, y: v.y + v.h / 2 - k * ph / 2, w: k * pw, h: k * ph });
+}
 /** The view takes the map's aspect ratio (so one pixel is the same distance either way). */
 function setView(v) {
   const [pw, ph] = mapPx(), [aw, ah] = areaSize(), big = 3 * Math.max(aw, ah);
   const cx = v.x + v.w / 2, cy = v.y + v.h / 2;
   let w = Math.min(big, Math.max(20, v.w)), h = Math.min(big, Math.max(20, v.h));
   if (w / h < pw / ph) w = h * pw / ph; else h = w * ph / pw;
-  S.view = { x: cx - w / 2, y: cy - h / 2, w, h };
+  S.view = { x: cx - w / 2, y: cy - h / 2, w, h, k: w / pw };
+  S.fit = null;
   $("map").setAttribute("viewBox", `${S.view.x.toFixed(2)} ${S.view.y.toFixed(2)} ${w.toFixed(2)} ${h.toFixed(2)}`);
   restyle();
 }
@@ -153,12 +161,12 @@ function drawScene() {
   const base = sv("rect", { fill: "#1f2d3d", class: "base", "data-sq": `${X(b[0])},${Y(b[1])},14` }, g);
   sv("title", {}, base).textContent = "base";
   for (const u of sc.uavs) sv("circle", { cx: X(u.position[0]), cy: Y(u.position[1]), "data-r": 4, fill: "#fff", stroke: "#333", "vector-effect": "non-scaling-stroke" }, g);
-  const gs = clear("l-sectors");
+  const gs = clear("l-sectors"), gsl = clear("l-sector-labels"); // labels above the tracks
   for (const s of sectorGroups()) {
     const p = sv("polygon", { points: pts(s.boundary), fill: "none", stroke: "#8a8", "stroke-dasharray": "6 6", "vector-effect": "non-scaling-stroke", class: "sector" }, gs);
     sv("title", {}, p).textContent = `sector ${s.label}`;
     const c = centroid(s.boundary);
-    const t = sv("text", { class: "sector-label", "data-fs": 13, fill: "#4d6b4d", "text-anchor": "middle", "dominant-baseline": "middle", "data-home": `${X(c[0])},${Y(c[1])}` }, gs);
+    const t = sv("text", { class: "sector-label", "data-fs": 13, fill: "#4d6b4d", "text-anchor": "middle", "dominant-baseline": "middle", "data-home": `${X(c[0])},${Y(c[1])}` }, gsl);
     t.textContent = s.label;
   }
   const go = clear("l-obst");
@@ -175,7 +183,7 @@ function drawScene() {
 }
 /** Sector labels at their sectors' centroids, moved apart (then hidden) so none overlap. */
 function placeSectorLabels() {
-  const labels = [...document.querySelectorAll("#l-sectors .sector-label")];
+  const labels = [...document.querySelectorAll("#l-sector-labels .sector-label")];
   if (!labels.length || $("l-sectors").style.display === "none") return;
   const boxes = labels.map((t) => {
     const [x, y] = t.dataset.home.split(",").map(Number);
@@ -211,7 +219,7 @@ function drawPlan(prop) {
   for (const [uid, tr] of Object.entries(prop.plan.uavs)) {
     const col = uavColor(uid), wps = tr.waypoints;
     // one group per UAV at low opacity: overlapping footprints do not darken into a blot
-    const cover = sv("g", { opacity: 0.13, "data-uav": uid }, gc);
+    const cover = sv("g", { opacity: 0.1, "data-uav": uid }, gc);
     for (let k = 0; k + 1 < wps.length; k++) {
       const a = wps[k], b = wps[k + 1];
       if (a.sensor !== "off") {
@@ -304,7 +312,7 @@ function setTime(t) {
 }
 function applyLayers() {
   document.querySelectorAll("[data-layer]").forEach((c) => {
-    layer(c.dataset.layer).style.display = c.checked ? "" : "none";
+    for (const id of c.dataset.layer.split(" ")) layer(id).style.display = c.checked ? "" : "none";
   });
   placeSectorLabels();
 }
@@ -678,7 +686,7 @@ async function main() {
   $("zoom-out").addEventListener("click", () => zoomAt(1.5));
   $("zoom-fit").addEventListener("click", fitZone);
   $("zoom-area").addEventListener("click", fitArea);
-  new ResizeObserver(() => { if (S.view) setView(S.view); }).observe($("map-wrap"));
+  new ResizeObserver(resized).observe($("map-wrap"));
   document.querySelectorAll("[data-layer]").forEach((c) => c.addEventListener("change", applyLayers));
   document.querySelectorAll("[data-mark]").forEach((b) => b.addEventListener("click", () => {
     finishPolygon(); S.markMode = b.dataset.mark;
