@@ -78,16 +78,13 @@ class CoverageTracker:
 def objectives(
     rules: Any, sensors_used: set[str], default_fraction: float
 ) -> list[tuple[str, float, Any, str]]:
-    """(sensor, fraction, region, label) to meet: the rules' cover objectives when given, else
-    one per sensor the plan uses, over the zone at the KB's threshold."""
-    covers = getattr(rules, "covers", None)
-    if covers:
-        return [(c.sensor, float(c.fraction), c.region, c.label) for c in covers]
-    return [
-        (s, default_fraction, None, f"zone with {s}")
-        for s in ("scene", "infrared")
-        if s in sensors_used
-    ]
+    """(sensor, fraction, region, label) to meet: the cover objectives the program states (its
+    rules'), and only those. A flight is never judged on an objective its program did not state
+    (the unified mission's "cover zone with ... >= 95 %" included); without a program there are
+    none. `sensors_used` and `default_fraction` are kept for callers and no longer used."""
+    del sensors_used, default_fraction
+    covers = getattr(rules, "covers", None) or ()
+    return [(c.sensor, float(c.fraction), c.region, c.label) for c in covers]
 
 
 def build_metrics(

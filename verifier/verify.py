@@ -101,7 +101,8 @@ def verify(
         t0 = time.perf_counter()
         report = check(plan, resolved.rules, scene, kb, now_s=known_t_s)
         timings["check"] = (time.perf_counter() - t0) * 1000
-        diags += list(report.diagnostics) + _provisional_notes(report)
+        found = without_missing_tracks(list(report.diagnostics), plan, lowered.diagnostics)
+        diags += found + _provisional_notes(report)
     diags = _dedupe([_placed(d) for d in diags])
     return Verification(
         _verdict(diags, plan is not None),
@@ -113,6 +114,45 @@ def verify(
         report,
         timings,
     )
+
+
+def missing_tracks(plan: Plan, lowering_diags) -> dict[str, tuple[float, object]]:
+    """The relays whose track could not be made (CRF-E402 or CRF-U901 at their `relay` action):
+    uav -> (the time the relay action starts, its span). The plan holds a placeholder there
+    (the relay hovering), which is no track the program asked for."""
+    failed = {d.span for d in lowering_diags if d.code in ("CRF-E402", "CRF-U901")
+              and d.span is not None}
+    out: dict[str, tuple[float, object]] = {}
+    for uav in sorted(plan.uavs):
+        for w in plan.uavs[uav].waypoints:
+            if w.action == "relay" and w.span in failed:
+                out.setdefault(uav, (w.t_s, w.span))
+                break
+    return out
+
+
+def without_missing_tracks(found: list[Diagnostic], plan: Plan, lowering_diags) -> list[Diagnostic]:
+    """What depends on a relay track that does not exist is not a finding: a check's diagnostic
+    that involves such a relay at or after its relay action started (its position in the
+    counterexample, or the relay action as its place) is dropped; the relay action's own
+    CRF-E402 / CRF-U901 says that no track was found."""
+    missing = missing_tracks(plan, lowering_diags)
+    if not missing:
+        return found
+
+    def depends(d: Diagnostic) -> bool:
+        spans = {d.span, *(r.span for r in d.related)}
+        cex = d.counterexample
+        for uav, (t0, span) in missing.items():
+            if span in spans:
+                return True
+            if cex is not None and uav in (cex.positions or {}):
+                t = cex.t_s if cex.t_s is not None else (cex.window_s or (t0, t0))[1]
+                if t >= t0 - 1e-6:
+                    return True
+        return False
+
+    return [d for d in found if not depends(d)]
 
 
 def _provisional_notes(report) -> list[Diagnostic]:

@@ -18,6 +18,7 @@ CHECK_MODULES = (
     "links",
     "cover",
     "duty",
+    "flyable",
 )
 
 

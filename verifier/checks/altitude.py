@@ -1,5 +1,7 @@
 """CRF-E303: altitude bounds outside the base area, altitude bands during a task's scans and orbits,
-and the ceiling (z is linear on every segment, so each check is exact)."""
+and the ceiling (z is linear on every segment, so each check is exact). Every bound is tightened
+by the tracking margin (the knowledge base's): a flown UAV may be that far from its plan, so a
+plan at the ceiling flies above it."""
 
 from __future__ import annotations
 
@@ -46,12 +48,19 @@ def _segment_hit(key, uav, t0, t1, p0, p1, window, op: str) -> Hit:
     )
 
 
+def tightened(op: str, limit_m: float, margin_m: float) -> float:
+    """A bound `op limit_m` tightened by the tracking margin."""
+    return limit_m + margin_m if op == ">=" else limit_m - margin_m
+
+
 def _bound(ctx: Context, i: int, rule) -> list[Diagnostic]:
     t0s, t1s, p0s, p1s = ctx.segments(rule.uav)
     radius = ctx.rules.base_area_radius_m
+    margin = ctx.rules.tracking_margin_m
+    planned = tightened(rule.op, rule.limit_m, margin)
     hits = []
     for t0, t1, p0, p1 in zip(t0s, t1s, p0s, p1s, strict=True):
-        win = linear_violation(p0[2], p1[2], rule.op, rule.limit_m)
+        win = linear_violation(p0[2], p1[2], rule.op, planned)
         if win is None:
             continue
         for piece in outside_disc_pieces(p0, p1, ctx.base_xy, radius):
@@ -64,7 +73,8 @@ def _bound(ctx: Context, i: int, rule) -> list[Diagnostic]:
         return (
             f"{rule.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
             f"(window {w[0]:.1f}-{w[1]:.1f} s), {word} its bound {rule.op} "
-            f"{fmt_m(rule.limit_m)} outside the base area"
+            f"{fmt_m(rule.limit_m)} outside the base area ({rule.op} {fmt_m(planned)} planned "
+            f"with the {fmt_m(margin)} tracking margin)"
         )
 
     return diagnostics_from_hits(
@@ -72,9 +82,9 @@ def _bound(ctx: Context, i: int, rule) -> list[Diagnostic]:
         hits,
         ctx,
         span=rule.span,
-        limit=rule.limit_m,
+        limit=planned,
         describe=describe,
-        hint=f"keep {rule.uav} {rule.op} {fmt_m(rule.limit_m)} "
+        hint=f"keep {rule.uav} {rule.op} {fmt_m(planned)} "
         "outside the base area (change the action's altitude)",
     )
 
@@ -82,13 +92,15 @@ def _bound(ctx: Context, i: int, rule) -> list[Diagnostic]:
 def _band(ctx: Context, i: int, band) -> list[Diagnostic]:
     a = ctx.tracks[band.uav]
     wps = a.track.waypoints
+    margin = ctx.rules.tracking_margin_m
+    lo, hi = band.low_m + margin, band.high_m - margin
     hits = []
     for k in range(len(wps) - 1):
         w = wps[k]
         if w.action not in BAND_ACTIONS or w.task != band.task:
             continue
         t0, t1, p0, p1 = a.t[k], a.t[k + 1], a.p[k], a.p[k + 1]
-        for op, lim in ((">=", band.low_m), ("<=", band.high_m)):
+        for op, lim in ((">=", lo), ("<=", hi)):
             win = linear_violation(p0[2], p1[2], op, lim)
             if win is not None:
                 h = _segment_hit(("band", i, op), band.uav, t0, t1, p0, p1, win, op)
@@ -99,7 +111,8 @@ def _band(ctx: Context, i: int, band) -> list[Diagnostic]:
         return (
             f"{band.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
             f"(window {w[0]:.1f}-{w[1]:.1f} s) during {band.task}'s scans and orbits, "
-            f"outside its band {fmt_m(band.low_m)} .. {fmt_m(band.high_m)}"
+            f"outside its band {fmt_m(band.low_m)} .. {fmt_m(band.high_m)} "
+            f"({fmt_m(lo)} .. {fmt_m(hi)} planned with the {fmt_m(margin)} tracking margin)"
         )
 
     return diagnostics_from_hits(
@@ -110,23 +123,28 @@ def _band(ctx: Context, i: int, band) -> list[Diagnostic]:
         limit=None,
         describe=describe,
         hint=f"give {band.task}'s scans and orbits an altitude within "
-        f"{fmt_m(band.low_m)} .. {fmt_m(band.high_m)}",
+        f"{fmt_m(lo)} .. {fmt_m(hi)}"
+        if lo <= hi
+        else f"widen the band to at least {fmt_m(2 * margin)} (twice the tracking margin)",
     )
 
 
 def _ceiling(ctx: Context) -> list[Diagnostic]:
     ceiling = ctx.rules.ceiling_m
+    margin = ctx.rules.tracking_margin_m
+    planned = ceiling - margin
     hits = []
     for uav in ctx.tracks:
         for t0, t1, p0, p1 in zip(*ctx.segments(uav), strict=True):
-            win = linear_violation(p0[2], p1[2], "<=", ceiling)
+            win = linear_violation(p0[2], p1[2], "<=", planned)
             if win is not None:
                 hits.append(_segment_hit(("ceiling", uav), uav, t0, t1, p0, p1, win, "<="))
 
     def describe(h: Hit, w) -> str:
         return (
             f"{h.uav} flies at {h.value:.1f} m at t = {h.t_worst:.1f} s "
-            f"(window {w[0]:.1f}-{w[1]:.1f} s), above the ceiling of {fmt_m(ceiling)}"
+            f"(window {w[0]:.1f}-{w[1]:.1f} s), above the ceiling of {fmt_m(ceiling)} less "
+            f"the {fmt_m(margin)} tracking margin ({fmt_m(planned)})"
         )
 
     return diagnostics_from_hits(
@@ -134,7 +152,7 @@ def _ceiling(ctx: Context) -> list[Diagnostic]:
         hits,
         ctx,
         span=None,
-        limit=ceiling,
+        limit=planned,
         describe=describe,
-        hint=f"fly at most {fmt_m(ceiling)} high",
+        hint=f"fly at most {fmt_m(planned)} high",
     )

@@ -4,6 +4,7 @@ FlightScheduler (verifier.lowering.scheduling)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 
@@ -18,6 +19,8 @@ from verifier.plan import UavTrack, Waypoint
 from verifier.relay.request import RelayRequest
 from verifier.relay.synthesis import synthesise_track
 from verifier.resolution.resolved import RAction, RTask
+
+JOIN_DWELL_S = 1.0  # at rest between two paths that would join moving (the KB's dv over 1 s)
 
 
 class Flight:
@@ -77,6 +80,11 @@ class Flight:
         t0 = self.t
         first_p = self.pos
         pts = [(t0, first_p)] + [(float(t), tuple(float(c) for c in p)) for t, p in timed[1:]]
+        if self._join_step(pts) > self.flimits.dv_max_mps + 1e-9:
+            # Each path is timed from rest to rest; where the last one ends still moving and
+            # the next starts moving, the UAV comes to rest for JOIN_DWELL_S in between.
+            pts = [pts[0], (round(t0 + JOIN_DWELL_S, 3), first_p)] + [
+                (round(t + JOIN_DWELL_S, 3), p) for t, p in pts[1:]]
         head = self.waypoints.pop()
         self.waypoints.append(
             Waypoint(head.t_s, head.p, sensor, name, provisional(head.p, pts[1][1]), span, action)
@@ -88,6 +96,55 @@ class Flight:
         if sensor == "scene":
             for a, b in zip(pts, pts[1:], strict=False):
                 self.ctx.raster.add_segment(a[0], b[0], a[1], b[1])
+
+    def _velocity_in(self) -> tuple[float, float, float]:
+        """The velocity of the last segment flown (zero before the first)."""
+        wps = self.waypoints
+        if len(wps) < 2 or wps[-1].t_s - wps[-2].t_s <= 0:
+            return (0.0, 0.0, 0.0)
+        dt = wps[-1].t_s - wps[-2].t_s
+        return tuple((b - a) / dt for a, b in zip(wps[-2].p, wps[-1].p, strict=True))
+
+    def _join_step(self, pts: list) -> float:
+        """The velocity step from the last segment flown to the first of `pts`."""
+        (ta, pa), (tb, pb) = pts[0], pts[1]
+        vin = self._velocity_in()
+        if tb - ta <= 0:
+            return 0.0
+        return math.dist(vin, tuple((q - p) / (tb - ta) for p, q in zip(pa, pb, strict=True)))
+
+    def settle(self, action: str, task: RTask | None, span) -> None:
+        """Come to rest where the UAV is, if the last segment still moves (before a track timed
+        from rest at a fixed time, the relay's)."""
+        if math.hypot(*self._velocity_in()) > 1e-9:
+            self.hover_until(self.t + JOIN_DWELL_S, action, task, span)
+
+    def _inside_margins(self, a: RAction, task: RTask) -> RAction:
+        """An action's altitude within the tracking margin of a bound it keeps (the ceiling, the
+        UAV's altitude bounds, its task's band for a scan or orbit) is planned the margin inside
+        it: the flown UAV may be that far from its plan. An altitude outside a bound is left as
+        stated (the check reports it), and so is one where the bounds leave no room."""
+        h = a.altitude_m
+        if h is None:
+            return a
+        rules = self.ctx.resolved.rules
+        m = rules.tracking_margin_m
+        lo, hi = -math.inf, rules.ceiling_m
+        for r in rules.altitudes:
+            if r.uav == self.uav and not r.over_unmapped:
+                lo, hi = (max(lo, r.limit_m), hi) if r.op == ">=" else (lo, min(hi, r.limit_m))
+        if a.kind in ("scan", "orbit"):
+            for b in rules.bands:
+                if b.uav == self.uav and b.task == task.name:
+                    lo, hi = max(lo, b.low_m), min(hi, b.high_m)
+        if not lo <= h <= hi or lo + m > hi - m:
+            return a
+        planned = min(max(h, lo + m), hi - m)
+        if planned == h:
+            return a
+        self.ctx.notes.append(f"{task.name}: {a.kind} at {planned:g} m, not {h:g} m: the "
+                              f"tracking margin ({m:g} m) inside the altitude bounds")
+        return dataclasses.replace(a, altitude_m=planned)
 
     def _timed(self, points3d: list, speed: float | None = None) -> list:
         return time_polyline(points3d, t0_s=self.t, limits=self.flimits, speed_mps=speed)
@@ -158,7 +215,7 @@ class Flight:
         handler = _ACTIONS.get(a.kind)
         if handler is None:
             raise ValueError(f"no lowering for the action kind {a.kind!r}")
-        return handler(self, a, task, sched) or []
+        return handler(self, self._inside_margins(a, task), task, sched) or []
 
     def _do_takeoff(self, a: RAction, task: RTask, sched: FlightScheduler):
         if a.altitude_m is not None:
@@ -277,7 +334,7 @@ class Flight:
         low scan, only candidates over ground mapped by now (others would break rule 2); among
         them the pattern module's order, or for a UAV a relay serves, the scan ending nearest
         the base first (the relay's last leg is short)."""
-        key = (task.name, task.actions.index(a))
+        key = (task.name, next(i for i, b in enumerate(task.actions) if b.span == a.span))
         order = list(range(len(cands)))
         if key in self.ctx.choices:
             first = min(self.ctx.choices[key], len(cands) - 1)
@@ -334,6 +391,7 @@ class Flight:
         if a.altitude_m is None:
             return []
         self.vertical_to(a.altitude_m, "transit", task, a.span)
+        self.settle("transit", task, a.span)
         end, never = self._until(a, sched, "relay", sched.served_end_s(a.served))
         if end is None:
             return never

@@ -98,3 +98,8 @@ class Rules:
     airframe_radius_m: float = 0.5
     base_area_radius_m: float = 50.0
     safe_transit_altitude_m: float = 60.0
+    # The flyable bounds (the whole-plan flyability check):
+    max_speed_mps: float = 10.0
+    climb_rate_mps: float = 3.0
+    descent_rate_mps: float = 2.0
+    dv_max_mps: float = 2.0  # the KB acceleration over one second
