@@ -8,13 +8,25 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from knowledge_base.distance import (
+    closest_point,
+    point_polygon_distance,
+    point_segment_distance,
+    point_segment_distance_array,
+    polygon_contains,
+    segment_circle_distance,
+    segment_polygon_distance,
+    segment_segment_distance,
+    segments_intersect,
+)
+
 Point = tuple[float, float]
 Bounds = tuple[float, float, float, float]
 
 # Quadrants as (sign of dx, sign of dy) and their angular range [start, end] in radians.
 QUADRANTS: dict[str, tuple[int, int]] = {"NE": (1, 1), "NW": (-1, 1), "SW": (-1, -1), "SE": (1, -1)}
 _QUADRANT_START_RAD = {"NE": 0.0, "NW": math.pi / 2, "SW": math.pi, "SE": 1.5 * math.pi}
-_EPS = 1e-9
+_EPS = 1e-9  # regions are closed: a point this near the boundary is on it
 
 
 @runtime_checkable
@@ -34,65 +46,7 @@ class Region(Protocol):
     def contains_array(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray: ...
 
 
-# --- primitive helpers -------------------------------------------------------------------
-
-
-def point_segment_distance(pt: Point, a: Point, b: Point) -> float:
-    """Exact distance from point `pt` to the segment ab."""
-    ax, ay = a
-    dx, dy = b[0] - ax, b[1] - ay
-    length2 = dx * dx + dy * dy
-    if length2 == 0.0:
-        return math.hypot(pt[0] - ax, pt[1] - ay)
-    s = ((pt[0] - ax) * dx + (pt[1] - ay) * dy) / length2
-    s = min(1.0, max(0.0, s))
-    return math.hypot(pt[0] - (ax + s * dx), pt[1] - (ay + s * dy))
-
-
-def _cross(o: Point, a: Point, b: Point) -> float:
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-
-def _on_segment(p: Point, a: Point, b: Point) -> bool:
-    return (
-        min(a[0], b[0]) - _EPS <= p[0] <= max(a[0], b[0]) + _EPS
-        and min(a[1], b[1]) - _EPS <= p[1] <= max(a[1], b[1]) + _EPS
-    )
-
-
-def segments_intersect(p1: Point, p2: Point, q1: Point, q2: Point) -> bool:
-    """True when the closed segments p1p2 and q1q2 share a point (touching counts)."""
-    d1, d2 = _cross(q1, q2, p1), _cross(q1, q2, p2)
-    d3, d4 = _cross(p1, p2, q1), _cross(p1, p2, q2)
-    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
-        return True
-    return (
-        (abs(d1) <= _EPS and _on_segment(p1, q1, q2))
-        or (abs(d2) <= _EPS and _on_segment(p2, q1, q2))
-        or (abs(d3) <= _EPS and _on_segment(q1, p1, p2))
-        or (abs(d4) <= _EPS and _on_segment(q2, p1, p2))
-    )
-
-
-def segment_segment_distance(p1: Point, p2: Point, q1: Point, q2: Point) -> float:
-    """Exact minimum distance between two closed 2-D segments (0 when they meet)."""
-    if segments_intersect(p1, p2, q1, q2):
-        return 0.0
-    return min(
-        point_segment_distance(p1, q1, q2),
-        point_segment_distance(p2, q1, q2),
-        point_segment_distance(q1, p1, p2),
-        point_segment_distance(q2, p1, p2),
-    )
-
-
-def _closest_on_segment(pt: Point, a: Point, b: Point) -> Point:
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    length2 = dx * dx + dy * dy
-    if length2 == 0.0:
-        return a
-    s = min(1.0, max(0.0, ((pt[0] - a[0]) * dx + (pt[1] - a[1]) * dy) / length2))
-    return (a[0] + s * dx, a[1] + s * dy)
+# --- primitive helpers (distances: knowledge_base.distance) ------------------------------
 
 
 def _circle_points(cx: float, cy: float, r: float, start: float, end: float, n: int) -> list[Point]:
@@ -140,7 +94,7 @@ class Circle:
 
     def segment_distance(self, p: Point, q: Point) -> float:
         """Exact distance from the segment pq to the disc."""
-        return max(0.0, point_segment_distance(self.center, p, q) - self.radius)
+        return segment_circle_distance(p, q, self.center, self.radius)
 
     def contains_array(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Vectorised `contains`."""
@@ -183,21 +137,11 @@ class Polygon:
 
     def contains(self, x: float, y: float) -> bool:
         """True inside or on the boundary."""
-        inside = False
-        for a, b in self.edges():
-            if point_segment_distance((x, y), a, b) <= _EPS:
-                return True
-            if (a[1] > y) != (b[1] > y):
-                x_cross = a[0] + (y - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
-                if x < x_cross:
-                    inside = not inside
-        return inside
+        return polygon_contains(self.vertices, (x, y), _EPS)
 
     def distance(self, x: float, y: float) -> float:
         """Distance to the polygon (0 inside)."""
-        if self.contains(x, y):
-            return 0.0
-        return min(point_segment_distance((x, y), a, b) for a, b in self.edges())
+        return point_polygon_distance(self.vertices, (x, y), _EPS)
 
     def bounds(self) -> Bounds:
         """(xmin, ymin, xmax, ymax)."""
@@ -211,9 +155,7 @@ class Polygon:
 
     def segment_distance(self, p: Point, q: Point) -> float:
         """Exact distance from the segment pq to the polygon (0 if it touches or crosses)."""
-        if self.contains(*p) or self.contains(*q):
-            return 0.0
-        return min(segment_segment_distance(p, q, a, b) for a, b in self.edges())
+        return segment_polygon_distance(p, q, self.vertices, _EPS)
 
     def contains_array(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Vectorised `contains` (even-odd rule, boundary counted inside)."""
@@ -225,9 +167,7 @@ class Polygon:
             with np.errstate(divide="ignore", invalid="ignore"):
                 x_cross = ax + (ys - ay) * (bx - ax) / (by - ay)
             inside ^= crosses & (xs < x_cross)
-            dx, dy = bx - ax, by - ay
-            s = np.clip(((xs - ax) * dx + (ys - ay) * dy) / (dx * dx + dy * dy), 0.0, 1.0)
-            on_edge |= np.hypot(xs - (ax + s * dx), ys - (ay + s * dy)) <= _EPS
+            on_edge |= point_segment_distance_array(xs, ys, (ax, ay), (bx, by)) <= _EPS
         return inside | on_edge
 
 
@@ -334,14 +274,14 @@ class QuarterDisc:
         if (
             self.contains(*p)
             or self.contains(*q)
-            or segments_intersect(p, q, c, a)
-            or segments_intersect(p, q, c, b)
+            or segments_intersect(p, q, c, a, _EPS)
+            or segments_intersect(p, q, c, b, _EPS)
             or self._segment_hits_arc(p, q)
         ):
             return 0.0
         # Both sets are convex and disjoint: the closest pair has an endpoint of the segment,
         # a corner of the quarter disc, or the foot of the centre on the segment (arc interior).
-        foot = _closest_on_segment(self.center, p, q)
+        foot = closest_point(self.center, p, q)
         return min(
             self.distance(*p),
             self.distance(*q),
@@ -421,7 +361,9 @@ def region_gap(a: Circle | Polygon, b: Circle | Polygon) -> float:
         return max(0.0, a.distance(*b.center) - b.radius)
     if any(b.contains(*v) for v in a.vertices) or any(a.contains(*v) for v in b.vertices):
         return 0.0
-    return min(segment_segment_distance(p, q, u, v) for p, q in a.edges() for u, v in b.edges())
+    return min(
+        segment_segment_distance(p, q, u, v, _EPS) for p, q in a.edges() for u, v in b.edges()
+    )
 
 
 def region_inside_circle(region: Circle | Polygon, circle: Circle, margin_m: float = 0.0) -> bool:

@@ -8,6 +8,7 @@ import fcl
 import numpy as np
 import pytest
 
+from knowledge_base.distance import segment_segment_distance
 from knowledge_base.geometry import Circle, Solid, rect
 from verifier.geometry.exact import (
     closest_approach,
@@ -16,7 +17,6 @@ from verifier.geometry.exact import (
     roots_at_distance,
     segment_clear,
     segment_region_distance,
-    segment_segment_distance_2d,
     segment_solid_distance,
     segments_solid_distance,
     solid_point_distance,
@@ -129,8 +129,8 @@ def test_quadratic_helpers():
 
 
 def test_2d_helpers():
-    assert segment_segment_distance_2d((0, 0), (10, 0), (5, -1), (5, 1)) == 0.0
-    assert segment_segment_distance_2d((0, 0), (10, 0), (12, 3), (15, 3)) == pytest.approx(
+    assert segment_segment_distance((0, 0), (10, 0), (5, -1), (5, 1)) == 0.0
+    assert segment_segment_distance((0, 0), (10, 0), (12, 3), (15, 3)) == pytest.approx(
         math.hypot(2, 3)
     )
     sq = rect((0, 0), (10, 10))

@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 
+from knowledge_base.distance import point_segment_distance_array
 from knowledge_base.geometry import Circle, rect
 from tests.support.checks import make_plan, make_rules, make_scene
-from verifier.geometry.coverage import _paint, _point_segment_distance, coverage_of
+from verifier.geometry.coverage import _paint, coverage_of
 from verifier.geometry.raster import MappedRaster
 from verifier.plan import Plan, UavTrack, Waypoint
 from verifier.resolution.rules import AvoidRule, CoverRule
@@ -76,7 +77,7 @@ def test_painting_equals_brute_force_distance():
     got = _paint(gx, gy, xs, ys, 2.0, segs)
     want = np.zeros_like(got)
     for p0, p1, _ in segs:
-        want |= _point_segment_distance(gx, gy, p0[0], p0[1], p1[0], p1[1]) <= min(p0[2], p1[2])
+        want |= point_segment_distance_array(gx, gy, p0, p1) <= min(p0[2], p1[2])
     assert (got == want).all()
 
 

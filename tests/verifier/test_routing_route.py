@@ -8,12 +8,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from verifier.geometry.solids import (
-    footprint_of,
-    planar_distance,
-    point_segment_distance,
-    segment_distance_3d,
-)
+from knowledge_base.distance import point_segment_distance
+from verifier.geometry.solids import footprint_of, planar_distance, segment_distance_3d
 from verifier.routing.router import route, route_length_m
 
 BOUNDS = (-1000.0, -1000.0, 1000.0, 1000.0)
@@ -27,7 +23,7 @@ class Disc:
         self.center, self.radius = center, radius
 
     def segment_distance(self, p, q):
-        return max(0.0, point_segment_distance(self.center[0], self.center[1], p, q) - self.radius)
+        return max(0.0, point_segment_distance(self.center, p, q) - self.radius)
 
     def bounds(self):
         (x, y), r = self.center, self.radius

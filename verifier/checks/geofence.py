@@ -8,14 +8,10 @@ import math
 import numpy as np
 
 from dsl.diagnostics import Diagnostic
+from knowledge_base.distance import point_segment_distance, segment_segment_distance
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
-from verifier.geometry.exact import (
-    disc_inside_interval,
-    outside_disc_pieces,
-    point_segment_distance_2d,
-    segment_segment_distance_2d,
-)
+from verifier.geometry.exact import disc_inside_interval, outside_disc_pieces
 
 CODES = ("CRF-E305",)
 
@@ -161,7 +157,7 @@ def _general_strategy(fence, margin):
     def pieces(p0, p1, piece):
         a, b = _sub(p0, p1, piece)
         near = min(
-            segment_segment_distance_2d(a, b, ring[i], ring[i + 1]) for i in range(len(ring) - 1)
+            segment_segment_distance(a, b, ring[i], ring[i + 1]) for i in range(len(ring) - 1)
         )
         inside = fence.contains(float(a[0]), float(a[1])) and fence.contains(
             float(b[0]), float(b[1])
@@ -172,7 +168,7 @@ def _general_strategy(fence, margin):
 
 
 def _point_edge(p, u, v) -> float:
-    return point_segment_distance_2d((float(p[0]), float(p[1])), u, v)
+    return point_segment_distance((float(p[0]), float(p[1])), u, v)
 
 
 def _sub(p0, p1, piece):

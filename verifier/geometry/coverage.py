@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from knowledge_base.distance import point_segment_distance_array
 from verifier.report import CoverageResult
 
 CELL_M = 2.0
@@ -23,7 +24,7 @@ def within_array(region, xs: np.ndarray, ys: np.ndarray, margin_m: float) -> np.
     ring = np.asarray([tuple(v[:2]) for v in region.boundary()], dtype=float)
     near = np.zeros_like(inside)
     for (ax, ay), (bx, by) in zip(ring[:-1], ring[1:], strict=True):
-        near |= _point_segment_distance(xs, ys, ax, ay, bx, by) <= margin_m
+        near |= point_segment_distance_array(xs, ys, (ax, ay), (bx, by)) <= margin_m
     return inside | near
 
 
@@ -46,15 +47,6 @@ def _convex_ccw(verts) -> bool:
         >= -1e-9
         for i in range(n)
     )
-
-
-def _point_segment_distance(xs, ys, ax, ay, bx, by) -> np.ndarray:
-    dx, dy = bx - ax, by - ay
-    den = dx * dx + dy * dy
-    if den <= 0:
-        return np.hypot(xs - ax, ys - ay)
-    s = np.clip(((xs - ax) * dx + (ys - ay) * dy) / den, 0.0, 1.0)
-    return np.hypot(xs - ax - s * dx, ys - ay - s * dy)
 
 
 def sensor_segments(plan, sensor: str) -> list[tuple[np.ndarray, np.ndarray, str]]:

@@ -1,12 +1,14 @@
-"""Exact geometric primitives: segment-to-solid distances (box, vertical cylinder), 2-D segment
-distances and the closed-form quadratic minima and windows that the checks and the router use."""
+"""Exact geometric primitives: segment-to-solid distances (box, vertical cylinder), segment-to-
+region distances and the closed-form quadratic minima and windows that the checks and the router
+use. Point and segment distances in the plane are `knowledge_base.distance`'s."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
+
+from knowledge_base.distance import segment_polygon_distance
 
 # Golden-section iterations for the cylinder: the bracket shrinks to 0.618**80 ~ 2e-17 of the
 # segment, so the certified lower bound is below the true minimum by < 1e-12 m per km of segment.
@@ -159,86 +161,18 @@ def solid_aabb(solid, grow_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     return center - ext - grow_m, center + ext + grow_m
 
 
-# ---- 2-D segment helpers -------------------------------------------------------------------
-
-
-def point_segment_distance_2d(x: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
-    """Distance from the point x to the 2-D segment ab."""
-    ax, ay = a[0], a[1]
-    dx, dy = b[0] - ax, b[1] - ay
-    den = dx * dx + dy * dy
-    s = 0.0 if den <= 0 else max(0.0, min(1.0, ((x[0] - ax) * dx + (x[1] - ay) * dy) / den))
-    return math.hypot(x[0] - ax - s * dx, x[1] - ay - s * dy)
-
-
-def _cross(o, a, b) -> float:
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-
-def segments_intersect_2d(p, q, a, b) -> bool:
-    """True when the 2-D segments pq and ab share a point."""
-    d1, d2 = _cross(a, b, p), _cross(a, b, q)
-    d3, d4 = _cross(p, q, a), _cross(p, q, b)
-    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
-        return True
-    return (
-        point_segment_distance_2d(p, a, b) == 0.0
-        or point_segment_distance_2d(q, a, b) == 0.0
-        or point_segment_distance_2d(a, p, q) == 0.0
-        or point_segment_distance_2d(b, p, q) == 0.0
-    )
-
-
-def segment_segment_distance_2d(p, q, a, b) -> float:
-    """Exact minimum distance between the 2-D segments pq and ab (0 when they cross)."""
-    if segments_intersect_2d(p, q, a, b):
-        return 0.0
-    return min(
-        point_segment_distance_2d(p, a, b),
-        point_segment_distance_2d(q, a, b),
-        point_segment_distance_2d(a, p, q),
-        point_segment_distance_2d(b, p, q),
-    )
-
-
-def segment_polygon_distance(p, q, vertices: Sequence[Sequence[float]]) -> float:
-    """Exact minimum distance from the 2-D segment pq to a simple polygon (0 if it enters it)."""
-    if _polygon_contains(vertices, p) or _polygon_contains(vertices, q):
-        return 0.0
-    n = len(vertices)
-    return min(
-        segment_segment_distance_2d(p, q, vertices[i], vertices[(i + 1) % n]) for i in range(n)
-    )
-
-
-def segment_circle_distance(p, q, center, radius: float) -> float:
-    """Exact minimum distance from the 2-D segment pq to a disc (0 if it enters it)."""
-    return max(0.0, point_segment_distance_2d(center, p, q) - radius)
-
-
-def _polygon_contains(vertices, x) -> bool:
-    inside = False
-    n = len(vertices)
-    for i in range(n):
-        (x1, y1), (x2, y2) = vertices[i][:2], vertices[(i + 1) % n][:2]
-        if point_segment_distance_2d(x, (x1, y1), (x2, y2)) == 0.0:
-            return True
-        if (y1 > x[1]) != (y2 > x[1]):
-            xc = x1 + (x[1] - y1) * (x2 - x1) / (y2 - y1)
-            if x[0] < xc:
-                inside = not inside
-    return inside
+# ---- 2-D segment helpers (the primitives: knowledge_base.distance) -------------------------
 
 
 def segment_region_distance(p, q, region) -> float:
     """Minimum distance from the 2-D segment pq to a `Region` (0 if it enters it).
 
     Uses the region's own exact `segment_distance` when it has one; otherwise its polygonal
-    boundary (exact for polygons)."""
+    boundary (exact for polygons; touching means an exactly zero distance)."""
     p2, q2 = (float(p[0]), float(p[1])), (float(q[0]), float(q[1]))
     if hasattr(region, "segment_distance"):
         return float(region.segment_distance(p2, q2))
-    return segment_polygon_distance(p2, q2, [tuple(v[:2]) for v in region.boundary()])
+    return segment_polygon_distance(p2, q2, [tuple(v[:2]) for v in region.boundary()], tol=0.0)
 
 
 # ---- quadratics along linear motion ---------------------------------------------------------

@@ -1,9 +1,12 @@
-"""Exact planar geometry for routes at a fixed altitude: point and segment distances to solids."""
+"""Exact planar geometry for routes at a fixed altitude: point and segment distances to solids
+(the point-segment primitive is `knowledge_base.distance`'s)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from knowledge_base.distance import point_segment_distance, segment_circle_distance
 
 Point2 = tuple[float, float]
 
@@ -52,14 +55,6 @@ def _to_local(fp: Footprint, x: float, y: float) -> Point2:
     return (c * dx + s * dy, -s * dx + c * dy)
 
 
-def point_segment_distance(px: float, py: float, a: Point2, b: Point2) -> float:
-    """Exact distance from point (px, py) to segment ab."""
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    length2 = dx * dx + dy * dy
-    s = 0.0 if length2 == 0 else max(0.0, min(1.0, ((px - a[0]) * dx + (py - a[1]) * dy) / length2))
-    return math.hypot(a[0] + s * dx - px, a[1] + s * dy - py)
-
-
 def _point_rect_distance(x: float, y: float, hx: float, hy: float) -> float:
     return math.hypot(max(abs(x) - hx, 0.0), max(abs(y) - hy, 0.0))
 
@@ -86,14 +81,14 @@ def _segment_hits_rect(a: Point2, b: Point2, hx: float, hy: float) -> bool:
 def planar_distance(fp: Footprint, a: Point2, b: Point2) -> float:
     """Exact 2-D distance from segment ab to the footprint (0 when they meet)."""
     if fp.kind == "cylinder":
-        return max(0.0, point_segment_distance(fp.cx, fp.cy, a, b) - fp.a)
+        return segment_circle_distance(a, b, (fp.cx, fp.cy), fp.a)
     la, lb = _to_local(fp, *a), _to_local(fp, *b)
     if _segment_hits_rect(la, lb, fp.a, fp.b):
         return 0.0
     best = min(_point_rect_distance(*la, fp.a, fp.b), _point_rect_distance(*lb, fp.a, fp.b))
     for cx in (-fp.a, fp.a):
         for cy in (-fp.b, fp.b):
-            best = min(best, point_segment_distance(cx, cy, la, lb))
+            best = min(best, point_segment_distance((cx, cy), la, lb))
     return best
 
 

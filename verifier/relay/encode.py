@@ -9,12 +9,12 @@ from fractions import Fraction
 
 import z3
 
+from knowledge_base.distance import closest_point, point_segment_distance
 from verifier.relay.track_check import (
     RelayProblem,
     Timed,
     merged_times,
     outside_base,
-    point_segment_distance,
     position,
 )
 
@@ -267,21 +267,16 @@ class Encoding:
 
     def _cut(self, track: Sequence[Timed], k: int, c: tuple[float, float], radius_m: float):
         a, b = track[k][1][:2], track[k + 1][1][:2]
-        if point_segment_distance(c[0], c[1], a, b) >= radius_m:
+        if point_segment_distance(c, a, b) >= radius_m:
             return None
         # push the segment sideways: across the line through its closest point to the centre
         dx, dy = b[0] - a[0], b[1] - a[1]
-        length2 = dx * dx + dy * dy
-        s = (
-            0.0
-            if length2 == 0
-            else max(0.0, min(1.0, ((c[0] - a[0]) * dx + (c[1] - a[1]) * dy) / length2))
-        )
-        mx, my = a[0] + s * dx - c[0], a[1] + s * dy - c[1]
+        foot = closest_point(c, a, b)
+        mx, my = foot[0] - c[0], foot[1] - c[1]
         if math.hypot(mx, my) < 1e-6:
             mx, my = (
                 (-dy, dx)
-                if length2 > 0
+                if dx * dx + dy * dy > 0
                 else (self.prob.start_xy[0] - c[0], self.prob.start_xy[1] - c[1])
             )
         norm = math.hypot(mx, my) or 1.0

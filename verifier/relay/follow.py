@@ -6,12 +6,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from knowledge_base.distance import closest_point, point_segment_distance
 from verifier.geometry.keepout import grow
 from verifier.relay.track_check import (
     RelayProblem,
     Timed,
     outside_base,
-    point_segment_distance,
     position,
 )
 from verifier.routing.router import route
@@ -77,7 +77,7 @@ def _beside(prob: RelayProblem, p: tuple[float, float], c: tuple[float, float],
     reach = _reach_m(prob)
     if not math.hypot(near[0] - bx, near[1] - by) > reach >= math.hypot(far[0] - bx, far[1] - by):
         return near
-    if point_segment_distance(c[0], c[1], p, far) >= radius_m + DETOUR_ROOM_M:
+    if point_segment_distance(c, p, far) >= radius_m + DETOUR_ROOM_M:
         return far
     # The way there cuts the disc: step round it, by the angle whose chord at r keeps the room.
     qx, qy = p[0] - c[0], p[1] - c[1]
@@ -121,18 +121,13 @@ def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float
             discs.append(((c[0], c[1]), math.sqrt(radius_m * radius_m - dz * dz)))
     for c, radius_m in discs:
         room = radius_m + DETOUR_ROOM_M
-        if point_segment_distance(c[0], c[1], p, coast) < room:
+        if point_segment_distance(c, p, coast) < room:
             goal = coast
-        elif point_segment_distance(c[0], c[1], p, goal) >= room:
+        elif point_segment_distance(c, p, goal) >= room:
             continue
         dx, dy = goal[0] - p[0], goal[1] - p[1]
-        length2 = dx * dx + dy * dy
-        s = (
-            0.0
-            if length2 == 0
-            else max(0.0, min(1.0, ((c[0] - p[0]) * dx + (c[1] - p[1]) * dy) / length2))
-        )
-        ux, uy = p[0] + s * dx - c[0], p[1] + s * dy - c[1]
+        foot = closest_point(c, p, goal)
+        ux, uy = foot[0] - c[0], foot[1] - c[1]
         if math.hypot(ux, uy) < 1e-6:
             ux, uy = -dy, dx
         norm = math.hypot(ux, uy) or 1.0

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from verifier.geometry.solids import point_segment_distance
+from knowledge_base.distance import point_segment_distance
 
 Timed = tuple[float, tuple[float, float, float]]
 EPS = 1e-6
@@ -122,7 +122,7 @@ def _statics(prob: RelayProblem, track: Sequence[Timed]) -> list[Problem]:
         for k, (c, radius_m, active_s) in enumerate(prob.winds):
             if tb <= active_s:
                 continue
-            d = math.hypot(point_segment_distance(c[0], c[1], a, b), prob.altitude_m - c[2])
+            d = math.hypot(point_segment_distance(c, a, b), prob.altitude_m - c[2])
             if d < radius_m - EPS:
                 problems.append((ta, f"wind zone #{k} entered between t={ta:g} and {tb:g} s"))
     return problems
