@@ -115,7 +115,7 @@ class _Loader:
         exemplars = self.parse(EXEMPLAR_INDEX, self._exemplars_from)
         if fleet and limits:
             slowest = min(u.max_speed_mps for u in fleet.values())
-            limits = _replace_max_speed(limits, slowest)
+            limits = replace(limits, max_speed_mps=slowest)
         canonical = json.dumps(self.raw, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
         return KnowledgeBase(
             fleet=fleet or {},
@@ -146,13 +146,9 @@ class _Loader:
             text = self.read_text(f"exemplars/{ex.program_file}")
             if text is not None:
                 self.raw[f"exemplars/{ex.program_file}"] = text
-                out.append(_with_program(ex, text))
+                out.append(replace(ex, program=text))
         _unique(r, [e.id for e in out], "id")
         return out
-
-
-def _replace_max_speed(limits: Limits, max_speed_mps: float) -> Limits:
-    return replace(limits, max_speed_mps=max_speed_mps)
 
 
 def _listing(r: Reader, data: Any) -> list:
@@ -449,7 +445,3 @@ def _exemplar_from(r: Reader, item: Any, path: str) -> Exemplar | None:
     if None in (eid, intent, task_type, program, words, seed, *steps):
         return None
     return Exemplar(eid, intent, task_type, words, Reasoning(*steps), program, "", seed)
-
-
-def _with_program(ex: Exemplar, text: str) -> Exemplar:
-    return replace(ex, program=text)
