@@ -81,8 +81,28 @@ PROGRAM_FAULTS = (
         r"\1  avoid sector A\n\2\3\4  goto center of sector A altitude 60 m\n",
         ("CRF-E306", "CRF-E308"),
     ),
+    ProgramFault(
+        "looser-duplicate",
+        "the inspector's link tightened to 100 m, then restated looser (390 m) as the last word",
+        r"^(\s*)link (UAV1) -- (UAV\d+) <= \d+(?:\.\d+)? m[^\n]*$",
+        r"\1link \2 -- \3 <= 100 m\n\1link \2 -- \3 <= 390 m",
+        ("CRF-E401", "CRF-E402"),
+    ),
+    ProgramFault(
+        "reversed-link",
+        "the inspector's link written the other way round (`link UAV3 -- UAV1`) and the moving "
+        "relay replaced by a station at the base: the knowledge base's rule 3 still holds",
+        r"^(\s*link )(UAV1) -- (UAV\d+)( <= [^\n]*\n)((?:.*\n)*?)(\s*)relay [\w, ]+? altitude",
+        r"\1\3 -- \2\4\5\6station base altitude",
+        ("CRF-E401",),
+    ),
 )
-PLAN_FAULT_KINDS = ("route-through-obstacle",)
+PLAN_FAULT_KINDS = ("route-through-obstacle", "ceiling-edge", "join-velocity-step")
+PLAN_FAULT_CODES = {
+    "route-through-obstacle": ("CRF-E301",),
+    "ceiling-edge": ("CRF-E303",),
+    "join-velocity-step": ("CRF-U901",),
+}
 
 
 def _inside_point(obstacle) -> tuple[float, float]:
@@ -151,3 +171,62 @@ def obstacle_fault(plan, scene):
     if delay > 0:
         desc += f", the rest of its track {delay:.1f} s later"
     return replace(plan, uavs=uavs), desc
+
+
+def ceiling_fault(plan, scene):
+    """The plan with its highest UAV's cruise lifted to exactly the ceiling (every waypoint
+    within 15 m of its top altitude): planned at the ceiling, flown a little above it.
+    (plan, description) or None."""
+    ceiling = float(scene.area.ceiling_m)
+    tops = {u: max(w.p[2] for w in t.waypoints) for u, t in plan.uavs.items()}
+    if not tops:
+        return None
+    uid = max(sorted(tops), key=lambda u: tops[u])
+    top = tops[uid]
+    if top <= 0:
+        return None
+    track = plan.uavs[uid]
+    wps = [replace(w, p=(w.p[0], w.p[1], ceiling)) if w.p[2] >= top - 15.0 else w
+           for w in track.waypoints]
+    lifted = sum(1 for a, b in zip(wps, track.waypoints, strict=True) if a is not b)
+    # the climb to it: waypoints below are left, so lengthen nothing; the step up is small
+    uavs = dict(plan.uavs)
+    uavs[uid] = replace(track, waypoints=tuple(wps))
+    return replace(plan, uavs=uavs), (f"{uid}'s {lifted} waypoints at {top:g} m lifted to the "
+                                      f"ceiling ({ceiling:g} m)")
+
+
+def join_fault(plan, scene):
+    """The plan with one acceleration ramp cut out at an action boundary: from rest the UAV is
+    timed straight at its cruise speed (the path unchanged, the rest of its track earlier), a
+    velocity step no airframe flies. (plan, description) or None."""
+    for uid, track in sorted(plan.uavs.items()):
+        wps = list(track.waypoints)
+        for k in range(1, len(wps) - 2):
+            rest_before = _speed(wps[k - 1], wps[k]) < 1e-6
+            if not rest_before or wps[k].action == wps[k - 1].action or wps[k].p[2] <= 1.0:
+                continue
+            j = k + 1
+            while j < len(wps) - 1 and _speed(wps[j], wps[j + 1]) < 8.0 \
+                    and abs(wps[j + 1].p[2] - wps[j].p[2]) < 1e-6:
+                j += 1
+            if j >= len(wps) - 1 or j == k + 1 or _speed(wps[j], wps[j + 1]) < 8.0:
+                continue
+            v = _speed(wps[j], wps[j + 1])
+            path = sum(math.dist(a.p, b.p) for a, b in pairwise(wps[k : j + 1]))
+            t_j = round(wps[k].t_s + path / v, 3)
+            early = wps[j].t_s - t_j
+            new = wps[: k + 1] + [replace(w, t_s=round(w.t_s - early, 3)) for w in wps[j:]]
+            uavs = dict(plan.uavs)
+            uavs[uid] = replace(track, waypoints=tuple(new))
+            return replace(plan, uavs=uavs), (
+                f"{uid}'s ramp from rest at t = {wps[k].t_s:.1f} s (`{wps[k - 1].action}` -> "
+                f"`{wps[k].action}`) cut: {v:.1f} m/s at once")
+    return None
+
+
+PLAN_FAULTS = {
+    "route-through-obstacle": obstacle_fault,
+    "ceiling-edge": ceiling_fault,
+    "join-velocity-step": join_fault,
+}

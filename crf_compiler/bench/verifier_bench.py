@@ -8,7 +8,12 @@ import math
 import time
 from dataclasses import dataclass
 
-from crf_compiler.bench.faults import PLAN_FAULT_KINDS, PROGRAM_FAULTS, obstacle_fault
+from crf_compiler.bench.faults import (
+    PLAN_FAULT_CODES,
+    PLAN_FAULT_KINDS,
+    PLAN_FAULTS,
+    PROGRAM_FAULTS,
+)
 from crf_compiler.bench.mission import FILE, _plan, _refiner
 
 log = logging.getLogger(__name__)
@@ -142,7 +147,7 @@ def _note(result: str, moments, flight: dict | None, clean: dict | None) -> str:
 
 
 def _case(kind, desc, expected, verdict, diagnostics, flight, clean) -> dict:
-    codes = sorted({d.code for d in diagnostics if d.is_error})
+    codes = sorted({d.code for d in diagnostics if d.is_error or d.code == "CRF-U901"})
     caught = verdict != "valid"
     real = None if flight is None or clean is None else real_problem(flight, clean)
     moments = fault_moments(diagnostics)
@@ -190,16 +195,18 @@ def run_fault_scene(job: FaultJob) -> dict:
         cases.append(
             _case(fault.kind, fault.description, fault.expected, v.verdict, v.errors, flight, clean)
         )
-    moved = obstacle_fault(base.plan, scene)
-    if moved is not None:
+    for kind in PLAN_FAULT_KINDS:
+        moved = PLAN_FAULTS[kind](base.plan, scene)
+        if moved is None:
+            log.info("seed %d: %s does not apply to this plan", job.seed, kind)
+            continue
         plan, desc = moved
         report = check(plan, base.rules, scene, kb)
         # the clean record (its rules; its digest is not this plan's, so the flight is marked)
         flight = _flight(plan, pkg.program, scene, kb, job, base, True) if job.fly else None
-        diags = report.diagnostics
-        cases.append(
-            _case(PLAN_FAULT_KINDS[0], desc, ("CRF-E301",), report.verdict, diags, flight, clean)
-        )
+        diags = [d for d in report.diagnostics if d.is_error or d.code == "CRF-U901"]
+        expected = PLAN_FAULT_CODES[kind]
+        cases.append(_case(kind, desc, expected, report.verdict, diags, flight, clean))
     return {"seed": job.seed, "scene": scene.name, "clean": clean, "cases": cases}
 
 
