@@ -41,17 +41,30 @@ DEFAULT = object()
 STATUS = {"valid": "ok", "invalid": "invalid", "unknown": "unknown", "unverified": "unverified"}
 
 
-def _plan_and_check(context, intent, kb, backend, check, max_rounds, use_embeddings):
+def _plan_and_check(context, intent, kb, backend, check, max_rounds, use_embeddings, say=None):
+    say = say or _silent
     knowledge = retrieve_knowledge(intent, kb)
     match = find_most_similar_exemplar(intent.utterance, kb.exemplars, use_embeddings)
+    tries = [0]
 
     def plan_fn(diagnostics, previous):
+        tries[0] += 1
+        stage = "repairing" if diagnostics else "planning"
+        say(stage, f"attempt {tries[0]} of {max_rounds + 1}, {getattr(backend, 'name', '')}")
         try:
             return backend.plan(context, intent, knowledge, match, diagnostics, previous)
         except (PlanningError, TemplateError) as exc:  # the KB cannot plan this: say so
             return PlanAttempt("", error=str(exc))
 
-    return knowledge, match, repair_loop(plan_fn, check, max_rounds)
+    def checked(text, filename):
+        say("verifying", f"attempt {tries[0]}")
+        return check(text, filename)
+
+    return knowledge, match, repair_loop(plan_fn, checked, max_rounds)
+
+
+def _silent(stage: str, detail: str) -> None:
+    """The default progress callback: nothing to report to."""
 
 
 def _fill(pkg: SolutionPackage, intent: Intent, knowledge, match, rr: RepairResult) -> None:
@@ -98,9 +111,12 @@ def plan_mission(
     feedback: Sequence[str] = (),
     max_rounds: int = 3,
     use_embeddings: bool = True,
+    progress: Any = None,
 ) -> SolutionPackage:
     """Run the pipeline on one context package; never raises on bad operator input (an
-    unclear request comes back as a clarification, a rejected feedback as a conflict)."""
+    unclear request comes back as a clarification, a rejected feedback as a conflict).
+    `progress(stage, detail)`, when given, hears each stage as it starts (grounding,
+    planning, verifying, repairing; the detail names the attempt)."""
     backend = backend or TacticsPlanner(kb)
     grounder = grounder or RulesGrounder(kb)
     verify_fn = default_verify() if verify is DEFAULT else verify
@@ -112,6 +128,8 @@ def plan_mission(
         grounder=grounder.name,
         verifier="verifier.verify" if verify_fn else "dsl.parse only",
     )
+    say = progress or _silent
+    say("grounding", getattr(grounder, "name", ""))
     grounded = grounder.ground(context)
     if isinstance(grounded, Clarification):
         pkg.clarification = grounded
@@ -122,19 +140,22 @@ def plan_mission(
         return pkg
     intent = grounded
     knowledge, match, rr = _plan_and_check(
-        context, intent, kb, backend, check, max_rounds, use_embeddings
+        context, intent, kb, backend, check, max_rounds, use_embeddings, say
     )
     _fill(pkg, intent, knowledge, match, rr)
     facts = scene_facts(context.scene, kb)
     for i, text in enumerate(feedback, start=1):
+        say("feedback", f"{i} of {len(feedback)}: {text}")
         pkg.revisions.append(
-            _revise(pkg, text, i, context, facts, kb, backend, check, max_rounds, use_embeddings)
+            _revise(
+                pkg, text, i, context, facts, kb, backend, check, max_rounds, use_embeddings, say
+            )
         )
     return pkg
 
 
 def _revise(
-    pkg, text, index, context, facts, kb, backend, check, max_rounds, use_embeddings
+    pkg, text, index, context, facts, kb, backend, check, max_rounds, use_embeddings, say=None
 ) -> dict:
     """One operator rejection: constraints, re-plan, re-check; the package keeps the last
     program that honours everything so far."""
@@ -145,7 +166,7 @@ def _revise(
         return rev
     before = pkg.program
     knowledge, match, rr = _plan_and_check(
-        context, new_intent, kb, backend, check, max_rounds, use_embeddings
+        context, new_intent, kb, backend, check, max_rounds, use_embeddings, say
     )
     for a in rr.attempts:
         a.stage = f"feedback {index}"

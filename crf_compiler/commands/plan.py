@@ -9,6 +9,7 @@ import sys
 import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_UNPROVEN, EXIT_USAGE
+from crf_compiler.commands.llm_options import backend_options, backend_options_from, quiet_option
 
 EXIT_BY_STATUS = {
     "ok": EXIT_OK,
@@ -49,12 +50,12 @@ def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
     return kb, scene, marks
 
 
-def _backend(opts, kb):
+def _backend(opts, kb, progress=None):
     from crf_compiler.llm import LlmError
     from crf_compiler.planning.factory import BackendError, build_backend
 
     try:
-        return build_backend(opts, kb)
+        return build_backend(opts, kb, progress)
     except (BackendError, LlmError) as exc:  # a configuration error: say it, no traceback
         _fail(f"{opts.name} backend: {exc}")
 
@@ -64,7 +65,9 @@ def _print_human(pkg, out_dir: str) -> None:
         click.echo(f"question: {pkg.clarification.question}")
     else:
         click.echo(f"summary: {pkg.summary}")
-        click.echo(f"verdict: {pkg.verdict} ({pkg.candidate}, {len(pkg.attempts)} attempt(s))")
+        click.echo(f"verdict: {pkg.verdict} ({verdict_note(pkg)})")
+        for line in stop_reason(pkg):
+            click.echo(line)
         for d in pkg.report.get("diagnostics", [])[:10]:
             line = (d.get("span") or {}).get("line", "?")
             click.echo(f"  {d['code']} line {line}: {d['message']}")
@@ -78,6 +81,24 @@ def _print_human(pkg, out_dir: str) -> None:
         for change in rev.get("changes", [])[:20]:
             click.echo(f"  {change}")
     click.echo(f"wrote {out_dir}/package.json", err=True)
+
+
+def verdict_note(pkg) -> str:
+    """`unified-sar, 2 attempt(s)`, or just the count when no candidate was kept."""
+    count = f"{len(pkg.attempts)} attempt(s)"
+    return f"{pkg.candidate}, {count}" if pkg.candidate else count
+
+
+def stop_reason(pkg) -> list[str]:
+    """Why planning stopped without a usable program, and what the last attempt was told."""
+    if pkg.verdict == "valid" or pkg.clarification is not None:
+        return []
+    lines = [f"stopped: {pkg.stopped}"] if pkg.stopped else []
+    last = pkg.attempts[-1] if pkg.attempts else None
+    error = getattr(last, "error", None)
+    if error and error not in (pkg.stopped or ""):
+        lines.append(f"  last attempt: {error}")
+    return lines
 
 
 def _utterance(intent: str | None, audio: str | None, fmt: str):
@@ -127,21 +148,7 @@ def _utterance(intent: str | None, audio: str | None, fmt: str):
 @click.option("--audio", type=click.Path(dir_okay=False), help="Spoken intent (speech to text).")
 @click.option("--no-kb", is_flag=True, help="LLM backends: plan without the knowledge base.")
 @click.option("--kb", "kb_dir", type=click.Path(file_okay=False), help="Another knowledge base.")
-@click.option(
-    "--backend",
-    default="tactics",
-    show_default=True,
-    type=click.Choice(["tactics", "openai", "hf"]),
-)
-@click.option("--model", help="Model name (openai) or model directory (hf).")
-@click.option("--base-url", help="OpenAI-compatible endpoint (openai backend).")
-@click.option(
-    "--grammar-mode",
-    default="none",
-    show_default=True,
-    type=click.Choice(["none", "vllm", "llamacpp"]),
-    help="openai: how the generation grammar reaches the server.",
-)
+@backend_options
 @click.option(
     "--grounder",
     "grounder_name",
@@ -167,6 +174,7 @@ def _utterance(intent: str | None, audio: str | None, fmt: str):
     is_flag=True,
     help="Show which words became which part of the Intention XML.",
 )
+@quiet_option
 @click.option("-v", "--verbose", is_flag=True)
 def plan(
     intent,
@@ -177,16 +185,14 @@ def plan(
     audio,
     no_kb,
     kb_dir,
-    backend,
-    model,
-    base_url,
-    grammar_mode,
+    backend_opts,
     grounder_name,
     record,
     replay,
     max_rounds,
     fmt,
     explain_grounding,
+    quiet,
     verbose,
 ) -> None:
     """Ground INTENT, plan it, verify, repair, apply feedback; write the solution package."""
@@ -194,26 +200,29 @@ def plan(
     from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
     from crf_compiler.llm import LlmError
     from crf_compiler.pipeline import plan_mission
-    from crf_compiler.planning.factory import BackendOptions
+    from crf_compiler.progress import reporter
 
-    opts = BackendOptions(
-        backend, model, base_url, grammar_mode, record, replay, not no_kb, grounder_name
+    opts = backend_options_from(
+        backend_opts, record=record, replay=replay, use_kb=not no_kb, grounder=grounder_name
     )
     kb, scene, marks = _load_inputs(scene_path, kb_dir, annotations)
-    chosen = _backend(opts, kb)
+    progress = reporter("crf plan", quiet=quiet)
+    chosen = _backend(opts, kb, progress)
     utterance, heard = _utterance(intent, audio, fmt)
     context = ContextPackage(utterance, world_state_from_scene(scene, kb), marks)
     try:
-        pkg = plan_mission(
-            context,
-            kb,
-            backend=chosen.planner,
-            grounder=chosen.grounder,
-            feedback=tuple(feedback),
-            max_rounds=max_rounds,
-        )
+        with progress:
+            pkg = plan_mission(
+                context,
+                kb,
+                backend=chosen.planner,
+                grounder=chosen.grounder,
+                feedback=tuple(feedback),
+                max_rounds=max_rounds,
+                progress=progress,
+            )
     except LlmError as exc:
-        _fail(f"{backend} backend: {exc}")
+        _fail(f"{opts.name} backend: {exc}")
     finally:
         chosen.close()
     if heard is not None:

@@ -25,9 +25,10 @@ class LlmTimeout(LlmError):
 class LlmHttpError(LlmError):
     """The server answered with an HTTP error status."""
 
-    def __init__(self, message: str, status: int) -> None:
+    def __init__(self, message: str, status: int, retry_after_s: float | None = None) -> None:
         super().__init__(message)
         self.status = status
+        self.retry_after_s = retry_after_s  # the server's Retry-After, in seconds, if it gave one
 
 
 class LlmBadResponse(LlmError):
@@ -127,19 +128,25 @@ class LlmRequest:
     max_tokens: int = 1024
     temperature: float = 0.0
     seed: int | None = 0
+    # A JSON schema the answer must meet (grounding); canonical JSON text, so the request
+    # stays hashable. Constrained where the server can (see OpenAIClient.body).
+    json_schema: str | None = None
 
     def key(self) -> str:
         """A stable hash of everything that determines the answer."""
         return "sha256:" + hashlib.sha256(canonical_json(self.to_json()).encode()).hexdigest()
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "messages": [m.to_json() for m in self.messages],
             "grammar": self.grammar.digest() if self.grammar else None,
             "max_tokens": self.max_tokens,
             "temperature": self.temperature,
             "seed": self.seed,
         }
+        if self.json_schema is not None:  # only when set: earlier recordings keep their keys
+            out["json_schema"] = self.json_schema
+        return out
 
 
 @runtime_checkable
@@ -165,6 +172,7 @@ def make_request(
     max_tokens: int = 1024,
     temperature: float = 0.0,
     seed: int | None = 0,
+    json_schema: dict | str | None = None,
 ) -> LlmRequest:
     """Build a request from (role, content) pairs or ChatMessages, checking the options."""
     msgs = tuple(m if isinstance(m, ChatMessage) else ChatMessage(*m) for m in messages)
@@ -174,4 +182,6 @@ def make_request(
         raise LlmConfigError(f"max_tokens must be at least 1, got {max_tokens}")
     if temperature < 0:
         raise LlmConfigError(f"temperature must be >= 0, got {temperature}")
-    return LlmRequest(msgs, grammar, max_tokens, float(temperature), seed)
+    if isinstance(json_schema, dict):
+        json_schema = canonical_json(json_schema)
+    return LlmRequest(msgs, grammar, max_tokens, float(temperature), seed, json_schema)

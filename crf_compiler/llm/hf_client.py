@@ -31,7 +31,7 @@ def _import_stack() -> tuple[Any, Any, Any, Any]:
 class HfClient:
     """Greedy (temperature 0) or seeded sampling from a local causal LM directory.
 
-    With a grammar in the request, every step masks the logits with llguidance's token
+    With a grammar (or a JSON schema) in the request, every step masks the logits with llguidance's token
     bitmask for the Lark generation grammar, so the answer is a sentence of that grammar
     unless the token budget runs out first (finish_reason "length").
     """
@@ -89,7 +89,7 @@ class HfClient:
                 raise LlmConfigError(f"max_tokens {request.max_tokens} exceeds the context {limit}")
             log.warning("prompt of %d tokens cut to its last %d", len(prompt_ids), keep)
             prompt_ids = prompt_ids[-keep:]
-        matcher = self._matcher(request) if request.grammar is not None else None
+        matcher = self._matcher(request)
         out_ids, finish = self._decode(prompt_ids, request, matcher)
         text = self.tokenizer.decode(out_ids, skip_special_tokens=True)
         return LlmReply(
@@ -102,10 +102,15 @@ class HfClient:
         )
 
     def _matcher(self, request: LlmRequest) -> Any:
-        assert request.grammar is not None
-        key = request.grammar.digest()
+        """The llguidance matcher for the request's grammar, else its JSON schema, else None."""
+        if request.grammar is not None:
+            key, kind, text = request.grammar.digest(), "lark", request.grammar.lark
+        elif request.json_schema is not None:
+            key, kind, text = request.json_schema, "json_schema", request.json_schema
+        else:
+            return None
         if key not in self._grammars:
-            self._grammars[key] = self._llg.grammar_from("lark", request.grammar.lark)
+            self._grammars[key] = self._llg.grammar_from(kind, text)
         matcher = self._llg.LLMatcher(self._ll_tokenizer, self._grammars[key], log_level=0)
         if matcher.is_error():
             raise LlmConfigError(

@@ -8,6 +8,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from email.utils import parsedate_to_datetime
 from typing import Any
 
 import httpx
@@ -26,18 +27,29 @@ from crf_compiler.llm.base import (
 
 log = logging.getLogger(__name__)
 
-GRAMMAR_MODES = ("none", "vllm", "llamacpp")
+GRAMMAR_MODES = ("none", "json", "vllm", "llamacpp")
 API_KEY_ENV = "CRF_API_KEY"
 RETRYABLE_STATUS = frozenset({408, 409, 425, 429, 500, 502, 503, 504})
+# A server may ask for any wait in Retry-After; beyond this we wait this long and try anyway,
+# so a misconfigured proxy cannot stall planning for hours.
+RETRY_AFTER_CAP_S = 60.0
 
 
 class OpenAIClient:
     """Chat completions over HTTP with retries, typed errors and optional grammar constraints.
 
-    `grammar_mode` says how a request's grammar reaches the server: `vllm` sends the Lark
-    generation grammar as `structured_outputs.grammar`, `llamacpp` sends the GBNF twin as
-    `grammar`, `none` sends no grammar (the caller parses and repairs). The API key comes
-    only from the CRF_API_KEY environment variable and is never logged.
+    `grammar_mode` says what constraints the server takes:
+      `vllm`      the generation grammar as EBNF (the GBNF twin) in `structured_outputs.grammar`,
+                  a JSON schema as `response_format` (json_schema). The EBNF form goes straight
+                  to vLLM's default xgrammar backend: vLLM converts Lark text with its own
+                  limited converter, which our Lark grammar (regex terminals, `~` ranges) fails.
+      `llamacpp`  the GBNF twin as `grammar`, a JSON schema as `json_schema`.
+      `json`      only JSON schemas, as `response_format` (hosted OpenAI, Ollama); no grammar.
+      `none`      nothing: the caller parses and repairs.
+    Retryable failures are retried with exponential backoff, or after the server's
+    Retry-After (seconds or an HTTP date, capped at `retry_after_cap_s`). `progress(stage,
+    detail)`, when given, hears each wait before a retry. The API key comes only from the
+    CRF_API_KEY environment variable and is never logged.
     """
 
     name = "openai"
@@ -51,9 +63,11 @@ class OpenAIClient:
         timeout_s: float = 120.0,
         max_retries: int = 3,
         backoff_s: float = 1.0,
+        retry_after_cap_s: float = RETRY_AFTER_CAP_S,
         sleep: Callable[[float], None] = time.sleep,
         clock: Callable[[], float] = time.perf_counter,
         transport: httpx.BaseTransport | None = None,
+        progress: Callable[[str, str], None] | None = None,
     ) -> None:
         if grammar_mode not in GRAMMAR_MODES:
             raise LlmConfigError(f"grammar_mode {grammar_mode!r} is not one of {GRAMMAR_MODES}")
@@ -69,6 +83,8 @@ class OpenAIClient:
         self.timeout_s = timeout_s
         self.max_retries = max_retries
         self.backoff_s = backoff_s
+        self.retry_after_cap_s = max(0.0, retry_after_cap_s)
+        self.progress = progress
         self._sleep = sleep
         self._clock = clock
         self._api_key = os.environ.get(API_KEY_ENV) or None
@@ -101,20 +117,42 @@ class OpenAIClient:
         if request.seed is not None:
             body["seed"] = request.seed
         if request.grammar is not None and self.grammar_mode == "vllm":
-            body["structured_outputs"] = {"grammar": request.grammar.lark}
+            body["structured_outputs"] = {"grammar": request.grammar.gbnf}
         elif request.grammar is not None and self.grammar_mode == "llamacpp":
             body["grammar"] = request.grammar.gbnf
+        if request.json_schema is not None and self.grammar_mode in ("vllm", "json"):
+            body["response_format"] = {
+                "type": "json_schema",
+                "json_schema": {
+                    "name": "answer",
+                    "schema": json.loads(request.json_schema),
+                    "strict": True,
+                },
+            }
+        elif request.json_schema is not None and self.grammar_mode == "llamacpp":
+            body["json_schema"] = json.loads(request.json_schema)
         return body
+
+    def is_constrained(self, request: LlmRequest) -> bool:
+        """Whether `body(request)` carries a constraint the server enforces."""
+        if request.grammar is not None and self.grammar_mode in ("vllm", "llamacpp"):
+            return True
+        return request.json_schema is not None and self.grammar_mode != "none"
 
     def complete(self, request: LlmRequest) -> LlmReply:
         """Send one request, retrying transient failures with exponential backoff."""
         body = self.body(request)
-        constrained = request.grammar is not None and self.grammar_mode != "none"
+        constrained = self.is_constrained(request)
         last: LlmError | None = None
         for attempt in range(self.max_retries + 1):
             if attempt:
-                delay = self.backoff_s * 2 ** (attempt - 1)
+                delay = self._delay(attempt, last)
                 log.info("retrying %s in %.1f s after: %s", self.url, delay, last)
+                self._say(
+                    "retry",
+                    f"attempt {attempt + 1} of {self.max_retries + 1} in {delay:.1f} s "
+                    f"after: {_snippet(str(last), 120)}",
+                )
                 self._sleep(delay)
             start = self._clock()
             try:
@@ -133,6 +171,21 @@ class OpenAIClient:
         assert last is not None
         raise _gave_up(last, self.max_retries + 1)
 
+    def _delay(self, attempt: int, last: LlmError | None) -> float:
+        """The server's Retry-After when it gave one (capped), else exponential backoff."""
+        asked = getattr(last, "retry_after_s", None)
+        if asked is not None:
+            return min(asked, self.retry_after_cap_s)
+        return self.backoff_s * 2 ** (attempt - 1)
+
+    def _say(self, stage: str, detail: str) -> None:
+        if self.progress is None:
+            return
+        try:
+            self.progress(stage, detail)
+        except Exception:  # noqa: BLE001 - reporting must never break a request
+            log.debug("progress callback failed", exc_info=True)
+
     def _post(self, body: dict[str, Any]) -> Any:
         headers = {"Content-Type": "application/json"}
         if self._api_key:
@@ -147,6 +200,7 @@ class OpenAIClient:
             raise LlmHttpError(
                 f"{self.url} answered HTTP {resp.status_code}: {_snippet(resp.text)}",
                 resp.status_code,
+                retry_after(resp.headers.get("Retry-After")),
             )
         try:
             return resp.json()
@@ -181,6 +235,27 @@ def _parse_completion(data: Any, model: str, url: str) -> LlmReply:
     )
 
 
+def retry_after(value: str | None, now: float | None = None) -> float | None:
+    """Seconds to wait from a Retry-After header: delay-seconds or an HTTP date (RFC 9110);
+    None when absent or unreadable. A date in the past means 0."""
+    if value is None or not value.strip():
+        return None
+    text = value.strip()
+    try:
+        seconds = float(text)
+    except ValueError:
+        try:
+            when = parsedate_to_datetime(text)
+        except (TypeError, ValueError, IndexError):
+            return None
+        if when is None or when.tzinfo is None:
+            return None
+        seconds = when.timestamp() - (time.time() if now is None else now)
+    if seconds != seconds:  # NaN
+        return None
+    return max(0.0, seconds)
+
+
 def _int_or_none(value: Any) -> int | None:
     return value if isinstance(value, int) and not isinstance(value, bool) else None
 
@@ -198,5 +273,5 @@ def _gave_up(exc: LlmError, attempts: int) -> LlmError:
     """The last error again, saying how many attempts were made."""
     message = f"{exc} (gave up after {attempts} attempts)"
     if isinstance(exc, LlmHttpError):
-        return LlmHttpError(message, exc.status)
+        return LlmHttpError(message, exc.status, exc.retry_after_s)
     return type(exc)(message)

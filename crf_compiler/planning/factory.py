@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from crf_compiler.grounding.intent import PRIORITIES, TASK_TYPES
 from crf_compiler.grounding.llm_grounder import LlmGrounder
 from crf_compiler.grounding.rules import RulesGrounder
 from crf_compiler.llm import LlmClient
 from crf_compiler.llm.hf_client import HfClient  # torch is imported only when a model loads
 from crf_compiler.llm.openai_client import GRAMMAR_MODES, OpenAIClient
 from crf_compiler.llm.replay import RecordingClient, ReplayClient
+from crf_compiler.llm.schema import SchemaClient
 from crf_compiler.planning.llm_backend import LlmPlanner
 from crf_compiler.planning.tactics import TacticsPlanner
 
@@ -20,6 +23,9 @@ log = logging.getLogger(__name__)
 
 BACKENDS = ("tactics", "openai", "hf")
 GROUNDERS = ("auto", "rules", "llm")
+DEFAULT_TIMEOUT_S = 120.0
+DEFAULT_MAX_TOKENS = 2048  # the program's budget: a 3-UAV unified mission is ~700 tokens
+Progress = Callable[[str, str], None]
 
 
 class BackendError(ValueError):
@@ -38,8 +44,10 @@ class BackendOptions:
     replay: str | Path | None = None
     use_kb: bool = True
     grounder: str = "auto"  # auto: llm for LLM backends, rules for tactics
-    timeout_s: float = 120.0
+    timeout_s: float = DEFAULT_TIMEOUT_S  # per request attempt
     seed: int = 0
+    max_tokens: int = DEFAULT_MAX_TOKENS  # generate and repair answers (the program)
+    max_retries: int = 3
 
 
 @dataclass
@@ -68,6 +76,12 @@ def check_options(opts: BackendOptions) -> None:
         raise BackendError(f"--grammar-mode {opts.grammar_mode!r}: expected one of {GRAMMAR_MODES}")
     if opts.record and opts.replay:
         raise BackendError("give --record or --replay, not both")
+    if not opts.timeout_s > 0:
+        raise BackendError(f"--timeout {opts.timeout_s}: expected a number of seconds > 0")
+    if opts.max_tokens < 1:
+        raise BackendError(f"--max-tokens {opts.max_tokens}: expected at least 1")
+    if opts.max_retries < 0:
+        raise BackendError(f"retries {opts.max_retries}: expected 0 or more")
     if opts.name == "tactics":
         _check_tactics(opts)
     elif opts.replay is None:
@@ -100,7 +114,25 @@ def _check_live(opts: BackendOptions) -> None:
         raise BackendError("--grammar-mode is for the openai backend; hf always constrains")
 
 
-def make_client(opts: BackendOptions) -> LlmClient:
+def intent_schema() -> dict[str, Any]:
+    """The JSON schema of the grounding answer (the keys the ground prompt asks for). Strict
+    form: every key required, nothing else allowed, so OpenAI-style servers take it as is."""
+    text = {"type": "string"}
+    return {
+        "type": "object",
+        "properties": {
+            "task_type": {"type": "string", "enum": list(TASK_TYPES)},
+            "target": text,
+            "priority": {"type": "string", "enum": list(PRIORITIES)},
+            "constraints": {"type": "array", "items": text},
+            "spatial_context": text,
+        },
+        "required": ["task_type", "target", "priority", "constraints", "spatial_context"],
+        "additionalProperties": False,
+    }
+
+
+def make_client(opts: BackendOptions, progress: Progress | None = None) -> LlmClient:
     """The LLM client the options describe, wrapped for recording or replaced by a replay."""
     if opts.replay is not None:
         return ReplayClient(opts.replay)
@@ -110,24 +142,36 @@ def make_client(opts: BackendOptions) -> LlmClient:
             str(opts.model),
             grammar_mode=opts.grammar_mode,
             timeout_s=opts.timeout_s,
+            max_retries=opts.max_retries,
+            progress=progress,
         )
     else:
         client = HfClient(str(opts.model))
     return RecordingClient(client, opts.record) if opts.record is not None else client
 
 
-def build_backend(opts: BackendOptions, kb: Any) -> Backend:
-    """The planner and grounder for these options (raises BackendError or LlmConfigError)."""
+def build_backend(opts: BackendOptions, kb: Any, progress: Progress | None = None) -> Backend:
+    """The planner and grounder for these options (raises BackendError or LlmConfigError).
+    `progress(stage, detail)` hears each exchange with the model and each wait to retry."""
     check_options(opts)
     if opts.name == "tactics":
         return Backend(TacticsPlanner(kb), RulesGrounder(kb))
-    client = make_client(opts)
+    client = make_client(opts, progress)
     name = opts.name if opts.use_kb else f"{opts.name}-direct"
-    planner = LlmPlanner(client, kb, use_kb=opts.use_kb, name=name, seed=opts.seed)
+    planner = LlmPlanner(
+        client,
+        kb,
+        use_kb=opts.use_kb,
+        name=name,
+        seed=opts.seed,
+        program_max_tokens=opts.max_tokens,
+        progress=progress,
+    )
     if opts.grounder == "rules":
         grounder: Any = RulesGrounder(kb)
-    else:
-        grounder = LlmGrounder(client, kb, name=f"llm({opts.name})", seed=opts.seed)
+    else:  # the grounding answer is JSON: constrain it to the schema where the server can
+        ground_client = SchemaClient(client, intent_schema())
+        grounder = LlmGrounder(ground_client, kb, name=f"llm({opts.name})", seed=opts.seed)
     log.info("backend %s, grounder %s", planner.name, grounder.name)
     return Backend(planner, grounder, client)
 

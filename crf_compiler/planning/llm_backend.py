@@ -17,18 +17,19 @@ loop and the package say what went wrong. Token counts and latency of every exch
 
 from __future__ import annotations
 
-import json
 import logging
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import dsl
 import prompts
-from crf_compiler.grounding.context import ContextPackage, fmt_num, fmt_point
+from crf_compiler.grounding.context import ContextPackage, fmt_num
 from crf_compiler.grounding.intent import Intent
 from crf_compiler.llm import LlmClient, LlmReply, generation_grammar, make_request
 from crf_compiler.planning.backend import PlanAttempt
+from crf_compiler.planning.llm_text import diagnostic_line, exemplar_text, scene_text, tactics_text
 from crf_compiler.planning.retrieval import field_of
 
 log = logging.getLogger(__name__)
@@ -151,6 +152,7 @@ class LlmPlanner:
         program_max_tokens: int = 2048,
         temperature: float = 0.0,
         seed: int = 0,
+        progress: Callable[[str, str], None] | None = None,
     ) -> None:
         self.client = client
         self.kb = kb
@@ -161,6 +163,7 @@ class LlmPlanner:
         self.program_max_tokens = program_max_tokens
         self.temperature = temperature
         self.seed = seed
+        self.progress = progress  # progress(stage, detail) before each exchange with the model
         self._context: ContextPackage | None = None
         self._records: list[StageRecord] = []
         self._steps: dict[str, str] = {}
@@ -201,12 +204,12 @@ class LlmPlanner:
         """analyze -> tactics -> decompose/assign -> sequence; each reply kept."""
         xml = intent.to_xml()
         kb_text = self._kb_text()
-        ex = _exemplar_text(exemplar, with_program=False)
+        ex = exemplar_text(exemplar, with_program=False)
         analysis = self._say(
-            "analyze", intent=xml, scene=_scene_text(context), knowledge=kb_text, exemplar=ex
+            "analyze", intent=xml, scene=scene_text(context), knowledge=kb_text, exemplar=ex
         )
         tactics = self._say(
-            "tactics", analysis=analysis, tactics=_tactics_text(knowledge, self.kb), exemplar=ex
+            "tactics", analysis=analysis, tactics=tactics_text(knowledge, self.kb), exemplar=ex
         )
         tasks = self._say(
             "decompose",
@@ -228,7 +231,7 @@ class LlmPlanner:
             intent=intent.to_xml(),
             analysis=self._steps["analyze"],
             sequence=self._steps["assign"] + "\n\n" + self._steps["sequence"],
-            exemplar=_exemplar_text(exemplar, with_program=True),
+            exemplar=exemplar_text(exemplar, with_program=True),
         )
 
     def _direct_prompt(self, context: ContextPackage, intent: Intent) -> str:
@@ -237,14 +240,14 @@ class LlmPlanner:
             "generate",
             intent=intent.to_xml(),
             analysis="not given: plan directly from the intent and this world state.\n\n"
-            + _scene_text(context),
+            + scene_text(context),
             sequence="not given",
             exemplar="none",
         )
 
     def _repair_prompt(self, diagnostics: list[dict], previous: str | None) -> str:
         program = previous or self._last_answer.strip() or "(the answer was empty)"
-        lines = [_diagnostic_line(d) for d in diagnostics]
+        lines = [diagnostic_line(d) for d in diagnostics]
         if failure_kind(diagnostics) == NO_PROGRAM:
             lines.append('write the program itself, starting with the line `mission "NAME"`')
         return prompts.render("repair", program=program, diagnostics="\n".join(lines))
@@ -260,11 +263,23 @@ class LlmPlanner:
             temperature=self.temperature,
             seed=self.seed,
         )
+        self._say(stage, answering)
         reply = self.client.complete(request)
         rec = _record(stage, self._round, reply, answering)
         self._records.append(rec)
         log.info("%s: %s tokens in %.2f s", stage, rec.completion_tokens, rec.latency_s)
         return reply.text, rec
+
+    def _say(self, stage: str, answering: str) -> None:
+        if self.progress is None:
+            return
+        detail = f"round {self._round + 1}, asking {self.client.name}"
+        if answering:
+            detail += f" (the last answer: {answering.replace('_', ' ')})"
+        try:
+            self.progress(stage, detail)
+        except Exception:  # noqa: BLE001 - reporting must never stop planning
+            log.debug("progress callback failed", exc_info=True)
 
     # --- the attempt --------------------------------------------------------------------
 
@@ -385,64 +400,3 @@ def _with_outcome(rec: StageRecord, outcome: str) -> StageRecord:
         outcome,
         rec.answering,
     )
-
-
-def _diagnostic_line(d: dict) -> str:
-    where = f"line {d['line']}" if d.get("line") else "no line"
-    out = f"{d.get('code', '?')} {where}: {d.get('message', '')}"
-    if d.get("counterexample"):
-        out += f" (counterexample: {json.dumps(d['counterexample'], sort_keys=True)})"
-    if d.get("hint"):
-        out += f" (hint: {d['hint']})"
-    return out
-
-
-def _scene_text(context: ContextPackage) -> str:
-    """What the planner may know of the site: zone, sectors, base, known objects, UAVs, alerts."""
-    scene, world = context.scene, context.world_state
-    zone = scene.zone
-    lines = [
-        f"zone: centre {fmt_point(tuple(zone.center))}, radius {fmt_num(zone.radius_m)} m",
-        "sectors: " + ", ".join(f"{n} ({q})" for n, q in zone.sectors.items()),
-        f"base: {fmt_point(tuple(scene.base[:2]))}",
-        f"mapped before flight: {world.mapped}",
-    ]
-    for o in scene.known_obstacles():
-        if o.label:
-            c = o.center() if callable(o.center) else o.center
-            lines.append(f'known object "{o.label}" ({o.id}) at {fmt_point((c[0], c[1]))}')
-    for u in world.uavs:
-        lines.append(f"{u.id}: {u.role or 'no role'}, on its pad at {fmt_point(u.position[:2])}")
-    lines += [f"alert: {a}" for a in world.alerts] or ["no alerts"]
-    for m in context.annotations:
-        lines.append(f"operator mark {m.id} ({m.kind}): {m.region_text() or fmt_point(m.center)}")
-    return "\n".join(lines)
-
-
-def _exemplar_text(match: Any, with_program: bool) -> str:
-    e = getattr(match, "exemplar", None)
-    if e is None:
-        return "none"
-    r = field_of(e, "reasoning")
-    parts = [f"Intent: {field_of(e, 'intent', '')}"]
-    if r is not None:
-        for key in ("analyze", "retrieve", "assign", "sequence"):
-            parts.append(f"{key}: {field_of(r, key, '')}")
-    if with_program:
-        parts.append("Program:\n" + str(field_of(e, "program", "")).strip())
-    return "\n".join(parts)
-
-
-def _tactics_text(knowledge: Any, kb: Any) -> str:
-    pool = list(getattr(knowledge, "tactics", ()) or ()) or list(getattr(kb, "tactics", ()) or ())
-    blocks = []
-    for t in pool:
-        params = ", ".join(
-            f"{field_of(p, 'name')}={field_of(p, 'default')}" for p in field_of(t, "parameters", ())
-        )
-        blocks.append(
-            f"tactic {field_of(t, 'name')} (duty {field_of(t, 'duty')}): "
-            f"{field_of(t, 'when', '')}\nparameters: {params or 'none'}\n"
-            f"template:\n{field_of(t, 'template', '')}"
-        )
-    return "\n\n".join(blocks) or "none"

@@ -38,12 +38,14 @@ def completion(text: str) -> dict:
 
 
 class Script:
-    """Answers in order: ("json", doc) | ("status", code) | ("raw", text) | ("sleep", s, doc)."""
+    """Answers in order: ("json", doc) | ("status", code[, headers]) | ("raw", text) |
+    ("sleep", s, doc). Each request's arrival time is kept (time.monotonic)."""
 
     def __init__(self, answers: list[tuple]) -> None:
         self.answers = list(answers)
         self.requests: list[dict] = []
         self.headers: list[dict] = []
+        self.arrivals: list[float] = []
 
 
 def serve(script: Script):
@@ -53,14 +55,17 @@ def serve(script: Script):
 
         def do_POST(self) -> None:
             body = self.rfile.read(int(self.headers["Content-Length"]))
+            script.arrivals.append(time.monotonic())
             script.requests.append({"path": self.path, **json.loads(body)})
             script.headers.append(dict(self.headers))
             kind, *rest = script.answers.pop(0)
             if kind == "sleep":
                 time.sleep(rest[0])
                 kind, rest = "json", rest[1:]
+            extra = {}
             if kind == "status":
                 payload, code = b'{"error": "boom"}', rest[0]
+                extra = rest[1] if len(rest) > 1 else {}
             elif kind == "raw":
                 payload, code = rest[0].encode(), 200
             else:
@@ -68,6 +73,8 @@ def serve(script: Script):
             self.send_response(code)
             self.send_header("Content-Type", "application/json")
             self.send_header("Content-Length", str(len(payload)))
+            for name, value in extra.items():
+                self.send_header(name, value)
             self.end_headers()
             self.wfile.write(payload)
 
@@ -174,8 +181,8 @@ def test_requests_carry_the_grammar_when_configured(scripted, mode, field):
     req = make_request([("user", "plan")], grammar=g)
     reply = client(url, grammar_mode=mode).complete(req)
     sent = script.requests[0]
-    if mode == "vllm":
-        assert sent["structured_outputs"] == {"grammar": g.lark}
+    if mode == "vllm":  # EBNF (the GBNF twin): vLLM passes `::=` grammars to xgrammar as is
+        assert sent["structured_outputs"] == {"grammar": g.gbnf}
     elif mode == "llamacpp":
         assert sent["grammar"] == g.gbnf
     else:
@@ -202,3 +209,90 @@ def test_bad_options_are_config_errors():
         OpenAIClient("127.0.0.1:1", "m")
     with pytest.raises(LlmConfigError, match="model"):
         OpenAIClient("http://127.0.0.1:1/v1", "")
+
+
+# --- Retry-After, JSON schemas, progress -------------------------------------------------
+
+
+def test_retry_after_seconds_is_honoured_with_a_real_wait(scripted):
+    script, url = scripted([("status", 429, {"Retry-After": "1"}), ("json", completion(FIXED))])
+    heard: list[tuple[str, str]] = []
+    c = OpenAIClient(url, "m-test", backoff_s=0.0, progress=lambda *a: heard.append(a))
+    reply = c.complete(REQ)
+    waited = script.arrivals[1] - script.arrivals[0]
+    assert reply.text == FIXED and reply.attempts == 2
+    assert 1.0 <= waited < 2.5, waited  # the server's second, not the 0 s backoff
+    assert heard and heard[0][0] == "retry" and "attempt 2 of 4 in 1.0 s" in heard[0][1]
+    assert "HTTP 429" in heard[0][1]
+
+
+def test_retry_after_http_date_is_honoured(scripted):
+    from email.utils import formatdate
+
+    when = formatdate(time.time() + 2.0, usegmt=True)  # whole seconds: 1-2 s from now
+    script, url = scripted([("status", 503, {"Retry-After": when}), ("json", completion(FIXED))])
+    OpenAIClient(url, "m-test", backoff_s=0.0).complete(REQ)
+    waited = script.arrivals[1] - script.arrivals[0]
+    assert 0.9 <= waited < 3.0, waited
+
+
+def test_retry_after_is_capped(scripted):
+    script, url = scripted([("status", 429, {"Retry-After": "3600"}), ("json", completion(FIXED))])
+    sleeps: list[float] = []
+    OpenAIClient(url, "m-test", sleep=sleeps.append, retry_after_cap_s=2.5).complete(REQ)
+    assert sleeps == [2.5]
+
+
+def test_retry_after_parsing():
+    from crf_compiler.llm.openai_client import retry_after
+
+    assert retry_after("7") == 7.0 and retry_after(" 0.5 ") == 0.5
+    assert retry_after("Wed, 21 Oct 2015 07:28:00 GMT") == 0.0  # in the past: go now
+    assert retry_after("Wed, 21 Oct 2015 07:28:10 GMT", now=1445412480.0) == 10.0
+    assert retry_after(None) is None and retry_after("soon") is None and retry_after("") is None
+    assert retry_after("-3") == 0.0
+
+
+def test_gave_up_error_keeps_the_retry_after(scripted):
+    _, url = scripted([("status", 429, {"Retry-After": "0"})] * 2)
+    with pytest.raises(LlmHttpError, match="gave up after 2 attempts") as err:
+        client(url, max_retries=1).complete(REQ)
+    assert err.value.retry_after_s == 0.0
+
+
+SCHEMA = {"type": "object", "properties": {"a": {"type": "string"}}, "required": ["a"]}
+
+
+@pytest.mark.parametrize("mode", ["vllm", "json", "llamacpp", "none"])
+def test_json_schema_reaches_the_server_in_its_dialect(scripted, mode):
+    script, url = scripted([("json", completion('{"a": "x"}'))])
+    req = make_request([("user", "ground")], json_schema=SCHEMA)
+    reply = client(url, grammar_mode=mode).complete(req)
+    sent = script.requests[0]
+    if mode in ("vllm", "json"):
+        assert sent["response_format"] == {
+            "type": "json_schema",
+            "json_schema": {"name": "answer", "schema": SCHEMA, "strict": True},
+        }
+        assert "json_schema" not in sent
+    elif mode == "llamacpp":
+        assert sent["json_schema"] == SCHEMA and "response_format" not in sent
+    else:
+        assert "response_format" not in sent and "json_schema" not in sent
+    assert reply.constrained is (mode != "none")
+
+
+def test_json_mode_sends_no_grammar(scripted):
+    script, url = scripted([("json", completion(FIXED))])
+    req = make_request([("user", "plan")], grammar=generation_grammar())
+    reply = client(url, grammar_mode="json").complete(req)
+    assert "structured_outputs" not in script.requests[0] and "grammar" not in script.requests[0]
+    assert reply.constrained is False
+
+
+def test_schema_changes_the_request_key_only_when_set():
+    plain = make_request([("user", "x")])
+    assert "json_schema" not in plain.to_json()
+    with_schema = make_request([("user", "x")], json_schema=SCHEMA)
+    assert with_schema.key() != plain.key()
+    assert with_schema == make_request([("user", "x")], json_schema=dict(SCHEMA))
