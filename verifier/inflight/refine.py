@@ -5,9 +5,12 @@ re-synthesised, and the whole plan re-checked (`now_s` = the current time) befor
 make_refiner(program, file, scene, kb) -> refine(event, knowledge), the runtime's hook:
 1. the world as known now: discovered obstacles marked known, wind zones alerted by now;
 2. the flown past kept exactly (the segment in progress split at t_now);
-3. conflicting runs of future segments re-routed (OMPL), their motion runs re-timed, later
-   pieces shifted and waiting tasks of other UAVs delayed (verifier.inflight.schedule);
-4. the relay track re-synthesised for the remaining window, then verifier.checks.run.check.
+3. the future cut into pieces (verifier.inflight.path); conflicting runs re-routed
+   (verifier.inflight.reroute) and re-timed (verifier.inflight.retime), later pieces shifted
+   and waiting tasks of other UAVs delayed (verifier.inflight.schedule);
+4. the relay track re-synthesised for the remaining window from the lowering's own request
+   (Flight.relay_request; its later actions asked of an InFlightScheduler), then
+   verifier.checks.run.check.
 It returns (plan, RefineRecord) when the refined plan is valid, else None with the reason logged.
 """
 
@@ -28,15 +31,14 @@ from verifier.inflight.path import (
     Hazards,
     Piece,
     RefineError,
-    Router,
     conflicts,
     piece_conflicts,
     pieces_of,
-    repair_points,
-    retime_local,
     split_at,
     velocity_at,
 )
+from verifier.inflight.reroute import Router, repair_points
+from verifier.inflight.retime import retime_local
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.lowering.context import FlightContext
 from verifier.lowering.flight import Flight, landed_s

@@ -12,10 +12,10 @@ joined by the fastest tangent arc-line-arc turn that stays inside the geofence
 (`verifier.lowering.scan_turns`), else a straight connector. Lane ends are clipped to the geofence.
 Detours around keep-outs get their corners filleted where a fillet stays clear of them.
 
-Spiral and perimeter work on convex regions: rings are inward offsets of the boundary. The
-first ring (and the perimeter loop) is inset by min(spacing / 2, r * sin(phi / 2)), phi the
-sharpest corner, so the corners are covered too; the spiral's default spacing is reduced to
-r * (1 + sin(phi / 2)) where corners need it.
+Spiral and perimeter work on convex regions (verifier.lowering.rings): rings are inward
+offsets of the boundary. The first ring (and the perimeter loop) is inset by
+min(spacing / 2, r * sin(phi / 2)), phi the sharpest corner, so the corners are covered too;
+the spiral's default spacing is reduced to r * (1 + sin(phi / 2)) where corners need it.
 
 Candidate order (fixed): lawnmower lane directions 0, 90, 45, 135 degrees (from the x axis);
 for each, the four start corners sorted by distance from `start_xy` (ties: first lane at low y,
@@ -28,51 +28,27 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 import numpy as np
 
 from verifier.lowering import scan_turns
+from verifier.lowering.rings import convex_ccw, min_corner_angle, ring_candidates
+from verifier.lowering.scan_candidate import (
+    Connector,
+    PatternError,
+    Point,
+    ScanCandidate,
+    pt_tuple,
+    region_boundary,
+)
 
 log = logging.getLogger(__name__)
-
-Point = tuple[float, float]
-Connector = Callable[[Point, Point], "list[Point] | None"]
 
 PATTERNS = ("lawnmower", "spiral", "perimeter")
 DEFAULT_DIRECTIONS_DEG = (0.0, 90.0, 45.0, 135.0)
 DEFAULT_OVERLAP = 0.10
 _SAMPLE_STEP_M = 1.0
-
-
-class PatternError(ValueError):
-    """A scan that cannot be laid out (bad parameters, unsupported region)."""
-
-
-@dataclass(frozen=True, slots=True)
-class ScanCandidate:
-    """One way to fly a scan: a 2-D polyline with a kind per segment ("lane", "turn",
-    "connector"), in the fixed order the caller should try."""
-
-    pattern: str
-    label: str  # e.g. "lawnmower 90 deg, start 2 of 4"
-    points: tuple[Point, ...]
-    kinds: tuple[str, ...]  # len(points) - 1
-    spacing_m: float
-
-    @property
-    def start_xy(self) -> Point:
-        return self.points[0]
-
-    @property
-    def end_xy(self) -> Point:
-        return self.points[-1]
-
-    @property
-    def length_m(self) -> float:
-        pts = np.asarray(self.points)
-        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
 
 
 # --- small geometry helpers ----------------------------------------------------------------
@@ -81,15 +57,6 @@ class ScanCandidate:
 def _rot(points: np.ndarray, angle_rad: float) -> np.ndarray:
     c, s = math.cos(angle_rad), math.sin(angle_rad)
     return points @ np.array([[c, s], [-s, c]])
-
-
-def _boundary(region) -> np.ndarray:
-    pts = np.asarray(region.boundary(), dtype=float)
-    if len(pts) < 3:
-        raise PatternError("region boundary: needs at least 3 points")
-    if np.linalg.norm(pts[0] - pts[-1]) > 1e-9:
-        pts = np.vstack([pts, pts[:1]])
-    return pts
 
 
 def default_spacing_m(footprint_radius_m: float, overlap: float = DEFAULT_OVERLAP) -> float:
@@ -214,7 +181,7 @@ def _from_rot(p: Point, angle: float) -> np.ndarray:
 
 
 def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanCandidate]:
-    bnd = _boundary(region)
+    bnd = region_boundary(region)
     out: list[ScanCandidate] = []
     for deg in directions:
         angle = math.radians(deg)
@@ -229,135 +196,7 @@ def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanC
         variants.sort(key=lambda v: (round(v[0], 6), v[1]))
         for rank, (_, idx, pts, kinds) in enumerate(variants):
             label = f"lawnmower {deg:g} deg, start corner {idx + 1} (rank {rank + 1} of 4)"
-            out.append(ScanCandidate("lawnmower", label, _pt_tuple(pts), tuple(kinds), spacing))
-    return out
-
-
-def _pt_tuple(pts) -> tuple[Point, ...]:
-    return tuple((float(p[0]), float(p[1])) for p in pts)
-
-
-# --- rings (spiral, perimeter) on convex regions ---------------------------------------------
-
-
-def _convex_ccw(bnd: np.ndarray) -> np.ndarray:
-    """The boundary as an open CCW vertex array; PatternError if it is not convex."""
-    v = bnd[:-1]
-    area2 = float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
-    if area2 < 0:
-        v = v[::-1]
-    e1 = np.roll(v, -1, axis=0) - v
-    e2 = np.roll(e1, -1, axis=0)
-    cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
-    if np.any(cross < -1e-9 * np.maximum(scale, 1.0)):
-        raise PatternError("spiral and perimeter scans need a convex region; use lawnmower")
-    return v
-
-
-def _min_corner_angle(v: np.ndarray) -> float:
-    e_in = v - np.roll(v, 1, axis=0)
-    e_out = np.roll(v, -1, axis=0) - v
-    cos_turn = np.sum(e_in * e_out, axis=1) / (
-        np.linalg.norm(e_in, axis=1) * np.linalg.norm(e_out, axis=1)
-    )
-    turn = np.arccos(np.clip(cos_turn, -1.0, 1.0))
-    return float(np.min(math.pi - turn))
-
-
-def _inset(v: np.ndarray, d: float) -> np.ndarray:
-    """Inward offset by d of a convex CCW polygon (half-plane clipping); may be empty."""
-    poly = v.copy()
-    n = len(v)
-    for i in range(n):
-        a, b = v[i], v[(i + 1) % n]
-        e = b - a
-        normal = np.array([-e[1], e[0]]) / np.linalg.norm(e)  # inward for CCW
-        c = float(normal @ a) + d
-        poly = _clip_halfplane(poly, normal, c)
-        if len(poly) == 0:
-            break
-    return poly
-
-
-def _clip_halfplane(poly: np.ndarray, normal: np.ndarray, c: float) -> np.ndarray:
-    """Keep the part of poly with normal . p >= c (Sutherland-Hodgman)."""
-    if len(poly) == 0:
-        return poly
-    side = poly @ normal - c
-    out = []
-    for i in range(len(poly)):
-        j = (i + 1) % len(poly)
-        if side[i] >= 0:
-            out.append(poly[i])
-        if (side[i] >= 0) != (side[j] >= 0):
-            t = side[i] / (side[i] - side[j])
-            out.append(poly[i] + t * (poly[j] - poly[i]))
-    return np.asarray(out).reshape(-1, 2)
-
-
-def _max_inset(v: np.ndarray) -> float:
-    """Largest inset that is not empty (the inscribed circle's radius), by bisection."""
-    lo, hi = 0.0, float(np.max(np.ptp(v, axis=0)))
-    for _ in range(24):
-        mid = (lo + hi) / 2
-        if len(_inset(v, mid)) >= 1:
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-def _ring_from(ring: np.ndarray, near: Point, ccw: bool) -> list[Point]:
-    """Closed loop over the ring's vertices, starting at the point nearest `near`."""
-    pts = ring if ccw else ring[::-1]
-    k = int(np.argmin(np.hypot(pts[:, 0] - near[0], pts[:, 1] - near[1])))
-    order = np.roll(pts, -k, axis=0)
-    return [tuple(p) for p in order] + [tuple(order[0])]
-
-
-def _dense_ring(ring: np.ndarray, max_step: float) -> np.ndarray:
-    """Ring vertices with long edges left alone (corners stay corners); tiny edges merged."""
-    keep = [ring[0]]
-    for p in ring[1:]:
-        if np.linalg.norm(p - keep[-1]) > 1e-6:
-            keep.append(p)
-    return np.asarray(keep)
-
-
-def _rings(region, spacing, r, start_xy, kind) -> list[ScanCandidate]:
-    v = _convex_ccw(_boundary(region))
-    phi = _min_corner_angle(v)
-    first = min(spacing / 2, r * math.sin(phi / 2))
-    if kind == "perimeter":
-        insets = [min(r, r * math.sin(phi / 2))]
-    else:
-        e_max = _max_inset(v)
-        insets = []
-        d = first
-        while d < e_max:
-            insets.append(d)
-            d += spacing
-        if not insets:
-            insets = [e_max * 0.5]
-        elif e_max - insets[-1] > 0.5 * r:
-            insets.append(max(insets[-1], e_max - min(0.3 * r, (e_max - insets[-1]) / 2)))
-    rings = [_dense_ring(_inset(v, d), spacing) for d in insets]
-    rings = [g for g in rings if len(g) >= 1]
-    out = []
-    for ccw in (True, False):
-        pts: list[Point] = []
-        kinds: list[str] = []
-        near = start_xy
-        for g in rings:
-            loop = _ring_from(g, near, ccw) if len(g) >= 3 else [tuple(p) for p in g]
-            if pts:
-                kinds.append("turn")
-            pts.extend(loop)
-            kinds.extend(["lane"] * (len(loop) - 1))
-            near = pts[-1]
-        label = f"{kind} {'counter-clockwise' if ccw else 'clockwise'}, {len(rings)} ring(s)"
-        out.append(ScanCandidate(kind, label, _pt_tuple(pts), tuple(kinds), spacing))
+            out.append(ScanCandidate("lawnmower", label, pt_tuple(pts), tuple(kinds), spacing))
     return out
 
 
@@ -436,7 +275,7 @@ def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | 
 
         new_pts, new_kinds = scan_turns.fillet_detours(new_pts, new_kinds, blocked)
     return ScanCandidate(
-        cand.pattern, cand.label, _pt_tuple(new_pts), tuple(new_kinds), cand.spacing_m
+        cand.pattern, cand.label, pt_tuple(new_pts), tuple(new_kinds), cand.spacing_m
     )
 
 
@@ -481,9 +320,9 @@ def scan_paths(
         cands = _lawnmower(region, s, r, start_xy, geofence, directions_deg)
     else:
         if pattern == "spiral" and spacing_m is None:
-            phi = _min_corner_angle(_convex_ccw(_boundary(region)))
+            phi = min_corner_angle(convex_ccw(region_boundary(region)))
             s = min(s, r * (1 + math.sin(phi / 2)) * 0.99)
-        cands = _rings(region, s, r, start_xy, pattern)
+        cands = ring_candidates(region, s, r, start_xy, pattern)
     if keepouts:
         kept = []
         for c in cands:

@@ -1,5 +1,7 @@
-"""Relay track synthesis: z3 over linear real arithmetic, a 16-gon inscribed in every link
-circle, imposed at all merged breakpoint times, re-verified exactly before it is returned."""
+"""Relay track synthesis, `synthesise_track(RelayRequest)`: a follower candidate first
+(verifier.relay.follow), else z3 over linear real arithmetic, a 16-gon inscribed in every link
+circle, imposed at all merged breakpoint times; every track re-verified exactly before it is
+returned (verifier.relay.track_check)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,255 @@
+"""In-flight refinement, re-routing: a conflicting motion piece's level runs taken around the
+keep-outs of what they now violate (the pattern module's keep-out avoidance, with connectors
+along the hull of the keep-outs, each edge certified by verifier.routing.router)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from verifier.geometry.exact import segment_clear
+from verifier.geometry.keepout import grow, out_of_disc
+from verifier.inflight.path import (
+    Hazards,
+    Piece,
+    RefineError,
+    conflicts,
+    is_level,
+    live_winds,
+    path_length,
+)
+from verifier.lowering import patterns
+from verifier.plan import Waypoint
+from verifier.routing import router as routing
+
+_SLACK_M = 1.0  # split keep-outs lie this far outside what the router certifies
+_RING_STEP_M = 5.0  # hull points of a connector at least this far apart
+
+
+@dataclass(frozen=True)
+class Router:
+    """Connectors for the repair: verifier.routing.router with the lowering's world (FlightContext)
+    plus the new footprints as avoided regions (2-D, hz.clear_2d_m)."""
+
+    ctx: object
+    hz: Hazards
+
+    def split_keepouts(self, ids: list[str], z_m: float) -> list:
+        """Keep-outs (grown a little past the router's limits) of the hazards in `ids`."""
+        out = [grow(fp, self.hz.clear_2d_m + _SLACK_M) for oid, _s, fp in self.hz.solids
+               if oid in ids]  # fmt: skip
+        for w in self.hz.winds:
+            if w.id in ids:
+                d = self.hz.disc(w, z_m, _SLACK_M)
+                if d is not None:
+                    out.append(d)
+        return out
+
+    def connector(self, keep: list, p, q, z_m: float, t_end_s: float):
+        """A short way from p to q around the keep-outs: along the hull of those the straight
+        line crosses (each edge certified by the router, which detours where it must), the
+        shorter way round first; the router's own route when neither works."""
+        hit = [k for k in keep if k.segment_distance(p, q) <= 0.0]
+        ways = []
+        if hit:
+            ring = grow(_Cloud([v for k in hit for v in k.boundary()]), _SLACK_M).boundary()
+            ring = [tuple(v) for v in ring]
+            if len(ring) > 1 and ring[0] == ring[-1]:
+                ring = ring[:-1]
+            n = len(ring)
+            i = min(range(n), key=lambda k: math.dist(ring[k], p))
+            j = min(range(n), key=lambda k: math.dist(ring[k], q))
+            fwd = [ring[(i + k) % n] for k in range((j - i) % n + 1)]
+            back = [ring[(i - k) % n] for k in range((i - j) % n + 1)]
+            ways = sorted((_unreverse([p, *w, q]) for w in (fwd, back)), key=path_length)
+        for way in ways:
+            way = self._shortcut(way, z_m, t_end_s)
+            out = [tuple(p)]
+            for a, b in zip(way, way[1:], strict=False):
+                leg = self.route(a, b, z_m, t_end_s)
+                if leg is None:
+                    break
+                out += [tuple(v) for v in leg[1:]]
+            else:
+                return out
+        return self.route(p, q, z_m, t_end_s)
+
+    def _shortcut(self, way: list, z_m: float, t_end_s: float) -> list:
+        """Greedy: from each kept point, straight to the farthest later point the router
+        certifies as a straight line (ring points closer than 5 m apart are skipped)."""
+        pts = [way[0]]
+        for v in way[1:-1]:
+            if math.dist(v, pts[-1]) >= _RING_STEP_M:
+                pts.append(v)
+        pts.append(way[-1])
+        out, i = [pts[0]], 0
+        while i < len(pts) - 1:
+            j = len(pts) - 1
+            while j > i + 1 and not self.straight_ok(pts[i], pts[j], z_m, t_end_s):
+                j -= 1
+            out.append(pts[j])
+            i = j
+        return out
+
+    def straight_ok(self, p, q, z_m: float, t_end_s: float) -> bool:
+        """The straight edge p -> q keeps every limit the router keeps (exact tests)."""
+        x0, y0, x1, y1 = self.ctx.bounds
+        if not all(x0 <= v[0] <= x1 and y0 <= v[1] <= y1 for v in (p, q)):
+            return False
+        if any(r.segment_distance(p, q) < m + 0.05 for r, m in self._avoid(z_m, t_end_s)):
+            return False
+        a, b = (p[0], p[1], z_m), (q[0], q[1], z_m)
+        return all(segment_clear(a, b, s, self.ctx.clearance_m + 0.05) for s in self.ctx.solids
+                   if s.height_m + self.ctx.clearance_m > z_m)  # fmt: skip
+
+    def route(self, p, q, z_m: float, t_end_s: float):
+        ctx = self.ctx
+        avoid = self._avoid(z_m, t_end_s)
+        res = routing.route(p, q, z_m, ctx.solids, avoid, ctx.clearance_m, ctx.bounds)
+        return res.points
+
+    def _avoid(self, z_m: float, t_end_s: float) -> list:
+        ctx, hz = self.ctx, self.hz
+        avoid = list(ctx.avoids)
+        avoid += [(fp, hz.clear_2d_m) for _oid, s, fp in hz.solids
+                  if s.height_m + hz.clearance_m > z_m]  # fmt: skip
+        for w in live_winds(hz, t_end_s):
+            d = hz.disc(w, z_m)
+            if d is not None:
+                avoid.append((d, 0.0))
+        return avoid
+
+
+class _Cloud:
+    """Points standing in for a region, for keepout.grow (which reads only the boundary)."""
+
+    def __init__(self, points) -> None:
+        self.points = points
+
+    def boundary(self):
+        return self.points
+
+
+def _unreverse(way: list) -> list:
+    """Drop the hull vertices next to the ends that would make the way turn back."""
+
+    def back(a, b, c) -> bool:
+        return float(np.dot(np.subtract(b, a), np.subtract(c, b))) < 0
+
+    while len(way) > 2 and back(way[0], way[1], way[2]):
+        del way[1]
+    while len(way) > 2 and back(way[-3], way[-2], way[-1]):
+        del way[-2]
+    return way
+
+
+def _rerouteis_level(router: Router, pts2: list, z_m: float, ids: list[str], t_end_s: float):
+    """Re-route one level polyline around the keep-outs of `ids`: (points, source edge per new
+    edge, -1 for a connector)."""
+    keep = router.split_keepouts(ids, z_m)
+    kinds = [str(k) for k in range(len(pts2) - 1)]
+    head: list = []
+    if any(k.contains(*pts2[0]) for k in keep):
+        # inside a zone that is not active yet: leave it the shortest way first, then join the
+        # path where it comes out (the check confirms the way out ends before the zone is live)
+        e, out_p = _first_exit(keep, pts2)
+        head, pts2 = [tuple(pts2[0])], [_escape(keep, pts2[0]), out_p, *pts2[e + 1 :]]
+        kinds = ["0", str(e), *kinds[e:]]
+    cand = patterns.ScanCandidate("refine", "refined leg", tuple(map(tuple, pts2)),
+                                  tuple(kinds), 0.0)  # fmt: skip
+    try:
+        out = patterns.avoid_keepouts(
+            cand, keep, lambda p, q: router.connector(keep, p, q, z_m, t_end_s)
+        )
+    except patterns.PatternError as exc:
+        raise RefineError(f"cannot re-route the leg at {z_m:g} m: {exc}") from None
+    if out is None:
+        raise RefineError(f"no route at {z_m:g} m around {', '.join(ids)}")
+    if head:
+        out = replace(out, points=(head[0], *out.points), kinds=("0", *out.kinds))
+    src, last = [], 0
+    for kind in out.kinds:
+        last = int(kind) if kind != "connector" else last
+        src.append(last if kind != "connector" else -1 - last)
+    return list(out.points), src
+
+
+def _escape(keep: list, p) -> tuple[float, float]:
+    """The nearest point just outside the keep-out holding p (radially out of a disc)."""
+    k = next(k for k in keep if k.contains(*p))
+    if hasattr(k, "radius") and hasattr(k, "center"):
+        q = out_of_disc(k, p, _SLACK_M)
+    else:
+        ring = [tuple(v[:2]) for v in k.boundary()]
+        c = min((_nearest_on(a, b, p) for a, b in zip(ring, ring[1:], strict=False)),
+                key=lambda c: math.dist(c, p))  # fmt: skip
+        d = math.dist(c, p) or 1.0
+        q = (c[0] + _SLACK_M * (c[0] - p[0]) / d, c[1] + _SLACK_M * (c[1] - p[1]) / d)
+    if any(o.contains(*q) for o in keep):
+        raise RefineError(f"no short way out of a keep-out from ({p[0]:.0f}, {p[1]:.0f})")
+    return q
+
+
+def _first_exit(keep: list, pts2: list) -> tuple[int, tuple[float, float]]:
+    """Where a polyline that starts inside the keep-outs first comes out: (edge, point just
+    outside), sampled every metre along each edge, then found to 1 cm (patterns.boundary)."""
+    for e, (a, b) in enumerate(zip(pts2, pts2[1:], strict=False)):
+        n = max(2, math.ceil(math.dist(a, b)) + 1)
+        s = np.linspace(0.0, 1.0, n)
+        xs, ys = a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])
+        out = np.flatnonzero(~patterns.in_keepout(keep, xs, ys))
+        if len(out):
+            j = int(out[0])  # inside at j - 1, outside at j
+            q = patterns.boundary(keep, np.array([xs[j], ys[j]]), np.array([xs[j - 1], ys[j - 1]]))
+            return e, (float(q[0]), float(q[1]))
+    raise RefineError("the leg lies inside a keep-out from where it is now to its end")
+
+
+def _nearest_on(a, b, p) -> tuple[float, float]:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    den = dx * dx + dy * dy
+    s = 0.0 if den == 0 else max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / den))
+    return (a[0] + s * dx, a[1] + s * dy)
+
+
+def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
+    """New 3-D points of a conflicting motion piece and, per new edge, the waypoint whose
+    attributes it carries (a connector carries those of the edge it leaves)."""
+    pts = [w.p for w in piece.wps] + [piece.end_p]
+    times = [w.t_s for w in piece.wps[1:]] + [piece.old_t1]
+    new_pts: list = [pts[0]]
+    attrs: list[Waypoint] = []
+    k = 0
+    while k < len(pts) - 1:
+        j = k
+        while j < len(pts) - 1 and is_level(pts[j], pts[j + 1]) and pts[j][2] == pts[k][2]:
+            j += 1
+        if j == k:  # a climb or descent: it must be clear as it is
+            bad = conflicts(router.hz, pts[k], pts[k + 1], times[k])
+            if bad:
+                raise RefineError(
+                    f"a climb or descent at ({pts[k][0]:.0f}, {pts[k][1]:.0f}) now conflicts "
+                    f"with {', '.join(bad)}"
+                )
+            new_pts.append(pts[k + 1])
+            attrs.append(piece.wps[k])
+            k += 1
+            continue
+        ids = []
+        for e in range(k, j):
+            ids += [h for h in conflicts(router.hz, pts[e], pts[e + 1], times[e]) if h not in ids]
+        z = pts[k][2]
+        if not ids:
+            new_pts += pts[k + 1 : j + 1]
+            attrs += piece.wps[k:j]
+        else:
+            pts2, src = _rerouteis_level(
+                router, [p[:2] for p in pts[k : j + 1]], z, ids, times[j - 1]
+            )
+            new_pts += [(x, y, z) for x, y in pts2[1:]]
+            attrs += [piece.wps[k + (s if s >= 0 else -1 - s)] for s in src]
+            piece.notes.append(f"re-routed at {z:g} m around {', '.join(ids)}")
+        k = j
+    return new_pts, attrs
