@@ -99,7 +99,7 @@ def verify(
     report = None
     if plan is not None:
         t0 = time.perf_counter()
-        report = check(plan, resolved.rules, scene, kb, now_s=known_t_s)
+        report = check(plan, resolved.rules, scene, kb, now_s=known_t_s, flyable=True)
         timings["check"] = (time.perf_counter() - t0) * 1000
         found = without_missing_tracks(list(report.diagnostics), plan, lowered.diagnostics)
         diags += found + _provisional_notes(report)

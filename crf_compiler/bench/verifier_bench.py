@@ -201,7 +201,7 @@ def run_fault_scene(job: FaultJob) -> dict:
             log.info("seed %d: %s does not apply to this plan", job.seed, kind)
             continue
         plan, desc = moved
-        report = check(plan, base.rules, scene, kb)
+        report = check(plan, base.rules, scene, kb, flyable=True)
         # the clean record (its rules; its digest is not this plan's, so the flight is marked)
         flight = _flight(plan, pkg.program, scene, kb, job, base, True) if job.fly else None
         diags = [d for d in report.diagnostics if d.is_error or d.code == "CRF-U901"]

@@ -242,14 +242,18 @@ def test_e303_bound_band_and_ceiling():
     # the climb inside the base area is allowed: the window starts when UAV1 leaves it
     t_exit = t.waypoints[1].t_s + np.sqrt(50.0**2 - 25.0**2) / 9.5
     assert d.counterexample.window_s[0] == pytest.approx(t_exit, abs=1e-6)
-    assert run(mini(t), Rules(altitudes=(AltitudeRule("UAV1", "<=", 50.0),))).verdict == "valid"
+    # bounds, bands and the ceiling are tightened by the 3 m tracking margin (issue 14)
+    assert run(mini(t), Rules(altitudes=(AltitudeRule("UAV1", "<=", 50.0),))).verdict == "invalid"
+    assert run(mini(t), Rules(altitudes=(AltitudeRule("UAV1", "<=", 53.0),))).verdict == "valid"
     band = Rules(bands=(AltitudeBand("UAV1", 55.0, 80.0, "t", span(6)),))
     d = only(run(mini(t), band), "CRF-E303")
     assert d.counterexample.value == pytest.approx(50.0) and "band" in d.message
-    assert run(mini(t), Rules(bands=(AltitudeBand("UAV1", 50.0, 80.0, "t"),))).verdict == "valid"
+    assert run(mini(t), Rules(bands=(AltitudeBand("UAV1", 50.0, 80.0, "t"),))).verdict == "invalid"
+    assert run(mini(t), Rules(bands=(AltitudeBand("UAV1", 47.0, 80.0, "t"),))).verdict == "valid"
     d = only(run(mini(t), Rules(ceiling_m=49.0)), "CRF-E303")
     assert "ceiling" in d.message
-    assert run(mini(t), Rules(ceiling_m=50.0)).verdict == "valid"
+    assert run(mini(t), Rules(ceiling_m=52.9)).verdict == "invalid"
+    assert run(mini(t), Rules(ceiling_m=53.0)).verdict == "valid"
 
 
 # --- E304 ----------------------------------------------------------------------------------

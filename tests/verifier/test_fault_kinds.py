@@ -43,6 +43,6 @@ def test_program_fault_is_caught_with_its_code(kind, base, kb):
 def test_plan_fault_is_caught_with_its_code(kind, base, kb):
     scene, v = base
     plan, desc = PLAN_FAULTS[kind](v.plan, scene)
-    rep = check(plan, v.rules, scene, kb)
+    rep = check(plan, v.rules, scene, kb, flyable=True)
     assert rep.verdict != "valid", desc
     assert set(rep.codes()) & set(PLAN_FAULT_CODES[kind]), (desc, rep.codes())

@@ -103,7 +103,7 @@ def test_case4_a_join_velocity_step_is_a_compiler_defect_never_valid():
         (41.0, (0.0, 0.0, 61.5), "relay"), (51.0, (18.0, 0.0, 61.5), "return"),
         (52.0, (18.0, 0.0, 61.5), "return"), (62.0, (0.0, 0.0, 61.5), "land"),
         (63.0, (0.0, 0.0, 61.5), "land"), (103.0, (0.0, 0.0, 0.0), "land")])}, {}, {})
-    rep = check(plan, Rules(), None)
+    rep = check(plan, Rules(), None, flyable=True)
     u901 = [d for d in rep.diagnostics if d.code == "CRF-U901"]
     assert rep.verdict == "unknown" and len(u901) == 1
     cex = u901[0].counterexample
@@ -121,7 +121,7 @@ def test_case5_ceiling_has_the_tracking_margin(kb):
     plan = Plan("m", "s", {"UAV3": _track("UAV3", [
         (0.0, (0.0, 0.0, 0.0), "takeoff"), (60.0, (0.0, 0.0, 118.5), "takeoff"),
         (70.0, (0.0, 0.0, 118.5), "station"), (130.0, (0.0, 0.0, 0.0), "land")])}, {}, {})
-    rep = check(plan, Rules(ceiling_m=120.0), None)
+    rep = check(plan, Rules(ceiling_m=120.0), None, flyable=True)
     e303 = [d for d in rep.diagnostics if d.code == "CRF-E303"]
     assert len(e303) == 1 and e303[0].counterexample.limit == 117.0
     assert e303[0].counterexample.value == 118.5

@@ -18,8 +18,10 @@ CHECK_MODULES = (
     "links",
     "cover",
     "duty",
-    "flyable",
 )
+# Run after those when asked (`check(..., flyable=True)`, as `verify` and the fault bench do):
+# the whole-plan flyability of a compiled plan (a finding is a compiler defect, CRF-U901).
+FLYABLE_MODULE = "flyable"
 
 
 def all_checks():

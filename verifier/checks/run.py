@@ -5,9 +5,10 @@ from __future__ import annotations
 import logging
 import math
 import time
+from importlib import import_module
 
 from dsl.diagnostics import Diagnostic
-from verifier.checks import CHECK_MODULES, all_checks
+from verifier.checks import CHECK_MODULES, FLYABLE_MODULE, all_checks
 from verifier.checks.common import CheckIncomplete
 from verifier.checks.context import Context
 from verifier.geometry.raster import MappedRaster
@@ -26,12 +27,15 @@ def check(
     *,
     mapped: MappedRaster | None = None,
     now_s: float = 0.0,
+    flyable: bool = False,
 ) -> Report:
     """Check `plan` against `rules`, the scene (what is known of it at now_s) and the KB.
 
     Runs the checks of `verifier.checks` in order (deadline and endurance, landing, clearance,
     separation, altitude, rule 2, geofence, avoided regions, wind zones, links, coverage, duty
-    bands). Verdict: any error -> invalid; else any CRF-U901 -> unknown; else valid.
+    bands), and with `flyable` the whole plan's flyability (verifier.checks.flyable: a compiled
+    plan that is not flyable is a compiler defect, CRF-U901). Verdict: any error -> invalid;
+    else any CRF-U901 -> unknown; else valid.
     Raises ValueError naming the UAV and waypoint when the plan itself is malformed."""
     start = time.perf_counter()
     validate_plan(plan)
@@ -41,6 +45,9 @@ def check(
     diagnostics: list[Diagnostic] = []
     for name, module in zip(CHECK_MODULES, all_checks(), strict=True):
         diagnostics.extend(_run(name, module, ctx))
+    if flyable:
+        module = import_module(f"verifier.checks.{FLYABLE_MODULE}")
+        diagnostics.extend(_run(FLYABLE_MODULE, module, ctx))
     stats = {
         "uavs": len(plan.uavs),
         "segments": plan.segment_count,
