@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from crf_compiler.bench.faults import PROGRAM_FAULTS, obstacle_fault
+from crf_compiler.bench.faults import PLAN_FAULT_KINDS, PROGRAM_FAULTS, obstacle_fault
 from crf_compiler.bench.verifier_bench import (
     _case,
     fault_moments,
@@ -210,5 +210,5 @@ def test_verifier_catches_every_fault_on_a_generated_scene():
 
     res = run_fault_scene(FaultJob(1, BackendOptions(), fly=False, use_embeddings=False))
     kinds = {c["kind"] for c in res["cases"]}
-    assert len(kinds) == len(PROGRAM_FAULTS) + 1
+    assert len(kinds) == len(PROGRAM_FAULTS) + len(PLAN_FAULT_KINDS)
     assert all(c["caught"] for c in res["cases"]), [(c["kind"], c["verdict"]) for c in res["cases"]]
