@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from dsl import ast as A
 from dsl import parse
 from dsl.diagnostics import Diagnostic, has_errors, sort_key
+from dsl.span import Span
 from verifier.checks.run import check
 from verifier.lowering.lower import lower
 from verifier.plan import Plan
@@ -103,7 +104,7 @@ def verify(
         timings["check"] = (time.perf_counter() - t0) * 1000
         found = without_missing_tracks(list(report.diagnostics), plan, lowered.diagnostics)
         diags += found + _provisional_notes(report)
-    diags = _dedupe([_placed(d) for d in diags])
+    diags = _dedupe([_placed(d, program) for d in diags])
     return Verification(
         _verdict(diags, plan is not None),
         program.name,
@@ -171,11 +172,15 @@ def _provisional_notes(report) -> list[Diagnostic]:
     return out
 
 
-def _placed(d: Diagnostic) -> Diagnostic:
+def _placed(d: Diagnostic, program: A.Program) -> Diagnostic:
     """A diagnostic of a knowledge-base rule has no statement of its own: it is placed at the
-    action that broke it (its first related span), so every diagnostic points into the program."""
-    if d.span is not None or not d.related:
+    action that broke it (its first related span), so every diagnostic points into the program;
+    one about the whole plan (a check that could not finish) at the `mission` keyword."""
+    if d.span is not None:
         return d
+    if not d.related:
+        s = program.span
+        return dataclasses.replace(d, span=Span(s.line, s.column, s.line, s.column + 7, s.file))
     first, rest = d.related[0], d.related[1:]
     return dataclasses.replace(d, span=first.span, related=rest)
 

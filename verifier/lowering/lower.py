@@ -71,13 +71,18 @@ class _Lowerer:
                 self.diags.append(
                     Diagnostic("CRF-E101", f"{t.uav} has no pad in scene {self.scene.name}", t.span)
                 )
+        order = {id(t): i for i, t in enumerate(self.r.tasks)}
         while pending:
-            ready = [t for t in pending if self._ready(t, pending)]
+            # A UAV's tasks run in program order: only the first pending task of each UAV can be
+            # ready (so a long chain of tasks costs O(n) per step, not O(n^2)).
+            heads = list({t.uav: t for t in reversed(pending)}.values())
+            pend_names = {t.name for t in pending}
+            ready = [t for t in heads if self._ready(t, pending, pend_names)]
             if not ready:
                 self._deadlock(pending)
                 break
             # Earliest possible start first; ties in program order.
-            task = min(ready, key=lambda t: (self._start_time(t), self.r.tasks.index(t)))
+            task = min(ready, key=lambda t: (self._start_time(t), order[id(t)]))
             self._lower_task(task)
             pending.remove(task)
         return self._finish()
@@ -87,15 +92,8 @@ class _Lowerer:
             return []
         return [a[1] for a in cond.atoms if a[0] in ("done", "covered")]
 
-    def _ready(self, task: RTask, pending: list[RTask]) -> bool:
-        pend_names = {t.name for t in pending}
-        earlier_same_uav = [
-            t
-            for t in pending
-            if t.uav == task.uav and self.r.tasks.index(t) < self.r.tasks.index(task)
-        ]
-        if earlier_same_uav:
-            return False
+    def _ready(self, task: RTask, pending: list[RTask], pend_names: set[str]) -> bool:
+        """Whether the first pending task of its UAV waits on no pending task."""
         refs = self._refs(task.after)
         for a in task.actions:
             refs += self._refs(a.until)

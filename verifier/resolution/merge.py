@@ -306,13 +306,13 @@ def _deadline_contradiction(rules: Rules, program: A.Program, kb) -> list[Diagno
     end = z3.Real("mission_end")
     s.assert_and_track(end <= rules.deadline_s, z3.Bool("deadline"))
     tracked = {"deadline": ("the deadline", rules.deadline_span)}
-    for t in program.tasks:
+    for i, t in enumerate(program.tasks):
         first = next((a for a in t.actions if isinstance(a, A.Takeoff)), None)
         if first is None or first.altitude.kind != "length":
             continue
         h = first.altitude.si
         need = round(h / lim.climb_rate_mps + h / lim.descent_rate_mps, 3)
-        name = f"takeoff_{t.name.text}"
+        name = f"takeoff_{i}"  # by position: a duplicate task name is CRF-E102, not a z3 error
         s.assert_and_track(end >= need, z3.Bool(name))
         tracked[name] = (f"climbing to {h:g} m and landing takes {need:g} s", first.span)
     if s.check() != z3.unsat:

@@ -12,6 +12,7 @@ from dsl.diagnostics import Diagnostic, Related, sort_key
 from dsl.formatter import fmt_quantity, fmt_region
 from dsl.span import Span
 from knowledge_base.geometry import Circle, Polygon
+from verifier.resolution import reach
 from verifier.resolution.merge import merge_rules
 from verifier.resolution.resolved import RAction, RCondition, Resolved, RTask
 
@@ -116,20 +117,25 @@ class _Resolver:
                 return None
             x0, x1 = sorted((a[0], b[0]))
             y0, y1 = sorted((a[1], b[1]))
-            return Polygon(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+            return self.polygon(((x0, y0), (x1, y0), (x1, y1), (x0, y1)), "rect", r.span)
         if isinstance(r, A.PolygonRegion):
             pts = [self.point(p) for p in r.vertices]
             if any(p is None for p in pts):
                 return None
-            try:
-                return Polygon(tuple(pts))  # Polygon orders its vertices counter-clockwise
-            except ValueError as exc:
-                self.error("CRF-E103", f"invalid polygon: {exc}", r.span)
-                return None
+            return self.polygon(tuple(pts), "polygon", r.span)
         if isinstance(r, A.ObjectRegion):
             o = self.object(r.label, r.span)
             return o.footprint() if o is not None else None
         raise TypeError(r)
+
+    def polygon(self, pts, what: str, span: Span):
+        """A Polygon (its vertices ordered counter-clockwise), or CRF-E103 when it has no area
+        (collinear or microscopic: a region nothing can be planned in)."""
+        try:
+            return Polygon(tuple(pts))
+        except ValueError as exc:
+            self.error("CRF-E103", f"invalid {what}: {exc}", span)
+            return None
 
     def object(self, label: str, span: Span):
         if self.scene is None:
@@ -148,6 +154,12 @@ class _Resolver:
         if isinstance(p, A.Coord):
             if p.z is not None and p.z < 0:
                 self.error("CRF-E103", f"a point's altitude cannot be negative, got {p.z:g}", p.span)
+            if self.scene is not None:
+                out = reach.outside_area_m(self.scene, (p.x, p.y))
+                if out > reach.area_span_m(self.scene):
+                    self.error("CRF-E103", f"({p.x:g}, {p.y:g}) lies {out:.0f} m outside the "
+                               "operating area: no flight there can be planned", p.span)
+                    return None
             return (p.x, p.y)
         if isinstance(p, A.BasePoint):
             return (self.scene.base[0], self.scene.base[1]) if self.scene else (0.0, 0.0)
@@ -254,8 +266,11 @@ class _Resolver:
             if "altitude" in opts:
                 self.error("CRF-E103", "scan gives its altitude twice", a.span)
             self.lane_overlap(a, opts.get("spacing"))
-            return RAction("scan", a.span, altitude_m=self.qty(a.altitude, "length", "scan altitude"),
-                           region=self.region(a.region), region_label=_region_label(a.region),
+            altitude = self.qty(a.altitude, "length", "scan altitude")
+            region = self.region(a.region)
+            self.scan_reach(a, spec, region, altitude)
+            return RAction("scan", a.span, altitude_m=altitude,
+                           region=region, region_label=_region_label(a.region),
                            sensor=a.sensor, pattern=a.pattern, spacing_m=opts.get("spacing"),
                            speed_mps=self.speed(opts.get("speed"), spec, a.span))
         if isinstance(a, A.Orbit):
@@ -265,9 +280,12 @@ class _Resolver:
             sensor = opts.get("with")
             if sensor:
                 self.payload(uav, sensor, a.span, "orbit")
+            radius = self.qty(a.radius, "length", "orbit radius")
+            laps = int(opts.get("laps", 1))
+            self.orbit_reach(a, spec, radius, laps)
             return RAction("orbit", a.span, altitude_m=self.qty(a.altitude, "length", "orbit altitude"),
-                           point=self.point(a.center), radius_m=self.qty(a.radius, "length", "orbit radius"),
-                           laps=int(opts.get("laps", 1)), sensor=sensor,
+                           point=self.point(a.center), radius_m=radius,
+                           laps=laps, sensor=sensor,
                            speed_mps=self.speed(opts.get("speed"), spec, a.span))
         if isinstance(a, A.Station):
             return RAction("station", a.span, point=self.point(a.point),
@@ -302,6 +320,32 @@ class _Resolver:
             return RAction("land", a.span)
         raise TypeError(a)
 
+    def orbit_reach(self, a: A.Orbit, spec, radius_m: float | None, laps: int) -> None:
+        """CRF-E103: an orbit wider than the scene, or more laps than one charge can fly."""
+        if radius_m is None:
+            return
+        if self.scene is not None and radius_m > reach.area_span_m(self.scene):
+            self.error("CRF-E103", f"an orbit radius of {radius_m:g} m is wider than the "
+                       f"operating area ({reach.area_span_m(self.scene):g} m across)", a.radius.span)
+            return
+        far = reach.max_distance_m(self.kb.limits.endurance_s, spec.max_speed_mps)
+        if laps * 2 * math.pi * radius_m > far:
+            self.error("CRF-E103", f"{laps} laps of {radius_m:g} m are {laps * 2 * math.pi * radius_m / 1000:.3g} km"
+                       f" of flight; {spec.id} flies at most {far / 1000:.3g} km on one charge",
+                       a.span, hint="fewer laps")
+
+    def scan_reach(self, a: A.Scan, spec, region, altitude_m: float | None) -> None:
+        """CRF-E103: a scan whose lanes alone are longer than one charge can fly."""
+        lim = self.kb.limits
+        if region is None or altitude_m is None or a.sensor not in lim.sensors:
+            return
+        need = reach.min_sweep_length_m(region, lim.footprint_radius_m(a.sensor, altitude_m))
+        far = reach.max_distance_m(lim.endurance_s, spec.max_speed_mps)
+        if need is not None and need > far:
+            self.error("CRF-E103", f"scanning this region at {altitude_m:g} m needs at least "
+                       f"{need / 1000:.3g} km of lanes; {spec.id} flies at most {far / 1000:.3g} km "
+                       "on one charge", a.span, hint="scan higher (a wider footprint) or a smaller region")
+
     def lane_overlap(self, a: A.Scan, spacing_m: float | None) -> None:
         """CRF-W604: lanes closer than half the footprint width waste flight time."""
         if spacing_m is None or a.pattern != "lawnmower" or a.altitude.kind != "length":
@@ -310,6 +354,8 @@ class _Resolver:
         if a.sensor not in lim.sensors:
             return
         footprint = lim.footprint_radius_m(a.sensor, a.altitude.si)
+        if footprint <= 0:  # a scan on the ground: its altitude is reported on its own
+            return
         overlap = 1.0 - spacing_m / (2.0 * footprint)
         if overlap > 0.5:
             self.diags.append(Diagnostic(
