@@ -6,6 +6,8 @@ import json
 
 import click
 
+from crf_compiler.commands.llm_options import backend_options, backend_options_from, quiet_option
+
 
 @click.group()
 def bench() -> None:
@@ -33,6 +35,13 @@ def parse_cmd(repeats: int, fmt: str) -> None:
     )
 
 
+def _spinner(command: str, quiet: bool):
+    """A live stage line with elapsed time on stderr (plain lines off a terminal)."""
+    from crf_compiler.progress import reporter
+
+    return reporter(command, quiet=quiet)
+
+
 def _usage_error(message: str) -> None:
     from crf_compiler.cli import EXIT_USAGE
 
@@ -44,14 +53,7 @@ def _usage_error(message: str) -> None:
 @click.option("--scenes", type=click.IntRange(min=1), default=10, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True, help="Scene i is seed + i.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
-@click.option(
-    "--backend",
-    type=click.Choice(["tactics", "openai", "hf"]),
-    default="tactics",
-    show_default=True,
-)
-@click.option("--model", help="Model name (openai) or model directory (hf).")
-@click.option("--base-url", help="OpenAI-compatible endpoint (openai backend).")
+@backend_options
 @click.option(
     "--configs",
     help="Comma-separated: no-feedback,full,unverified,direct (default: all that apply).",
@@ -66,8 +68,9 @@ def _usage_error(message: str) -> None:
 )
 @click.option("--scheduler", help="Dask scheduler address (host:port), with --executor dask.")
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
+@quiet_option
 def mission_cmd(
-    scenes, seed, out_dir, backend, model, base_url, configs, workers, executor, scheduler, fmt
+    scenes, seed, out_dir, backend_opts, configs, workers, executor, scheduler, fmt, quiet
 ) -> None:
     """The unified mission over generated scenes, per configuration (the paper's Table 1)."""
     import logging
@@ -75,10 +78,10 @@ def mission_cmd(
     from crf_compiler.bench.executors import ExecutorError
     from crf_compiler.bench.mission import BenchError
     from crf_compiler.bench.runner import run_mission_bench
-    from crf_compiler.planning.factory import BackendError, BackendOptions
+    from crf_compiler.planning.factory import BackendError
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    opts = BackendOptions(backend, model, base_url)
+    opts = backend_options_from(backend_opts)
     try:
         doc = run_mission_bench(
             out_dir,
@@ -89,7 +92,7 @@ def mission_cmd(
             workers=workers,
             executor=executor,
             scheduler=scheduler,
-            show_progress=fmt == "human",
+            show_progress=fmt == "human" and not quiet,
         )
     except (BenchError, BackendError, ExecutorError) as exc:
         _usage_error(str(exc))
@@ -116,7 +119,8 @@ def mission_cmd(
 )
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
-def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt) -> None:
+@quiet_option
+def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt, quiet) -> None:
     """Fault injection: per LLM-style fault, how often the verifier catches it, and whether the
     simulation shows it was real (recall, escapes, false alarms)."""
     import logging
@@ -126,7 +130,9 @@ def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt) -> None:
     from crf_compiler.planning.factory import BackendOptions
 
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
-    doc = run_verifier_bench(scenes, seed, BackendOptions(), fly=not no_fly, workers=workers)
+    with _spinner("crf bench verifier", quiet) as say:
+        say("fault injection", f"{scenes} scene(s), {'verifier only' if no_fly else 'with flights'}")
+        doc = run_verifier_bench(scenes, seed, BackendOptions(), fly=not no_fly, workers=workers)
     if out_dir:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -146,14 +152,17 @@ def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt) -> None:
 @click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
 @click.option("--no-fly", is_flag=True, help="Skip the flight (no real-time factor).")
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
-def speed_cmd(seed, repeats, no_fly, fmt) -> None:
+@quiet_option
+def speed_cmd(seed, repeats, no_fly, fmt, quiet) -> None:
     """Phase timings (parse, resolve, lower, check, plan, simulate) and check scaling."""
     import logging
 
     from crf_compiler.bench.speed import run_speed
 
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
-    r = run_speed(seed, repeats, fly=not no_fly)
+    with _spinner("crf bench speed", quiet) as say:
+        say("timing", f"{repeats} repeat(s) per phase{'' if no_fly else ', then a flight'}")
+        r = run_speed(seed, repeats, fly=not no_fly)
     if fmt == "json":
         click.echo(json.dumps(r, indent=1))
         return

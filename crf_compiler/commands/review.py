@@ -10,22 +10,30 @@ from pathlib import Path
 
 import click
 
+from crf_compiler.commands.llm_options import backend_options, backend_options_from, build_or_exit
 from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
 
 EXIT_USAGE = 2
 
 
-def build_app(scene, kb, workdir: Path, token: str, seed: int = 0, hosts: tuple = ()):
-    """The review app with the default pipeline planner and the MuJoCo flight; `hosts`: names
-    besides the loopback ones that a request's Host header may give."""
+def build_app(
+    scene, kb, workdir: Path, token: str, seed: int = 0, hosts: tuple = (), backend=None
+):
+    """The review app with the pipeline planner (the tactics backend, or `backend`: a
+    factory.Backend) and the MuJoCo flight; `hosts`: names besides the loopback ones that a
+    request's Host header may give."""
     from crf_compiler.review.flight import FlightRunner
     from crf_compiler.review.planner import PipelinePlanner
     from crf_compiler.review.server import create_app
     from crf_compiler.review.state import ReviewSession
 
-    session = ReviewSession(
-        scene, kb, workdir, PipelinePlanner(scene, kb), seed=seed, flight_factory=FlightRunner
+    planner = PipelinePlanner(
+        scene,
+        kb,
+        backend=getattr(backend, "planner", None),
+        grounder=getattr(backend, "grounder", None),
     )
+    session = ReviewSession(scene, kb, workdir, planner, seed=seed, flight_factory=FlightRunner)
     return create_app(session, token, hosts=hosts)
 
 
@@ -61,8 +69,9 @@ def _host_names(host: str) -> tuple[str, ...]:
 )
 @click.option("--seed", default=0, show_default=True, type=int, help="Simulation seed.")
 @click.option("-v", "--verbose", is_flag=True)
+@backend_options
 @kb_option
-def review(scene_path, port, host, workdir, seed, verbose, kb_dir) -> None:
+def review(scene_path, port, host, workdir, seed, verbose, backend_opts, kb_dir) -> None:
     """Serve the operator review page for SCENE. State-changing requests need the bearer token
     from CRF_REVIEW_TOKEN, or the one printed at start."""
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, stream=sys.stderr)
@@ -75,10 +84,11 @@ def review(scene_path, port, host, workdir, seed, verbose, kb_dir) -> None:
 
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_path, kb)
+    chosen = build_or_exit(backend_options_from(backend_opts), kb, "review")
     token = os.environ.get("CRF_REVIEW_TOKEN") or secrets.token_urlsafe(24)
     try:
         workdir.mkdir(parents=True, exist_ok=True)
-        app = build_app(scene, kb, workdir, token, seed, _host_names(host))
+        app = build_app(scene, kb, workdir, token, seed, _host_names(host), chosen)
     except (OSError, AuditError) as exc:
         click.echo(f"error: work dir {workdir}: {exc}", err=True)
         raise click.exceptions.Exit(EXIT_USAGE) from None

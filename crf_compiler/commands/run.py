@@ -11,6 +11,12 @@ from pathlib import Path
 import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE
+from crf_compiler.commands.llm_options import (
+    backend_options,
+    backend_options_from,
+    build_or_exit,
+    quiet_option,
+)
 from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
 
 
@@ -21,6 +27,10 @@ def _show(pkg) -> None:
         return
     click.echo(f"summary: {pkg.summary}")
     click.echo(f"verdict: {pkg.verdict}")
+    from crf_compiler.commands.plan import stop_reason
+
+    for line in stop_reason(pkg):
+        click.echo(line)
     click.echo("-" * 72)
     click.echo(pkg.program.rstrip())
     click.echo("-" * 72)
@@ -55,19 +65,21 @@ def _ask(valid: bool) -> str:
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Simulation seed.")
 @click.option("--no-replan", is_flag=True, help="Ignore wind alerts in flight (the paper's B3).")
+@backend_options
+@quiet_option
 @kb_option
 def run(intent: str, scene_file: Path, out_dir: Path, yes: bool, feedback: tuple[str, ...],
-        seed: int, no_replan: bool, kb_dir: Path | None) -> None:
+        seed: int, no_replan: bool, backend_opts: dict, quiet: bool, kb_dir: Path | None) -> None:
     """Plan INTENT, review it here, fly what was confirmed, and report."""
     from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
-    from crf_compiler.pipeline import plan_mission
 
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_file, kb)
     notes = list(feedback)
     context = ContextPackage(intent, world_state_from_scene(scene, kb), ())
+    opts = backend_options_from(backend_opts)
     while True:
-        pkg = plan_mission(context, kb, feedback=tuple(notes))
+        pkg = _plan(context, kb, opts, tuple(notes), quiet)
         _show(pkg)
         valid = pkg.clarification is None and pkg.verdict == "valid"
         answer = "y" if (yes and valid) else ("q" if yes else _ask(valid))
@@ -83,6 +95,25 @@ def run(intent: str, scene_file: Path, out_dir: Path, yes: bool, feedback: tuple
             break
         notes.append(answer)
     _fly(pkg, scene, kb, out_dir, seed, not no_replan, "--yes" if yes else "operator")
+
+
+def _plan(context, kb, opts, notes: tuple[str, ...], quiet: bool):
+    """One planning pass with the chosen backend, progress on stderr; an LLM failure exits 2."""
+    from crf_compiler.llm import LlmError
+    from crf_compiler.pipeline import plan_mission
+    from crf_compiler.progress import reporter
+
+    progress = reporter("crf run", quiet=quiet)
+    chosen = build_or_exit(opts, kb, "run", progress)
+    try:
+        with progress:
+            return plan_mission(context, kb, backend=chosen.planner, grounder=chosen.grounder,
+                                feedback=notes, progress=progress)
+    except LlmError as exc:
+        click.echo(f"crf run: {opts.name} backend: {exc}", err=True)
+        sys.exit(EXIT_USAGE)
+    finally:
+        chosen.close()
 
 
 def _ask_operator(change) -> tuple[bool, str]:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import click
 
+from crf_compiler.commands.llm_options import quiet_option
 from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
@@ -99,6 +100,7 @@ def _auto_approve_policy():
 )
 @click.option("--no-plots", is_flag=True, help="Write metrics and trace only.")
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
+@quiet_option
 @kb_option
 def simulate(
     mission,
@@ -113,27 +115,50 @@ def simulate(
     auto_approve,
     no_plots,
     fmt,
+    quiet,
     kb_dir,
 ) -> None:
     """Fly MISSION (verified first) or --plan PLAN.json over SCENE; write metrics, trace and plots
     into --out. Exit 0 when the mission succeeded, 1 when it failed or may not fly."""
-    from runtime import PlanRejected, write_outputs
-    from runtime import simulate as run_sim
-    from runtime.plan_io import PlanFileError, load_plan, load_record
+    from crf_compiler.progress import reporter
+    from runtime import write_outputs
 
     if (mission is None) == (plan_path is None):
         raise click.UsageError("give either MISSION or --plan PLAN.json")
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_path, kb)
+    with reporter("crf simulate", quiet=quiet, total=3) as progress:
+        res = _fly(progress, mission, plan_path, record_path, scene, kb, seed, no_replan,
+                   allow_invalid, abort_s, auto_approve)
+        progress("writing", "metrics and trace" + ("" if no_plots else ", plots"))
+        files = write_outputs(res, out_dir, plots=not no_plots)
+    m = res.metrics
+    if fmt == "json":
+        click.echo(json.dumps(m, sort_keys=True))
+    else:
+        _human(m, files)
+    raise click.exceptions.Exit(EXIT_OK if m["success"] else EXIT_PROBLEMS)
+
+
+def _fly(progress, mission, plan_path, record_path, scene, kb, seed, no_replan, allow_invalid,
+         abort_s, auto_approve):
+    """Verify MISSION (or load --plan) and fly it; a plan that may not fly exits 1."""
+    from runtime import PlanRejected
+    from runtime import simulate as run_sim
+    from runtime.plan_io import PlanFileError, load_plan, load_record
+
     try:
         refine = new_program = None  # a compiled plan without its mission: neither
         if plan_path is not None:
+            progress("loading", str(plan_path))
             plan = load_plan(plan_path)
             record = load_record(record_path) if record_path else None
         else:
+            progress("verifying", str(mission))
             plan, record, refine = _verified_plan(mission, scene, kb, not no_replan)
             new_program = _replanner(mission, scene, kb) if auto_approve else None
-        res = run_sim(
+        progress("flying", f"MuJoCo, seed {seed}")
+        return run_sim(
             plan,
             scene,
             kb,
@@ -149,13 +174,6 @@ def simulate(
     except (PlanFileError, PlanRejected, ValueError) as exc:
         click.echo(f"error: {exc}", err=True)
         raise click.exceptions.Exit(EXIT_PROBLEMS) from None
-    files = write_outputs(res, out_dir, plots=not no_plots)
-    m = res.metrics
-    if fmt == "json":
-        click.echo(json.dumps(m, sort_keys=True))
-    else:
-        _human(m, files)
-    raise click.exceptions.Exit(EXIT_OK if m["success"] else EXIT_PROBLEMS)
 
 
 def _human(m: dict, files) -> None:

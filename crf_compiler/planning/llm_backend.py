@@ -263,14 +263,14 @@ class LlmPlanner:
             temperature=self.temperature,
             seed=self.seed,
         )
-        self._say(stage, answering)
+        self._report(stage, answering)
         reply = self.client.complete(request)
         rec = _record(stage, self._round, reply, answering)
         self._records.append(rec)
         log.info("%s: %s tokens in %.2f s", stage, rec.completion_tokens, rec.latency_s)
         return reply.text, rec
 
-    def _say(self, stage: str, answering: str) -> None:
+    def _report(self, stage: str, answering: str) -> None:
         if self.progress is None:
             return
         detail = f"round {self._round + 1}, asking {self.client.name}"

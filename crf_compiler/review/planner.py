@@ -58,8 +58,9 @@ class PipelinePlanner:
     """The default planner: `crf_compiler.pipeline.plan_mission` with the tactics backend
     (or the one given), verifying with a cache."""
 
-    def __init__(self, scene, kb, backend=None, use_embeddings: bool = True):
+    def __init__(self, scene, kb, backend=None, use_embeddings: bool = True, grounder=None):
         self.scene, self.kb, self.backend = scene, kb, backend
+        self.grounder = grounder  # None: the rules grounder
         self.use_embeddings = use_embeddings
         self.verify = CachingVerify()
 
@@ -77,7 +78,7 @@ class PipelinePlanner:
             context,
             self.kb,
             backend=staged.backend(self.backend, self.kb),
-            grounder=staged.grounder(self.kb),
+            grounder=staged.grounder(self.kb, self.grounder),
             verify=staged.verify(self.verify),
             feedback=tuple(feedback),
             use_embeddings=self.use_embeddings,
@@ -117,11 +118,11 @@ class _Stages:
             return "the request"
         return f"feedback {self.round - 1} of {self.n_feedback}"
 
-    def grounder(self, kb):
+    def grounder(self, kb, grounder=None):
         from crf_compiler.grounding.rules import RulesGrounder
 
         return _Proxy(
-            RulesGrounder(kb), "ground", lambda *a, **k: self._say("grounding", "the request")
+            grounder or RulesGrounder(kb), "ground", lambda *a, **k: self._say("grounding", "the request")
         )
 
     def backend(self, backend, kb):

@@ -238,7 +238,7 @@ def test_prompts_carry_the_knowledge_and_program_requests_the_grammar(server, sc
         use_embeddings=False,
     )
     assert pkg.status == "ok"
-    grammar = generation_grammar().lark
+    grammar = generation_grammar().gbnf  # vLLM takes the EBNF form (see test_xgrammar)
     for stage in ("analyze", "tactics", "decompose", "sequence"):
         (body,) = script.bodies(stage)
         assert "structured_outputs" not in body
