@@ -3,7 +3,6 @@ the nominal footprint, survivors found, violations, replans, success."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -146,7 +145,3 @@ def build_metrics(
         "returned": dict(sorted(returned.items())),
         **extra,
     }
-
-
-def finite_or_none(x: float) -> float | None:
-    return None if not math.isfinite(x) else round(x, 3)

@@ -43,10 +43,6 @@ class CoverageResult:
     excluded: dict[str, float] = field(default_factory=dict)  # why -> m2
     cell_m: float = 2.0
 
-    @property
-    def met(self) -> bool:
-        return self.achieved >= self.required
-
     def to_json(self) -> dict:
         return {
             "region": self.label,

@@ -226,17 +226,6 @@ def resolve_place(text: str, ctx: ContextPackage, facts: SceneFacts, object_requ
     return resolve_object(text, facts, object_required)
 
 
-def describe_target(target: Target) -> str:
-    """A short phrase for summaries."""
-    if target.kind == "object":
-        return f"the {target.label} ({target.object_id})"
-    if target.kind == "point" and target.coordinates:
-        return f"the point {fmt_point(target.coordinates)}"
-    if target.kind == "sector":
-        return f"sector {target.label}"
-    return target.label or target.region
-
-
 def check_intent(intent: Intent, facts: SceneFacts) -> Clarification | None:
     """Any grounder's intent (an LLM's included) checked against the scene: an object must be
     a known one, a sector one the scene names; else a question, never a silent guess."""

@@ -174,17 +174,3 @@ def build_backend(opts: BackendOptions, kb: Any, progress: Progress | None = Non
         grounder = LlmGrounder(ground_client, kb, name=f"llm({opts.name})", seed=opts.seed)
     log.info("backend %s, grounder %s", planner.name, grounder.name)
     return Backend(planner, grounder, client)
-
-
-def make_backend(
-    name: str,
-    *,
-    kb: Any,
-    model: str | None = None,
-    base_url: str | None = None,
-    use_kb: bool = True,
-    **options: Any,
-) -> Any:
-    """Just the planner for these options (see `build_backend` for the grounder too)."""
-    opts = BackendOptions(name, model, base_url, use_kb=use_kb, **options)
-    return build_backend(opts, kb).planner
