@@ -240,7 +240,7 @@ def _sensors_from(r: Reader, data: Any) -> dict[str, SensorSpec] | None:
         return None
     out = {}
     for name, value in d.items():
-        path = f"sensors.{name}"
+        path = join("sensors", str(name))
         s = r.obj(value, path, ("field_of_view",), ("maps", "detection_threshold"))
         if s is None:
             continue

@@ -152,11 +152,13 @@ def _sectors(r: Reader, value: Any) -> dict[str, str]:
     for name, quadrant in value.items():
         if not str(name).isidentifier() or name in quadrants:
             r.problem(
-                f"zone.sectors.{name}", "a sector name must be an identifier other than NE/NW/SW/SE"
+                join("zone.sectors", str(name)),
+                "a sector name must be an identifier other than NE/NW/SW/SE",
             )
         if quadrant not in quadrants:
             r.problem(
-                f"zone.sectors.{name}", f"expected one of NE, NW, SW, SE, got {show(quadrant)}"
+                join("zone.sectors", str(name)),
+                f"expected one of NE, NW, SW, SE, got {show(quadrant)}",
             )
     used = sorted(q for q in value.values() if q in quadrants)
     if len(value) != 4 or used != sorted(quadrants):
