@@ -257,3 +257,24 @@ def test_a_comma_label_through_a_server_that_enforces_the_grammar(loopback, tmp_
     assert pkg["intent"]["target"]["label"] == "apartment block, grey roof"
     assert 'orbit object "apartment block, grey roof"' in pkg["program"]
     assert pkg["verdict"] == "valid"
+
+
+def test_review_plans_with_the_chosen_backend(loopback, kb):
+    """`crf review --backend openai ...` builds this backend; the review planner uses its
+    planner and grounder (and reports its stages)."""
+    from crf_compiler.planning.factory import BackendOptions, build_backend
+    from crf_compiler.review.planner import PipelinePlanner
+
+    script = Script(ground=[GROUND_OK], generate=[FIXED], **REASONING)
+    url = loopback(Faults(script))
+    opts = BackendOptions("openai", "scripted-7b", url, "vllm")
+    chosen = build_backend(opts, kb)
+    planner = PipelinePlanner(
+        generate_scene(7), kb, chosen.planner, use_embeddings=False, grounder=chosen.grounder
+    )
+    heard: list[str] = []
+    draft = planner("Map sector B.", (), (), progress=lambda stage, detail: heard.append(stage))
+    chosen.close()
+    assert draft.status == "ok" and draft.program == FIXED
+    assert script.stages()[0] == "ground" and "generate" in script.stages()
+    assert heard[:2] == ["grounding", "planning"] and "verifying" in heard
