@@ -1,4 +1,5 @@
-"""What a scene and a UAV can hold: values beyond which no flight can ever be planned.
+"""What a scene and a UAV can hold: values beyond which no flight can ever be planned, and lanes
+that overlap so much that flight time is wasted (CRF-W604).
 
 A point far outside the operating area, an orbit wider than the scene, more laps or scan lanes
 than the UAV's endurance can fly at its top speed: each is reported at resolution as CRF-E103
@@ -10,6 +11,8 @@ from __future__ import annotations
 
 import math
 
+from dsl import ast as A
+from dsl.diagnostics import Diagnostic
 from knowledge_base.geometry import Circle, Polygon, QuarterDisc
 
 
@@ -51,3 +54,75 @@ def min_sweep_length_m(region, footprint_radius_m: float) -> float | None:
     if area is None or footprint_radius_m <= 0:
         return None
     return area / (2.0 * footprint_radius_m)
+
+
+def orbit_problems(a: A.Orbit, spec, radius_m: float | None, laps: int, scene, kb) -> list:
+    """CRF-E103: an orbit wider than the scene, or more laps than one charge can fly."""
+    if radius_m is None:
+        return []
+    if scene is not None and radius_m > area_span_m(scene):
+        return [
+            Diagnostic(
+                "CRF-E103",
+                f"an orbit radius of {radius_m:g} m is wider than the "
+                f"operating area ({area_span_m(scene):g} m across)",
+                a.radius.span,
+            )
+        ]
+    far = max_distance_m(kb.limits.endurance_s, spec.max_speed_mps)
+    flown = laps * 2 * math.pi * radius_m
+    if flown <= far:
+        return []
+    return [
+        Diagnostic(
+            "CRF-E103",
+            f"{laps} laps of {radius_m:g} m are {flown / 1000:.3g} km of "
+            f"flight; {spec.id} flies at most {far / 1000:.3g} km on one charge",
+            a.span,
+            hint="fewer laps",
+        )
+    ]
+
+
+def scan_problems(sensor: str, span, spec, region, altitude_m: float | None, kb) -> list:
+    """CRF-E103: a scan whose lanes alone are longer than one charge can fly."""
+    lim = kb.limits
+    if region is None or altitude_m is None or sensor not in lim.sensors:
+        return []
+    need = min_sweep_length_m(region, lim.footprint_radius_m(sensor, altitude_m))
+    far = max_distance_m(lim.endurance_s, spec.max_speed_mps)
+    if need is None or need <= far:
+        return []
+    return [
+        Diagnostic(
+            "CRF-E103",
+            f"scanning this region at {altitude_m:g} m needs at least "
+            f"{need / 1000:.3g} km of lanes; {spec.id} flies at most {far / 1000:.3g} "
+            "km on one charge",
+            span,
+            hint="scan higher (a wider footprint) or a smaller region",
+        )
+    ]
+
+
+def lane_overlap(a: A.Scan, spacing_m: float | None, lim) -> list:
+    """CRF-W604: lanes closer than half the footprint width waste flight time."""
+    if spacing_m is None or a.pattern != "lawnmower" or a.altitude.kind != "length":
+        return []
+    if a.sensor not in lim.sensors:
+        return []
+    footprint = lim.footprint_radius_m(a.sensor, a.altitude.si)
+    if footprint <= 0:  # a scan on the ground: its altitude is reported on its own
+        return []
+    overlap = 1.0 - spacing_m / (2.0 * footprint)
+    if overlap <= 0.5:
+        return []
+    return [
+        Diagnostic(
+            "CRF-W604",
+            f"lanes {spacing_m:g} m apart overlap by {100 * overlap:.0f} % of the "
+            f"{2 * footprint:g} m footprint: flight time is wasted",
+            a.span,
+            hint=f"leave out `spacing` (default {lim.lane_spacing_m(a.sensor, a.altitude.si):g} m)",
+        )
+    ]

@@ -13,6 +13,7 @@ from dsl.formatter import fmt_quantity, fmt_region
 from dsl.span import Span
 from knowledge_base.geometry import Circle, Polygon
 from verifier.resolution import reach
+from verifier.resolution.cycles import find_cycles
 from verifier.resolution.merge import merge_rules
 from verifier.resolution.resolved import RAction, RCondition, Resolved, RTask
 
@@ -265,10 +266,10 @@ class _Resolver:
             opts = self.options(a.options, ("spacing", "speed", "altitude"), "scan")
             if "altitude" in opts:
                 self.error("CRF-E103", "scan gives its altitude twice", a.span)
-            self.lane_overlap(a, opts.get("spacing"))
+            self.diags += reach.lane_overlap(a, opts.get("spacing"), self.kb.limits)
             altitude = self.qty(a.altitude, "length", "scan altitude")
             region = self.region(a.region)
-            self.scan_reach(a, spec, region, altitude)
+            self.diags += reach.scan_problems(a.sensor, a.span, spec, region, altitude, self.kb)
             return RAction("scan", a.span, altitude_m=altitude,
                            region=region, region_label=_region_label(a.region),
                            sensor=a.sensor, pattern=a.pattern, spacing_m=opts.get("spacing"),
@@ -282,7 +283,7 @@ class _Resolver:
                 self.payload(uav, sensor, a.span, "orbit")
             radius = self.qty(a.radius, "length", "orbit radius")
             laps = int(opts.get("laps", 1))
-            self.orbit_reach(a, spec, radius, laps)
+            self.diags += reach.orbit_problems(a, spec, radius, laps, self.scene, self.kb)
             return RAction("orbit", a.span, altitude_m=self.qty(a.altitude, "length", "orbit altitude"),
                            point=self.point(a.center), radius_m=radius,
                            laps=laps, sensor=sensor,
@@ -319,50 +320,6 @@ class _Resolver:
         if isinstance(a, A.Land):
             return RAction("land", a.span)
         raise TypeError(a)
-
-    def orbit_reach(self, a: A.Orbit, spec, radius_m: float | None, laps: int) -> None:
-        """CRF-E103: an orbit wider than the scene, or more laps than one charge can fly."""
-        if radius_m is None:
-            return
-        if self.scene is not None and radius_m > reach.area_span_m(self.scene):
-            self.error("CRF-E103", f"an orbit radius of {radius_m:g} m is wider than the "
-                       f"operating area ({reach.area_span_m(self.scene):g} m across)", a.radius.span)
-            return
-        far = reach.max_distance_m(self.kb.limits.endurance_s, spec.max_speed_mps)
-        if laps * 2 * math.pi * radius_m > far:
-            self.error("CRF-E103", f"{laps} laps of {radius_m:g} m are {laps * 2 * math.pi * radius_m / 1000:.3g} km"
-                       f" of flight; {spec.id} flies at most {far / 1000:.3g} km on one charge",
-                       a.span, hint="fewer laps")
-
-    def scan_reach(self, a: A.Scan, spec, region, altitude_m: float | None) -> None:
-        """CRF-E103: a scan whose lanes alone are longer than one charge can fly."""
-        lim = self.kb.limits
-        if region is None or altitude_m is None or a.sensor not in lim.sensors:
-            return
-        need = reach.min_sweep_length_m(region, lim.footprint_radius_m(a.sensor, altitude_m))
-        far = reach.max_distance_m(lim.endurance_s, spec.max_speed_mps)
-        if need is not None and need > far:
-            self.error("CRF-E103", f"scanning this region at {altitude_m:g} m needs at least "
-                       f"{need / 1000:.3g} km of lanes; {spec.id} flies at most {far / 1000:.3g} km "
-                       "on one charge", a.span, hint="scan higher (a wider footprint) or a smaller region")
-
-    def lane_overlap(self, a: A.Scan, spacing_m: float | None) -> None:
-        """CRF-W604: lanes closer than half the footprint width waste flight time."""
-        if spacing_m is None or a.pattern != "lawnmower" or a.altitude.kind != "length":
-            return
-        lim = self.kb.limits
-        if a.sensor not in lim.sensors:
-            return
-        footprint = lim.footprint_radius_m(a.sensor, a.altitude.si)
-        if footprint <= 0:  # a scan on the ground: its altitude is reported on its own
-            return
-        overlap = 1.0 - spacing_m / (2.0 * footprint)
-        if overlap > 0.5:
-            self.diags.append(Diagnostic(
-                "CRF-W604", f"lanes {spacing_m:g} m apart overlap by {100 * overlap:.0f} % of the "
-                f"{2 * footprint:g} m footprint: flight time is wasted", a.span,
-                hint=f"leave out `spacing` (default "
-                f"{lim.lane_spacing_m(a.sensor, a.altitude.si):g} m)"))
 
     def options(self, options: tuple[A.Option, ...], allowed: tuple[str, ...], what: str) -> dict:
         out: dict = {}
@@ -448,36 +405,6 @@ def _polygon_centroid(pts) -> tuple[float, float]:
 
 def _region_label(r: A.Region) -> str:
     return fmt_region(r)
-
-
-def find_cycles(tasks: tuple[RTask, ...]) -> list[list[str]]:
-    """Tasks that wait on each other in a cycle (a UAV's tasks also wait on its previous task)."""
-    deps: dict[str, list[str]] = {t.name: [] for t in tasks}
-    last_of: dict[str, str] = {}
-    for t in tasks:
-        conds = [t.after] + [a.until for a in t.actions]
-        for c in conds:
-            if c is None:
-                continue
-            deps[t.name].extend(a[1] for a in c.atoms if a[0] in ("done", "covered"))
-        if t.uav in last_of:
-            deps[t.name].append(last_of[t.uav])
-        last_of[t.uav] = t.name
-    cycles, state = [], {}
-
-    def visit(n: str, path: list[str]) -> None:
-        state[n] = 1
-        for m in deps.get(n, []):
-            if state.get(m) == 1:
-                cycles.append(path[path.index(m):] + [m] if m in path else [n, m])
-            elif m in deps and not state.get(m):
-                visit(m, path + [m])
-        state[n] = 2
-
-    for t in tasks:
-        if not state.get(t.name):
-            visit(t.name, [t.name])
-    return cycles
 
 
 def resolve(program: A.Program, scene, kb, airborne=frozenset()) -> Resolved:
