@@ -43,6 +43,7 @@ STATUS = {"valid": "ok", "invalid": "invalid", "unknown": "unknown", "unverified
 
 def _plan_and_check(context, intent, kb, backend, check, max_rounds, use_embeddings, say=None):
     say = say or _silent
+    say("retrieving", "tactics, rules and the nearest exemplar")
     knowledge = retrieve_knowledge(intent, kb)
     match = find_most_similar_exemplar(intent.utterance, kb.exemplars, use_embeddings)
     tries = [0]
