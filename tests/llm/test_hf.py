@@ -52,3 +52,20 @@ def test_unconstrained_generation_reports_tokens(client):
 def test_missing_model_directory_is_a_config_error(tmp_path):
     with pytest.raises(LlmConfigError, match="no config.json"):
         HfClient(tmp_path)
+
+
+def test_json_schema_constrains_the_grounding_answer(client):
+    import json
+
+    from crf_compiler.planning.factory import intent_schema
+
+    schema = intent_schema()
+    req = make_request(
+        [("user", "Ground it.")], json_schema=schema, max_tokens=400, temperature=1.0, seed=3
+    )
+    reply = client.complete(req)
+    assert reply.constrained
+    if reply.finish_reason == "stop":  # a random model may run out of tokens mid-string
+        data = json.loads(reply.text)
+        assert set(data) == set(schema["required"])
+        assert data["task_type"] in schema["properties"]["task_type"]["enum"]
