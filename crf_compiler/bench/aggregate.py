@@ -29,6 +29,12 @@ METRICS = (
     "search_coverage",
     "survivors_found",
     "mission_time_s",
+    "floor_s",
+    "time_over_floor",
+    "searcher_wait_s",
+    "relay_endurance_frac",
+    "first_survivor_s",
+    "last_survivor_s",
     "plan_s",
     "verify_s",
     "replans",
@@ -68,6 +74,12 @@ def run_values(run: dict) -> dict:
         "search_coverage": run["search_coverage"],
         "survivors_found": (run["survivors_found"] / total) if total else None,
         "mission_time_s": run["mission_time_s"] if run["flown"] else None,
+        "floor_s": run.get("floor_s"),
+        "time_over_floor": run.get("time_over_floor") if run["flown"] else None,
+        "searcher_wait_s": run.get("searcher_wait_s"),
+        "relay_endurance_frac": run.get("relay_endurance_frac"),
+        "first_survivor_s": run.get("first_survivor_s") if run["flown"] else None,
+        "last_survivor_s": run.get("last_survivor_s") if run["flown"] else None,
         "plan_s": run["plan_s"],
         "verify_s": run["verify_s"],
         "replans": run["replans"] if run["flown"] else None,
@@ -81,6 +93,9 @@ def config_row(config: str, runs: list[dict]) -> dict:
     row = {"config": config, "runs": len(runs), "successes": sum(r["success"] for r in runs)}
     for m in METRICS:
         row[m] = _stat([v[m] for v in values])
+    for m in ("mission_time_s", "time_over_floor", "relay_endurance_frac"):
+        vals = [v[m] for v in values if v[m] is not None and math.isfinite(v[m])]
+        row[m]["median"] = round(statistics.median(vals), 4) if vals else None
     counts = Counter(c for r in runs for c in failure_causes(r))
     row["failures"] = {c: counts.get(c, 0) for c in CAUSE_ORDER}
     row["flown"] = sum(r["flown"] for r in runs)

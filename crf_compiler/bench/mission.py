@@ -18,6 +18,8 @@ from collections import Counter
 from dataclasses import dataclass, replace
 from typing import Any
 
+from crf_compiler.bench.floor import floor_s, plan_figures, survivor_times
+
 log = logging.getLogger(__name__)
 
 CONFIGS = ("no-feedback", "full", "unverified", "direct")
@@ -137,6 +139,16 @@ def _empty_run(job: SceneJob, scene, config: str, plan_s: float) -> dict:
         "decisions": {},
         "plan_digest": None,
         "note": "",
+        # issue 15: the floor (scene and KB only), the ratio, the plan's timing, survivors' times
+        "floor_s": None,
+        "time_over_floor": None,
+        "search_first_lane_s": None,
+        "searcher_wait_s": None,
+        "mapping_first_lane_s": None,
+        "relay_airborne_s": None,
+        "relay_endurance_frac": None,
+        "first_survivor_s": None,
+        "last_survivor_s": None,
     }
 
 
@@ -153,6 +165,8 @@ def _fly(run: dict, text: str, scene, kb, job: SceneJob, *, replan: bool, unveri
         run["note"] = f"no plan: the verifier says {v.verdict} before lowering finished"
         return None
     run["plan_digest"] = v.plan.digest()
+    run["floor_s"] = round(floor_s(scene, kb), 1)
+    run.update(plan_figures(v.plan, kb))
     if v.verdict != "valid" and not unverified:
         codes = sorted({d.code for d in v.errors})
         run["note"] = f"not flown: the verifier rejected it ({', '.join(codes) or v.verdict})"
@@ -194,6 +208,9 @@ def _fill(run: dict, sim) -> None:
         violation_codes=sorted({v["code"] for v in m["violations"]}),
         decisions=dict(sorted(decisions.items())),
     )
+    run.update(survivor_times(m))
+    if run.get("floor_s") and m["mission_time_s"] is not None:
+        run["time_over_floor"] = round(m["mission_time_s"] / run["floor_s"], 4)
 
 
 def _auto_approve(run: dict) -> None:

@@ -19,6 +19,12 @@ TABLE_ROWS = (
     ("search_coverage", "Search Coverage (%)", 100.0, 1),
     ("survivors_found", "Survivors Found (%)", 100.0, 1),
     ("mission_time_s", "Total Mission Time (s)", 1.0, 0),
+    ("floor_s", "Physical floor (s)", 1.0, 0),
+    ("time_over_floor", "Mission time / floor", 1.0, 2),
+    ("searcher_wait_s", "Searcher's wait before its first lane (s)", 1.0, 0),
+    ("relay_endurance_frac", "Relay airborne / usable endurance (%)", 100.0, 1),
+    ("first_survivor_s", "Time to first survivor found (s)", 1.0, 0),
+    ("last_survivor_s", "Time to last survivor found (s)", 1.0, 0),
     ("plan_s", "Planning time (s)", 1.0, 1),
     ("verify_s", "Verification time (s)", 1.0, 2),
     ("replans", "Re-plans in flight", 1.0, 1),
@@ -31,7 +37,10 @@ def _cell(stat: dict, scale: float, decimals: int, with_std: bool) -> str:
     mean = f"{stat['mean'] * scale:.{decimals}f}"
     if not with_std:
         return mean
-    return f"{mean} ± {stat['std'] * scale:.{decimals}f}"
+    cell = f"{mean} ± {stat['std'] * scale:.{decimals}f}"
+    if stat.get("median") is not None:
+        cell += f" (median {stat['median'] * scale:.{decimals}f})"
+    return cell
 
 
 def markdown_table(rows: list[dict], scenes: int) -> str:
@@ -95,6 +104,8 @@ def write_plots(rows: list[dict], runs: list[dict], out_dir: Path) -> list[Path]
         ("search_coverage", "search coverage (%)", 100.0),
         ("survivors", "survivors found (%)", 100.0),
         ("mission_time_s", "mission time (s)", 1.0),
+        ("time_over_floor", "mission time / floor", 1.0),
+        ("relay_endurance_frac", "relay airborne / usable (%)", 100.0),
     )
     fig, axes = plt.subplots(1, len(panels), figsize=(11, 3.5))
     for ax, (key, title, scale) in zip(axes, panels, strict=True):
@@ -120,9 +131,9 @@ def _values(runs: list[dict], config: str, key: str) -> list[float]:
         if key == "survivors":
             if r["survivors_total"]:
                 out.append(r["survivors_found"] / r["survivors_total"])
-        elif key == "mission_time_s":
-            if r["flown"] and r["mission_time_s"] is not None:
-                out.append(r["mission_time_s"])
+        elif key in ("mission_time_s", "time_over_floor", "relay_endurance_frac"):
+            if r["flown"] and r.get(key) is not None:
+                out.append(r[key])
         else:
             out.append(r[key])
     return out

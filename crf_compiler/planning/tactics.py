@@ -12,6 +12,7 @@ from crf_compiler.grounding.context import ContextPackage, fmt_num, fmt_point
 from crf_compiler.grounding.intent import Intent
 from crf_compiler.planning import reasoning
 from crf_compiler.planning.backend import Alternative, PlanAttempt
+from crf_compiler.planning.cells import polygon_text, zone_cells
 from crf_compiler.planning.emit import (
     Draft,
     TaskBlock,
@@ -41,6 +42,7 @@ class Policy:
     relay_standoff_m: float = 200.0  # a fixed station this far short of the target
     orbit_separation_m: float = 20.0  # a second orbiter flies this much wider ...
     orbit_altitude_step_m: float = 15.0  # ... and the camera this much higher
+    cell_rows: int = 4  # coordinated map-and-search: the zone in rows x 2 columns of cells
 
 
 def sector_tour(
@@ -223,6 +225,11 @@ class TacticsPlanner:
                 ("overlapped", follow, "moving_relay"),
                 ("pipelined", piped, "moving_relay"),
             ]
+        if mapped_search and region == "zone" and not sectors_split and "sequential" not in schedule:
+            z = scene.zone
+            cells = zone_cells(z.center, z.radius_m, scene.base[:2], rows=self.policy.cell_rows)
+            cells_text = tuple(polygon_text(c) for c in cells)
+            out.append(("coordinated", replace(base, cells=cells_text), "moving_relay"))
         if sectors_split:  # a sector avoided: also scan the zone, lanes routed around it
             out.append(("whole-zone", replace(base, sectors=()), "moving_relay"))
         if intent.task_type == "inspect":
@@ -234,6 +241,8 @@ class TacticsPlanner:
         return {
             "pipelined": "mapping and search pipelined sector by sector",
             "overlapped": "search of the zone starting once the first sector is mapped",
+            "coordinated": "mapper and searcher cell by cell as a team: the mapper maps the "
+            "next cell while the searcher searches the one before, one relay serving both",
             "fixed-relay": "a fixed relay station instead of a moving relay",
             "whole-zone": "scans of the whole zone, lanes routed around the avoided sector",
             "sequential": "map everything, then search",

@@ -27,6 +27,7 @@ class TaskNode:
     name: str = ""
     depends_on: list[str] = field(default_factory=list)
     condition: str = ""  # the `after` condition when it is not "every dependency done"
+    release: str = ""  # what this UAV's homing waits for, when not this task's end
     reason: str = ""
     subtasks: list[TaskNode] = field(default_factory=list)
 
@@ -63,6 +64,7 @@ class Decomposition:
     sectors: tuple[str, ...] = ()  # sector names, in scan order, when split by sector
     pipelined: bool = False
     follow: str = ""  # search the whole region once mapping has covered this sector
+    cells: tuple[str, ...] = ()  # coordinated: cell regions (mission-language), in search order
     ground_known: bool = False  # every obstacle known before flight: all ground counts as mapped
     relay_needed: bool = True
 
@@ -114,6 +116,8 @@ def _split(node: TaskNode, d: Decomposition) -> list[TaskNode]:
             )
         return children
     if node.duty == "map_and_search":
+        if d.cells:
+            return _coordinated(node, d)
         if d.follow:
             return _overlapped(node, d)
         if d.pipelined and d.sectors:
@@ -168,6 +172,45 @@ def _overlapped(node: TaskNode, d: Decomposition) -> list[TaskNode]:
             reason=f"starts once mapping has covered sector {d.follow}, following "
             "mapped ground (rule 2)",
         ),
+    ]
+
+
+# The mapper starts a cell once the searcher has covered this much of the cell before it: late
+# enough that the two stay close (one relay serves both), early enough that the mapper, about
+# twice as fast per cell, is done before the searcher gets there.
+COORDINATED_START_PCT = 40
+# The mapper goes home once the searcher has covered this much of the last cell (it stays near
+# the searcher until then: a mapper at the base and a searcher at the zone's far side would be
+# too far apart for one relay).
+COORDINATED_RELEASE_PCT = 90
+
+
+def _coordinated(node: TaskNode, d: Decomposition) -> list[TaskNode]:
+    """Map and search cell by cell as a team: the mapper maps cell k while the searcher searches
+    cell k - 1 (it starts cell k once the searcher has covered part of cell k - 1), the searcher
+    searches cell k once it is mapped. The verifier proves rule 2 and the relay as for any
+    program."""
+    cells = d.cells
+    maps, searches = [], []
+    for k, cell in enumerate(cells, start=1):
+        cond = ""
+        if k >= 3:
+            cond = f"searching_{k - 1}.covered({cells[k - 2]}, {COORDINATED_START_PCT}%)"
+        maps.append(TaskNode(
+            f"map cell {k} of {len(cells)}", "mapping", cell, name=f"mapping_{k}",
+            depends_on=[f"searching_{k - 1}"] if k >= 3 else [], condition=cond,
+            reason="mapped while the searcher works on the cell before" if cond else
+            "the searcher's first cells, mapped first"))
+        searches.append(TaskNode(
+            f"search cell {k} of {len(cells)}", "search", cell, name=f"searching_{k}",
+            depends_on=[f"mapping_{k}"],
+            reason=f"cell {k} is low-flyable once mapping_{k} is done (rule 2)"))
+    maps[-1].release = (
+        f"searching_{len(cells)}.covered({cells[-1]}, {COORDINATED_RELEASE_PCT}%)"
+    )
+    return [
+        TaskNode("map the cells in order", "sectors", node.region, subtasks=maps),
+        TaskNode("search each cell once mapped", "sectors", node.region, subtasks=searches),
     ]
 
 
@@ -243,6 +286,7 @@ def sequence(tree: TaskNode, kb: Any) -> list[TaskNode]:
                 role=own[-1].role,
                 name="homing" if "homing" not in names else f"homing_{uid}",
                 depends_on=[own[-1].name],
+                condition=own[-1].release,
                 reason=f"{own[-1].name}.done must not wait for {uid}'s landing",
             )
             names.add(homing.name)

@@ -162,6 +162,11 @@ def test_overlapped_candidate_searches_once_the_first_sector_is_mapped(scene, kb
         over.program_text
     )
     assert "scan zone with infrared pattern lawnmower altitude 30 m" in over.program_text
-    assert [a.name for a in pkg.attempts] == ["sequential", "overlapped", "pipelined"]
+    assert [a.name for a in pkg.attempts] == [
+        "sequential",
+        "overlapped",
+        "pipelined",
+        "coordinated",
+    ]
     sequential_only = plan(UNIFIED + ", map everything first", scene, kb)
     assert [a.name for a in sequential_only.attempts] == ["sequential"]

@@ -332,8 +332,10 @@ class Flight:
     def _candidate_order(self, cands: list, task: RTask, a: RAction) -> list[int]:
         """The order in which scan candidates are tried: an explicit choice first; then, for a
         low scan, only candidates over ground mapped by now (others would break rule 2); among
-        them the pattern module's order, or for a UAV a relay serves, the scan ending nearest
-        the base first (the relay's last leg is short)."""
+        them the pattern module's order, or for a UAV a relay serves, when this is the UAV's last
+        scan (no later scan of it in the program), the scan ending nearest the base first (the
+        relay's last leg is short); an earlier scan keeps the pattern module's order, so a
+        program that scans cells one after another gets their lanes as laid out (issue 15)."""
         key = (task.name, next(i for i, b in enumerate(task.actions) if b.span == a.span))
         order = list(range(len(cands)))
         if key in self.ctx.choices:
@@ -343,7 +345,7 @@ class Flight:
         if a.altitude_m < self.ctx.limits.safe_transit_altitude_m:
             group = {i: int(self.ctx.unmapped_on(list(cands[i].points), self.t)) for i in order}
         bx, by = self.ctx.scene.base[0], self.ctx.scene.base[1]
-        served = self.uav in self.ctx.relay_served
+        served = self.uav in self.ctx.relay_served and not self._scans_later(task, a)
 
         def key(i: int) -> tuple:
             e = cands[i].end_xy
@@ -352,6 +354,14 @@ class Flight:
 
         order.sort(key=key)
         return order
+
+    def _scans_later(self, task: RTask, a: RAction) -> bool:
+        """Whether this UAV has a scan after action `a` of `task` (in it or a later task)."""
+        tasks = self.ctx.resolved.tasks
+        i = next(k for k, b in enumerate(task.actions) if b.span == a.span)
+        later = list(task.actions[i + 1:])
+        later += [b for t in tasks[tasks.index(task) + 1:] if t.uav == self.uav for b in t.actions]
+        return any(b.kind == "scan" for b in later)
 
     def relay_request(self, a: RAction, served: Sequence[tuple[str, UavTrack]], end_s: float,
                       start_velocity_mps: Sequence[float] = (0.0, 0.0)) -> RelayRequest:  # fmt: skip
