@@ -7,6 +7,7 @@ import math
 
 from runtime.schedule import BrakeThen, HoldReference, return_home
 from verifier.geometry.keepout import out_of_disc, wind_disc
+from verifier.relay.follow import REACH_ROOM_M
 from verifier.routing import router as routing
 
 
@@ -33,7 +34,7 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
     if U.mode == "plan" and U.link_bad_since is not None and t - U.link_bad_since > st.link_grace_s:
         U.mode, U.hold_since = "hold", t
         U.ref = BrakeThen(
-            t, S[u][0], S[u][2], sim.lim.horizontal_accel_mps2, lambda _t, q: HoldReference(q)
+            t, S[u][0], S[u][2], sim.lim.accel_mps2, lambda _t, q: HoldReference(q)
         )
         sim.decision(
             t, "failsafe_hold", uavs=[u], reason=f"link lost for more than {st.link_grace_s:g} s"
@@ -109,7 +110,7 @@ class EscortReference:
         gx = sum(sim.last_state[u][0][0] for u in ups) / len(ups)
         gy = sum(sim.last_state[u][0][1] for u in ups) / len(ups)
         bx, by = sim.view.base[0], sim.view.base[1]
-        reach = max(0.0, lim.relay_base_max_m - 60.0)  # the lowering's room inside the reach
+        reach = max(0.0, lim.relay_base_m - REACH_ROOM_M)  # the lowering's room inside the reach
         d = math.hypot(gx - bx, gy - by)
         if d > reach:
             gx, gy = bx + (gx - bx) * reach / d, by + (gy - by) * reach / d

@@ -26,10 +26,9 @@ from runtime.schedule import (
 from runtime.sensors import GroundMap, InfraredCamera, MappingCamera
 from runtime.world import INERTIA_KGM2, World, build_world
 from verifier.geometry.coverage import scan_altitudes, sensor_segments
-from verifier.plan import Plan
+from verifier.plan import AIRBORNE_M, Plan
 
 log = logging.getLogger(__name__)
-AIRBORNE_M = 0.3
 
 
 @dataclass(slots=True)
@@ -131,7 +130,7 @@ def _setup(plan, scene, kb, seed, replan, refine, allow_invalid, settings, rules
         uavs={u: _Uav(u, ref) for u, (ref, _) in compile_schedules(plan).items()},
         ground=ground,
         cam=MappingCamera(world, ground, st.mapping_rays_per_side, lim.footprint_ratio, rng),
-        ir=InfraredCamera(world, view, lim.ir_threshold, lim.footprint_ratio),
+        ir=InfraredCamera(world, view, lim.detection_threshold, lim.footprint_ratio),
         cov=CoverageTracker(view, st.coverage_cell_m, lim.footprint_ratio),
         monitor=Monitor(view, lim, roles, ground, rules),
         rng=rng,

@@ -79,12 +79,12 @@ class Monitor:
         if rules:
             return [_Link(r.a, r.b, float(r.max_m)) for r in rules]
         out = [
-            _Link(u, "@relay", self.limits.link_max_m)
+            _Link(u, "@relay", self.limits.relay_link_m)
             for u, r in sorted(self.roles.items())
             if r in ("inspector", "searcher")
         ]
         out += [
-            _Link(u, "base", self.limits.relay_base_max_m)
+            _Link(u, "base", self.limits.relay_base_m)
             for u, r in sorted(self.roles.items())
             if r == "relay"
         ]
@@ -166,7 +166,7 @@ class Monitor:
                 close = (
                     airborne[a]
                     and airborne[b]
-                    and d < max(lim.separation_m, 2 * lim.airframe_radius_m)
+                    and d < max(lim.collision_distance_m, 2 * lim.airframe_radius_m)
                 )
                 self._flag(("CRF-E302", a, b), close, t_s, f"{a} and {b} {d:.2f} m apart", d)
         self._check_clearance(t_s, pos, airborne)
@@ -177,7 +177,7 @@ class Monitor:
         """Rule 1 (CRF-E301) on the true state: no airborne UAV nearer a known obstacle than the
         clearance from its airframe's edge. Known: before flight, or once mapping has seen it.
         Contacts alone would pass a UAV that skims an obstacle without touching it."""
-        clearance = float(getattr(self.rules, "clearance_m", self.limits.clearance_m))
+        clearance = float(getattr(self.rules, "clearance_m", self.limits.default_clearance_m))
         limit = clearance + self.limits.airframe_radius_m
         seen = self.ground.discovered
         for s in self.view.solids:

@@ -40,7 +40,7 @@ def program_checks(mon: Any, t_s: float, pos: dict, airborne: dict, segs: dict) 
                 d,
             )
     sep = float(getattr(rules, "separation_m", 0.0) or 0.0)
-    if sep > mon.limits.separation_m:
+    if sep > mon.limits.collision_distance_m:
         ids = sorted(pos)
         for i, a in enumerate(ids):
             for b in ids[i + 1 :]:

@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from runtime.flight import SimResult  # noqa: E402
+from verifier.plan import AIRBORNE_M  # noqa: E402
 
 COLORS = {"UAV1": "#1f77b4", "UAV2": "#d62728", "UAV3": "#2ca02c"}
 
@@ -102,7 +103,7 @@ def plot_links(result: SimResult, path: Path) -> Path:
             continue
         if roles.get(u) in ("inspector", "searcher") and relays:
             d = np.min([np.linalg.norm(xyz - tracks[r], axis=1) for r in relays], axis=0)
-            d[xyz[:, 2] < 0.3] = np.nan  # the link rule applies to airborne UAVs only
+            d[xyz[:, 2] < AIRBORNE_M] = np.nan  # the link rule applies to airborne UAVs only
             ax.plot(ts, d, color=COLORS.get(u), label=f"{u} to relay")
         elif roles.get(u) == "relay":
             ax.plot(
@@ -111,9 +112,9 @@ def plot_links(result: SimResult, path: Path) -> Path:
                 color=COLORS.get(u),
                 label=f"{u} to base",
             )
-    ax.axhline(lim.link_max_m, color="k", ls="--", lw=0.8, label=f"link {lim.link_max_m:g} m")
+    ax.axhline(lim.relay_link_m, color="k", ls="--", lw=0.8, label=f"link {lim.relay_link_m:g} m")
     ax.axhline(
-        lim.relay_base_max_m, color="gray", ls=":", lw=0.8, label=f"base {lim.relay_base_max_m:g} m"
+        lim.relay_base_m, color="gray", ls=":", lw=0.8, label=f"base {lim.relay_base_m:g} m"
     )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("distance [m]")

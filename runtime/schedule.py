@@ -247,6 +247,6 @@ def return_home(
         pts = [tuple(q), (q[0], q[1], z), *mid, (pad[0], pad[1], z), (pad[0], pad[1], pad[2])]
         speeds = [limits.climb_rate_mps, *[limits.cruise_speed_mps] * (len(mid) + 1),
                   limits.descent_rate_mps]  # fmt: skip
-        return LegsReference(t1, pts, speeds, limits.horizontal_accel_mps2)  # type: ignore[arg-type]
+        return LegsReference(t1, pts, speeds, limits.accel_mps2)  # type: ignore[arg-type]
 
-    return BrakeThen(t0, p, v, limits.horizontal_accel_mps2, legs)
+    return BrakeThen(t0, p, v, limits.accel_mps2, legs)

@@ -12,6 +12,9 @@ from typing import Any
 from dsl.span import Span
 
 SENSORS = ("off", "scene", "infrared")
+# A flown UAV (measured, simulated or reported) this far above its pad is in the air: the
+# runtime, the recall and the in-flight continuation share it. Plans themselves are exact.
+AIRBORNE_M = 0.3
 
 
 def r3(x: float) -> float:

@@ -8,7 +8,7 @@ import pytest
 
 from runtime import RefineEvent, WorldKnowledge, simulate
 from runtime.gate import Verification
-from runtime.params import Limits
+from runtime.params import limits_from_kb
 from tests.support.runtime_plans import plan_of, scene, track, verified
 from verifier.plan import UavTrack
 
@@ -53,7 +53,8 @@ def test_link_loss_holds_then_returns():
 
 def test_endurance_reserve_sends_home():
     plan = plan_of(track("UAV3", "relay", (0, 25), 60.0, [(500, 25)]))
-    lim = replace(Limits(), endurance_s=100.0, reserve_fraction=0.1)
+    base = limits_from_kb(None)
+    lim = replace(base, kb=replace(base.kb, endurance_s=100.0, reserve_fraction=0.1))
     res = simulate(plan, scene(), lim, verification=verified(plan))
     ret = _decisions(res, "failsafe_return")
     assert ret and "endurance" in ret[0]["reason"] and ret[0]["t_s"] == pytest.approx(90.0, abs=1.5)

@@ -8,7 +8,7 @@ import pytest
 
 from knowledge_base.geometry import Circle
 from runtime.monitor import Monitor
-from runtime.params import Limits
+from runtime.params import limits_from_kb
 from runtime.scene_view import scene_view
 from runtime.sensors import GroundMap
 from tests.support.runtime_plans import scene
@@ -21,7 +21,7 @@ UP = dict.fromkeys(ROLES, True)
 @pytest.fixture
 def mon():
     view = scene_view(scene())
-    return Monitor(view, Limits(), ROLES, GroundMap(view, 2.0, 50.0))
+    return Monitor(view, limits_from_kb(None), ROLES, GroundMap(view, 2.0, 50.0))
 
 
 def codes(m):
@@ -76,7 +76,7 @@ def test_program_rules_altitude_and_avoid():
         altitudes=(AltitudeRule("UAV3", "<=", 100.0),),
         avoids=(AvoidRule(Circle((500.0, 0.0), 40.0), 10.0, "sector B"),),
     )
-    mon = Monitor(view, Limits(), ROLES, GroundMap(view, 2.0, 50.0), rules)
+    mon = Monitor(view, limits_from_kb(None), ROLES, GroundMap(view, 2.0, 50.0), rules)
     pos = {"UAV1": (545, 0, 100), "UAV2": (300, 0, 70), "UAV3": (300, 25, 110)}
     mon.tick(1.0, pos, UP, [])
     got = set(codes(mon))
@@ -92,7 +92,7 @@ HIDDEN = {"id": "hut", "kind": "box", "center": [800, 0], "size_m": [10, 10], "h
 
 def _obstacle_monitor(rules=None):
     view = scene_view(scene(obstacles=[TANK, HIDDEN]))
-    return Monitor(view, Limits(), ROLES, GroundMap(view, 2.0, 50.0), rules)
+    return Monitor(view, limits_from_kb(None), ROLES, GroundMap(view, 2.0, 50.0), rules)
 
 
 def _clearance(m, uav="UAV2"):

@@ -9,7 +9,7 @@ import pytest
 
 from runtime import simulate
 from runtime.gate import PlanRejected, Verification
-from runtime.params import Limits
+from runtime.params import limits_from_kb
 from tests.support.runtime_plans import plan_of, scene, track, verified
 
 BOX = {
@@ -58,7 +58,7 @@ def test_tracking_at_cruise_within_margin(empty_scene):
     assert max(speeds) > 9.0  # really at cruise
     assert max(speeds) < 10.0  # and under the 10 m/s limit
     err = res.metrics["max_tracking_error_m"]["UAV3"]
-    assert err < Limits().tracking_margin_m, f"tracking error {err} m"
+    assert err < limits_from_kb(None).tracking_margin_m, f"tracking error {err} m"
     assert res.metrics["returned"]["UAV3"]
 
 
@@ -122,7 +122,8 @@ def test_infrared_detects_survivor_in_footprint():
     assert len(ev) == 1 and ev[0]["t_s"] == s["found_s"]
     x_at_detection = ev[0]["uav_position"][0]
     assert 750 - 70 - 10 < x_at_detection <= 750 - 70 + 1  # at the footprint's leading edge
-    strict = simulate(plan, sc, replace(Limits(), ir_threshold=0.95), allow_invalid=True)
+    strict_lim = replace(limits_from_kb(None), detection_threshold=0.95)
+    strict = simulate(plan, sc, strict_lim, allow_invalid=True)
     assert strict.metrics["survivors_found"] == 0
 
 

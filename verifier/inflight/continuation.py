@@ -23,10 +23,9 @@ from verifier.inflight.known import InFlightScheduler
 from verifier.inflight.path import RefineError, split_at, velocity_at
 from verifier.inflight.refine import flight_for, relay_from, scene_as_known, task_windows
 from verifier.lowering.context import FlightContext
-from verifier.plan import Plan, UavTrack, Waypoint
+from verifier.plan import AIRBORNE_M, Plan, UavTrack, Waypoint
 from verifier.resolution.resolve import resolve
 
-AIRBORNE_M = 0.3  # a UAV this far above its pad is in the air
 BRAKE_STEP_S = 1.0  # braking is flown in steps this long ...
 BRAKE_DV_MPS = 2.0  # ... losing this much speed each (the flyable rule's velocity change)
 

@@ -21,16 +21,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
+
+from knowledge_base.kb import load_kb
+from knowledge_base.kb_model import Limits
+from verifier.lowering.kinematics import _ACCEL_MARGIN
 
 Point = tuple[float, float]
 Inside = Callable[[np.ndarray], np.ndarray]  # rotated-frame points (N, 2) -> inside mask (N,)
 
 ARC_STEP_RAD = math.radians(10.0)  # chord angle: keeps v * |du| well under 2 m/s at <= 10 m/s
-# Ranking constants (the knowledge base's cruise speed and acceleration, with its margins).
-_CRUISE_MPS = 9.5
-_ACCEL_MPS2 = 1.96
 # Radius ladder as fractions of half the lane spacing (1.0: the semicircle).
 _RADIUS_FRACTIONS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.42, 0.35, 0.28, 0.22, 0.17, 0.12, 0.08)
 _CHECK_STEP_M = 2.0
@@ -41,12 +44,32 @@ _TIGHT_RADIUS_M = 3.0
 _TIGHT_PENALTY_S = 1.0
 
 
-def _lost_s(v: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True, slots=True)
+class TurnSpeeds:
+    """The speeds the ranking estimate flies: the KB's cruise and its acceleration less the
+    kinematics' margin (so the estimate ranks shapes as time_polyline would time them)."""
+
+    cruise_mps: float
+    accel_mps2: float
+
+    @classmethod
+    def from_limits(cls, limits: Limits) -> TurnSpeeds:
+        """From a knowledge base's limits."""
+        return cls(limits.cruise_speed_mps, limits.accel_mps2 * _ACCEL_MARGIN)
+
+
+@cache
+def builtin_speeds() -> TurnSpeeds:
+    """The built-in knowledge base's turn speeds (when the caller passes none)."""
+    return TurnSpeeds.from_limits(load_kb().limits)
+
+
+def _lost_s(v: np.ndarray, sp: TurnSpeeds) -> np.ndarray:
     """Time lost by slowing from cruise to v and back (one ramp each way)."""
-    return (_CRUISE_MPS - v) ** 2 / (_ACCEL_MPS2 * _CRUISE_MPS)
+    return (sp.cruise_mps - v) ** 2 / (sp.accel_mps2 * sp.cruise_mps)
 
 
-def _lsl_table(u_b: float, h: float) -> dict[str, np.ndarray]:
+def _lsl_table(u_b: float, h: float, sp: TurnSpeeds) -> dict[str, np.ndarray]:
     """Every radius pair of the ladder: radii, line heading phi, line length, time estimate."""
     ladder = np.asarray(_RADIUS_FRACTIONS) * h / 2
     r1, r2 = (g.ravel() for g in np.meshgrid(ladder, ladder, indexing="ij"))
@@ -64,15 +87,18 @@ def _lsl_table(u_b: float, h: float) -> dict[str, np.ndarray]:
     ok &= (phi >= 0) & (phi <= math.pi) & (line >= -1e-6)
     line = np.maximum(line, 0.0)
     ang1, ang2 = phi, math.pi - phi
-    v1 = np.where(ang1 > 1e-6, np.minimum(_CRUISE_MPS, np.sqrt(_ACCEL_MPS2 * r1)), _CRUISE_MPS)
-    v2 = np.where(ang2 > 1e-6, np.minimum(_CRUISE_MPS, np.sqrt(_ACCEL_MPS2 * r2)), _CRUISE_MPS)
-    ramp_m = (_CRUISE_MPS**2 - np.minimum(v1, v2) ** 2) / _ACCEL_MPS2
-    both = np.where(line > ramp_m, _lost_s(v1) + _lost_s(v2), _lost_s(np.minimum(v1, v2)))
+    cruise, accel = sp.cruise_mps, sp.accel_mps2
+    v1 = np.where(ang1 > 1e-6, np.minimum(cruise, np.sqrt(accel * r1)), cruise)
+    v2 = np.where(ang2 > 1e-6, np.minimum(cruise, np.sqrt(accel * r2)), cruise)
+    ramp_m = (cruise**2 - np.minimum(v1, v2) ** 2) / accel
+    both = np.where(
+        line > ramp_m, _lost_s(v1, sp) + _lost_s(v2, sp), _lost_s(np.minimum(v1, v2), sp)
+    )
     tight = _TIGHT_PENALTY_S * (
         ((ang1 > 1e-6) & (r1 < _TIGHT_RADIUS_M)).astype(float)
         + ((ang2 > 1e-6) & (r2 < _TIGHT_RADIUS_M)).astype(float)
     )
-    t_s = ang1 * r1 / v1 + ang2 * r2 / v2 + line / _CRUISE_MPS + both + tight
+    t_s = ang1 * r1 / v1 + ang2 * r2 / v2 + line / cruise + both + tight
     return {"r1": r1, "r2": r2, "phi": phi, "ok": ok, "t_s": t_s, "u_b": u_b, "h": h}
 
 
@@ -140,17 +166,20 @@ def _densify(start: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return chain[idx] + frac[:, None] * seg[idx]
 
 
-def smooth_turn(a_rot: Point, b_rot: Point, direction: float, inside: Inside) -> list[Point]:
+def smooth_turn(
+    a_rot: Point, b_rot: Point, direction: float, inside: Inside, speeds: TurnSpeeds | None = None
+) -> list[Point]:
     """Turn points after lane end `a_rot` up to the next lane start `b_rot` (rotated frame,
     lanes along x; `direction` is +1 when the ending lane flies +x). The fastest arc-line-arc
-    shape whose samples `inside` accepts, else the straight connector [b_rot]."""
+    shape whose samples `inside` accepts, else the straight connector [b_rot]. `speeds` rank
+    the shapes (default: the built-in knowledge base's)."""
     ax, ay = a_rot
     bx, by = b_rot
     sgn_y = 1.0 if by >= ay else -1.0
     u_b, h = direction * (bx - ax), sgn_y * (by - ay)
     if h <= 1e-6:
         return [(float(bx), float(by))]
-    table = _lsl_table(u_b, h)
+    table = _lsl_table(u_b, h, speeds or builtin_speeds())
     local = _key_points(table)
     k_n, m_n = local.shape[:2]
     flat = local.reshape(-1, 2)
