@@ -113,36 +113,50 @@ def _preference(s: _Stated) -> tuple:
 
 
 def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnostic]]:
-    """`res` is the resolver (for quantities and regions, which report their own errors)."""
+    """`res` is the resolver (for quantities and regions, which report their own errors).
+    The knowledge base's rules are stated first; the program's can only add or tighten them."""
+    m = _Strictest()
+    _kb_statements(m, res.roles, kb)
+    geofence, geofence_span = _program_statements(m, program, res)
+    diags = list(m.warnings())
+    rules = _rules_of(m, geofence, geofence_span, scene, kb.limits)
+    diags.extend(contradictions(rules, program, kb))
+    return rules, diags
+
+
+def _link(m, a: str, b: str, d: float, span) -> None:
+    m.add("<=", _Stated(("link", a, b), d, f"link {a} -- {b} <= {d:g} m", span))
+
+
+def _altitude(m, uav: str, op: str, h: float, over: bool, span) -> None:
+    text = f"altitude {uav} {op} {h:g} m" + (" over unmapped" if over else "")
+    m.add(op, _Stated(("altitude", uav, op, over), h, text, span))
+
+
+def _kb_statements(m, roles: dict, kb) -> None:
+    """The knowledge base's rules, as statements without a span."""
     lim = kb.limits
-    diags: list[Diagnostic] = []
-    roles = res.roles
     relays = sorted(u for u, r in roles.items() if r == "relay")
     kb_relay = relays[0] if relays else next(
         (u for u, s in sorted(kb.fleet.items()) if s.role == "relay"), None)
-    m = _Strictest()
-
-    def link(a: str, b: str, d: float, span) -> None:
-        m.add("<=", _Stated(("link", a, b), d, f"link {a} -- {b} <= {d:g} m", span))
-
-    def altitude(uav: str, op: str, h: float, over: bool, span) -> None:
-        text = f"altitude {uav} {op} {h:g} m" + (" over unmapped" if over else "")
-        m.add(op, _Stated(("altitude", uav, op, over), h, text, span))
-
     for uav, role in sorted(roles.items()):
         if role in ("inspector", "searcher") and kb_relay:
-            link(uav, kb_relay, lim.relay_link_m, None)
+            _link(m, uav, kb_relay, lim.relay_link_m, None)
     for relay in relays:
-        link(relay, "base", lim.relay_base_m, None)
+        _link(m, relay, "base", lim.relay_base_m, None)
     for u in sorted(roles):
-        altitude(u, ">=", lim.safe_transit_altitude_m, True, None)
+        _altitude(m, u, ">=", lim.safe_transit_altitude_m, True, None)
     m.add(">=", _Stated(("separation",), lim.collision_distance_m,
                         f"separation >= {lim.collision_distance_m:g} m", None))
     m.add(">=", _Stated(("clearance",), lim.default_clearance_m,
                         f"clearance >= {lim.default_clearance_m:g} m", None))
     m.add(">=", _Stated(("wind",), 0.0, "avoid wind_zones", None))
-    geofence, geofence_span = None, None
 
+
+def _program_statements(m, program: A.Program, res):  # long: one branch per constraint kind
+    """The program's constraints as statements; returns the geofence (one at most) and its span."""
+    roles = res.roles
+    geofence, geofence_span = None, None
     for c in program.constraints:
         if isinstance(c, A.LinkConstraint):
             d = res.qty(c.limit, "length", "a link limit")
@@ -152,7 +166,7 @@ def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnos
                     res.error("CRF-E101", f"`{n.text}` is not a UAV of this mission's fleet", n.span,
                               hint=f"UAVs are {', '.join(roles) or 'none'}")
             if d is not None:
-                link(a, b, d, c.span)  # one-way: A -- B and B -- A are different rules
+                _link(m, a, b, d, c.span)  # one-way: A -- B and B -- A are different rules
         elif isinstance(c, A.AltitudeConstraint):
             h = res.qty(c.limit, "length", "an altitude bound", nonnegative=True, positive=False)
             if c.uav.text not in roles:
@@ -160,7 +174,7 @@ def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnos
                           c.uav.span, hint=f"UAVs are {', '.join(roles) or 'none'}")
                 continue
             if h is not None:
-                altitude(c.uav.text, c.op, h, c.over_unmapped, c.span)
+                _altitude(m, c.uav.text, c.op, h, c.over_unmapped, c.span)
         elif isinstance(c, A.BandConstraint):
             lo = res.qty(c.low, "length", "a band's lower altitude")
             hi = res.qty(c.high, "length", "a band's upper altitude")
@@ -214,7 +228,11 @@ def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnos
                                     f"cover {label} with {c.sensor} >= {100 * f:g}%", c.span, reg))
         else:
             raise TypeError(c)
-    diags.extend(m.warnings())
+    return geofence, geofence_span
+
+
+def _rules_of(m, geofence, geofence_span, scene, lim) -> Rules:
+    """The strictest statement of each rule, as numbers and regions."""
 
     def one(key: tuple) -> _Stated | None:
         kept = m.kept(key) if key in m.stated else []
@@ -232,7 +250,7 @@ def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnos
               for k in m.keys("cover") for s in m.kept(k)]
     sep, clear, wind, deadline = (one((k,)) for k in ("separation", "clearance", "wind",
                                                        "deadline"))
-    rules = Rules(
+    return Rules(
         links=tuple(sorted(links, key=lambda r: (r.a, r.b))),
         altitudes=tuple(sorted(altitudes, key=lambda r: (r.uav, r.op, r.over_unmapped))),
         bands=tuple(sorted(bands, key=_by_span)),
@@ -250,8 +268,6 @@ def merge_rules(program: A.Program, res, scene, kb) -> tuple[Rules, list[Diagnos
         max_speed_mps=lim.max_speed_mps, climb_rate_mps=lim.climb_rate_mps,
         descent_rate_mps=lim.descent_rate_mps, dv_max_mps=lim.accel_mps2 * 1.0,
     )
-    diags.extend(contradictions(rules, program, kb))
-    return rules, diags
 
 
 def _by_span(r) -> tuple:
