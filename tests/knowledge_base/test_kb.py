@@ -83,26 +83,13 @@ def test_exemplars_have_reasoning_and_programs(kb):
 
 
 def test_every_exemplar_program_parses(kb):
-    dsl = pytest.importorskip("dsl")
-    if not hasattr(dsl, "parse"):
-        pytest.skip("dsl.parse does not exist yet")
-    for ex in kb.exemplars:
-        result = dsl.parse(ex.program, ex.program_file)
-        errors = [d for d in result.diagnostics if d.code.startswith("CRF-E")]
-        assert result.program is not None and not errors, (ex.id, result.diagnostics)
-
-
-def test_every_exemplar_resolves_against_its_scene(kb):
-    """Names, roles, payloads, sectors and object labels exist in the exemplar's own scene."""
-    dsl = pytest.importorskip("dsl")
-    verifier = pytest.importorskip("verifier")
-    if not hasattr(dsl, "parse") or not hasattr(verifier, "resolve"):
-        pytest.skip("dsl.parse or verifier.resolution.resolve does not exist yet")
+    from dsl import parse
     from knowledge_base.generator import generate_scene
+    from verifier import resolve
 
     for ex in kb.exemplars:
-        program = dsl.parse(ex.program, ex.program_file).program
-        resolved = verifier.resolution.resolve(program, generate_scene(ex.scene_seed), kb)
+        program = parse(ex.program, ex.program_file).program
+        resolved = resolve(program, generate_scene(ex.scene_seed), kb)
         errors = [d for d in resolved.diagnostics if d.code.startswith("CRF-E")]
         assert not errors, (ex.id, errors)
 

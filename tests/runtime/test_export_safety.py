@@ -43,8 +43,11 @@ def _export(p, s, r, out, *extra):
 
 def _refused(res, *words):
     assert res.exit_code == 1, res.output
-    text = res.output.strip()
-    assert "\n" not in text and "Traceback" not in text, text
+    assert "Traceback" not in res.output, res.output
+    # progress lines ("[  0.0 s] loading: ...") may come first; the refusal is one line
+    errors = [ln for ln in res.output.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1, res.output
+    text = errors[0]
     for w in words:
         assert w in text, text
 
