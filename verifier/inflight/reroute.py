@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from knowledge_base.distance import closest_point
 from verifier.geometry.exact import segment_clear
 from verifier.geometry.keepout import grow, out_of_disc
 from verifier.inflight.path import (
@@ -208,10 +209,7 @@ def _first_exit(keep: list, pts2: list) -> tuple[int, tuple[float, float]]:
 
 
 def _nearest_on(a, b, p) -> tuple[float, float]:
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    den = dx * dx + dy * dy
-    s = 0.0 if den == 0 else max(0.0, min(1.0, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / den))
-    return (a[0] + s * dx, a[1] + s * dy)
+    return closest_point(p, a, b)
 
 
 def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
