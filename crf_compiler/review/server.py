@@ -63,6 +63,7 @@ def _proposal_json(session: ReviewSession, prop) -> dict:
     return prop.to_json(session.scene, session.kb)
 
 
+# Long by design: every route is a closure over this session and token, each a few lines.
 def create_app(
     session: ReviewSession, token: str, transcribe=None, hosts: tuple[str, ...] = ()
 ) -> FastAPI:

@@ -4,7 +4,6 @@ FlightScheduler (verifier.lowering.scheduling)."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable, Sequence
 
@@ -14,6 +13,7 @@ from verifier.geometry.keepout import Intersection, grow
 from verifier.lowering import patterns
 from verifier.lowering.context import FlightContext
 from verifier.lowering.kinematics import FlightLimits, time_polyline
+from verifier.lowering.margins import inside_margins
 from verifier.lowering.scheduling import FlightScheduler
 from verifier.plan import UavTrack, Waypoint
 from verifier.relay.request import RelayRequest
@@ -119,33 +119,6 @@ class Flight:
         if math.hypot(*self._velocity_in()) > 1e-9:
             self.hover_until(self.t + JOIN_DWELL_S, action, task, span)
 
-    def _inside_margins(self, a: RAction, task: RTask) -> RAction:
-        """An action's altitude within the tracking margin of a bound it keeps (the ceiling, the
-        UAV's altitude bounds, its task's band for a scan or orbit) is planned the margin inside
-        it: the flown UAV may be that far from its plan. An altitude outside a bound is left as
-        stated (the check reports it), and so is one where the bounds leave no room."""
-        h = a.altitude_m
-        if h is None:
-            return a
-        rules = self.ctx.resolved.rules
-        m = rules.tracking_margin_m
-        lo, hi = -math.inf, rules.ceiling_m
-        for r in rules.altitudes:
-            if r.uav == self.uav and not r.over_unmapped:
-                lo, hi = (max(lo, r.limit_m), hi) if r.op == ">=" else (lo, min(hi, r.limit_m))
-        if a.kind in ("scan", "orbit"):
-            for b in rules.bands:
-                if b.uav == self.uav and b.task == task.name:
-                    lo, hi = max(lo, b.low_m), min(hi, b.high_m)
-        if not lo <= h <= hi or lo + m > hi - m:
-            return a
-        planned = min(max(h, lo + m), hi - m)
-        if planned == h:
-            return a
-        self.ctx.notes.append(f"{task.name}: {a.kind} at {planned:g} m, not {h:g} m: the "
-                              f"tracking margin ({m:g} m) inside the altitude bounds")
-        return dataclasses.replace(a, altitude_m=planned)
-
     def _timed(self, points3d: list, speed: float | None = None) -> list:
         return time_polyline(points3d, t0_s=self.t, limits=self.flimits, speed_mps=speed)
 
@@ -215,7 +188,8 @@ class Flight:
         handler = _ACTIONS.get(a.kind)
         if handler is None:
             raise ValueError(f"no lowering for the action kind {a.kind!r}")
-        return handler(self, self._inside_margins(a, task), task, sched) or []
+        a = inside_margins(a, task, self.uav, self.ctx.resolved.rules, self.ctx.notes)
+        return handler(self, a, task, sched) or []
 
     def _do_takeoff(self, a: RAction, task: RTask, sched: FlightScheduler):
         if a.altitude_m is not None:
