@@ -21,7 +21,7 @@ def _read(path: Path) -> str:
         return read_source(path)
     except SourceError as exc:
         click.echo(f"error: cannot read {path}: {exc}", err=True)
-        sys.exit(EXIT_USAGE)
+        sys.exit(EXIT_PROBLEMS)  # the input has a problem, as for a scene or KB file
 
 
 def run_verification(mission: Path, scene_file: Path | None, kb_dir: Path | None):

@@ -37,7 +37,7 @@ def _fmt_file(path: Path, check_only: bool) -> int:
         text = read_source(path)
     except SourceError as exc:
         click.echo(f"error: cannot read {path}: {exc}", err=True)
-        return EXIT_USAGE
+        return EXIT_PROBLEMS  # the input has a problem, as for a scene or KB file
     result = parse(text, str(path))
     if result.program is None:
         for d in result.diagnostics:

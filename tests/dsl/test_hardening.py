@@ -199,7 +199,7 @@ def test_fmt_binary_or_non_utf8_file_is_a_one_line_error(runner, tmp_path, data,
     path = tmp_path / "bad.crf"
     path.write_bytes(data)
     result = runner.invoke(cli, ["fmt", str(path)])
-    assert result.exit_code == 2
+    assert result.exit_code == 1
     assert result.stderr == f"error: cannot read {path}: {why}\n"
     assert path.read_bytes() == data
 
@@ -209,7 +209,7 @@ def test_fmt_formats_the_other_files_and_exits_with_the_worst_code(runner, tmp_p
     bad.write_bytes(b"\0")
     good.write_text('mission   "m"\n')
     result = runner.invoke(cli, ["fmt", str(bad), str(good)])
-    assert result.exit_code == 2
+    assert result.exit_code == 1
     assert good.read_text() == 'mission "m"\n'
 
 
@@ -225,7 +225,7 @@ def test_read_source_stops_at_the_size_bound() -> None:
 @pytest.mark.parametrize("command", ["check", "fmt"])
 def test_dev_zero_is_a_one_line_error(runner: CliRunner, command: str) -> None:
     result = runner.invoke(cli, [command, "/dev/zero"])
-    assert result.exit_code == 2
+    assert result.exit_code == 1
     assert result.stderr == "error: cannot read /dev/zero: larger than 1 MiB\n"
 
 
@@ -233,7 +233,7 @@ def test_check_binary_file_is_a_one_line_error(runner: CliRunner, tmp_path: Path
     path = tmp_path / "bad.crf"
     path.write_bytes(b"\x89PNG\r\n\x1a\n\x00")
     result = runner.invoke(cli, ["check", str(path)])
-    assert result.exit_code == 2
+    assert result.exit_code == 1
     assert result.stderr == f"error: cannot read {path}: a binary file (NUL byte at offset 8)\n"
 
 
