@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import hashlib
+import os
 import re
+import sys
+import tempfile
 import threading
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
+from pathlib import Path
 
 import lark
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken, VisitError
@@ -92,17 +97,63 @@ def grammar_text() -> str:
     return resources.files("dsl").joinpath("grammar/mission.lark").read_text()
 
 
+# The parser's options; with the grammar and the versions of lark and Python they key the cache.
+_LARK_OPTIONS = {"parser": "lalr", "lexer": "basic", "propagate_positions": True}
+
+
+def cache_dir() -> Path:
+    """Where the built LALR tables are kept: $CRF_CACHE_DIR, else $XDG_CACHE_HOME/crf, else
+    ~/.cache/crf. Nothing else is stored there; deleting it is always safe."""
+    explicit = os.environ.get("CRF_CACHE_DIR")
+    if explicit:
+        return Path(explicit)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "crf"
+
+
+def _cache_path(grammar: str) -> Path:
+    key = repr((grammar, sorted(_LARK_OPTIONS.items()), lark.__version__, sys.version_info[:2]))
+    return cache_dir() / f"mission-lalr-{hashlib.sha256(key.encode()).hexdigest()[:32]}.pickle"
+
+
+def _build_lark(callbacks: dict) -> lark.Lark:
+    """The mission grammar's LALR parser. Building its tables costs about 0.1-0.2 s, so they are
+    cached per grammar hash in cache_dir(): loaded when present (the same tables, so the same
+    trees), else built and written atomically. An unreadable, stale or corrupt cache, or a
+    read-only directory, only means building them again."""
+    grammar = grammar_text()
+    path = None
+    if os.environ.get("CRF_NO_CACHE") != "1":
+        try:
+            path = _cache_path(grammar)
+            with path.open("rb") as f:
+                # Lark.load with the callbacks, as lark's own `cache=` loads (callbacks are
+                # functions, so they are given again, never pickled).
+                return lark.Lark.__new__(lark.Lark)._load(f, lexer_callbacks=callbacks)
+        except Exception:  # missing, partial, foreign, or another lark's: build instead
+            pass
+    built = lark.Lark(grammar, lexer_callbacks=callbacks, **_LARK_OPTIONS)
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".mission-", suffix=".tmp")
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    built.save(f, exclude_options=("lexer_callbacks",))
+                os.replace(tmp, path)
+            finally:
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+        except OSError:  # a read-only or full cache directory: the parser still works
+            pass
+    return built
+
+
 class _Parser:
     def __init__(self) -> None:
         self._comments: list[lark.Token] = []
         self._lock = threading.Lock()
-        self.lark = lark.Lark(
-            grammar_text(),
-            parser="lalr",
-            lexer="basic",
-            propagate_positions=True,
-            lexer_callbacks={"COMMENT": self._comments.append},
-        )
+        self.lark = _build_lark({"COMMENT": self._comments.append})
 
     def parse(self, text: str, filename: str) -> ParseResult:
         # Editors show the text after a byte-order mark from column 1, so it goes before lexing:
