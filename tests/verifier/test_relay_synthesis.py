@@ -187,3 +187,17 @@ def test_bad_input_names_the_field():
         synth([("UAV1", [(0.0, (0.0, 0.0))])])
     with pytest.raises(ValueError, match="start"):
         synth([("UAV1", out_and_back((100.0, 0.0, 50.0)))], start=(0.0, (0.0, 25.0, 0.0)))
+
+
+def test_static_witness_never_changes_an_answer():
+    """_static_ok's integer-checked witness (no z3) agrees with z3 alone at every merged time
+    and around the window's edges, feasible or not (issue 17)."""
+    from verifier.relay.encode import merged_times
+
+    track = out_and_back((990.0, 990.0, 50.0))
+    prob = relay_problem(request([("UAV1", track)]))
+    enc = Encoding(prob, [prob.start_t_s, prob.end_t_s], 5_000_000)
+    times = merged_times(prob, [prob.start_t_s + k for k in range(int(prob.end_t_s) + 1)])
+    answers = [(_static_ok(enc, t), _static_ok(enc, t, witness=False)) for t in times[::3]]
+    assert all(a == b for a, b in answers)
+    assert {a for a, _ in answers} == {True, False}

@@ -325,25 +325,70 @@ def _region_disc(region, margin_m: float) -> tuple[tuple[float, float], float]:
     ) / 2 + margin_m
 
 
-def _static_ok(enc: Encoding, t: float) -> bool:
-    """Is there any relay position at time t inside every link polygon and the geofence?"""
+def _static_rows(enc: Encoding, t: float) -> tuple[tuple[int, int, int, int], list[tuple]]:
+    """The box (mm) and the rows (nx, ny, rhs): nx x + ny y <= rhs, of the relay at time t."""
     p = enc.prob
-    s = z3.SolverFor("QF_LRA")
-    s.set("rlimit", enc.rlimit)
     xmin, ymin, xmax, ymax = p.box
-    text = ["(declare-fun x () Real)(declare-fun y () Real)",
-            f"(assert (and (<= {_n(math.ceil(xmin * 1000))} x) (<= x {_n(math.floor(xmax * 1000))})"
-            f" (<= {_n(math.ceil(ymin * 1000))} y) (<= y {_n(math.floor(ymax * 1000))})))"]  # fmt: skip
+    box = (math.ceil(xmin * 1000), math.floor(xmax * 1000),
+           math.ceil(ymin * 1000), math.floor(ymax * 1000))  # fmt: skip
     centres = [(p.base_xyz, p.base_m)]
     for uav, limit_m in p.link_m.items():
         q = position(p.served[uav], t)
         if outside_base(p, q):
             centres.append((q, limit_m))
+    rows = []
     for c, limit_m in centres:
         radius = enc.horizontal_radius(limit_m, c[2])
         for j, (nx, ny) in enumerate(NORMALS):
-            rhs = _rhs(radius, j) + nx * _mm(c[0]) + ny * _mm(c[1])
-            text.append(f"(assert (<= (+ (* {_n(nx)} x) (* {_n(ny)} y)) {_n(rhs)}))")
+            rows.append((nx, ny, _rhs(radius, j) + nx * _mm(c[0]) + ny * _mm(c[1])))
+    return box, rows
+
+
+def _witness(box: tuple[int, int, int, int], rows: list[tuple]) -> tuple[int, int] | None:
+    """A point (mm, integers) that meets the box and every row exactly, or None if none was
+    found: the region is clipped in floats, its vertices' mean rounded, then checked in integer
+    arithmetic (so a point returned is a proof of feasibility; None proves nothing)."""
+    x0, x1, y0, y1 = box
+    if x0 > x1 or y0 > y1:
+        return None
+    poly = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+    for nx, ny, rhs in rows:
+        out = []
+        n = len(poly)
+        for i in range(n):
+            a, b = poly[i], poly[(i + 1) % n]
+            fa, fb = nx * a[0] + ny * a[1] - rhs, nx * b[0] + ny * b[1] - rhs
+            if fa <= 0:
+                out.append(a)
+            if (fa < 0 < fb) or (fb < 0 < fa):
+                s = fa / (fa - fb)
+                out.append((a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])))
+        poly = out
+        if len(poly) < 3:
+            return None
+    x = round(sum(v[0] for v in poly) / len(poly))
+    y = round(sum(v[1] for v in poly) / len(poly))
+    if not (x0 <= x <= x1 and y0 <= y <= y1):
+        return None
+    if all(nx * x + ny * y <= rhs for nx, ny, rhs in rows):
+        return x, y
+    return None
+
+
+def _static_ok(enc: Encoding, t: float, witness: bool = True) -> bool:
+    """Is there any relay position at time t inside every link polygon and the geofence? A
+    witness checked in integer arithmetic says yes without z3; z3 decides the rest (and so
+    proves every no). `witness=False`: z3 alone (tests compare the two)."""
+    box, rows = _static_rows(enc, t)
+    if witness and _witness(box, rows) is not None:
+        return True
+    s = z3.SolverFor("QF_LRA")
+    s.set("rlimit", enc.rlimit)
+    bx0, bx1, by0, by1 = box
+    text = ["(declare-fun x () Real)(declare-fun y () Real)",
+            f"(assert (and (<= {_n(bx0)} x) (<= x {_n(bx1)})"
+            f" (<= {_n(by0)} y) (<= y {_n(by1)})))"]  # fmt: skip
+    text += [f"(assert (<= (+ (* {_n(nx)} x) (* {_n(ny)} y)) {_n(rhs)}))" for nx, ny, rhs in rows]
     s.from_string("".join(text))
     return str(s.check()) != "unsat"
 
@@ -352,12 +397,13 @@ def static_window(
     prob: RelayProblem, enc: Encoding, times: Sequence[float]
 ) -> tuple[float, float] | None:
     """The first time span in which no single relay position serves every link (edges to 1 ms
-    by bisection between breakpoints), or None when every merged time alone is feasible."""
-    bad = [i for i, t in enumerate(times) if not _static_ok(enc, t)]
-    if not bad:
+    by bisection between breakpoints), or None when every merged time alone is feasible. Times
+    after the first infeasible run are not asked: only that run is reported."""
+    first = next((i for i, t in enumerate(times) if not _static_ok(enc, t)), None)
+    if first is None:
         return None
-    first = last = bad[0]
-    while last + 1 < len(times) and (last + 1) in bad:
+    last = first
+    while last + 1 < len(times) and not _static_ok(enc, times[last + 1]):
         last += 1
     lo = times[first - 1] if first > 0 else None
     hi = times[last + 1] if last + 1 < len(times) else None
