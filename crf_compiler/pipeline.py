@@ -111,13 +111,14 @@ def plan_mission(
     verify: VerifyFn | None | object = DEFAULT,
     feedback: Sequence[str] = (),
     max_rounds: int = 3,
-    use_embeddings: bool = True,
+    use_embeddings: bool = False,
     progress: Any = None,
 ) -> SolutionPackage:
     """Run the pipeline on one context package; never raises on bad operator input (an
     unclear request comes back as a clarification, a rejected feedback as a conflict).
     `progress(stage, detail)`, when given, hears each stage as it starts (grounding,
-    planning, verifying, repairing; the detail names the attempt)."""
+    planning, verifying, repairing; the detail names the attempt). `use_embeddings`: the
+    exemplar is found by sentence embeddings (torch) instead of lexical similarity."""
     backend = backend or TacticsPlanner(kb)
     grounder = grounder or RulesGrounder(kb)
     verify_fn = default_verify() if verify is DEFAULT else verify

@@ -174,6 +174,12 @@ def _utterance(intent: str | None, audio: str | None, fmt: str):
     is_flag=True,
     help="Show which words became which part of the Intention XML.",
 )
+@click.option(
+    "--embeddings",
+    is_flag=True,
+    help="Find the nearest exemplar by sentence embeddings (needs torch; seconds to load) "
+    "instead of lexical similarity.",
+)
 @quiet_option
 @click.option("-v", "--verbose", is_flag=True)
 def plan(
@@ -192,6 +198,7 @@ def plan(
     max_rounds,
     fmt,
     explain_grounding,
+    embeddings,
     quiet,
     verbose,
 ) -> None:
@@ -219,6 +226,7 @@ def plan(
                 grounder=chosen.grounder,
                 feedback=tuple(feedback),
                 max_rounds=max_rounds,
+                use_embeddings=embeddings,
                 progress=progress,
             )
     except LlmError as exc:

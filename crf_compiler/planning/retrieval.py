@@ -203,9 +203,11 @@ def exemplar_text(e: Any) -> str:
 
 
 def find_most_similar_exemplar(
-    task: str, exemplars: Any, use_embeddings: bool = True
+    task: str, exemplars: Any, use_embeddings: bool = False
 ) -> ExemplarMatch:
-    """FindMostSimilarExemplar(task, E): argmax of similarity (ties: the first in KB order)."""
+    """FindMostSimilarExemplar(task, E): argmax of similarity (ties: the first in KB order).
+    Lexical similarity unless `use_embeddings` (`crf plan --embeddings`): the sentence embedder
+    needs torch and takes seconds to load, and on the KB's exemplars picks the same one."""
     items = list(exemplars.values()) if isinstance(exemplars, dict) else list(exemplars or ())
     if not items:
         return ExemplarMatch(None, 0.0, "none")
