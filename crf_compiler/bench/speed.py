@@ -84,32 +84,61 @@ def check_scaling(repeats: int, uavs=(3, 10, 30), segments=(1_000, 10_000)) -> l
     return rows
 
 
-def dense_ratio(repeats: int) -> dict:
-    """Exact checking against dense 0.1 s sampling on the 3-UAV benchmark plan: the ratio of
-    their times and whether they find the same codes."""
+def dense_ratio(repeats: int, plan=None, rules=None, scene=None, kb=None, label="3 UAVs") -> dict:
+    """Exact checking against dense 0.1 s sampling of the same rules (SAMPLED_RULES of
+    crf_compiler.bench.synthetic, both sides timed from the plan's waypoints): the ratio of
+    their times and whether they find the same codes. Default: the 3-UAV benchmark plan."""
     from crf_compiler.bench.synthetic import (
-        SAMPLED_CODES,
+        SAMPLED_RULES,
         bench_rules,
         bench_scene,
         dense_codes,
+        exact_codes,
         three_uav_plan,
     )
-    from verifier.checks.run import check
 
-    plan, rules, scene = three_uav_plan(), bench_rules(3), bench_scene(3)
-    exact_ms = median_ms(lambda: check(plan, rules, scene), repeats)
+    if plan is None:
+        plan, rules, scene = three_uav_plan(), bench_rules(3), bench_scene(3)
+    exact_ms = median_ms(lambda: exact_codes(plan, rules, scene, kb), max(repeats, 5))
     dense_ms = median_ms(lambda: dense_codes(plan, rules, scene), 1, warmup=0)
-    exact = {c for c in check(plan, rules, scene).codes() if c in SAMPLED_CODES}
+    exact = exact_codes(plan, rules, scene, kb)
     dense = dense_codes(plan, rules, scene)
     return {
+        "plan": label,
+        "rules": list(SAMPLED_RULES),
+        "uavs": len(plan.uavs),
         "segments": plan.segment_count,
-        "exact_ms": round(exact_ms, 1),
+        "exact_ms": round(exact_ms, 2),
         "dense_ms": round(dense_ms, 1),
         "dense_over_exact": round(dense_ms / exact_ms, 1),
         "exact_codes": sorted(exact),
         "dense_codes": sorted(dense),
+        "same_codes": exact == dense,
         "exact_finds_all_dense": exact >= dense,
     }
+
+
+def dense_ratios(seed: int, repeats: int) -> list[dict]:
+    """dense_ratio on the unified mission (examples/unified-sar.crf on generate_scene(seed)),
+    on the 30-UAV 10,000-segment plan and on the 3-UAV benchmark plan."""
+    from pathlib import Path
+
+    from crf_compiler.bench.synthetic import bench_rules, bench_scene, swarm_plan
+    from knowledge_base.generator import generate_scene
+    from knowledge_base.kb import load_kb
+    from verifier import verify
+
+    out = []
+    path = Path(__file__).resolve().parents[2] / "examples" / "unified-sar.crf"
+    kb, scene = load_kb(), generate_scene(seed)
+    v = verify(path.read_text(), path.name, scene, kb)
+    if v.plan is not None:
+        label = f"unified mission on {scene.name}"
+        out.append(dense_ratio(repeats, v.plan, v.rules, scene, kb, label))
+    swarm = swarm_plan(30, 10_000)
+    out.append(dense_ratio(repeats, swarm, bench_rules(30), bench_scene(30), None, "30 UAVs"))
+    out.append(dense_ratio(repeats))
+    return out
 
 
 def run_speed(seed: int = 0, repeats: int = 3, fly: bool = True, settings=None) -> dict:
@@ -122,5 +151,5 @@ def run_speed(seed: int = 0, repeats: int = 3, fly: bool = True, settings=None) 
     base = out["check_scaling"][0]
     for r in out["check_scaling"]:
         r["ratio_to_3_uavs_1000"] = round(r["check_ms"] / base["check_ms"], 1)
-    out["exact_vs_dense"] = dense_ratio(repeats)
+    out["exact_vs_dense"] = dense_ratios(seed, repeats)
     return out

@@ -173,46 +173,112 @@ def per_check_ms(plan, rules, scene) -> dict[str, float]:
     return out
 
 
+# The rules both sides check (verifier.checks modules), and their codes.
+SAMPLED_RULES = ("clearance", "separation", "altitude", "geofence", "wind", "links")
+
+
+def exact_codes(plan, rules, scene, kb=None) -> set[str]:
+    """The codes the exact checks of SAMPLED_RULES find (the arrays of the plan built first, as
+    dense_codes builds its samples)."""
+    from importlib import import_module
+
+    ctx = Context.build(plan, rules, scene, kb, None)
+    found: set[str] = set()
+    for name in SAMPLED_RULES:
+        found.update(d.code for d in import_module(f"verifier.checks.{name}").check(ctx))
+    return found
+
+
+def _sampled_depth(fence, xy: np.ndarray) -> np.ndarray:
+    """Signed depth inside the fence at sample points (N, 2)."""
+    from verifier.checks import geofence as g
+
+    if hasattr(fence, "center") and hasattr(fence, "radius") and not hasattr(fence, "quadrant"):
+        return float(fence.radius) - np.hypot(
+            xy[:, 0] - fence.center[0], xy[:, 1] - fence.center[1]
+        )
+    if hasattr(fence, "edges") and g._is_convex(fence.vertices):
+        d = np.full(len(xy), np.inf)
+        for (nx, ny), (ux, uy) in g._normals(fence):
+            d = np.minimum(d, nx * (xy[:, 0] - ux) + ny * (xy[:, 1] - uy))
+        return d
+    depth, _ = g._general_strategy(fence, 0.0)
+    return np.array([depth(p) for p in xy])
+
+
 def dense_codes(plan, rules, scene, dt: float = 0.1) -> set[str]:
-    """The sampled codes found by checking positions every dt seconds (the slow baseline)."""
+    """The codes of SAMPLED_RULES found by checking positions every dt seconds (the slow
+    baseline): clearance, separation, ceiling and altitude bounds and bands, geofence, wind
+    zones, links; each with the exact checks' limits and margins."""
+    from verifier.checks.altitude import BAND_ACTIONS
+    from verifier.checks.clearance import clearance_limit_m
+    from verifier.checks.geofence import fence_of
+    from verifier.checks.separation import separation_limit_m
+    from verifier.geometry.exact import solid_point_distance
+
     end = plan.duration_s
     ts = np.arange(0.0, end + dt, dt)
-    pos = {}
+    pos, seg = {}, {}
     for u, tr in plan.uavs.items():
         t = np.array([w.t_s for w in tr.waypoints])
         p = np.array([w.p for w in tr.waypoints])
         pos[u] = np.stack([np.interp(ts, t, p[:, i]) for i in range(3)], axis=1)
+        seg[u] = np.clip(np.searchsorted(t, ts, side="right") - 1, 0, max(len(t) - 2, 0))
     found: set[str] = set()
     m = rules.tracking_margin_m
-    clear = rules.clearance_m + rules.airframe_radius_m + m
-    from verifier.geometry.exact import solid_point_distance
-
+    eps = 1e-6
+    clear = clearance_limit_m(rules)
     for ob in scene.known_obstacles():
         if any(np.any(solid_point_distance(p, ob.solid()) < clear) for p in pos.values()):
             found.add("CRF-E301")
-    sep = max(rules.separation_m, 2 * rules.airframe_radius_m) + 2 * m
+    sep = separation_limit_m(rules)
     names = sorted(pos)
     arr = np.stack([pos[u] for u in names])  # (U, T, 3)
-    up = arr[:, :, 2] > 1e-6
+    up = arr[:, :, 2] > eps
     for i in range(len(names)):
         d = np.linalg.norm(arr[i + 1 :] - arr[i], axis=2)
         if np.any((d < sep) & up[i + 1 :] & up[i]):
             found.add("CRF-E302")
-    if np.any(arr[:, :, 2] > rules.ceiling_m + 1e-6):
+    base = np.array(getattr(scene, "base", (0.0, 0.0, 0.0)), dtype=float)
+    r_base = {u: np.hypot(p[:, 0] - base[0], p[:, 1] - base[1]) for u, p in pos.items()}
+    if np.any(arr[:, :, 2] > rules.ceiling_m - m + eps):
         found.add("CRF-E303")
-    r = np.hypot(arr[:, :, 0], arr[:, :, 1])
-    if np.any(((np.abs(arr[:, :, 0]) > 1000 - m) | (np.abs(arr[:, :, 1]) > 1000 - m)) & (r > 50)):
-        found.add("CRF-E305")
+    for rule in rules.altitudes:
+        if rule.over_unmapped or rule.uav not in pos:
+            continue
+        z, out = pos[rule.uav][:, 2], r_base[rule.uav] > rules.base_area_radius_m
+        bad = z < rule.limit_m + m - eps if rule.op == ">=" else z > rule.limit_m - m + eps
+        if np.any(bad & out):
+            found.add("CRF-E303")
+    for band in rules.bands:
+        if band.uav not in pos:
+            continue
+        wps = plan.uavs[band.uav].waypoints
+        on = np.array([w.action in BAND_ACTIONS and w.task == band.task for w in wps])[
+            seg[band.uav]
+        ]
+        z = pos[band.uav][:, 2]
+        if np.any(on & ((z < band.low_m + m - eps) | (z > band.high_m - m + eps))):
+            found.add("CRF-E303")
+    fence = fence_of(Context(plan, rules, scene))
+    if fence is not None:
+        for u, p in pos.items():
+            out = r_base[u] > rules.base_area_radius_m
+            if out.any() and np.any(_sampled_depth(fence, p[out, :2]) < m):
+                found.add("CRF-E305")
+                break
     for z in scene.known_wind_zones(0.0):
         d = np.linalg.norm(arr - np.array(z.center), axis=2)
         if np.any((d < z.radius_m + rules.wind.margin_m + m) & (ts >= z.active_s)):
             found.add("CRF-E307")
     for link in rules.links:
+        if link.a not in pos or (link.b != "base" and link.b not in pos):
+            continue
         pa = pos[link.a]
-        pb = np.zeros_like(pa) if link.b == "base" else pos[link.b]
-        out = (pa[:, 2] > 1e-6) & (np.hypot(pa[:, 0], pa[:, 1]) > 50)
+        pb = np.broadcast_to(base, pa.shape) if link.b == "base" else pos[link.b]
+        out = (pa[:, 2] > eps) & (r_base[link.a] > rules.base_area_radius_m - m)
         lim = link.max_m - (m if link.b == "base" else 2 * m)
-        grounded = np.zeros(len(ts), bool) if link.b == "base" else pb[:, 2] <= 1e-6
+        grounded = np.zeros(len(ts), bool) if link.b == "base" else pb[:, 2] <= eps
         if np.any(out & ((np.linalg.norm(pa - pb, axis=1) > lim) | grounded)):
             found.add("CRF-E401")
     return found
@@ -233,9 +299,9 @@ def run() -> None:
         ("3 UAVs", three_uav_plan(), bench_rules(3), bench_scene(3)),
         ("30 UAVs", swarm_plan(), bench_rules(30), bench_scene(30)),
     ):
-        t_exact, rep = _timed(lambda p=plan, r=rules, s=scene: check(p, r, s))
+        rep = check(plan, rules, scene)
+        t_exact, exact = _timed(lambda p=plan, r=rules, s=scene: exact_codes(p, r, s))
         t_dense, dense = _timed(lambda p=plan, r=rules, s=scene: dense_codes(p, r, s), 1)
-        exact = {c for c in rep.codes() if c in SAMPLED_CODES}
         parts = per_check_ms(plan, rules, scene)
         top = sorted(parts.items(), key=lambda kv: -kv[1])[:4]
         print(
@@ -245,7 +311,8 @@ def run() -> None:
         )
         print("  slowest: " + ", ".join(f"{k} {v:.1f} ms" for k, v in top))
         print(
-            f"  dense 0.1 s sampling of the sampled rules: {1000 * t_dense:.1f} ms, "
+            f"  {', '.join(SAMPLED_RULES)}: exact {1000 * t_exact:.1f} ms, dense 0.1 s "
+            f"sampling {1000 * t_dense:.1f} ms, "
             f"{t_dense / t_exact:.1f}x the exact checks; codes exact {sorted(exact)} vs "
             f"dense {sorted(dense)}: {'same' if exact >= dense else 'DIFFERENT'} verdict"
             f"{'' if exact == dense else ' (exact finds more: ' + str(sorted(exact - dense)) + ')'}"

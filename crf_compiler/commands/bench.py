@@ -181,9 +181,10 @@ def speed_cmd(seed, repeats, no_fly, fmt, quiet) -> None:
             f"{row['check_ms']} ms ({row['ms_per_1000_segments']} ms / 1000 segments, "
             f"{row['ratio_to_3_uavs_1000']}x the 3-UAV 1,000-segment plan)"
         )
-    d = r["exact_vs_dense"]
-    click.echo(
-        f"exact checks vs dense 0.1 s sampling ({d['segments']} segments): "
-        f"{d['exact_ms']} ms vs {d['dense_ms']} ms = {d['dense_over_exact']}x; "
-        f"exact finds every code sampling finds: {d['exact_finds_all_dense']}"
-    )
+    for d in r["exact_vs_dense"]:
+        click.echo(
+            f"exact checks vs dense 0.1 s sampling of {', '.join(d['rules'])} on {d['plan']} "
+            f"({d['uavs']} UAVs, {d['segments']} segments): {d['exact_ms']} ms vs "
+            f"{d['dense_ms']} ms = {d['dense_over_exact']}x; same codes: {d['same_codes']} "
+            f"(exact {d['exact_codes']}, sampling {d['dense_codes']})"
+        )

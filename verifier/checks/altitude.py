@@ -5,6 +5,8 @@ plan at the ceiling flies above it."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from dsl.diagnostics import Diagnostic
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
@@ -48,6 +50,18 @@ def _segment_hit(key, uav, t0, t1, p0, p1, window, op: str) -> Hit:
     )
 
 
+def may_violate(z0: np.ndarray, z1: np.ndarray, op: str, limit: float, tol: float = 1e-6):
+    """Segments where `linear_violation(z0, z1, op, limit, tol)` is not None, all at once (the
+    same comparisons, so exactly the same segments)."""
+    if op == ">=":
+        lim = -limit + tol
+        return ~((-z0 <= lim) & (-z1 <= lim))
+    if op == "<=":
+        lim = limit + tol
+        return ~((z0 <= lim) & (z1 <= lim))
+    raise ValueError(f"altitude operator: expected '>=' or '<=', got {op!r}")
+
+
 def tightened(op: str, limit_m: float, margin_m: float) -> float:
     """A bound `op limit_m` tightened by the tracking margin."""
     return limit_m + margin_m if op == ">=" else limit_m - margin_m
@@ -59,7 +73,8 @@ def _bound(ctx: Context, i: int, rule) -> list[Diagnostic]:
     margin = ctx.rules.tracking_margin_m
     planned = tightened(rule.op, rule.limit_m, margin)
     hits = []
-    for t0, t1, p0, p1 in zip(t0s, t1s, p0s, p1s, strict=True):
+    for k in np.nonzero(may_violate(p0s[:, 2], p1s[:, 2], rule.op, planned))[0]:
+        t0, t1, p0, p1 = t0s[k], t1s[k], p0s[k], p1s[k]
         win = linear_violation(p0[2], p1[2], rule.op, planned)
         if win is None:
             continue
@@ -122,8 +137,7 @@ def _band(ctx: Context, i: int, band) -> list[Diagnostic]:
         span=band.span,
         limit=None,
         describe=describe,
-        hint=f"give {band.task}'s scans and orbits an altitude within "
-        f"{fmt_m(lo)} .. {fmt_m(hi)}"
+        hint=f"give {band.task}'s scans and orbits an altitude within {fmt_m(lo)} .. {fmt_m(hi)}"
         if lo <= hi
         else f"widen the band to at least {fmt_m(2 * margin)} (twice the tracking margin)",
     )
@@ -135,7 +149,9 @@ def _ceiling(ctx: Context) -> list[Diagnostic]:
     planned = ceiling - margin
     hits = []
     for uav in ctx.tracks:
-        for t0, t1, p0, p1 in zip(*ctx.segments(uav), strict=True):
+        t0s, t1s, p0s, p1s = ctx.segments(uav)
+        for k in np.nonzero(may_violate(p0s[:, 2], p1s[:, 2], "<=", planned))[0]:
+            t0, t1, p0, p1 = t0s[k], t1s[k], p0s[k], p1s[k]
             win = linear_violation(p0[2], p1[2], "<=", planned)
             if win is not None:
                 hits.append(_segment_hit(("ceiling", uav), uav, t0, t1, p0, p1, win, "<="))

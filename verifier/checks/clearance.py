@@ -8,14 +8,18 @@ from dsl.diagnostics import Diagnostic
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
 from verifier.geometry.exact import (
+    _to_local,
+    local_distance,
+    segments_near_box,
     segments_solid_distance,
     solid_aabb,
     solid_params,
-    solid_point_distance,
-    sublevel_interval,
+    sublevel_intervals,
 )
 
 CODES = ("CRF-E301",)
+# A segment farther than limit + this from the solid's grown box is not examined further.
+_SLACK_M = 1e-6
 
 
 def clearance_limit_m(rules) -> float:
@@ -48,11 +52,37 @@ def check(ctx: Context) -> list[Diagnostic]:
         near = np.nonzero(np.all(seg_hi >= lo, axis=1) & np.all(seg_lo <= hi, axis=1))[0]
         if len(near) == 0:
             continue
+        _kind, center, yaw, half = solid_params(solid)
+        near = near[segments_near_box(p0[near], p1[near], center, yaw, half, limit + _SLACK_M)]
+        if len(near) == 0:
+            continue
         dist, s = segments_solid_distance(p0[near], p1[near], solid)
-        for j in np.nonzero(dist < limit)[0]:
-            k = int(near[j])
+        bad = np.nonzero(dist < limit)[0]
+        if len(bad) == 0:
+            continue
+        k = near[bad]
+        a, b = p0[k], p1[k]
+        s_lo, s_hi = sublevel_intervals(
+            lambda u, a=a, b=b, c=center, y=yaw, h=half, box=_kind == "box": local_distance(
+                _to_local(a + u[:, None] * (b - a), c, y), h, box
+            ),
+            s[bad],
+            limit,
+        )
+        for j, kk in enumerate(k):
             hits.append(
-                _hit(ob, solid, names[idx[k]], t0[k], t1[k], p0[k], p1[k], dist[j], s[j], limit)
+                _hit(
+                    ob,
+                    solid,
+                    names[idx[kk]],
+                    t0[kk],
+                    t1[kk],
+                    p0[kk],
+                    p1[kk],
+                    dist[bad[j]],
+                    s[bad[j]],
+                    (s_lo[j], s_hi[j]),
+                )
             )
     span = rules.clearance_span
 
@@ -76,11 +106,8 @@ def check(ctx: Context) -> list[Diagnostic]:
     )
 
 
-def _hit(ob, solid, uav, t0, t1, p0, p1, dist, s, limit) -> Hit:
-    def f(u: float) -> float:
-        return float(solid_point_distance([p0 + u * (p1 - p0)], solid)[0])
-
-    lo, hi = sublevel_interval(f, float(s), limit) if dist < limit else (s, s)
+def _hit(ob, solid, uav, t0, t1, p0, p1, dist, s, window) -> Hit:
+    lo, hi = window
     dt = t1 - t0
     label = f"{ob.id}" + (f' ("{ob.label}")' if getattr(ob, "label", None) else "")
     return Hit(

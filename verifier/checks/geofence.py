@@ -38,7 +38,7 @@ def check(ctx: Context) -> list[Diagnostic]:
         t0s, t1s, p0s, p1s = ctx.segments(uav)
         todo = range(len(t0s))
         if concave:  # depth is concave along a segment: both ends deep enough -> all of it
-            d0 = np.array([depth_fn(p) for p in p0s[:1]] + [depth_fn(p) for p in p1s])
+            d0 = _depths(fence, depth_fn, np.concatenate([p0s[:1], p1s]), margin)
             ok = (d0[:-1] >= margin) & (d0[1:] >= margin)
             todo = np.nonzero(~ok)[0]
         for k in todo:
@@ -68,6 +68,36 @@ def check(ctx: Context) -> list[Diagnostic]:
         describe=describe,
         hint="keep every point of the task inside the geofence",
     )
+
+
+_BORDER_M = 1e-6  # vectorised depths this close to the margin are recomputed one by one
+
+
+def _depths(fence, depth_fn, pts: np.ndarray, margin: float) -> np.ndarray:
+    """depth_fn at every point (N, 3), vectorised; a depth near the margin (where numpy's and
+    Python's last bits could disagree) is recomputed by depth_fn itself, so the comparison with
+    the margin is exactly the one point by point."""
+    x, y = pts[:, 0], pts[:, 1]
+    if hasattr(fence, "center") and hasattr(fence, "radius"):
+        c = fence.center
+        d = float(fence.radius) - np.hypot(x - c[0], y - c[1])
+    else:
+        d = np.full(len(pts), np.inf)
+        for (nx, ny), (ux, uy) in _normals(fence):
+            d = np.minimum(d, nx * (x - ux) + ny * (y - uy))
+    for k in np.nonzero(np.abs(d - margin) <= _BORDER_M)[0]:
+        d[k] = depth_fn(pts[k])
+    return d
+
+
+def _normals(fence) -> list:
+    """Inward unit normals and a point of each edge of a CCW convex polygon."""
+    normals = []
+    for (ux, uy), (vx, vy) in fence.edges():
+        ex, ey = vx - ux, vy - uy
+        n = math.hypot(ex, ey)
+        normals.append(((-ey / n, ex / n), (ux, uy)))  # inward for CCW vertices
+    return normals
 
 
 def _hit(uav, t0, t1, p0, p1, w, depth_fn) -> Hit:
@@ -118,12 +148,7 @@ def _disc_strategy(fence, margin):
 
 
 def _convex_strategy(fence, margin):
-    edges = fence.edges()
-    normals = []
-    for (ux, uy), (vx, vy) in edges:
-        ex, ey = vx - ux, vy - uy
-        n = math.hypot(ex, ey)
-        normals.append(((-ey / n, ex / n), (ux, uy)))  # inward for CCW vertices
+    normals = _normals(fence)
 
     def depth(p) -> float:
         return min(nx * (p[0] - ux) + ny * (p[1] - uy) for (nx, ny), (ux, uy) in normals)

@@ -214,6 +214,11 @@ def solid_point_distance(points, solid) -> np.ndarray:
     return _cyl_point_distance(local, half)
 
 
+def local_distance(local: np.ndarray, half: np.ndarray, box: bool) -> np.ndarray:
+    """`solid_point_distance` of points already in the solid's frame (the same arithmetic)."""
+    return _box_point_distance(local, half) if box else _cyl_point_distance(local, half)
+
+
 def sublevel_interval(f, s_star: float, level: float, iterations: int = 40) -> tuple[float, float]:
     """For a convex f on [0, 1] with f(s_star) < level: the interval of s where f(s) < level.
 
@@ -232,6 +237,48 @@ def sublevel_interval(f, s_star: float, level: float, iterations: int = 40) -> t
         return outside
 
     return edge(0.0), edge(1.0)
+
+
+def sublevel_intervals(
+    f, s_star: np.ndarray, level: float, iterations: int = 40
+) -> tuple[np.ndarray, np.ndarray]:
+    """`sublevel_interval` for many convex functions at once: f maps an array of s (one per
+    function) to their values; s_star (N,) has f < level. The same bisection steps element by
+    element, so each end is bit for bit the one-at-a-time answer."""
+    s_star = np.asarray(s_star, dtype=float)
+
+    def edge(outer: float) -> np.ndarray:
+        out = np.full(len(s_star), outer)
+        already = f(out) < level
+        inside, outside = s_star.copy(), out.copy()
+        for _ in range(iterations):
+            mid = 0.5 * (inside + outside)
+            below = f(mid) < level
+            inside = np.where(below, mid, inside)
+            outside = np.where(below, outside, mid)
+        return np.where(already, out, outside)
+
+    return edge(0.0), edge(1.0)
+
+
+def segments_near_box(p, q, center, yaw: float, half, grow_m: float) -> np.ndarray:
+    """Mask of the segments p[i]q[i] (N, 3) that meet the solid's local box (half sizes `half`,
+    for a cylinder its bounding box) grown by grow_m: an exact slab test, a superset of the
+    segments within grow_m of the solid."""
+    lp = _to_local(np.atleast_2d(np.asarray(p, dtype=float)), center, yaw)
+    d = _to_local(np.atleast_2d(np.asarray(q, dtype=float)), center, yaw) - lp
+    ext = np.asarray(half, dtype=float) + grow_m
+    lo, hi = np.zeros(len(lp)), np.ones(len(lp))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = (-ext - lp) / d
+        b = (ext - lp) / d
+    still = np.abs(d) <= 0.0
+    inside = np.abs(lp) <= ext
+    enter = np.where(still, np.where(inside, 0.0, 2.0), np.minimum(a, b))
+    leave = np.where(still, np.where(inside, 1.0, -1.0), np.maximum(a, b))
+    lo = np.maximum(lo, enter.max(axis=1))
+    hi = np.minimum(hi, leave.min(axis=1))
+    return lo <= hi
 
 
 def disc_inside_interval(p0, p1, center, radius: float) -> tuple[float, float] | None:
