@@ -53,7 +53,11 @@ def check(ctx: Context) -> list[Diagnostic]:
         if len(near) == 0:
             continue
         _kind, center, yaw, half = solid_params(solid)
-        near = near[segments_near_box(p0[near], p1[near], center, yaw, half, limit + _SLACK_M)]
+        near = near[
+            segments_near_box(
+                p0[near], p1[near], center, yaw, half, limit + _SLACK_M, _kind == "cylinder"
+            )
+        ]
         if len(near) == 0:
             continue
         dist, s = segments_solid_distance(p0[near], p1[near], solid)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import combinations
+
 import numpy as np
 
 from dsl.diagnostics import Diagnostic
@@ -53,6 +55,7 @@ def check(ctx: Context) -> list[Diagnostic]:
 # limit along some axis by more than _PRUNE_SLACK_M, so the exact test could not flag it.
 _BLOCKS = 256
 _PRUNE_SLACK_M = 1e-6
+_FEW_UAVS = 4
 
 
 def block_boxes(ctx: Context, n_blocks: int = _BLOCKS):
@@ -82,6 +85,8 @@ def candidate_pairs(ctx: Context, limit: float) -> dict[tuple[str, str], tuple]:
     with (block edges, candidate block mask)."""
     if len(ctx.tracks) < 2:
         return {}
+    if len(ctx.tracks) <= _FEW_UAVS:  # a few pairs: their whole timelines cost less than boxes
+        return {pair: None for pair in combinations(ctx.tracks, 2)}
     edges, names, lo, hi = block_boxes(ctx)
     up = hi[:, :, 2] > AIRBORNE_EPS_M  # (U, B)
     out = {}
@@ -116,7 +121,10 @@ def _pair_hits(ctx: Context, a: str, b: str, limit: float, blocks=None) -> list[
     if len(sel) == 0:
         return []
     t0s, t1s = t[sel], t[sel + 1]
-    pa0, pa1, pb0, pb1 = ta.at(t0s), ta.at(t1s), tb.at(t0s), tb.at(t1s)
+    need = np.union1d(sel, sel + 1)  # each time interpolated once
+    pa, pb = ta.at(t[need]), tb.at(t[need])
+    i0 = np.searchsorted(need, sel)
+    pa0, pa1, pb0, pb1 = pa[i0], pa[i0 + 1], pb[i0], pb[i0 + 1]
     both = airborne_on(pa0[:, 2], pa1[:, 2]) & airborne_on(pb0[:, 2], pb1[:, 2])
     d0 = (pa0 - pb0)[both]
     dd = (pa1 - pb1)[both] - d0

@@ -261,10 +261,14 @@ def sublevel_intervals(
     return edge(0.0), edge(1.0)
 
 
-def segments_near_box(p, q, center, yaw: float, half, grow_m: float) -> np.ndarray:
+def segments_near_box(
+    p, q, center, yaw: float, half, grow_m: float, cylinder: bool = False
+) -> np.ndarray:
     """Mask of the segments p[i]q[i] (N, 3) that meet the solid's local box (half sizes `half`,
     for a cylinder its bounding box) grown by grow_m: an exact slab test, a superset of the
-    segments within grow_m of the solid."""
+    segments within grow_m of the solid. For a `cylinder`, also within radius + grow_m of its
+    axis in the plane (the distance to a vertical cylinder is at least that distance less the
+    radius)."""
     lp = _to_local(np.atleast_2d(np.asarray(p, dtype=float)), center, yaw)
     d = _to_local(np.atleast_2d(np.asarray(q, dtype=float)), center, yaw) - lp
     ext = np.asarray(half, dtype=float) + grow_m
@@ -278,7 +282,11 @@ def segments_near_box(p, q, center, yaw: float, half, grow_m: float) -> np.ndarr
     leave = np.where(still, np.where(inside, 1.0, -1.0), np.maximum(a, b))
     lo = np.maximum(lo, enter.max(axis=1))
     hi = np.minimum(hi, leave.min(axis=1))
-    return lo <= hi
+    near = lo <= hi
+    if cylinder:  # and the horizontal path comes within radius + grow_m of the axis
+        dist, _ = closest_approach(lp[:, :2], d[:, :2])
+        near &= dist <= half[0] + grow_m
+    return near
 
 
 def disc_inside_interval(p0, p1, center, radius: float) -> tuple[float, float] | None:
