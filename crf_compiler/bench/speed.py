@@ -24,7 +24,7 @@ def mission_phases(seed: int, repeats: int, settings=None, fly: bool = True) -> 
 
     kb = load_kb()
     scene = generate_scene(seed)
-    pkg, plan_s = _plan(scene, kb, BackendOptions(), True)
+    pkg, plan_s = _plan(scene, kb, BackendOptions(), False)
     out: dict = {"seed": seed, "scene": scene.name, "plan_mission_s": round(plan_s, 2)}
     if not pkg.program:
         out["error"] = f"the planner gave no program ({pkg.status})"
@@ -141,6 +141,64 @@ def dense_ratios(seed: int, repeats: int) -> list[dict]:
     return out
 
 
+def _fresh_runs_s(argv: list[str], repeats: int) -> list[float]:
+    """Wall seconds of `repeats` fresh Python processes running argv (output discarded)."""
+    import subprocess
+    import sys
+
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, *argv], capture_output=True, check=False)
+        samples.append(time.perf_counter() - t0)
+    return samples
+
+
+def cold_check(seed: int, repeats: int = 5) -> dict:
+    """A cold `crf check examples/unified-sar.crf --scene S` process against a bare
+    `import numpy, z3, lark` one: medians of `repeats` fresh processes each, and their ratio
+    (issue 17's target: <= 4x)."""
+    import tempfile
+    from pathlib import Path
+
+    from knowledge_base.generator import generate_scene
+    from knowledge_base.scene import scene_to_json
+
+    mission = Path(__file__).resolve().parents[2] / "examples" / "unified-sar.crf"
+    with tempfile.TemporaryDirectory() as tmp:
+        scene = Path(tmp) / "scene.json"
+        scene.write_text(scene_to_json(generate_scene(seed)), encoding="utf-8")
+        bare = _fresh_runs_s(["-c", "import numpy, z3, lark"], repeats)
+        check = _fresh_runs_s(
+            ["-m", "crf_compiler.cli", "check", str(mission), "--scene", str(scene)], repeats
+        )
+    b, c = statistics.median(bare), statistics.median(check)
+    return {"repeats": repeats, "bare_imports_s": round(b, 3), "check_s": round(c, 3),
+            "ratio": round(c / b, 1)}  # fmt: skip
+
+
+def plan_command(seed: int, repeats: int) -> dict:
+    """`crf plan` of the unified intent on generate_scene(seed) in fresh processes: the median
+    wall seconds of `repeats` runs (issue 17's target: <= 8 s) and the load average then."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from crf_compiler.bench.demo_run import UNIFIED_INTENT
+    from knowledge_base.generator import generate_scene
+    from knowledge_base.scene import scene_to_json
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scene = Path(tmp) / "scene.json"
+        scene.write_text(scene_to_json(generate_scene(seed)), encoding="utf-8")
+        argv = ["-m", "crf_compiler.cli", "plan", UNIFIED_INTENT, "--scene", str(scene),
+                "--out", str(Path(tmp) / "out"), "--quiet"]  # fmt: skip
+        samples = _fresh_runs_s(argv, repeats)
+    return {"repeats": repeats, "median_s": round(statistics.median(samples), 2),
+            "samples_s": [round(x, 2) for x in samples],
+            "load_average_1min": round(os.getloadavg()[0], 2)}  # fmt: skip
+
+
 def run_speed(seed: int = 0, repeats: int = 3, fly: bool = True, settings=None) -> dict:
     """All speed figures, one document."""
     from crf_compiler.bench.parse_speed import run as parse_run
@@ -152,4 +210,6 @@ def run_speed(seed: int = 0, repeats: int = 3, fly: bool = True, settings=None) 
     for r in out["check_scaling"]:
         r["ratio_to_3_uavs_1000"] = round(r["check_ms"] / base["check_ms"], 1)
     out["exact_vs_dense"] = dense_ratios(seed, repeats)
+    out["cold_check"] = cold_check(seed, max(5, repeats))
+    out["plan_command"] = plan_command(seed, repeats)
     return out

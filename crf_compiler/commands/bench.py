@@ -188,3 +188,12 @@ def speed_cmd(seed, repeats, no_fly, fmt, quiet) -> None:
             f"{d['dense_ms']} ms = {d['dense_over_exact']}x; same codes: {d['same_codes']} "
             f"(exact {d['exact_codes']}, sampling {d['dense_codes']})"
         )
+    cc, pc = r["cold_check"], r["plan_command"]
+    click.echo(
+        f"cold crf check (unified mission): {cc['check_s']} s vs bare import numpy, z3, lark "
+        f"{cc['bare_imports_s']} s = {cc['ratio']}x (median of {cc['repeats']} fresh processes)"
+    )
+    click.echo(
+        f"crf plan (unified intent): median {pc['median_s']} s of {pc['repeats']} fresh "
+        f"processes {pc['samples_s']}; load average {pc['load_average_1min']}"
+    )
