@@ -120,7 +120,8 @@ def _build_lark(callbacks: dict) -> lark.Lark:
     """The mission grammar's LALR parser. Building its tables costs about 0.1-0.2 s, so they are
     cached per grammar hash in cache_dir(): loaded when present (the same tables, so the same
     trees), else built and written atomically. An unreadable, stale or corrupt cache, or a
-    read-only directory, only means building them again."""
+    read-only directory, only means building them again; CRF_NO_CACHE=1 never reads or writes
+    the cache."""
     grammar = grammar_text()
     path = None
     if os.environ.get("CRF_NO_CACHE") != "1":
@@ -144,7 +145,7 @@ def _build_lark(callbacks: dict) -> lark.Lark:
             finally:
                 if os.path.exists(tmp):
                     os.unlink(tmp)
-        except OSError:  # a read-only or full cache directory: the parser still works
+        except Exception:  # a read-only or full cache directory: the parser still works
             pass
     return built
 
