@@ -43,6 +43,10 @@ class Policy:
     orbit_separation_m: float = 20.0  # a second orbiter flies this much wider ...
     orbit_altitude_step_m: float = 15.0  # ... and the camera this much higher
     cell_rows: int = 4  # coordinated map-and-search: the zone in rows x 2 columns of cells
+    # The coordinated form plans 10 % faster and verifies on every scene tried, but flown it
+    # succeeded on 4 of 6 (cell scans are refined in flight less well than whole-zone ones):
+    # it is offered when the operator asks the search to follow the mapping, or set here.
+    coordinated_search: bool = False
 
 
 def sector_tour(
@@ -225,7 +229,8 @@ class TacticsPlanner:
                 ("overlapped", follow, "moving_relay"),
                 ("pipelined", piped, "moving_relay"),
             ]
-        if mapped_search and region == "zone" and not sectors_split and "sequential" not in schedule:
+        coordinated = self.policy.coordinated_search or "pipelined" in schedule
+        if mapped_search and region == "zone" and not sectors_split and coordinated:
             z = scene.zone
             cells = zone_cells(z.center, z.radius_m, scene.base[:2], rows=self.policy.cell_rows)
             cells_text = tuple(polygon_text(c) for c in cells)

@@ -10,6 +10,7 @@ from crf_compiler.bench.floor import floor_s, plan_figures
 from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
 from crf_compiler.pipeline import plan_mission
 from crf_compiler.planning.cells import zone_cells
+from crf_compiler.planning.tactics import Policy, TacticsPlanner
 from knowledge_base.generator import generate_scene
 from verifier import verify
 
@@ -18,7 +19,8 @@ UNIFIED = "map the zone, then search it for survivors with thermal, keep a relay
 
 def forms(scene, kb) -> dict:
     ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
-    pkg = plan_mission(ctx, kb, verify=None, use_embeddings=False)
+    team = TacticsPlanner(kb, Policy(coordinated_search=True))  # offered on request only
+    pkg = plan_mission(ctx, kb, backend=team, verify=None, use_embeddings=False)
     return {a.name: a.program_text for a in pkg.attempts}
 
 
@@ -66,3 +68,11 @@ def test_far_zone_sequential_exceeds_endurance_coordinated_verifies(kb):
     assert "CRF-E203" in {d.code for d in seq.errors}
     coord = verify(f["coordinated"], "coordinated.crf", scene, kb)
     assert coord.verdict == "valid", [d.code for d in coord.errors]
+
+
+def test_coordinated_is_offered_only_when_asked(kb):
+    scene = generate_scene(7)
+    ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
+    default = plan_mission(ctx, kb, verify=None, use_embeddings=False)
+    assert "coordinated" not in [a.name for a in default.attempts]
+    assert "coordinated" in forms(scene, kb)
