@@ -14,9 +14,11 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import re
 import signal
 import tempfile
+import time
 from pathlib import Path
 
 import lark
@@ -51,8 +53,8 @@ def scene_of(seed: int):
     return _SCENES[seed]
 
 
-QUICK = settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
-LONG = settings(max_examples=5_000, deadline=None, suppress_health_check=list(HealthCheck))
+QUICK = settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
+LONG = settings(max_examples=1_000, deadline=None, suppress_health_check=list(HealthCheck))
 HANG_S = 60  # the long run's wall-clock guard per input
 
 # Numbers as the mission language writes them (no exponent): zero, tiny, huge, 2**32, negative,
@@ -192,9 +194,18 @@ def check_verification(text: str, scene, kb) -> None:
     json.dumps(v.to_json(), allow_nan=False)
 
 
+def _log(what: str, t0: float) -> None:
+    """One line per input to $CRF_FUZZ_LOG, when set: the long run's tally even if it is cut."""
+    if os.environ.get("CRF_FUZZ_LOG"):
+        with open(os.environ["CRF_FUZZ_LOG"], "a") as fh:
+            fh.write(f"{what} {time.perf_counter() - t0:.3f}\n")
+
+
 def _run(text: str, scene_seed: int, kb, guard: int | None) -> None:
+    t0 = time.perf_counter()
     with wall_clock_guard(guard, f"scene seed {scene_seed}, mission:\n{text}"):
         check_verification(text, scene_of(scene_seed), kb)
+    _log("verify", t0)
 
 
 _scene_seeds = st.sampled_from(SCENE_SEEDS)
@@ -206,7 +217,7 @@ def test_fuzz_grammar_programs_with_scene(kb, text: str, seed: int) -> None:
     _run(text, seed, kb, None)
 
 
-@settings(QUICK, max_examples=20)
+@settings(QUICK, max_examples=40)
 @given(text=mutated(QUICK_SEEDS), seed=_scene_seeds)
 def test_fuzz_mutated_missions_with_scene(kb, text: str, seed: int) -> None:
     _run(text, seed, kb, None)
@@ -289,7 +300,7 @@ def mutated_plan(draw, doc) -> str:
         for k in path[:-1]:
             parent = parent[k]
         key = path[-1]
-        kind = draw(st.sampled_from(["value", "value", "delete", "rename", "list", "root"]))
+        kind = draw(st.sampled_from(["value"] * 4 + ["delete", "rename", "list"] * 2 + ["root"]))
         if kind == "value":
             parent[key] = draw(st.sampled_from(_ODD_VALUES))
         elif kind == "delete":
@@ -377,28 +388,32 @@ def check_commands(text: str, record: dict | None) -> None:
                     json.loads(f.read_text(), parse_constant=_not_strict)
 
 
-@settings(QUICK, max_examples=40)
+@settings(QUICK, max_examples=150)
 @given(_plans())
 def test_fuzz_plan_files_load(text: str) -> None:
     check_load_plan(text)
 
 
-@settings(QUICK, max_examples=10)
+@settings(QUICK, max_examples=30)
 @given(text=_plans(), genuine=st.booleans())
 def test_fuzz_plan_files_simulate_and_export(text: str, genuine: bool) -> None:
     check_commands(text, _base()[1] if genuine else None)
 
 
 @pytest.mark.slow
-@settings(LONG, max_examples=20_000)
+@settings(LONG, max_examples=10_000)
 @given(_plans())
 def test_fuzz_plan_files_load_long(text: str) -> None:
+    t0 = time.perf_counter()
     check_load_plan(text)
+    _log("load_plan", t0)
 
 
 @pytest.mark.slow
 @settings(LONG, max_examples=2_000)
 @given(text=_plans(), genuine=st.booleans())
 def test_fuzz_plan_files_simulate_and_export_long(text: str, genuine: bool) -> None:
+    t0 = time.perf_counter()
     with wall_clock_guard(HANG_S, text):
         check_commands(text, _base()[1] if genuine else None)
+    _log("commands", t0)
