@@ -42,6 +42,7 @@ from verifier.inflight.retime import retime_local
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.lowering.context import FlightContext
 from verifier.lowering.flight import Flight, landed_s
+from verifier.lowering.margins import inside_margins
 from verifier.plan import Plan, TaskWindow, UavTrack, Waypoint
 from verifier.relay.request import RelayRequest
 from verifier.relay.synthesis import RelayResult, synthesise_track
@@ -288,6 +289,9 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
     """The relay's waypoints: `past`, then a track synthesised from there (velocity v_xy) that
     serves the UAVs in `tracks` until they land, then the task's actions after `relay`."""
     flight = flight_for(ctx, scene, track.uav, track.role, past)
+    rest = task.actions[task.actions.index(action) + 1 :]
+    # as lowered: an altitude at a bound is planned the tracking margin inside it
+    action = inside_margins(action, task, track.uav, ctx.resolved.rules, [])
     served = [(u, UavTrack(u, "", tuple(tracks[u]))) for u in action.served if u in tracks]
     end = max((landed_s(tr.waypoints) for _u, tr in served), default=flight.t)
     if end > flight.t + 1e-6:
@@ -296,7 +300,7 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
             raise RefineError(f"{track.uav}: no relay track from t={flight.t:.1f} s: {res.message}")
         flight._append(list(res.waypoints), "off", "relay", task, action.span)
     sched = InFlightScheduler(tracks, [u.id for u in scene.uavs])
-    for a in task.actions[task.actions.index(action) + 1 :]:
+    for a in rest:
         diags = flight.fly(a, task, sched)
         if has_errors(diags):
             raise RefineError(f"{track.uav}: {diags[0].message}")
@@ -330,7 +334,10 @@ def _synthesise(request: RelayRequest) -> RelayResult:
     a finer knot period first (its fast follower candidate succeeds more often in flight)."""
     res = None
     for knot_s in RELAY_KNOTS_S:
-        res = synthesise_track(replace(request, knot_period_s=knot_s))
+        try:
+            res = synthesise_track(replace(request, knot_period_s=knot_s))
+        except ValueError as exc:  # the relay is not where its program puts it: decline
+            raise RefineError(f"relay track: {exc}") from None
         if res.status == "ok":
             break
     return res
