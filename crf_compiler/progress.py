@@ -96,7 +96,9 @@ class Reporter:
             self.stage, self.detail, self.stage_t0 = stage, detail, now
             self.steps += 1
             if self._live is not None:
-                self._live.update(self._task, description=self._describe(), completed=self.steps - 1)
+                self._live.update(
+                    self._task, description=self._describe(), completed=self.steps - 1
+                )
             else:
                 self._line(self._describe(), now)
 

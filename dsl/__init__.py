@@ -4,7 +4,15 @@ from dsl.diagnostics import Counterexample, Diagnostic, Related
 from dsl.parser import ParseResult, grammar_text, parse
 from dsl.span import Span
 
-__all__ = ["Counterexample", "Diagnostic", "ParseResult", "Related", "Span", "grammar_text", "parse"]
+__all__ = [
+    "Counterexample",
+    "Diagnostic",
+    "ParseResult",
+    "Related",
+    "Span",
+    "grammar_text",
+    "parse",
+]
 
 from dsl.formatter import format_program  # noqa: E402
 

@@ -120,7 +120,15 @@ class ObjectRegion:
     span: Span
 
 
-Region = ZoneRegion | AreaRegion | SectorRegion | CircleRegion | RectRegion | PolygonRegion | ObjectRegion
+Region = (
+    ZoneRegion
+    | AreaRegion
+    | SectorRegion
+    | CircleRegion
+    | RectRegion
+    | PolygonRegion
+    | ObjectRegion
+)
 
 
 # ---- conditions -------------------------------------------------------------------------------
@@ -238,7 +246,18 @@ class CoverConstraint:
     span: Span
 
 
-Constraint = LinkConstraint | AltitudeConstraint | BandConstraint | SeparationConstraint | ClearanceConstraint | AvoidConstraint | AvoidWindConstraint | GeofenceConstraint | DeadlineConstraint | CoverConstraint
+Constraint = (
+    LinkConstraint
+    | AltitudeConstraint
+    | BandConstraint
+    | SeparationConstraint
+    | ClearanceConstraint
+    | AvoidConstraint
+    | AvoidWindConstraint
+    | GeofenceConstraint
+    | DeadlineConstraint
+    | CoverConstraint
+)
 
 
 @dataclass(frozen=True, slots=True)

@@ -33,9 +33,7 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
         U.link_bad_since = t
     if U.mode == "plan" and U.link_bad_since is not None and t - U.link_bad_since > st.link_grace_s:
         U.mode, U.hold_since = "hold", t
-        U.ref = BrakeThen(
-            t, S[u][0], S[u][2], sim.lim.accel_mps2, lambda _t, q: HoldReference(q)
-        )
+        U.ref = BrakeThen(t, S[u][0], S[u][2], sim.lim.accel_mps2, lambda _t, q: HoldReference(q))
         sim.decision(
             t, "failsafe_hold", uavs=[u], reason=f"link lost for more than {st.link_grace_s:g} s"
         )
@@ -166,4 +164,3 @@ def _way_home(sim, pad):
         return out + ([tuple(v) for v in res.points[1:-1]] if res.points else [])
 
     return way
-

@@ -78,9 +78,7 @@ def limits_from_kb(kb: KnowledgeBase | Limits | None) -> Limits:
         return _builtin()
     ratios = [s.footprint_ratio for s in kb.limits.sensors.values()]
     covers = [
-        o.min_coverage
-        for o in kb.objectives
-        if o.kind == "coverage" and o.min_coverage is not None
+        o.min_coverage for o in kb.objectives if o.kind == "coverage" and o.min_coverage is not None
     ]
     return Limits(
         kb=kb.limits,

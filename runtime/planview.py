@@ -21,8 +21,14 @@ def draw_plan(ax, plan, scene, diagnostics=()) -> None:
     for i, (uav, track) in enumerate(sorted(plan.uavs.items())):
         colour = colour_of(uav, i)
         wps = track.waypoints
-        ax.plot([w.p[0] for w in wps], [w.p[1] for w in wps], color=colour, lw=0.6,
-                alpha=0.5, label=f"{uav} ({track.role})")
+        ax.plot(
+            [w.p[0] for w in wps],
+            [w.p[1] for w in wps],
+            color=colour,
+            lw=0.6,
+            alpha=0.5,
+            label=f"{uav} ({track.role})",
+        )
         for a, b in zip(wps, wps[1:], strict=False):
             if a.sensor != "off":
                 ax.plot([a.p[0], b.p[0]], [a.p[1], b.p[1]], color=colour, lw=1.6, alpha=0.8)
@@ -36,8 +42,15 @@ def draw_plan(ax, plan, scene, diagnostics=()) -> None:
             ax.plot(pos[0], pos[1], marker="X", ms=10, color="#ff00ff", mec="black", zorder=20)
         x, y = next(iter(c.positions.values()))[:2]
         when = f" t={c.t_s:.0f}s" if c.t_s is not None else ""
-        ax.annotate(f"{d.code}{when}", (x, y), xytext=(6, 6), textcoords="offset points",
-                    fontsize=7, color="#8b008b", zorder=21)
+        ax.annotate(
+            f"{d.code}{when}",
+            (x, y),
+            xytext=(6, 6),
+            textcoords="offset points",
+            fontsize=7,
+            color="#8b008b",
+            zorder=21,
+        )
 
 
 def plan_png(plan, scene, path: str | Path, *, diagnostics=(), dpi: int = 140) -> Path:
@@ -48,8 +61,11 @@ def plan_png(plan, scene, path: str | Path, *, diagnostics=(), dpi: int = 140) -
     ax = fig.add_subplot(1, 1, 1)
     draw_plan(ax, plan, scene, diagnostics)
     errors = sum(1 for d in diagnostics if d.is_error)
-    ax.set_title(f"{plan.mission} on {plan.scene}: {plan.duration_s / 60:.1f} min, "
-                 f"{errors} error(s) marked; thick: sensor on, dotted: provisional", fontsize=9)
+    ax.set_title(
+        f"{plan.mission} on {plan.scene}: {plan.duration_s / 60:.1f} min, "
+        f"{errors} error(s) marked; thick: sensor on, dotted: provisional",
+        fontsize=9,
+    )
     ax.legend(loc="lower right", fontsize=7, framealpha=0.9)
     fig.tight_layout()
     out = Path(path)

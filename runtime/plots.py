@@ -113,9 +113,7 @@ def plot_links(result: SimResult, path: Path) -> Path:
                 label=f"{u} to base",
             )
     ax.axhline(lim.relay_link_m, color="k", ls="--", lw=0.8, label=f"link {lim.relay_link_m:g} m")
-    ax.axhline(
-        lim.relay_base_m, color="gray", ls=":", lw=0.8, label=f"base {lim.relay_base_m:g} m"
-    )
+    ax.axhline(lim.relay_base_m, color="gray", ls=":", lw=0.8, label=f"base {lim.relay_base_m:g} m")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("distance [m]")
     ax.set_title(_title(result, "link distances"))

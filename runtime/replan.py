@@ -132,7 +132,9 @@ def check_provisional(sim, t: float, raised: tuple) -> None:
         return  # obstacles known before flight: the plan was verified against them
     lim = sim.lim
     # the program's clearance when it states more than the knowledge base's default
-    clear_m = max(lim.default_clearance_m, float(getattr(sim.monitor.rules, "clearance_m", 0.0) or 0.0))
+    clear_m = max(
+        lim.default_clearance_m, float(getattr(sim.monitor.rules, "clearance_m", 0.0) or 0.0)
+    )
     reach = clear_m + lim.airframe_radius_m + lim.tracking_margin_m
     x0, y0, x1, y1, new_ids = (
         raised[0] - reach,

@@ -121,8 +121,9 @@ def missing_tracks(plan: Plan, lowering_diags) -> dict[str, tuple[float, object]
     """The relays whose track could not be made (CRF-E402 or CRF-U901 at their `relay` action):
     uav -> (the time the relay action starts, its span). The plan holds a placeholder there
     (the relay hovering), which is no track the program asked for."""
-    failed = {d.span for d in lowering_diags if d.code in ("CRF-E402", "CRF-U901")
-              and d.span is not None}
+    failed = {
+        d.span for d in lowering_diags if d.code in ("CRF-E402", "CRF-U901") and d.span is not None
+    }
     out: dict[str, tuple[float, object]] = {}
     for uav in sorted(plan.uavs):
         for w in plan.uavs[uav].waypoints:
@@ -165,10 +166,15 @@ def _provisional_notes(report) -> list[Diagnostic]:
     out = []
     for (uav, span), legs in sorted(by_span.items(), key=lambda kv: (kv[0][0], kv[1][0].start_s)):
         start, end = legs[0].start_s, legs[-1].end_s
-        out.append(Diagnostic(
-            "CRF-W602", f"{uav} flies {len(legs)} low leg(s) between t = {start:.0f} s and "
-            f"{end:.0f} s over ground mapped by then; they are re-routed around the obstacles "
-            "mapping reveals and re-verified before they are flown", span))
+        out.append(
+            Diagnostic(
+                "CRF-W602",
+                f"{uav} flies {len(legs)} low leg(s) between t = {start:.0f} s and "
+                f"{end:.0f} s over ground mapped by then; they are re-routed around the obstacles "
+                "mapping reveals and re-verified before they are flown",
+                span,
+            )
+        )
     return out
 
 

@@ -186,14 +186,17 @@ def ceiling_fault(plan, scene):
     if top <= 0:
         return None
     track = plan.uavs[uid]
-    wps = [replace(w, p=(w.p[0], w.p[1], ceiling)) if w.p[2] >= top - 15.0 else w
-           for w in track.waypoints]
+    wps = [
+        replace(w, p=(w.p[0], w.p[1], ceiling)) if w.p[2] >= top - 15.0 else w
+        for w in track.waypoints
+    ]
     lifted = sum(1 for a, b in zip(wps, track.waypoints, strict=True) if a is not b)
     # the climb to it: waypoints below are left, so lengthen nothing; the step up is small
     uavs = dict(plan.uavs)
     uavs[uid] = replace(track, waypoints=tuple(wps))
-    return replace(plan, uavs=uavs), (f"{uid}'s {lifted} waypoints at {top:g} m lifted to the "
-                                      f"ceiling ({ceiling:g} m)")
+    return replace(plan, uavs=uavs), (
+        f"{uid}'s {lifted} waypoints at {top:g} m lifted to the ceiling ({ceiling:g} m)"
+    )
 
 
 def join_fault(plan, scene):
@@ -207,8 +210,11 @@ def join_fault(plan, scene):
             if not rest_before or wps[k].action == wps[k - 1].action or wps[k].p[2] <= 1.0:
                 continue
             j = k + 1
-            while j < len(wps) - 1 and _speed(wps[j], wps[j + 1]) < 8.0 \
-                    and abs(wps[j + 1].p[2] - wps[j].p[2]) < 1e-6:
+            while (
+                j < len(wps) - 1
+                and _speed(wps[j], wps[j + 1]) < 8.0
+                and abs(wps[j + 1].p[2] - wps[j].p[2]) < 1e-6
+            ):
                 j += 1
             if j >= len(wps) - 1 or j == k + 1 or _speed(wps[j], wps[j + 1]) < 8.0:
                 continue
@@ -221,7 +227,8 @@ def join_fault(plan, scene):
             uavs[uid] = replace(track, waypoints=tuple(new))
             return replace(plan, uavs=uavs), (
                 f"{uid}'s ramp from rest at t = {wps[k].t_s:.1f} s (`{wps[k - 1].action}` -> "
-                f"`{wps[k].action}`) cut: {v:.1f} m/s at once")
+                f"`{wps[k].action}`) cut: {v:.1f} m/s at once"
+            )
     return None
 
 

@@ -131,7 +131,9 @@ def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt, quiet) -> None:
 
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     with _spinner("crf bench verifier", quiet) as say:
-        say("fault injection", f"{scenes} scene(s), {'verifier only' if no_fly else 'with flights'}")
+        say(
+            "fault injection", f"{scenes} scene(s), {'verifier only' if no_fly else 'with flights'}"
+        )
         doc = run_verifier_bench(scenes, seed, BackendOptions(), fly=not no_fly, workers=workers)
     if out_dir:
         out = Path(out_dir)

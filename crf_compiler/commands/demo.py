@@ -13,10 +13,21 @@ from knowledge_base.cli_support import kb_option, load_kb_or_exit
 
 
 @click.command()
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("crf-demo"), show_default=True, help="Where to write everything.")
-@click.option("--seed", type=click.IntRange(min=0), default=7, show_default=True,
-              help="Scene generator seed (also the simulation's).")
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("crf-demo"),
+    show_default=True,
+    help="Where to write everything.",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=7,
+    show_default=True,
+    help="Scene generator seed (also the simulation's).",
+)
 @click.option("--no-fly", is_flag=True, help="Plan and verify only; skip the MuJoCo flight.")
 @quiet_option
 @kb_option
@@ -28,18 +39,21 @@ def demo(out_dir: Path, seed: int, no_fly: bool, quiet: bool, kb_dir: Path | Non
     kb = load_kb_or_exit(kb_dir)
     # run_demo's phases: scene, planning, verifying, and flying unless --no-fly
     with reporter("crf demo", quiet=quiet, total=3 if no_fly else 4) as progress:
-        r = run_demo(out_dir, seed=seed, kb=kb, fly=not no_fly,
-                     progress=lambda msg: progress(*_phase(msg)))
+        r = run_demo(
+            out_dir, seed=seed, kb=kb, fly=not no_fly, progress=lambda msg: progress(*_phase(msg))
+        )
     click.echo(f"verdict: {r.verdict}")
     if r.mission_time_s is not None:
         click.echo(f"planned mission time: {r.mission_time_s / 60:.1f} min")
     m = r.metrics
     if m:
-        click.echo(f"flown: success={m.get('success')}, mission time {m.get('mission_time_s', 0) / 60:.1f} min, "
-                   f"mapping {100 * m.get('mapping_coverage', 0):.1f} %, "
-                   f"search {100 * m.get('search_coverage', 0):.1f} %, survivors "
-                   f"{m.get('survivors_found')}/{m.get('survivors_total')}, "
-                   f"violations {len(m.get('violations', []))}, re-plans {m.get('replans')}")
+        click.echo(
+            f"flown: success={m.get('success')}, mission time {m.get('mission_time_s', 0) / 60:.1f} min, "
+            f"mapping {100 * m.get('mapping_coverage', 0):.1f} %, "
+            f"search {100 * m.get('search_coverage', 0):.1f} %, survivors "
+            f"{m.get('survivors_found')}/{m.get('survivors_total')}, "
+            f"violations {len(m.get('violations', []))}, re-plans {m.get('replans')}"
+        )
     click.echo("wrote:")
     for f in r.files:
         click.echo(f"  {f}")

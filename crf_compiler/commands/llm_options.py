@@ -82,9 +82,9 @@ def backend_options(command: Any) -> Any:
 
 def quiet_option(command: Any) -> Any:
     """`-q/--quiet`: no progress on stderr (results and errors are still printed)."""
-    return click.option(
-        "-q", "--quiet", is_flag=True, help="No progress output on stderr."
-    )(command)
+    return click.option("-q", "--quiet", is_flag=True, help="No progress output on stderr.")(
+        command
+    )
 
 
 def backend_options_from(backend_opts: dict[str, Any], **more: Any) -> Any:

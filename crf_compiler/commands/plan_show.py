@@ -14,10 +14,19 @@ from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or
 
 @click.command("plan-show")
 @click.argument("source", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--scene", "scene_file", required=True,
-              type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="PNG to write (default: SOURCE with .png).")
+@click.option(
+    "--scene",
+    "scene_file",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="PNG to write (default: SOURCE with .png).",
+)
 @kb_option
 def plan_show(source: Path, scene_file: Path, output: Path | None, kb_dir: Path | None) -> None:
     """Draw PLAN.json (crf-plan/1), or a MISSION.crf after verifying it, on the scene map;
@@ -33,8 +42,9 @@ def plan_show(source: Path, scene_file: Path, output: Path | None, kb_dir: Path 
 
         v = verify(source.read_text(encoding="utf-8"), str(source), scene, kb)
         if v.plan is None:
-            click.echo(f"error: {source} has no plan: {v.verdict}; run `crf check` for details",
-                       err=True)
+            click.echo(
+                f"error: {source} has no plan: {v.verdict}; run `crf check` for details", err=True
+            )
             sys.exit(EXIT_PROBLEMS)
         plan, diagnostics = v.plan, v.diagnostics
     else:

@@ -16,9 +16,7 @@ from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or
 EXIT_USAGE = 2
 
 
-def build_app(
-    scene, kb, workdir: Path, token: str, seed: int = 0, hosts: tuple = (), backend=None
-):
+def build_app(scene, kb, workdir: Path, token: str, seed: int = 0, hosts: tuple = (), backend=None):
     """The review app with the pipeline planner (the tactics backend, or `backend`: a
     factory.Backend) and the MuJoCo flight; `hosts`: names besides the loopback ones that a
     request's Host header may give."""

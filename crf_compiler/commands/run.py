@@ -47,8 +47,11 @@ def _show(pkg) -> None:
 
 
 def _ask(valid: bool) -> str:
-    prompt = ("confirm and fly? [y] yes, [q] quit, or type feedback to re-plan"
-              if valid else "not valid: type feedback to re-plan, or [q] quit")
+    prompt = (
+        "confirm and fly? [y] yes, [q] quit, or type feedback to re-plan"
+        if valid
+        else "not valid: type feedback to re-plan, or [q] quit"
+    )
     try:
         return click.prompt(prompt, default="q" if not valid else "y", show_default=False).strip()
     except (click.Abort, EOFError):
@@ -57,19 +60,34 @@ def _ask(valid: bool) -> str:
 
 @click.command()
 @click.argument("intent")
-@click.option("--scene", "scene_file", required=True,
-              type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option(
+    "--scene",
+    "scene_file",
+    required=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path))
 @click.option("--yes", is_flag=True, help="Accept the first valid plan without asking.")
 @click.option("--feedback", multiple=True, help="Operator feedback applied before review.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Simulation seed.")
+@click.option(
+    "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Simulation seed."
+)
 @click.option("--no-replan", is_flag=True, help="Ignore wind alerts in flight (the paper's B3).")
 @backend_options
 @quiet_option
 @kb_option
-def run(intent: str, scene_file: Path, out_dir: Path, yes: bool, feedback: tuple[str, ...],
-        seed: int, no_replan: bool, backend_opts: dict, quiet: bool, kb_dir: Path | None) -> None:
+def run(
+    intent: str,
+    scene_file: Path,
+    out_dir: Path,
+    yes: bool,
+    feedback: tuple[str, ...],
+    seed: int,
+    no_replan: bool,
+    backend_opts: dict,
+    quiet: bool,
+    kb_dir: Path | None,
+) -> None:
     """Plan INTENT, review it here, fly what was confirmed, and report."""
     from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
 
@@ -107,8 +125,14 @@ def _plan(context, kb, opts, notes: tuple[str, ...], quiet: bool):
     chosen = build_or_exit(opts, kb, "run", progress)
     try:
         with progress:
-            return plan_mission(context, kb, backend=chosen.planner, grounder=chosen.grounder,
-                                feedback=notes, progress=progress)
+            return plan_mission(
+                context,
+                kb,
+                backend=chosen.planner,
+                grounder=chosen.grounder,
+                feedback=notes,
+                progress=progress,
+            )
     except LlmError as exc:
         click.echo(f"crf run: {opts.name} backend: {exc}", err=True)
         sys.exit(EXIT_USAGE)
@@ -138,9 +162,11 @@ def _fly(pkg, scene, kb, out_dir: Path, seed: int, replan: bool, confirmed_by: s
     if v.verdict != "valid" or (reviewed and reviewed != v.plan.digest()):
         click.echo("error: the plan to fly is not the plan that was reviewed", err=True)
         sys.exit(EXIT_PROBLEMS)
-    confirmation = {"confirmed_by": confirmed_by,
-                    "at": datetime.now(UTC).isoformat(timespec="seconds"),
-                    "hashes": {**v.plan.hashes, "plan": v.plan.digest()}}
+    confirmation = {
+        "confirmed_by": confirmed_by,
+        "at": datetime.now(UTC).isoformat(timespec="seconds"),
+        "hashes": {**v.plan.hashes, "plan": v.plan.digest()},
+    }
     (out_dir / "confirmation.json").write_text(json.dumps(confirmation, indent=1), encoding="utf-8")
     (out_dir / "plan.json").write_text(v.plan.dumps(), encoding="utf-8")
     refine = None
@@ -155,14 +181,25 @@ def _fly(pkg, scene, kb, out_dir: Path, seed: int, replan: bool, confirmed_by: s
     new_program = make_program_replanner(pkg.program, scene, kb) if replan else None
     approve = auto_approve if confirmed_by == "--yes" else _ask_operator
     click.echo("flying the confirmed plan in MuJoCo ...", err=True)
-    sim = simulate(v.plan, scene, kb, seed=seed, replan=replan, refine=refine, verification=v,
-                   new_program=new_program, approve=approve)
+    sim = simulate(
+        v.plan,
+        scene,
+        kb,
+        seed=seed,
+        replan=replan,
+        refine=refine,
+        verification=v,
+        new_program=new_program,
+        approve=approve,
+    )
     files = write_outputs(sim, out_dir)
     m = sim.metrics
-    click.echo(f"success={m.get('success')}; mission time {m.get('mission_time_s', 0):.0f} s; "
-               f"search coverage {100 * m.get('search_coverage', 0):.1f} %; survivors "
-               f"{m.get('survivors_found')}/{m.get('survivors_total')}; "
-               f"violations {len(m.get('violations', []))}")
+    click.echo(
+        f"success={m.get('success')}; mission time {m.get('mission_time_s', 0):.0f} s; "
+        f"search coverage {100 * m.get('search_coverage', 0):.1f} %; survivors "
+        f"{m.get('survivors_found')}/{m.get('survivors_total')}; "
+        f"violations {len(m.get('violations', []))}"
+    )
     for f in files:
         click.echo(f"  {f}")
     sys.exit(EXIT_OK if m.get("success") else EXIT_PROBLEMS)

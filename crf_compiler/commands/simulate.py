@@ -128,8 +128,19 @@ def simulate(
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_path, kb)
     with reporter("crf simulate", quiet=quiet, total=3) as progress:
-        res = _fly(progress, mission, plan_path, record_path, scene, kb, seed, no_replan,
-                   allow_invalid, abort_s, auto_approve)
+        res = _fly(
+            progress,
+            mission,
+            plan_path,
+            record_path,
+            scene,
+            kb,
+            seed,
+            no_replan,
+            allow_invalid,
+            abort_s,
+            auto_approve,
+        )
         progress("writing", "metrics and trace" + ("" if no_plots else ", plots"))
         files = write_outputs(res, out_dir, plots=not no_plots)
     m = res.metrics
@@ -140,8 +151,19 @@ def simulate(
     raise click.exceptions.Exit(EXIT_OK if m["success"] else EXIT_PROBLEMS)
 
 
-def _fly(progress, mission, plan_path, record_path, scene, kb, seed, no_replan, allow_invalid,
-         abort_s, auto_approve):
+def _fly(
+    progress,
+    mission,
+    plan_path,
+    record_path,
+    scene,
+    kb,
+    seed,
+    no_replan,
+    allow_invalid,
+    abort_s,
+    auto_approve,
+):
     """Verify MISSION (or load --plan) and fly it; a plan that may not fly exits 1."""
     from runtime import PlanRejected
     from runtime import simulate as run_sim

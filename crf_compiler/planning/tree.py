@@ -196,18 +196,30 @@ def _coordinated(node: TaskNode, d: Decomposition) -> list[TaskNode]:
         cond = ""
         if k >= 3:
             cond = f"searching_{k - 1}.covered({cells[k - 2]}, {COORDINATED_START_PCT}%)"
-        maps.append(TaskNode(
-            f"map cell {k} of {len(cells)}", "mapping", cell, name=f"mapping_{k}",
-            depends_on=[f"searching_{k - 1}"] if k >= 3 else [], condition=cond,
-            reason="mapped while the searcher works on the cell before" if cond else
-            "the searcher's first cells, mapped first"))
-        searches.append(TaskNode(
-            f"search cell {k} of {len(cells)}", "search", cell, name=f"searching_{k}",
-            depends_on=[f"mapping_{k}"],
-            reason=f"cell {k} is low-flyable once mapping_{k} is done (rule 2)"))
-    maps[-1].release = (
-        f"searching_{len(cells)}.covered({cells[-1]}, {COORDINATED_RELEASE_PCT}%)"
-    )
+        maps.append(
+            TaskNode(
+                f"map cell {k} of {len(cells)}",
+                "mapping",
+                cell,
+                name=f"mapping_{k}",
+                depends_on=[f"searching_{k - 1}"] if k >= 3 else [],
+                condition=cond,
+                reason="mapped while the searcher works on the cell before"
+                if cond
+                else "the searcher's first cells, mapped first",
+            )
+        )
+        searches.append(
+            TaskNode(
+                f"search cell {k} of {len(cells)}",
+                "search",
+                cell,
+                name=f"searching_{k}",
+                depends_on=[f"mapping_{k}"],
+                reason=f"cell {k} is low-flyable once mapping_{k} is done (rule 2)",
+            )
+        )
+    maps[-1].release = f"searching_{len(cells)}.covered({cells[-1]}, {COORDINATED_RELEASE_PCT}%)"
     return [
         TaskNode("map the cells in order", "sectors", node.region, subtasks=maps),
         TaskNode("search each cell once mapped", "sectors", node.region, subtasks=searches),

@@ -122,7 +122,9 @@ class _Stages:
         from crf_compiler.grounding.rules import RulesGrounder
 
         return _Proxy(
-            grounder or RulesGrounder(kb), "ground", lambda *a, **k: self._say("grounding", "the request")
+            grounder or RulesGrounder(kb),
+            "ground",
+            lambda *a, **k: self._say("grounding", "the request"),
         )
 
     def backend(self, backend, kb):

@@ -31,8 +31,9 @@ def test_golden_mission(path: Path, kb) -> None:
     m = SCENE.search(text)
     scene = generate_scene(int(m.group(1))) if m else None
     v = verify(text, path.name, scene, kb)
-    got = {(d.span.line, d.code) for d in v.diagnostics
-           if d.severity != "info" and d.span is not None}
+    got = {
+        (d.span.line, d.code) for d in v.diagnostics if d.severity != "info" and d.span is not None
+    }
     unplaced = [d for d in v.diagnostics if d.span is None and d.severity != "info"]
     assert got == expectations(text), "\n".join(d.message for d in v.diagnostics)
     assert not unplaced, [d.message for d in unplaced]

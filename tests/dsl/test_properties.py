@@ -17,8 +17,11 @@ from tests.support.paths import EXAMPLES as EXAMPLES_DIR
 
 EXAMPLES = sorted(EXAMPLES_DIR.glob("*.crf"))
 _GRAMMAR = lark.Lark(grammar_text(), parser="lalr", lexer="basic")
-_KEYWORDS = {t.pattern.value for t in _GRAMMAR.terminals
-             if t.pattern.type == "str" and re.fullmatch(r"[A-Za-z_]\w*", t.pattern.value)}
+_KEYWORDS = {
+    t.pattern.value
+    for t in _GRAMMAR.terminals
+    if t.pattern.type == "str" and re.fullmatch(r"[A-Za-z_]\w*", t.pattern.value)
+}
 
 
 def _spaced(strategy):
@@ -37,8 +40,11 @@ def _explicit() -> dict:
         elif t.pattern.type == "str":
             out[t.name] = _spaced(st.just(t.pattern.value))
         elif t.name == "NAME":
-            out[t.name] = _spaced(st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,8}", fullmatch=True)
-                                  .filter(lambda s: s not in _KEYWORDS))
+            out[t.name] = _spaced(
+                st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,8}", fullmatch=True).filter(
+                    lambda s: s not in _KEYWORDS
+                )
+            )
         elif t.name == "STRING":
             out[t.name] = _spaced(st.from_regex(r'"[a-z ]{0,10}"', fullmatch=True))
         elif t.name == "NUMBER":
@@ -100,7 +106,9 @@ def test_mutated_examples_never_crash(text: str) -> None:
     if result.program is None:
         assert len(result.diagnostics) == 1
     else:
-        assert strip_spans(parse(format_program(result.program)).program) == strip_spans(result.program)
+        assert strip_spans(parse(format_program(result.program)).program) == strip_spans(
+            result.program
+        )
     _assert_clean_errors(result)
 
 
@@ -114,12 +122,20 @@ def test_examples_are_canonical_and_round_trip() -> None:
 
 
 def test_comments_are_kept_in_order() -> None:
-    text = ('mission "m" # top\n# lead\nfleet{UAV1 as inspector # t1\n}\n'
-            'task a by UAV1{takeoff 10m # after takeoff\n  # before close\n}\n# end\n')
+    text = (
+        'mission "m" # top\n# lead\nfleet{UAV1 as inspector # t1\n}\n'
+        "task a by UAV1{takeoff 10m # after takeoff\n  # before close\n}\n# end\n"
+    )
     program = parse(text).program
     out = format_program(program)
     assert [c for c in re.findall(r"#[^\n]*", out)] == [
-        "# top", "# lead", "# t1", "# after takeoff", "# before close", "# end"]
+        "# top",
+        "# lead",
+        "# t1",
+        "# after takeoff",
+        "# before close",
+        "# end",
+    ]
     assert "  UAV1 as inspector  # t1" in out
     assert "  takeoff 10 m  # after takeoff" in out
     assert format_program(parse(out).program) == out

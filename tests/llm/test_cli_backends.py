@@ -148,7 +148,9 @@ def test_plan_honours_retry_after_and_says_so(loopback, scene_file, tmp_path):
     (t_busy, s_busy), (t_again, s_again) = faults.arrivals[1:3]
     assert s_busy == s_again == "analyze"
     assert 1.0 <= t_again - t_busy < 2.5  # the server's second, not the 1 s backoff doubled
-    assert "analyze: attempt 2 of 4 in 1.0 s after:" in result.stderr and "HTTP 429" in result.stderr
+    assert (
+        "analyze: attempt 2 of 4 in 1.0 s after:" in result.stderr and "HTTP 429" in result.stderr
+    )
 
 
 def test_timeout_and_max_tokens_reach_the_requests(loopback, scene_file, tmp_path):

@@ -157,10 +157,12 @@ def referee(program: A.Program, plan, scene, kb) -> list[Finding]:
     relays = sorted(u for u, r in roles.items() if r == "relay")
     for u, r in sorted(roles.items()):
         if r in ("inspector", "searcher") and relays:
-            near = np.min([np.linalg.norm(pos[u] - pos[x], axis=1) for x in relays if x in pos]
-                          + [np.full(len(T), np.inf)], axis=0)
-            any_up = np.any([up[x] for x in relays if x in pos] + [np.zeros(len(T), bool)],
-                            axis=0)
+            near = np.min(
+                [np.linalg.norm(pos[u] - pos[x], axis=1) for x in relays if x in pos]
+                + [np.full(len(T), np.inf)],
+                axis=0,
+            )
+            any_up = np.any([up[x] for x in relays if x in pos] + [np.zeros(len(T), bool)], axis=0)
             out_u = up[u] & (horiz_from_base(u) > lim.base_area_radius_m)
             limit = lim.relay_link_m - 2 * m
             flag(f"kb: rule 3 for {u}", out_u & ((near > limit + TOL_M) | ~any_up), near, limit)
@@ -178,7 +180,7 @@ def referee(program: A.Program, plan, scene, kb) -> list[Finding]:
             clearance = max(clearance, _q(c.distance))
     uavs = sorted(pos)
     for i, a in enumerate(uavs):
-        for b in uavs[i + 1:]:
+        for b in uavs[i + 1 :]:
             dist = np.linalg.norm(pos[a] - pos[b], axis=1)
             limit = separation + 2 * m
             flag(f"separation {a} {b}", up[a] & up[b] & (dist < limit - TOL_M), dist, limit)
@@ -206,16 +208,18 @@ def referee(program: A.Program, plan, scene, kb) -> list[Finding]:
             w = tr.action_at(u, T)
             during = np.array([x.task == c.task.text and x.action in ("scan", "orbit") for x in w])
             z = pos[u][:, 2]
-            flag(f"band {u} {c.task.text}", during & ((z < lo - TOL_M) | (z > hi + TOL_M)), z,
-                 lo)
+            flag(f"band {u} {c.task.text}", during & ((z < lo - TOL_M) | (z > hi + TOL_M)), z, lo)
         elif isinstance(c, A.GeofenceConstraint):
             reg = _region(c.region, scene)
             ring = [tuple(v[:2]) for v in reg.boundary()]
             for u in uavs:
                 outside = horiz_from_base(u) > lim.base_area_radius_m
-                depth = np.array([
-                    _ring_distance(ring, x, y) * (1 if reg.contains(x, y) else -1)
-                    for x, y in pos[u][:, :2]])
+                depth = np.array(
+                    [
+                        _ring_distance(ring, x, y) * (1 if reg.contains(x, y) else -1)
+                        for x, y in pos[u][:, :2]
+                    ]
+                )
                 flag(f"geofence {u}", outside & (depth < m - TOL_M), depth, m)
         elif isinstance(c, A.AvoidConstraint):
             reg = _region(c.region, scene)

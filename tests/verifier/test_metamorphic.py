@@ -80,9 +80,18 @@ def _stated(text: str) -> list[str]:
 
 def neutral_additions(text: str) -> list[str]:
     """Constraints the lowering does not plan around, for this program."""
-    out = ["separation >= 5 m", "separation >= 15 m", "separation >= 40 m", "deadline 10 min",
-           "deadline 90 min", "link UAV3 -- base <= 1000 m", "link UAV3 -- base <= 2000 m",
-           "link UAV1 -- UAV3 <= 400 m", "link UAV1 -- UAV3 <= 900 m", "clearance >= 1 m"]
+    out = [
+        "separation >= 5 m",
+        "separation >= 15 m",
+        "separation >= 40 m",
+        "deadline 10 min",
+        "deadline 90 min",
+        "link UAV3 -- base <= 1000 m",
+        "link UAV3 -- base <= 2000 m",
+        "link UAV1 -- UAV3 <= 400 m",
+        "link UAV1 -- UAV3 <= 900 m",
+        "clearance >= 1 m",
+    ]
     # exact duplicates; a second geofence is CRF-E103 (only one may be given), not neutral
     out += [c for c in _stated(text) if not c.startswith("geofence")]
     return out

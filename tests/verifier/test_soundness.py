@@ -56,8 +56,9 @@ def test_case1_later_looser_separation_does_not_replace_the_stricter(kb):
     assert e302[0].counterexample.limit == 31.0  # 25 m with the 6 m tracking margin
     assert e302[0].counterexample.value < 31.0
     # the stricter duplicate changes the verdict exactly as the stricter rule alone
-    assert [(d.code, d.message) for d in _errors(v)] == [(d.code, d.message) for d in
-                                                        _errors(alone)]
+    assert [(d.code, d.message) for d in _errors(v)] == [
+        (d.code, d.message) for d in _errors(alone)
+    ]
 
 
 def test_case2_later_looser_link_does_not_replace_the_stricter(kb):
@@ -75,7 +76,8 @@ def test_case2_later_looser_link_does_not_replace_the_stricter(kb):
 
 
 REVERSED = BUILDING.replace("link UAV1 -- UAV3 <= 400 m", "link UAV3 -- UAV1 <= 400 m").replace(
-    "  relay UAV1 altitude 100 m\n", "  station base altitude 100 m\n")
+    "  relay UAV1 altitude 100 m\n", "  station base altitude 100 m\n"
+)
 
 
 def test_case3_reversed_link_keeps_the_knowledge_bases_rule(kb):
@@ -92,17 +94,34 @@ def test_case3_reversed_link_keeps_the_knowledge_bases_rule(kb):
 
 
 def _track(uav, points):
-    return UavTrack(uav, "relay", tuple(Waypoint(t, p, "off", "job", action=a)
-                                        for t, p, a in points))
+    return UavTrack(
+        uav, "relay", tuple(Waypoint(t, p, "off", "job", action=a) for t, p, a in points)
+    )
 
 
 def test_case4_a_join_velocity_step_is_a_compiler_defect_never_valid():
     # 1.5 m/s climbing into 1.8 m/s level flight: each path within 2 m/s of rest, the join not
-    plan = Plan("m", "s", {"UAV3": _track("UAV3", [
-        (0.0, (0.0, 0.0, 0.0), "takeoff"), (40.0, (0.0, 0.0, 60.0), "takeoff"),
-        (41.0, (0.0, 0.0, 61.5), "relay"), (51.0, (18.0, 0.0, 61.5), "return"),
-        (52.0, (18.0, 0.0, 61.5), "return"), (62.0, (0.0, 0.0, 61.5), "land"),
-        (63.0, (0.0, 0.0, 61.5), "land"), (103.0, (0.0, 0.0, 0.0), "land")])}, {}, {})
+    plan = Plan(
+        "m",
+        "s",
+        {
+            "UAV3": _track(
+                "UAV3",
+                [
+                    (0.0, (0.0, 0.0, 0.0), "takeoff"),
+                    (40.0, (0.0, 0.0, 60.0), "takeoff"),
+                    (41.0, (0.0, 0.0, 61.5), "relay"),
+                    (51.0, (18.0, 0.0, 61.5), "return"),
+                    (52.0, (18.0, 0.0, 61.5), "return"),
+                    (62.0, (0.0, 0.0, 61.5), "land"),
+                    (63.0, (0.0, 0.0, 61.5), "land"),
+                    (103.0, (0.0, 0.0, 0.0), "land"),
+                ],
+            )
+        },
+        {},
+        {},
+    )
     rep = check(plan, Rules(), None, flyable=True)
     u901 = [d for d in rep.diagnostics if d.code == "CRF-U901"]
     assert rep.verdict == "unknown" and len(u901) == 1
@@ -118,9 +137,23 @@ def test_case4_the_unified_mission_joins_are_flyable_on_scene_11(kb):
 
 
 def test_case5_ceiling_has_the_tracking_margin(kb):
-    plan = Plan("m", "s", {"UAV3": _track("UAV3", [
-        (0.0, (0.0, 0.0, 0.0), "takeoff"), (60.0, (0.0, 0.0, 118.5), "takeoff"),
-        (70.0, (0.0, 0.0, 118.5), "station"), (130.0, (0.0, 0.0, 0.0), "land")])}, {}, {})
+    plan = Plan(
+        "m",
+        "s",
+        {
+            "UAV3": _track(
+                "UAV3",
+                [
+                    (0.0, (0.0, 0.0, 0.0), "takeoff"),
+                    (60.0, (0.0, 0.0, 118.5), "takeoff"),
+                    (70.0, (0.0, 0.0, 118.5), "station"),
+                    (130.0, (0.0, 0.0, 0.0), "land"),
+                ],
+            )
+        },
+        {},
+        {},
+    )
     rep = check(plan, Rules(ceiling_m=120.0), None, flyable=True)
     e303 = [d for d in rep.diagnostics if d.code == "CRF-E303"]
     assert len(e303) == 1 and e303[0].counterexample.limit == 117.0

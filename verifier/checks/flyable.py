@@ -27,8 +27,12 @@ def limits_of(ctx: Context, uav: str) -> dict[str, float]:
     speed = r.max_speed_mps
     if ctx.kb is not None and uav in getattr(ctx.kb, "fleet", {}):
         speed = float(getattr(ctx.kb.fleet[uav], "max_speed_mps", speed))
-    return {"horizontal speed": speed, "climb": r.climb_rate_mps,
-            "descent": r.descent_rate_mps, "velocity step": r.dv_max_mps}
+    return {
+        "horizontal speed": speed,
+        "climb": r.climb_rate_mps,
+        "descent": r.descent_rate_mps,
+        "velocity step": r.dv_max_mps,
+    }
 
 
 def check(ctx: Context) -> list[Diagnostic]:
@@ -50,16 +54,21 @@ def _uav(ctx: Context, uav: str, a) -> list[Diagnostic]:
     timed = dt > 0
     out: list[Diagnostic] = []
     for k in np.flatnonzero(moving & ~timed):
-        out.append(_diag(ctx, uav, k, float(t[k]), "a jump (a move in no time)", 0.0, 0.0,
-                         "segment", p[k]))
+        out.append(
+            _diag(ctx, uav, k, float(t[k]), "a jump (a move in no time)", 0.0, 0.0, "segment", p[k])
+        )
     vel = np.zeros_like(dp)
     vel[timed] = dp[timed] / dt[timed][:, None]
     horizontal = np.hypot(vel[:, 0], vel[:, 1])
-    for name, values in (("horizontal speed", horizontal), ("climb", vel[:, 2]),
-                         ("descent", -vel[:, 2])):
+    for name, values in (
+        ("horizontal speed", horizontal),
+        ("climb", vel[:, 2]),
+        ("descent", -vel[:, 2]),
+    ):
         for k in np.flatnonzero(values > lim[name] + TOL_MPS):
-            out.append(_diag(ctx, uav, k, float(t[k]), name, float(values[k]), lim[name],
-                             "segment", p[k]))
+            out.append(
+                _diag(ctx, uav, k, float(t[k]), name, float(values[k]), lim[name], "segment", p[k])
+            )
     # Velocity steps: at rest before the first segment and after the last; a segment of no
     # duration (a repeated waypoint) is skipped, its neighbours compared directly.
     seq = [(np.zeros(3), 0)] + [(vel[k], k) for k in np.flatnonzero(timed)]
@@ -70,8 +79,21 @@ def _uav(ctx: Context, uav: str, a) -> list[Diagnostic]:
         if step > lim["velocity step"] + TOL_MPS:
             before = wps[ka] if ka < len(wps) else None
             after = wps[joint] if joint < len(wps) - 1 else None
-            out.append(_diag(ctx, uav, joint, float(t[joint]), "velocity step", step,
-                             lim["velocity step"], "joint", p[joint], before, after))
+            out.append(
+                _diag(
+                    ctx,
+                    uav,
+                    joint,
+                    float(t[joint]),
+                    "velocity step",
+                    step,
+                    lim["velocity step"],
+                    "joint",
+                    p[joint],
+                    before,
+                    after,
+                )
+            )
     out.sort(key=lambda d: d.counterexample.t_s)
     return out
 
@@ -90,12 +112,25 @@ def _diag(ctx, uav, k, t_s, name, value, limit, where, p, before=None, after=Non
         at = f"between {_what(before)} and {_what(after)}"
     else:
         at = f"on its segment from waypoint {k} ({_what(a.track.waypoints[k])})"
-    msg = (f"compiler defect: {uav}'s plan is not flyable at t = {t_s:.1f} s: {name}{unit} "
-           f"{at}; the plan cannot be flown as timed")
+    msg = (
+        f"compiler defect: {uav}'s plan is not flyable at t = {t_s:.1f} s: {name}{unit} "
+        f"{at}; the plan cannot be flown as timed"
+    )
     span = a.span_at(t_s)
     related = (Related(f"{uav} flies this action here", span),) if span is not None else ()
-    cex = Counterexample(t_s=t_s, window_s=None, positions={uav: pos(p)}, value=value,
-                         limit=limit, extra={"kind": name, "waypoint": int(k)})
-    return Diagnostic("CRF-U901", msg, None, related,
-                      "this is a defect of the compiler, not of the program; please report it",
-                      cex)
+    cex = Counterexample(
+        t_s=t_s,
+        window_s=None,
+        positions={uav: pos(p)},
+        value=value,
+        limit=limit,
+        extra={"kind": name, "waypoint": int(k)},
+    )
+    return Diagnostic(
+        "CRF-U901",
+        msg,
+        None,
+        related,
+        "this is a defect of the compiler, not of the program; please report it",
+        cex,
+    )

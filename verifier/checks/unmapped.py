@@ -71,8 +71,12 @@ def _mapped_before(raster, a, b, reach: float, t_s: float) -> bool:
     by t_s (then no cell near the piece can be unmapped while the UAV is there)."""
     xmin, ymin = min(a[0], b[0]) - reach, min(a[1], b[1]) - reach
     xmax, ymax = max(a[0], b[0]) + reach, max(a[1], b[1]) + reach
-    if (xmin < raster.xmin or ymin < raster.ymin or xmax > raster.xmin + raster.nx * raster.cell_m
-            or ymax > raster.ymin + raster.ny * raster.cell_m):
+    if (
+        xmin < raster.xmin
+        or ymin < raster.ymin
+        or xmax > raster.xmin + raster.nx * raster.cell_m
+        or ymax > raster.ymin + raster.ny * raster.cell_m
+    ):
         return False
     sl = raster._window(xmin, ymin, xmax, ymax)
     if sl is None:

@@ -87,11 +87,17 @@ class FlightContext:
     def keepouts(self, altitude_m: float) -> list:
         """2-D regions a path at this altitude must not enter (already grown)."""
         slack = _KEEPOUT_SLACK_M
-        out = [grow(s.footprint(), self.clearance_m + slack) for s in self.solids
-               if s.height_m + self.clearance_m > altitude_m]
+        out = [
+            grow(s.footprint(), self.clearance_m + slack)
+            for s in self.solids
+            if s.height_m + self.clearance_m > altitude_m
+        ]
         out += [grow(r, m + slack) for r, m in self.avoids]
-        out += [d for d in (wind_disc(w, altitude_m, self.wind_margin_m + slack)
-                            for w in self.winds) if d]
+        out += [
+            d
+            for d in (wind_disc(w, altitude_m, self.wind_margin_m + slack) for w in self.winds)
+            if d
+        ]
         return out
 
     def route(self, a, b, altitude_m: float):

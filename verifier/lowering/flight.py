@@ -84,7 +84,8 @@ class Flight:
             # Each path is timed from rest to rest; where the last one ends still moving and
             # the next starts moving, the UAV comes to rest for JOIN_DWELL_S in between.
             pts = [pts[0], (round(t0 + JOIN_DWELL_S, 3), first_p)] + [
-                (round(t + JOIN_DWELL_S, 3), p) for t, p in pts[1:]]
+                (round(t + JOIN_DWELL_S, 3), p) for t, p in pts[1:]
+            ]
         head = self.waypoints.pop()
         self.waypoints.append(
             Waypoint(head.t_s, head.p, sensor, name, provisional(head.p, pts[1][1]), span, action)
@@ -144,8 +145,10 @@ class Flight:
         # Transit over unmapped ground flies the tracking margin above the safe altitude, so
         # that the flown UAV (within the margin of its plan) stays at or above it.
         lim = ctx.limits
-        safe = min(lim.safe_transit_altitude_m + lim.tracking_margin_m,
-                   ctx.resolved.rules.ceiling_m - lim.tracking_margin_m)
+        safe = min(
+            lim.safe_transit_altitude_m + lim.tracking_margin_m,
+            ctx.resolved.rules.ceiling_m - lim.tracking_margin_m,
+        )
         h = max(z, goal_z)
         if h < safe and ctx.unmapped_on([(x, y), goal_xy], self.t):
             h = safe
@@ -229,8 +232,13 @@ class Flight:
             return default_s, []
         t = sched.condition_time(a.until)
         if t is None:
-            return None, [Diagnostic("CRF-E202", f"`{what} until` waits for a condition that "
-                                     "never holds", a.until.span)]
+            return None, [
+                Diagnostic(
+                    "CRF-E202",
+                    f"`{what} until` waits for a condition that never holds",
+                    a.until.span,
+                )
+            ]
         return t, []
 
     def _do_station(self, a: RAction, task: RTask, sched: FlightScheduler):
@@ -268,14 +276,23 @@ class Flight:
             # A low scan keeps its lane ends and turns over the ground a mapping scan of the
             # same region maps (its margin, less the tracking margin and a raster cell).
             lim = ctx.limits
-            fence = Intersection(fence, grow(a.region, lim.mapping_margin_m
-                                             - lim.tracking_margin_m - 3.0))
+            fence = Intersection(
+                fence, grow(a.region, lim.mapping_margin_m - lim.tracking_margin_m - 3.0)
+            )
         try:
-            cands = patterns.scan_paths(region, a.pattern, a.altitude_m, spacing, footprint,
-                                        start_xy=self.pos[:2], geofence=fence)
+            cands = patterns.scan_paths(
+                region,
+                a.pattern,
+                a.altitude_m,
+                spacing,
+                footprint,
+                start_xy=self.pos[:2],
+                geofence=fence,
+            )
         except patterns.PatternError as exc:
             return [Diagnostic("CRF-E103", f"cannot lay out this scan: {exc}", a.span)]
         keepouts = ctx.keepouts(a.altitude_m)
+
         def connector(p, q):
             return ctx.route(p, q, a.altitude_m).points
 
@@ -291,13 +308,20 @@ class Flight:
                 cand = routed
                 break
         if cand is None:
-            return [Diagnostic(
-                "CRF-E308", f"no way to lay out the {a.pattern} scan of {a.region_label} around "
-                "the obstacles and avoided regions", a.span,
-                hint="scan a smaller region or fly higher")]
-        ctx.notes.append(f"{task.name}: {a.pattern} scan of {a.region_label} at "
-                         f"{a.altitude_m:g} m: {cand.label}, spacing {cand.spacing_m:.1f} m, "
-                         f"{cand.length_m / 1000:.2f} km")
+            return [
+                Diagnostic(
+                    "CRF-E308",
+                    f"no way to lay out the {a.pattern} scan of {a.region_label} around "
+                    "the obstacles and avoided regions",
+                    a.span,
+                    hint="scan a smaller region or fly higher",
+                )
+            ]
+        ctx.notes.append(
+            f"{task.name}: {a.pattern} scan of {a.region_label} at "
+            f"{a.altitude_m:g} m: {cand.label}, spacing {cand.spacing_m:.1f} m, "
+            f"{cand.length_m / 1000:.2f} km"
+        )
         diags = self.fly_to(cand.start_xy, a.altitude_m, None, "transit", task, a.span)
         pts3 = [(px, py, a.altitude_m) for px, py in cand.points]
         self._append(self._timed(pts3, a.speed_mps), a.sensor, "scan", task, a.span)
@@ -333,8 +357,8 @@ class Flight:
         """Whether this UAV has a scan after action `a` of `task` (in it or a later task)."""
         tasks = self.ctx.resolved.tasks
         i = next(k for k, b in enumerate(task.actions) if b.span == a.span)
-        later = list(task.actions[i + 1:])
-        later += [b for t in tasks[tasks.index(task) + 1:] if t.uav == self.uav for b in t.actions]
+        later = list(task.actions[i + 1 :])
+        later += [b for t in tasks[tasks.index(task) + 1 :] if t.uav == self.uav for b in t.actions]
         return any(b.kind == "scan" for b in later)
 
     def relay_request(self, a: RAction, served: Sequence[tuple[str, UavTrack]], end_s: float,

@@ -138,11 +138,15 @@ class _Lowerer:
             return  # an earlier task of this UAV never starts, so neither does this one
         start = self.condition_time(task.after)
         if start is None:
-            self.diags.append(Diagnostic(
-                "CRF-E202", f"task `{task.name}` waits for a condition that never holds, so "
-                f"{task.uav} never starts it (nor its later tasks)",
-                task.after.span if task.after else task.span,
-                hint="a coverage its task never reaches, or a task that never finishes"))
+            self.diags.append(
+                Diagnostic(
+                    "CRF-E202",
+                    f"task `{task.name}` waits for a condition that never holds, so "
+                    f"{task.uav} never starts it (nor its later tasks)",
+                    task.after.span if task.after else task.span,
+                    hint="a coverage its task never reaches, or a task that never finishes",
+                )
+            )
             self.blocked.add(task.uav)
             return
         t0 = max(f.t, start)
@@ -151,10 +155,15 @@ class _Lowerer:
             try:
                 self.diags.extend(f.fly(action, task, self))
             except KinematicsError as exc:  # the timing could not finish: unknown, never valid
-                self.diags.append(Diagnostic(
-                    "CRF-U901", f"{task.uav}'s `{action.kind}` could not be timed within the "
-                    f"flight limits ({exc}); this task and {task.uav}'s later ones are not lowered",
-                    action.span, hint="try another pattern, spacing or altitude for this action"))
+                self.diags.append(
+                    Diagnostic(
+                        "CRF-U901",
+                        f"{task.uav}'s `{action.kind}` could not be timed within the "
+                        f"flight limits ({exc}); this task and {task.uav}'s later ones are not lowered",
+                        action.span,
+                        hint="try another pattern, spacing or altitude for this action",
+                    )
+                )
                 self.blocked.add(task.uav)
                 break
         self.sched.windows[task.name] = TaskWindow(task.name, task.uav, t0, f.t, task.span)
@@ -216,4 +225,3 @@ def lower(
     return _Lowerer(
         resolved, scene, kb, choices=choices, known_t_s=known_t_s, program_text=program_text
     ).run()
-

@@ -37,7 +37,7 @@ def find_cycles(tasks: tuple[RTask, ...]) -> list[list[str]]:
                 state[path.pop()] = 2
                 stack.pop()
             elif state.get(m) == 1:
-                cycles.append(path[path.index(m):] + [m])
+                cycles.append(path[path.index(m) :] + [m])
             elif m in deps and not state.get(m):
                 state[m] = 1
                 path.append(m)

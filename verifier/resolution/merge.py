@@ -75,8 +75,16 @@ class _Strictest:
         kept: list[_Stated] = []
         dropped: list[tuple[_Stated, _Stated]] = []  # (looser, the stricter that implies it)
         for i, s in enumerate(items):
-            by = next((o for j, o in enumerate(items) if j != i and _implies(op, o.bound, s.bound)
-                       and (not _implies(op, s.bound, o.bound) or j < i)), None)
+            by = next(
+                (
+                    o
+                    for j, o in enumerate(items)
+                    if j != i
+                    and _implies(op, o.bound, s.bound)
+                    and (not _implies(op, s.bound, o.bound) or j < i)
+                ),
+                None,
+            )
             if by is None:
                 kept.append(s)
             else:
@@ -93,15 +101,20 @@ class _Strictest:
                     continue  # the KB's rule tightened, or a restatement of an equal bound
                 stricter = next((k for k in kept if _implies(op, k.bound, s.bound)), by)
                 if stricter.span is None:
-                    msg = (f"{s.text} is looser than the knowledge base's ({stricter.text}); "
-                           "the knowledge base's rule holds")
+                    msg = (
+                        f"{s.text} is looser than the knowledge base's ({stricter.text}); "
+                        "the knowledge base's rule holds"
+                    )
                     related: tuple[Related, ...] = ()
                 else:
-                    msg = (f"{s.text} is looser than `{stricter.text}` (line "
-                           f"{stricter.span.line}); the stricter rule holds")
+                    msg = (
+                        f"{s.text} is looser than `{stricter.text}` (line "
+                        f"{stricter.span.line}); the stricter rule holds"
+                    )
                     related = (Related("the stricter rule", stricter.span),)
-                out.append(Diagnostic("CRF-W603", msg, s.span, related,
-                                      hint="drop the rule or tighten it"))
+                out.append(
+                    Diagnostic("CRF-W603", msg, s.span, related, hint="drop the rule or tighten it")
+                )
         return out
 
 
@@ -137,8 +150,11 @@ def _kb_statements(m, roles: dict, kb) -> None:
     """The knowledge base's rules, as statements without a span."""
     lim = kb.limits
     relays = sorted(u for u, r in roles.items() if r == "relay")
-    kb_relay = relays[0] if relays else next(
-        (u for u, s in sorted(kb.fleet.items()) if s.role == "relay"), None)
+    kb_relay = (
+        relays[0]
+        if relays
+        else next((u for u, s in sorted(kb.fleet.items()) if s.role == "relay"), None)
+    )
     for uav, role in sorted(roles.items()):
         if role in ("inspector", "searcher") and kb_relay:
             _link(m, uav, kb_relay, lim.relay_link_m, None)
@@ -146,10 +162,24 @@ def _kb_statements(m, roles: dict, kb) -> None:
         _link(m, relay, "base", lim.relay_base_m, None)
     for u in sorted(roles):
         _altitude(m, u, ">=", lim.safe_transit_altitude_m, True, None)
-    m.add(">=", _Stated(("separation",), lim.collision_distance_m,
-                        f"separation >= {lim.collision_distance_m:g} m", None))
-    m.add(">=", _Stated(("clearance",), lim.default_clearance_m,
-                        f"clearance >= {lim.default_clearance_m:g} m", None))
+    m.add(
+        ">=",
+        _Stated(
+            ("separation",),
+            lim.collision_distance_m,
+            f"separation >= {lim.collision_distance_m:g} m",
+            None,
+        ),
+    )
+    m.add(
+        ">=",
+        _Stated(
+            ("clearance",),
+            lim.default_clearance_m,
+            f"clearance >= {lim.default_clearance_m:g} m",
+            None,
+        ),
+    )
     m.add(">=", _Stated(("wind",), 0.0, "avoid wind_zones", None))
 
 
@@ -163,15 +193,23 @@ def _program_statements(m, program: A.Program, res):  # long: one branch per con
             a, b = c.a.text, c.b.text
             for n in (c.a,) + ((c.b,) if b != "base" else ()):
                 if n.text not in roles:
-                    res.error("CRF-E101", f"`{n.text}` is not a UAV of this mission's fleet", n.span,
-                              hint=f"UAVs are {', '.join(roles) or 'none'}")
+                    res.error(
+                        "CRF-E101",
+                        f"`{n.text}` is not a UAV of this mission's fleet",
+                        n.span,
+                        hint=f"UAVs are {', '.join(roles) or 'none'}",
+                    )
             if d is not None:
                 _link(m, a, b, d, c.span)  # one-way: A -- B and B -- A are different rules
         elif isinstance(c, A.AltitudeConstraint):
             h = res.qty(c.limit, "length", "an altitude bound", nonnegative=True, positive=False)
             if c.uav.text not in roles:
-                res.error("CRF-E101", f"`{c.uav.text}` is not a UAV of this mission's fleet",
-                          c.uav.span, hint=f"UAVs are {', '.join(roles) or 'none'}")
+                res.error(
+                    "CRF-E101",
+                    f"`{c.uav.text}` is not a UAV of this mission's fleet",
+                    c.uav.span,
+                    hint=f"UAVs are {', '.join(roles) or 'none'}",
+                )
                 continue
             if h is not None:
                 _altitude(m, c.uav.text, c.op, h, c.over_unmapped, c.span)
@@ -179,16 +217,27 @@ def _program_statements(m, program: A.Program, res):  # long: one branch per con
             lo = res.qty(c.low, "length", "a band's lower altitude")
             hi = res.qty(c.high, "length", "a band's upper altitude")
             if c.task.text not in res.task_names:
-                res.error("CRF-E102", f"unknown task `{c.task.text}` in an altitude band",
-                          c.task.span)
+                res.error(
+                    "CRF-E102", f"unknown task `{c.task.text}` in an altitude band", c.task.span
+                )
             if lo is not None and hi is not None:
                 if lo > hi:
-                    res.error("CRF-E103", f"altitude band {lo:g} m .. {hi:g} m is empty", c.span,
-                              hint="write the lower altitude first")
+                    res.error(
+                        "CRF-E103",
+                        f"altitude band {lo:g} m .. {hi:g} m is empty",
+                        c.span,
+                        hint="write the lower altitude first",
+                    )
                 else:
-                    m.add("in", _Stated(("band", c.uav.text, c.task.text), (lo, hi),
-                                        f"altitude {c.uav.text} in {lo:g} m .. {hi:g} m during "
-                                        f"{c.task.text}", c.span))
+                    m.add(
+                        "in",
+                        _Stated(
+                            ("band", c.uav.text, c.task.text),
+                            (lo, hi),
+                            f"altitude {c.uav.text} in {lo:g} m .. {hi:g} m during {c.task.text}",
+                            c.span,
+                        ),
+                    )
         elif isinstance(c, A.SeparationConstraint):
             d = res.qty(c.distance, "length", "separation")
             if d is not None:
@@ -202,8 +251,10 @@ def _program_statements(m, program: A.Program, res):  # long: one branch per con
             reg = res.region(c.region)
             if reg is not None and mg is not None:
                 label = fmt_region(c.region)
-                m.add(">=", _Stated(("avoid", label), mg, f"avoid {label} margin {mg:g} m",
-                                    c.span, reg))
+                m.add(
+                    ">=",
+                    _Stated(("avoid", label), mg, f"avoid {label} margin {mg:g} m", c.span, reg),
+                )
         elif isinstance(c, A.AvoidWindConstraint):
             mg = res.qty(c.margin, "length", "a margin", nonnegative=True) if c.margin else 0.0
             if mg is not None:
@@ -211,8 +262,12 @@ def _program_statements(m, program: A.Program, res):  # long: one branch per con
         elif isinstance(c, A.GeofenceConstraint):
             reg = res.region(c.region)
             if geofence is not None:
-                res.error("CRF-E103", "only one geofence may be given", c.span,
-                          related=(Related("the first geofence", geofence_span),))
+                res.error(
+                    "CRF-E103",
+                    "only one geofence may be given",
+                    c.span,
+                    related=(Related("the first geofence", geofence_span),),
+                )
             elif reg is not None:
                 geofence, geofence_span = reg, c.span
         elif isinstance(c, A.DeadlineConstraint):
@@ -224,8 +279,16 @@ def _program_statements(m, program: A.Program, res):  # long: one branch per con
             reg = res.region(c.region)
             if f is not None:
                 label = fmt_region(c.region)
-                m.add(">=", _Stated(("cover", label, c.sensor), f,
-                                    f"cover {label} with {c.sensor} >= {100 * f:g}%", c.span, reg))
+                m.add(
+                    ">=",
+                    _Stated(
+                        ("cover", label, c.sensor),
+                        f,
+                        f"cover {label} with {c.sensor} >= {100 * f:g}%",
+                        c.span,
+                        reg,
+                    ),
+                )
         else:
             raise TypeError(c)
     return geofence, geofence_span
@@ -238,35 +301,56 @@ def _rules_of(m, geofence, geofence_span, scene, lim) -> Rules:
         kept = m.kept(key) if key in m.stated else []
         return kept[0] if kept else None
 
-    links = [LinkRule(k[1], k[2], s.bound, s.span, s.source)
-             for k in m.keys("link") for s in m.kept(k)]
-    altitudes = [AltitudeRule(k[1], k[2], s.bound, k[3], s.span, s.source)
-                 for k in m.keys("altitude") for s in m.kept(k)]
-    bands = [AltitudeBand(k[1], s.bound[0], s.bound[1], k[2], s.span)
-             for k in m.keys("band") for s in m.kept(k)]
-    avoids = [AvoidRule(s.payload, s.bound, k[1], s.span)
-              for k in m.keys("avoid") for s in m.kept(k)]
-    covers = [CoverRule(s.payload, k[2], s.bound, k[1], s.span)
-              for k in m.keys("cover") for s in m.kept(k)]
-    sep, clear, wind, deadline = (one((k,)) for k in ("separation", "clearance", "wind",
-                                                       "deadline"))
+    links = [
+        LinkRule(k[1], k[2], s.bound, s.span, s.source) for k in m.keys("link") for s in m.kept(k)
+    ]
+    altitudes = [
+        AltitudeRule(k[1], k[2], s.bound, k[3], s.span, s.source)
+        for k in m.keys("altitude")
+        for s in m.kept(k)
+    ]
+    bands = [
+        AltitudeBand(k[1], s.bound[0], s.bound[1], k[2], s.span)
+        for k in m.keys("band")
+        for s in m.kept(k)
+    ]
+    avoids = [
+        AvoidRule(s.payload, s.bound, k[1], s.span) for k in m.keys("avoid") for s in m.kept(k)
+    ]
+    covers = [
+        CoverRule(s.payload, k[2], s.bound, k[1], s.span)
+        for k in m.keys("cover")
+        for s in m.kept(k)
+    ]
+    sep, clear, wind, deadline = (
+        one((k,)) for k in ("separation", "clearance", "wind", "deadline")
+    )
     return Rules(
         links=tuple(sorted(links, key=lambda r: (r.a, r.b))),
         altitudes=tuple(sorted(altitudes, key=lambda r: (r.uav, r.op, r.over_unmapped))),
         bands=tuple(sorted(bands, key=_by_span)),
-        separation_m=sep.bound, separation_span=sep.span,
-        clearance_m=clear.bound, clearance_span=clear.span,
-        avoids=tuple(sorted(avoids, key=_by_span)), wind=WindRule(wind.bound, wind.span),
-        geofence=geofence, geofence_span=geofence_span,
+        separation_m=sep.bound,
+        separation_span=sep.span,
+        clearance_m=clear.bound,
+        clearance_span=clear.span,
+        avoids=tuple(sorted(avoids, key=_by_span)),
+        wind=WindRule(wind.bound, wind.span),
+        geofence=geofence,
+        geofence_span=geofence_span,
         ceiling_m=float(scene.area.ceiling_m) if scene is not None else 120.0,
         deadline_s=deadline.bound if deadline else None,
-        deadline_span=deadline.span if deadline else None, covers=tuple(sorted(covers, key=_by_span)),
-        usable_endurance_s=lim.usable_endurance_s, detour_allowance_s=lim.detour_allowance_s,
-        tracking_margin_m=lim.tracking_margin_m, airframe_radius_m=lim.airframe_radius_m,
+        deadline_span=deadline.span if deadline else None,
+        covers=tuple(sorted(covers, key=_by_span)),
+        usable_endurance_s=lim.usable_endurance_s,
+        detour_allowance_s=lim.detour_allowance_s,
+        tracking_margin_m=lim.tracking_margin_m,
+        airframe_radius_m=lim.airframe_radius_m,
         base_area_radius_m=lim.base_area_radius_m,
         safe_transit_altitude_m=lim.safe_transit_altitude_m,
-        max_speed_mps=lim.max_speed_mps, climb_rate_mps=lim.climb_rate_mps,
-        descent_rate_mps=lim.descent_rate_mps, dv_max_mps=lim.accel_mps2 * 1.0,
+        max_speed_mps=lim.max_speed_mps,
+        climb_rate_mps=lim.climb_rate_mps,
+        descent_rate_mps=lim.descent_rate_mps,
+        dv_max_mps=lim.accel_mps2 * 1.0,
     )
 
 
@@ -294,8 +378,10 @@ def contradictions(rules: Rules, program: A.Program, kb) -> list[Diagnostic]:
             s.assert_and_track(h <= rules.ceiling_m, p)
             if band is not None:
                 p = z3.Bool(f"{ctx}_band")
-                tracked[str(p)] = (f"altitude {uav} in {band.low_m:g} .. {band.high_m:g} m",
-                                   band.span)
+                tracked[str(p)] = (
+                    f"altitude {uav} in {band.low_m:g} .. {band.high_m:g} m",
+                    band.span,
+                )
                 s.assert_and_track(z3.And(h >= band.low_m, h <= band.high_m), p)
             s.assert_and_track(h > 0, z3.Bool(f"{ctx}_positive"))
             tracked[f"{ctx}_positive"] = ("flight above the ground", None)
@@ -305,10 +391,17 @@ def contradictions(rules: Rules, program: A.Program, kb) -> list[Diagnostic]:
             if not spans:
                 continue
             text = " and ".join(w for w, _ in core)
-            out.append(Diagnostic(
-                "CRF-E204", f"altitude rules for {uav} contradict each other: {text}", spans[0],
-                tuple(Related(w, sp) for w, sp in core[1:] if sp is not None and sp != spans[0]),
-                hint="remove or relax one of these statements"))
+            out.append(
+                Diagnostic(
+                    "CRF-E204",
+                    f"altitude rules for {uav} contradict each other: {text}",
+                    spans[0],
+                    tuple(
+                        Related(w, sp) for w, sp in core[1:] if sp is not None and sp != spans[0]
+                    ),
+                    hint="remove or relax one of these statements",
+                )
+            )
     out.extend(_deadline_contradiction(rules, program, kb))
     return out
 
@@ -335,12 +428,20 @@ def _deadline_contradiction(rules: Rules, program: A.Program, kb) -> list[Diagno
         return []
     core = _ordered(tracked[str(c)] for c in s.unsat_core())
     other = [(w, sp) for w, sp in core if w != "the deadline"]
-    return [Diagnostic("CRF-E204", f"the deadline of {rules.deadline_s:g} s is shorter than any "
-                       f"flight: {other[0][0] if other else ''}", rules.deadline_span,
-                       tuple(Related(w, sp) for w, sp in other), hint="give more time")]
+    return [
+        Diagnostic(
+            "CRF-E204",
+            f"the deadline of {rules.deadline_s:g} s is shorter than any "
+            f"flight: {other[0][0] if other else ''}",
+            rules.deadline_span,
+            tuple(Related(w, sp) for w, sp in other),
+            hint="give more time",
+        )
+    ]
 
 
 def _ordered(core) -> list:
     """Unsat-core entries in source order (z3 returns them in no fixed order), the KB's last."""
-    return sorted(core, key=lambda e: (e[1] is None, (e[1].line, e[1].column) if e[1] else (0, 0),
-                                       e[0]))
+    return sorted(
+        core, key=lambda e: (e[1] is None, (e[1].line, e[1].column) if e[1] else (0, 0), e[0])
+    )

@@ -36,17 +36,34 @@ class _Resolver:
         self.roles: dict[str, str] = {}
         self.task_names: dict[str, A.Task] = {}
 
-    def error(self, code: str, message: str, span: Span | None, hint: str | None = None,
-              related: tuple[Related, ...] = ()) -> None:
+    def error(
+        self,
+        code: str,
+        message: str,
+        span: Span | None,
+        hint: str | None = None,
+        related: tuple[Related, ...] = (),
+    ) -> None:
         self.diags.append(Diagnostic(code, message, span, related, hint))
 
     # -- quantities --------------------------------------------------------------------------------
-    def qty(self, q: A.Quantity, kind: str, what: str, *, positive: bool = True,
-            nonnegative: bool = False) -> float | None:
+    def qty(
+        self,
+        q: A.Quantity,
+        kind: str,
+        what: str,
+        *,
+        positive: bool = True,
+        nonnegative: bool = False,
+    ) -> float | None:
         if q.kind != kind:
             units = " or ".join(f"`{u}`" for u in UNITS_OF_KIND[kind])
-            self.error("CRF-E103", f"{what} must be a {kind}, got `{_q(q)}` (a {q.kind})", q.span,
-                       hint=f"use {units}")
+            self.error(
+                "CRF-E103",
+                f"{what} must be a {kind}, got `{_q(q)}` (a {q.kind})",
+                q.span,
+                hint=f"use {units}",
+            )
             return None
         v = q.si
         if kind == "percentage" and not 0 < q.value <= 100:
@@ -66,23 +83,35 @@ class _Resolver:
         for b in self.program.bindings:
             uav, role = b.uav.text, b.role.text
             if uav not in self.kb.fleet:
-                self.error("CRF-E101", f"unknown UAV `{uav}`; the fleet has {', '.join(fleet_ids)}",
-                           b.uav.span, hint=_did_you_mean(uav, fleet_ids).strip() or None)
+                self.error(
+                    "CRF-E101",
+                    f"unknown UAV `{uav}`; the fleet has {', '.join(fleet_ids)}",
+                    b.uav.span,
+                    hint=_did_you_mean(uav, fleet_ids).strip() or None,
+                )
                 continue
             if uav in self.roles:
                 self.error("CRF-E101", f"`{uav}` is bound twice in the fleet block", b.uav.span)
                 continue
             if role not in ROLE_PAYLOAD:
-                self.error("CRF-E103", f"unknown role `{role}`; roles are inspector, searcher, relay",
-                           b.role.span, hint=_did_you_mean(role, list(ROLE_PAYLOAD)).strip() or None)
+                self.error(
+                    "CRF-E103",
+                    f"unknown role `{role}`; roles are inspector, searcher, relay",
+                    b.role.span,
+                    hint=_did_you_mean(role, list(ROLE_PAYLOAD)).strip() or None,
+                )
                 continue
             need = ROLE_PAYLOAD[role]
             spec = self.kb.fleet[uav]
             if not spec.has(need):
                 able = [u for u, s in sorted(self.kb.fleet.items()) if s.has(need)]
-                self.error("CRF-E104", f"`{uav}` cannot be a {role}: its payload is "
-                           f"{', '.join(spec.payload)}, a {role} needs {_payload_name(need)}",
-                           b.span, hint=f"bind {' or '.join(able)} as {role}" if able else None)
+                self.error(
+                    "CRF-E104",
+                    f"`{uav}` cannot be a {role}: its payload is "
+                    f"{', '.join(spec.payload)}, a {role} needs {_payload_name(need)}",
+                    b.span,
+                    hint=f"bind {' or '.join(able)} as {role}" if able else None,
+                )
                 continue
             self.roles[uav] = role
 
@@ -100,9 +129,12 @@ class _Resolver:
             reg = s.sector_region(r.name.text)
             if reg is None:
                 names = s.sector_names()
-                self.error("CRF-E105", f"unknown sector `{r.name.text}`; sectors are "
-                           f"{', '.join(names)}", r.name.span,
-                           hint=_did_you_mean(r.name.text, names).strip() or None)
+                self.error(
+                    "CRF-E105",
+                    f"unknown sector `{r.name.text}`; sectors are {', '.join(names)}",
+                    r.name.span,
+                    hint=_did_you_mean(r.name.text, names).strip() or None,
+                )
             return reg
         if isinstance(r, A.CircleRegion):
             c = self.point(r.center)
@@ -113,8 +145,9 @@ class _Resolver:
             if a is None or b is None:
                 return None
             if a[0] == b[0] or a[1] == b[1]:
-                self.error("CRF-E103", "a rect needs two opposite corners with different x and y",
-                           r.span)
+                self.error(
+                    "CRF-E103", "a rect needs two opposite corners with different x and y", r.span
+                )
                 return None
             x0, x1 = sorted((a[0], b[0]))
             y0, y1 = sorted((a[1], b[1]))
@@ -146,20 +179,30 @@ class _Resolver:
             known = [x.label for x in self.scene.known_obstacles()]
             hidden = self.scene.object_by_label(label) is not None
             why = "is not known before flight" if hidden else "does not exist"
-            self.error("CRF-E105", f"object \"{label}\" {why}; known objects: "
-                       f"{', '.join(repr(k) for k in known) or 'none'}", span,
-                       hint=_did_you_mean(label, known).strip() or None)
+            self.error(
+                "CRF-E105",
+                f'object "{label}" {why}; known objects: '
+                f"{', '.join(repr(k) for k in known) or 'none'}",
+                span,
+                hint=_did_you_mean(label, known).strip() or None,
+            )
         return o
 
     def point(self, p: A.Point) -> tuple[float, float] | None:
         if isinstance(p, A.Coord):
             if p.z is not None and p.z < 0:
-                self.error("CRF-E103", f"a point's altitude cannot be negative, got {p.z:g}", p.span)
+                self.error(
+                    "CRF-E103", f"a point's altitude cannot be negative, got {p.z:g}", p.span
+                )
             if self.scene is not None:
                 out = reach.outside_area_m(self.scene, (p.x, p.y))
                 if out > reach.area_span_m(self.scene):
-                    self.error("CRF-E103", f"({p.x:g}, {p.y:g}) lies {out:.0f} m outside the "
-                               "operating area: no flight there can be planned", p.span)
+                    self.error(
+                        "CRF-E103",
+                        f"({p.x:g}, {p.y:g}) lies {out:.0f} m outside the "
+                        "operating area: no flight there can be planned",
+                        p.span,
+                    )
                     return None
             return (p.x, p.y)
         if isinstance(p, A.BasePoint):
@@ -185,9 +228,13 @@ class _Resolver:
                 continue
             name = a.task.text
             if name not in self.task_names:
-                self.error("CRF-E102", f"unknown task `{name}` in a condition", a.task.span,
-                           hint=_did_you_mean(name, list(self.task_names)).strip()
-                           or f"tasks are {', '.join(self.task_names) or 'none'}")
+                self.error(
+                    "CRF-E102",
+                    f"unknown task `{name}` in a condition",
+                    a.task.span,
+                    hint=_did_you_mean(name, list(self.task_names)).strip()
+                    or f"tasks are {', '.join(self.task_names) or 'none'}",
+                )
                 continue
             if isinstance(a, A.DoneCond):
                 atoms.append(("done", name))
@@ -203,8 +250,12 @@ class _Resolver:
         for t in self.program.tasks:
             if t.name.text in self.task_names:
                 first = self.task_names[t.name.text]
-                self.error("CRF-E102", f"duplicate task name `{t.name.text}`", t.name.span,
-                           related=(Related("first defined here", first.name.span),))
+                self.error(
+                    "CRF-E102",
+                    f"duplicate task name `{t.name.text}`",
+                    t.name.span,
+                    related=(Related("first defined here", first.name.span),),
+                )
             else:
                 self.task_names[t.name.text] = t
         out = []
@@ -213,14 +264,21 @@ class _Resolver:
             uav = t.uav.text
             after = self.condition(t.after, t.name.text)  # reported even if the UAV is wrong
             if uav not in self.kb.fleet:
-                self.error("CRF-E101", f"unknown UAV `{uav}`; the fleet has "
-                           f"{', '.join(sorted(self.kb.fleet))}", t.uav.span,
-                           hint=_did_you_mean(uav, sorted(self.kb.fleet)).strip() or None)
+                self.error(
+                    "CRF-E101",
+                    f"unknown UAV `{uav}`; the fleet has {', '.join(sorted(self.kb.fleet))}",
+                    t.uav.span,
+                    hint=_did_you_mean(uav, sorted(self.kb.fleet)).strip() or None,
+                )
                 continue
             if uav not in self.roles:
                 if not any(b.uav.text == uav for b in self.program.bindings):
-                    self.error("CRF-E101", f"`{uav}` is not bound in the fleet block", t.uav.span,
-                               hint=f"add `{uav} as {self.kb.fleet[uav].role}` to `fleet {{ }}`")
+                    self.error(
+                        "CRF-E101",
+                        f"`{uav}` is not bound in the fleet block",
+                        t.uav.span,
+                        hint=f"add `{uav} as {self.kb.fleet[uav].role}` to `fleet {{ }}`",
+                    )
                 continue
             actions = []
             for a in t.actions:
@@ -236,13 +294,21 @@ class _Resolver:
         up = airborne.get(uav, False)
         if a.kind == "takeoff":
             if up:
-                self.error("CRF-E106", f"`takeoff` while {uav} is already airborne", a.span,
-                           hint="remove this takeoff, or land first")
+                self.error(
+                    "CRF-E106",
+                    f"`takeoff` while {uav} is already airborne",
+                    a.span,
+                    hint="remove this takeoff, or land first",
+                )
             airborne[uav] = True
         elif a.kind in AIRBORNE_ONLY:
             if not up:
-                self.error("CRF-E106", f"`{a.kind}` needs {uav} in the air, but it is on the ground",
-                           a.span, hint="take off first: `takeoff H`")
+                self.error(
+                    "CRF-E106",
+                    f"`{a.kind}` needs {uav} in the air, but it is on the ground",
+                    a.span,
+                    hint="take off first: `takeoff H`",
+                )
                 airborne[uav] = a.kind not in ("return", "land")
             elif a.kind in ("return", "land"):
                 airborne[uav] = False
@@ -250,15 +316,21 @@ class _Resolver:
     def action(self, a: A.Action, uav: str) -> RAction | None:
         spec = self.kb.fleet[uav]
         if isinstance(a, A.Takeoff):
-            return RAction("takeoff", a.span, altitude_m=self.qty(a.altitude, "length", "takeoff altitude"))
+            return RAction(
+                "takeoff", a.span, altitude_m=self.qty(a.altitude, "length", "takeoff altitude")
+            )
         if isinstance(a, A.Goto):
             opts = self.options(a.options, ("altitude", "speed"), "goto")
             pt = self.point(a.target)
             z = a.target.z if isinstance(a.target, A.Coord) else None
             alt = opts.get("altitude")
             if alt is not None and z is not None:
-                self.error("CRF-E103", "goto gives an altitude twice: in the point and with "
-                           "`altitude`", a.span, hint="keep one of them")
+                self.error(
+                    "CRF-E103",
+                    "goto gives an altitude twice: in the point and with `altitude`",
+                    a.span,
+                    hint="keep one of them",
+                )
             speed = self.speed(opts.get("speed"), spec, a.span)
             return RAction("goto", a.span, altitude_m=alt, point=pt, point_z=z, speed_mps=speed)
         if isinstance(a, A.Scan):
@@ -270,10 +342,17 @@ class _Resolver:
             altitude = self.qty(a.altitude, "length", "scan altitude")
             region = self.region(a.region)
             self.diags += reach.scan_problems(a.sensor, a.span, spec, region, altitude, self.kb)
-            return RAction("scan", a.span, altitude_m=altitude,
-                           region=region, region_label=_region_label(a.region),
-                           sensor=a.sensor, pattern=a.pattern, spacing_m=opts.get("spacing"),
-                           speed_mps=self.speed(opts.get("speed"), spec, a.span))
+            return RAction(
+                "scan",
+                a.span,
+                altitude_m=altitude,
+                region=region,
+                region_label=_region_label(a.region),
+                sensor=a.sensor,
+                pattern=a.pattern,
+                spacing_m=opts.get("spacing"),
+                speed_mps=self.speed(opts.get("speed"), spec, a.span),
+            )
         if isinstance(a, A.Orbit):
             opts = self.options(a.options, ("laps", "with", "speed", "altitude"), "orbit")
             if "altitude" in opts:
@@ -284,36 +363,58 @@ class _Resolver:
             radius = self.qty(a.radius, "length", "orbit radius")
             laps = int(opts.get("laps", 1))
             self.diags += reach.orbit_problems(a, spec, radius, laps, self.scene, self.kb)
-            return RAction("orbit", a.span, altitude_m=self.qty(a.altitude, "length", "orbit altitude"),
-                           point=self.point(a.center), radius_m=radius,
-                           laps=laps, sensor=sensor,
-                           speed_mps=self.speed(opts.get("speed"), spec, a.span))
+            return RAction(
+                "orbit",
+                a.span,
+                altitude_m=self.qty(a.altitude, "length", "orbit altitude"),
+                point=self.point(a.center),
+                radius_m=radius,
+                laps=laps,
+                sensor=sensor,
+                speed_mps=self.speed(opts.get("speed"), spec, a.span),
+            )
         if isinstance(a, A.Station):
-            return RAction("station", a.span, point=self.point(a.point),
-                           altitude_m=self.qty(a.altitude, "length", "station altitude"),
-                           until=self.condition(a.until, uav))
+            return RAction(
+                "station",
+                a.span,
+                point=self.point(a.point),
+                altitude_m=self.qty(a.altitude, "length", "station altitude"),
+                until=self.condition(a.until, uav),
+            )
         if isinstance(a, A.Relay):
             if self.roles.get(uav) != "relay":
                 relays = [u for u, r in self.roles.items() if r == "relay"]
-                self.error("CRF-E104", f"`relay` needs a UAV with the relay role; {uav} is a "
-                           f"{self.roles.get(uav)}", a.span,
-                           hint=f"give the relay task to {relays[0]}" if relays else None)
+                self.error(
+                    "CRF-E104",
+                    f"`relay` needs a UAV with the relay role; {uav} is a {self.roles.get(uav)}",
+                    a.span,
+                    hint=f"give the relay task to {relays[0]}" if relays else None,
+                )
             served = []
             for n in a.served:
                 if n.text not in self.roles:
-                    self.error("CRF-E101", f"`{n.text}` is not a UAV of this mission's fleet",
-                               n.span, hint=f"UAVs are {', '.join(self.roles)}")
+                    self.error(
+                        "CRF-E101",
+                        f"`{n.text}` is not a UAV of this mission's fleet",
+                        n.span,
+                        hint=f"UAVs are {', '.join(self.roles)}",
+                    )
                 elif n.text == uav:
                     self.error("CRF-E103", f"{uav} cannot relay for itself", n.span)
                 else:
                     served.append(n.text)
-            return RAction("relay", a.span, served=tuple(served),
-                           altitude_m=self.qty(a.altitude, "length", "relay altitude"),
-                           until=self.condition(a.until, uav))
+            return RAction(
+                "relay",
+                a.span,
+                served=tuple(served),
+                altitude_m=self.qty(a.altitude, "length", "relay altitude"),
+                until=self.condition(a.until, uav),
+            )
         if isinstance(a, A.Hold):
             if a.duration is not None:
-                return RAction("hold", a.span,
-                               duration_s=self.qty(a.duration, "duration", "hold duration"))
+                return RAction(
+                    "hold", a.span, duration_s=self.qty(a.duration, "duration", "hold duration")
+                )
             return RAction("hold", a.span, until=self.condition(a.until, uav))
         if isinstance(a, A.Return):
             return RAction("return", a.span)
@@ -347,9 +448,12 @@ class _Resolver:
 
     def speed(self, v: float | None, spec, span: Span) -> float | None:
         if v is not None and v > spec.max_speed_mps:
-            self.error("CRF-E103", f"speed {v:g} m/s is above {spec.id}'s limit of "
-                       f"{spec.max_speed_mps:g} m/s", span,
-                       hint=f"command at most {spec.cruise_speed_mps:g} m/s (tracking overshoots)")
+            self.error(
+                "CRF-E103",
+                f"speed {v:g} m/s is above {spec.id}'s limit of {spec.max_speed_mps:g} m/s",
+                span,
+                hint=f"command at most {spec.cruise_speed_mps:g} m/s (tracking overshoots)",
+            )
             return None
         return v
 
@@ -358,14 +462,21 @@ class _Resolver:
         if spec.has(sensor):
             return
         able = [u for u, s in sorted(self.kb.fleet.items()) if s.has(sensor)]
-        self.error("CRF-E104", f"{uav} carries no {_payload_name(sensor)}"
-                   + (f"; {', '.join(able)} does" if able else ""), span,
-                   hint=f"give this {what} to {able[0]}" if able else None)
+        self.error(
+            "CRF-E104",
+            f"{uav} carries no {_payload_name(sensor)}"
+            + (f"; {', '.join(able)} does" if able else ""),
+            span,
+            hint=f"give this {what} to {able[0]}" if able else None,
+        )
 
 
 def _payload_name(sensor: str) -> str:
-    return {"scene": "scene (mapping) camera", "infrared": "infrared camera",
-            "comms": "communications package"}.get(sensor, sensor)
+    return {
+        "scene": "scene (mapping) camera",
+        "infrared": "infrared camera",
+        "comms": "communications package",
+    }.get(sensor, sensor)
 
 
 def _q(q: A.Quantity) -> str:
@@ -417,11 +528,18 @@ def resolve(program: A.Program, scene, kb, airborne=frozenset()) -> Resolved:
     by_name = {t.name.text: t for t in program.tasks}
     for cycle in find_cycles(tasks):
         first = by_name[cycle[0]]
-        related = tuple(Related(f"`{n}` waits here", (by_name[n].after or by_name[n]).span)
-                        for n in dict.fromkeys(cycle[1:]) if n in by_name)
-        r.error("CRF-E201", "tasks wait on each other in a cycle: " + " -> ".join(cycle),
-                (first.after.span if first.after else first.name.span), related=related,
-                hint="break the cycle: one of these tasks must not wait for the others")
+        related = tuple(
+            Related(f"`{n}` waits here", (by_name[n].after or by_name[n]).span)
+            for n in dict.fromkeys(cycle[1:])
+            if n in by_name
+        )
+        r.error(
+            "CRF-E201",
+            "tasks wait on each other in a cycle: " + " -> ".join(cycle),
+            (first.after.span if first.after else first.name.span),
+            related=related,
+            hint="break the cycle: one of these tasks must not wait for the others",
+        )
     rules, rule_diags = merge_rules(program, r, scene, kb)
     diags = tuple(sorted(r.diags + rule_diags, key=sort_key))
     return Resolved(program, dict(r.roles), tasks, rules, diags)

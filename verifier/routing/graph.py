@@ -21,16 +21,22 @@ DISC_SIDES = 16
 MAX_ROUNDS = 4
 
 
-def corners_of_footprint(kind: str, cx: float, cy: float, a: float, b: float, yaw: float,
-                         grow_m: float) -> list[Point2]:
+def corners_of_footprint(
+    kind: str, cx: float, cy: float, a: float, b: float, yaw: float, grow_m: float
+) -> list[Point2]:
     """Points just outside an obstacle footprint grown by grow_m (box corners rounded by a
     circumscribed arc; discs by a circumscribed polygon)."""
     r = grow_m + CORNER_ROOM_M
     out: list[Point2] = []
     if kind == "cylinder":
         rr = (a + r) / math.cos(math.pi / DISC_SIDES)
-        return [(cx + rr * math.cos(2 * math.pi * k / DISC_SIDES),
-                 cy + rr * math.sin(2 * math.pi * k / DISC_SIDES)) for k in range(DISC_SIDES)]
+        return [
+            (
+                cx + rr * math.cos(2 * math.pi * k / DISC_SIDES),
+                cy + rr * math.sin(2 * math.pi * k / DISC_SIDES),
+            )
+            for k in range(DISC_SIDES)
+        ]
     c, s = math.cos(yaw), math.sin(yaw)
     rr = r / math.cos(math.pi / 8)
     for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
@@ -53,25 +59,41 @@ def corners_of_region(region, margin_m: float) -> list[Point2]:
     radius = getattr(grown, "radius", None)
     if center is not None and radius is not None and not hasattr(grown, "quadrant"):
         rr = radius / math.cos(math.pi / DISC_SIDES)
-        return [(center[0] + rr * math.cos(2 * math.pi * k / DISC_SIDES),
-                 center[1] + rr * math.sin(2 * math.pi * k / DISC_SIDES)) for k in range(DISC_SIDES)]
+        return [
+            (
+                center[0] + rr * math.cos(2 * math.pi * k / DISC_SIDES),
+                center[1] + rr * math.sin(2 * math.pi * k / DISC_SIDES),
+            )
+            for k in range(DISC_SIDES)
+        ]
     return [tuple(p) for p in grown.boundary()]
 
 
-def graph_route(start: Point2, goal: Point2, keepouts: Sequence[tuple[Callable, list[Point2]]],
-                point_ok: Callable[[Point2], bool], edge_ok: EdgeOk) -> list[Point2] | None:
+def graph_route(
+    start: Point2,
+    goal: Point2,
+    keepouts: Sequence[tuple[Callable, list[Point2]]],
+    point_ok: Callable[[Point2], bool],
+    edge_ok: EdgeOk,
+) -> list[Point2] | None:
     """`keepouts`: (blocks(a, b) -> bool, corner points) per obstacle or avoided region.
     Starts from the keep-outs that block the straight line, adds those that block tried edges,
     and returns the shortest certified corner path, or None."""
     active: list[int] = [k for k, (blocks, _) in enumerate(keepouts) if blocks(start, goal)]
     for _ in range(MAX_ROUNDS):
-        nodes = [start, goal] + sorted({_r(p) for k in active for p in keepouts[k][1]
-                                        if point_ok(_r(p))})
+        nodes = [start, goal] + sorted(
+            {_r(p) for k in active for p in keepouts[k][1] if point_ok(_r(p))}
+        )
         path, failed = _dijkstra(nodes, edge_ok)
         if path is not None:
             return path
-        more = sorted({k for k, (blocks, _) in enumerate(keepouts) if k not in active
-                       and any(blocks(a, b) for a, b in failed)})
+        more = sorted(
+            {
+                k
+                for k, (blocks, _) in enumerate(keepouts)
+                if k not in active and any(blocks(a, b) for a, b in failed)
+            }
+        )
         if not more:
             return None
         active += more
