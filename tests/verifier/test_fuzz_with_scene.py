@@ -417,3 +417,19 @@ def test_fuzz_plan_files_simulate_and_export_long(text: str, genuine: bool) -> N
     with wall_clock_guard(HANG_S, text):
         check_commands(text, _base()[1] if genuine else None)
     _log("commands", t0)
+
+
+# -- findings ------------------------------------------------------------------------------------
+
+
+def test_hold_of_1e9_s_under_a_relay_is_answered_not_7_gb_of_relay_knots(kb):
+    """Found by the mutated-mission fuzz: `hold 1000000000 s` by a relayed UAV made the relay
+    synthesis enumerate a knot every few seconds of a 10^9 s window (7 GB, no end)."""
+    text = (EXAMPLES / "building-inspection.crf").read_text()
+    text = text.replace("  goto center", "  hold 1000000000 s\n  goto center")
+    t0 = time.perf_counter()
+    v = verify(text, "hold.crf", scene_of(7), kb)
+    assert time.perf_counter() - t0 < 30
+    assert v.verdict == "invalid"
+    codes = {d.code for d in v.diagnostics}
+    assert "CRF-E203" in codes and "CRF-U901" in codes

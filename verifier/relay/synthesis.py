@@ -31,6 +31,7 @@ REPAIR_PADS = (4, 6)  # knots each side of a bad stretch of the follower's track
 REPAIR_GAP = 4  # violations fewer knots apart than this are mended in one window
 MAX_REPAIRS = 12  # stretches mended before the follower's track is given up
 MAX_REPAIR_KNOTS = WINDOW_KNOTS  # a longer bad stretch is left to z3's own windows
+MAX_KNOTS = 100_000  # knots of one relay track (a count bound: beyond it the answer is unknown)
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,6 +130,14 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
         )
     prob = relay_problem(req)
     rlimit = req.rlimit
+    if req.knot_period_s > 0 and (prob.end_t_s - prob.start_t_s) / req.knot_period_s > MAX_KNOTS:
+        return RelayResult(  # a count bound (issue 20): a window of 10^9 s is not enumerated
+            None,
+            "unknown",
+            None,
+            f"the relay window ({prob.end_t_s - prob.start_t_s:.3g} s) needs more than "
+            f"{MAX_KNOTS} knots",
+        )
     knots = knot_times(prob, req.knot_period_s)
     rejected: list[tuple[int, list[Timed]]] = []  # (violations, candidate)
     for reach_side in (False, True) if req.method == "auto" else ():
