@@ -30,6 +30,12 @@ def _run(config, *, success=False, flown=True, codes=(), found=1, total=2, t=500
         "sim_s": 10.0,
         "replans": 1,
         "violation_codes": list(codes),
+        "floor_s": 1600.0,
+        "time_over_floor": t / 1600.0 if flown else None,
+        "searcher_wait_s": 180.0 if flown else None,
+        "relay_endurance_frac": 0.85 if flown else None,
+        "first_survivor_s": 400.0 if flown and found else None,
+        "last_survivor_s": 450.0 if flown and found else None,
     }
     if error:
         run["error"] = error
@@ -73,7 +79,12 @@ def test_summarise_means_stds_and_counts():
     rows = summarise(["no-feedback", "full"], runs)
     nf, full = rows
     assert full["msr"]["mean"] == 0.5 and full["successes"] == 1
-    assert full["mission_time_s"] == {"mean": 500.0, "std": pytest.approx(141.4214), "n": 2}
+    assert full["mission_time_s"] == {
+        "mean": 500.0,
+        "std": pytest.approx(141.4214),
+        "n": 2,
+        "median": 500.0,
+    }
     assert full["survivors_found"]["mean"] == 0.75
     assert full["failures"]["lost links"] == 1
     assert nf["mission_time_s"]["n"] == 0 and nf["flown"] == 0
