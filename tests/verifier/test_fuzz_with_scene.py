@@ -278,6 +278,15 @@ _ODD_VALUES = [
 ]
 
 
+_ODD_NUMBERS = [0, 1e-7, 1e9, 4294967296, -1, -1e308, 1e308, math.nan, math.inf, 3.5, -0.0]
+
+
+def _at(doc, path):
+    for k in path:
+        doc = doc[k]
+    return doc
+
+
 def _paths(node, path=()):
     yield path
     if isinstance(node, dict):
@@ -300,8 +309,14 @@ def mutated_plan(draw, doc) -> str:
         for k in path[:-1]:
             parent = parent[k]
         key = path[-1]
-        kind = draw(st.sampled_from(["value"] * 4 + ["delete", "rename", "list"] * 2 + ["root"]))
-        if kind == "value":
+        kinds = ["number"] * 6 + ["value"] * 3 + ["delete", "rename", "list"] * 2 + ["root"]
+        kind = draw(st.sampled_from(kinds))
+        numbers = [p for p in paths if type(_at(doc, p)) in (int, float)]  # not bool
+        if kind == "number" and numbers:  # a plan that still loads, with a value no flight has
+            path = draw(st.sampled_from(numbers))
+            parent, key = _at(doc, path[:-1]), path[-1]
+            parent[key] = draw(st.sampled_from(_ODD_NUMBERS))
+        elif kind == "value":
             parent[key] = draw(st.sampled_from(_ODD_VALUES))
         elif kind == "delete":
             del parent[key]
