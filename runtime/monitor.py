@@ -182,10 +182,15 @@ class Monitor:
         seen = self.ground.discovered
         for s in self.view.solids:
             known = s.known or seen.get(s.obstacle_id, math.inf) <= t_s
+            reach = math.hypot(s.half_extents[0], s.half_extents[1])  # a disc round the footprint
             for u, p in sorted(pos.items()):
+                key = ("CRF-E301", u, f"clearance:{s.obstacle_id}")
+                far = math.hypot(p[0] - s.center[0], p[1] - s.center[1]) - reach
+                if far >= limit and key not in self.open:  # broad phase: cannot be near it
+                    continue
                 d = _solid_distance(s, p)
                 self._flag(
-                    ("CRF-E301", u, f"clearance:{s.obstacle_id}"),
+                    key,
                     known and airborne[u] and d < limit,
                     t_s,
                     f"{u} {d:.1f} m from obstacle {s.obstacle_id}, clearance {clearance:g} m "
