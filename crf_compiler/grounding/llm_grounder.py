@@ -27,7 +27,9 @@ from crf_compiler.grounding.intent import (
     SpatialContext,
     Target,
 )
-from crf_compiler.grounding.places import SceneFacts, scene_facts
+from crf_compiler.grounding.places import SceneFacts, scene_facts, sector_mismatch
+from crf_compiler.grounding.rules import _task_text  # the task clauses, as the rules read them
+from crf_compiler.grounding.team import Team, team_constraint
 from crf_compiler.grounding.text import RE_RELAY_LINK, RE_THERMAL, normalise
 from crf_compiler.llm import LlmClient, make_request
 
@@ -39,6 +41,21 @@ _POINT = re.compile(rf"\(\s*{_NUM}\s*,\s*{_NUM}\s*\)")
 _CIRCLE = re.compile(rf"circle\s+\(\s*{_NUM}\s*,\s*{_NUM}\s*\)\s+radius\s+{_NUM}\s*m", re.I)
 _SHAPE = re.compile(rf"(rect|polygon)((?:\s*\(\s*{_NUM}\s*,\s*{_NUM}\s*\))+)\s*", re.I)
 _OBJECT = re.compile(r'object\s+"([^"]+)"', re.I)
+# The Intention XML's own constraint phrases (IntentConstraint.describe), read back exactly.
+_DESCRIBED = {
+    "team": re.compile(rf"{_NUM} field UAVs?", re.I),
+    "direct": re.compile(r"direct|straight to the target(?:, no mapping first)?", re.I),
+    "relay_altitude": re.compile(rf"relay at {_NUM}\s*m", re.I),
+    "altitude": re.compile(rf"altitude (UAV\d+) (>=|<=) {_NUM}\s*m", re.I),
+    "clearance": re.compile(rf"clearance >= {_NUM}\s*m", re.I),
+    "scan_altitude": re.compile(rf"(all|map|search|inspect) scans at {_NUM}\s*m", re.I),
+    "pattern": re.compile(
+        r"pattern (lawnmower|spiral|perimeter) \((all|map|search|inspect) scans\)"
+    ),
+    "schedule": re.compile(r"schedule (sequential|pipelined)", re.I),
+    "deadline": re.compile(rf"deadline {_NUM} min", re.I),
+    "avoid": re.compile(rf"avoid (.+?) margin {_NUM}\s*m", re.I),
+}
 
 
 class GroundingAnswerError(ValueError):
@@ -140,11 +157,57 @@ def _which_place(text: str, facts: SceneFacts) -> Clarification:
     return Clarification(f"Which place do you mean by {text!r}?", text, options)
 
 
+def described_constraint(
+    phrase: str, ctx: ContextPackage, facts: SceneFacts, task_type: str = "", kb: Any = None
+) -> IntentConstraint | Clarification | None:
+    """A phrase in the Intention XML's own words (`2 field UAVs`, `relay at 115 m`,
+    `altitude UAV1 <= 90 m`, `avoid object "X" margin 80 m`, ...) as its constraint, checked
+    like the rules grounder checks it (the fleet for a team, the scene for a keep-out);
+    None when the phrase is not one of these forms."""
+    kind, m = next(
+        ((k, m) for k, rx in _DESCRIBED.items() if (m := rx.fullmatch(phrase))), ("", None)
+    )
+    if m is None:
+        return None
+    g = m.groups()
+    if kind == "team":
+        n = float(g[0])
+        if n != int(n) or n < 1:
+            return Clarification(f"How many drones do you mean by {phrase!r}?", phrase)
+        known = bool(getattr(ctx.scene.known, "obstacles", False))
+        return team_constraint(Team(int(n), phrase), task_type, kb, known)
+    if kind == "avoid":
+        if g[0] == "wind_zones":  # the scene's wind zones, as the rules write them
+            return IntentConstraint("avoid", value=g[0], amount=float(g[1]), text=phrase)
+        place = target_from_text(g[0], facts)
+        if isinstance(place, Clarification):
+            return place
+        return IntentConstraint("avoid", value=place.region, amount=float(g[1]), text=phrase)
+    fields: dict[str, Any] = {}
+    if kind in ("relay_altitude", "clearance"):
+        fields = {"amount": float(g[0])}
+    elif kind == "deadline":
+        fields = {"amount": float(g[0]) * 60.0}
+    elif kind == "altitude":
+        uav = g[0].upper()
+        if kb is not None and uav not in (getattr(kb, "fleet", None) or {uav: None}):
+            return Clarification(f"The fleet has no {uav}; which UAV do you mean?", phrase)
+        fields = {"uav": uav, "op": g[1], "amount": float(g[2])}
+    elif kind == "scan_altitude":
+        fields = {"applies_to": g[0].lower(), "amount": float(g[1])}
+    elif kind == "pattern":
+        fields = {"value": g[0], "applies_to": g[1]}
+    elif kind == "schedule":
+        fields = {"value": g[0].lower()}
+    return IntentConstraint(kind, text=phrase, **fields)
+
+
 def constraints_from(
-    phrases: Any, ctx: ContextPackage, facts: SceneFacts
+    phrases: Any, ctx: ContextPackage, facts: SceneFacts, task_type: str = "", kb: Any = None
 ) -> list[IntentConstraint] | Clarification:
-    """The model's constraint phrases as IntentConstraints, read by the same rules that read
-    the operator's words; a phrase the rules cannot read is asked about, not dropped."""
+    """The model's constraint phrases as IntentConstraints: the Intention XML's own phrases
+    read back (described_constraint), anything else read by the same rules that read the
+    operator's words; a phrase neither can read is asked about, not dropped."""
     if phrases is None:
         return []
     if not isinstance(phrases, list) or not all(isinstance(p, str) for p in phrases):
@@ -154,6 +217,12 @@ def constraints_from(
         kind = phrase.lower().replace(" ", "_")
         if kind in FLAG_CONSTRAINTS:
             out.append(IntentConstraint(kind, text=phrase))
+            continue
+        described = described_constraint(phrase, ctx, facts, task_type, kb)
+        if isinstance(described, Clarification):
+            return described
+        if described is not None:
+            out.append(described)
             continue
         found = parse_constraints(phrase, ctx, facts, source="utterance")
         if isinstance(found, Clarification):
@@ -175,7 +244,7 @@ def constraints_from(
 
 
 def intent_from_answer(
-    data: dict, ctx: ContextPackage, facts: SceneFacts
+    data: dict, ctx: ContextPackage, facts: SceneFacts, kb: Any = None
 ) -> Intent | Clarification:
     """Validate the model's JSON into an Intent (or a question); GroundingAnswerError if the
     answer breaks the schema."""
@@ -188,7 +257,11 @@ def intent_from_answer(
     target = target_from_text(_string(data, "target"), facts)
     if isinstance(target, Clarification):
         return target
-    constraints = constraints_from(data.get("constraints"), ctx, facts)
+    # the operator's words name the landmark with a sector it is not in: ask, as the rules do
+    question = sector_mismatch(_task_text(ctx.latest_utterance), target, facts)
+    if question is not None:
+        return question
+    constraints = constraints_from(data.get("constraints"), ctx, facts, task_type, kb)
     if isinstance(constraints, Clarification):
         return constraints
     description = _string(data, "spatial_context", required=False) or target.label
@@ -236,7 +309,7 @@ class LlmGrounder:
         }
         self.last_error = None
         try:
-            return intent_from_answer(parse_answer(reply.text), context, facts)
+            return intent_from_answer(parse_answer(reply.text), context, facts, self.kb)
         except GroundingAnswerError as exc:
             self.last_error = str(exc)
             log.warning("grounding answer rejected: %s", exc)
