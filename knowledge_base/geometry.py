@@ -160,6 +160,8 @@ class Polygon:
     def contains_array(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Vectorised `contains` (even-odd rule, boundary counted inside)."""
         xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
+        if xs.ndim == 1 and xs.shape == ys.shape and xs.size * len(self.vertices) <= _GRID_MAX:
+            return self._contains_grid(xs, ys)
         inside = np.zeros(np.broadcast(xs, ys).shape, dtype=bool)
         on_edge = np.zeros_like(inside)
         for (ax, ay), (bx, by) in self.edges():
@@ -169,6 +171,28 @@ class Polygon:
             inside ^= crosses & (xs < x_cross)
             on_edge |= point_segment_distance_array(xs, ys, (ax, ay), (bx, by)) <= _EPS
         return inside | on_edge
+
+    def _contains_grid(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """`contains_array` with every edge at once (an edges x points grid): the same float
+        operations as the loop above, element by element, so the same answers, without a
+        Python loop over the edges (the lowering asks this of short point lists many times)."""
+        v = np.asarray(self.vertices, dtype=float)
+        ax, ay = v[:, :1], v[:, 1:]
+        w = np.roll(v, -1, axis=0)
+        bx, by = w[:, :1], w[:, 1:]
+        crosses = (ay > ys) != (by > ys)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_cross = ax + (ys - ay) * (bx - ax) / (by - ay)
+            inside = np.logical_xor.reduce(crosses & (xs < x_cross), axis=0)
+            dx, dy = bx - ax, by - ay
+            den = dx * dx + dy * dy
+            s = np.clip(((xs - ax) * dx + (ys - ay) * dy) / den, 0.0, 1.0)
+            d = np.where(den > 0, np.hypot(xs - ax - s * dx, ys - ay - s * dy),
+                         np.hypot(xs - ax, ys - ay))  # fmt: skip
+        return inside | (d <= _EPS).any(axis=0)
+
+
+_GRID_MAX = 4_000  # edges x points: above it the loop over edges is faster (measured)
 
 
 def rect(p: Point, q: Point) -> Polygon:

@@ -179,3 +179,33 @@ def test_segment_distance_matches_dense_sampling(x0, y0, x1, y1):
         step = math.hypot(x1 - x0, y1 - y0) / 400
         assert exact <= sampled + 1e-9
         assert exact >= sampled - step - 1e-9
+
+
+def test_polygon_contains_array_grid_and_loop_agree_exactly():
+    """The edges x points grid and the loop over edges give the same answers, boundary included."""
+    import math
+
+    import numpy as np
+
+    import knowledge_base.geometry as G
+
+    rng = np.random.default_rng(3)
+    for n in (3, 7, 60):
+        verts = tuple(
+            (100 * math.cos(2 * math.pi * k / n) * (1 + 0.3 * (k % 2)),
+             100 * math.sin(2 * math.pi * k / n) * (1 + 0.3 * (k % 2)))
+            for k in range(n)
+        )  # fmt: skip
+        poly = G.Polygon(verts)
+        xs, ys = rng.uniform(-150, 150, 40), rng.uniform(-150, 150, 40)
+        xs[:3], ys[:3] = [verts[0][0], 0.0, 130.0], [verts[0][1], 0.0, 0.0]  # vertex, inside, out
+        grid = poly._contains_grid(xs, ys)
+        loop = poly.contains_array(xs, ys) if len(xs) * n > G._GRID_MAX else None
+        if loop is None:
+            saved, G._GRID_MAX = G._GRID_MAX, -1
+            try:
+                loop = poly.contains_array(xs, ys)
+            finally:
+                G._GRID_MAX = saved
+        assert (grid == loop).all()
+        assert grid[0] and grid[1] and not grid[2]
