@@ -120,3 +120,10 @@ def test_a_check_that_fails_is_placed_in_the_program(scene, kb, monkeypatch):
     u901 = [d for d in v.diagnostics if d.code == "CRF-U901"]
     assert v.verdict == "unknown" and u901
     assert u901[0].span.line == 1 and u901[0].span.column == 1
+
+
+def test_scan_with_a_spacing_of_0_0000001_m_is_e103_not_a_hang(scene, kb):
+    text = UNIFIED.replace("altitude 30 m", "altitude 30 m spacing 0.0000001 m")
+    verdict, errs = _errors(text, scene, kb)
+    assert [(c, ln) for c, ln, _ in errs] == [("CRF-E103", _line_of(text, "spacing 0.0000001"))]
+    assert "km of lanes" in errs[0][2]

@@ -341,7 +341,9 @@ class _Resolver:
             self.diags += reach.lane_overlap(a, opts.get("spacing"), self.kb.limits)
             altitude = self.qty(a.altitude, "length", "scan altitude")
             region = self.region(a.region)
-            self.diags += reach.scan_problems(a.sensor, a.span, spec, region, altitude, self.kb)
+            self.diags += reach.scan_problems(
+                a.sensor, a.span, spec, region, altitude, self.kb, opts.get("spacing")
+            )
             return RAction(
                 "scan",
                 a.span,
