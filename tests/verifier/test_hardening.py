@@ -127,3 +127,10 @@ def test_scan_with_a_spacing_of_0_0000001_m_is_e103_not_a_hang(scene, kb):
     verdict, errs = _errors(text, scene, kb)
     assert [(c, ln) for c, ln, _ in errs] == [("CRF-E103", _line_of(text, "spacing 0.0000001"))]
     assert "km of lanes" in errs[0][2]
+
+
+def test_scan_at_1000000000_m_is_e103_not_an_exabyte_raster(scene, kb):
+    text = UNIFIED.replace("altitude 30 m", "altitude 1000000000 m")
+    verdict, errs = _errors(text, scene, kb)
+    assert ("CRF-E103", _line_of(text, "altitude 1000000000 m")) in [(c, ln) for c, ln, _ in errs]
+    assert any("higher than the operating area is wide" in m for _, _, m in errs)

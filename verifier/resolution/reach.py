@@ -133,3 +133,24 @@ def lane_overlap(a: A.Scan, spacing_m: float | None, lim) -> list:
             hint=f"leave out `spacing` (default {lim.lane_spacing_m(a.sensor, a.altitude.si):g} m)",
         )
     ]
+
+
+def altitude_problems(action, scene) -> list:
+    """CRF-E103: an altitude higher than the operating area is wide. Far above the ceiling it is
+    invalid anyway (E303 on the plan); this bound keeps the footprints of such a plan (a disc as
+    wide as the altitude) from sizing the check's rasters."""
+    if scene is None:
+        return []
+    top = area_span_m(scene)
+    heights = [h for h in (action.altitude_m, action.point_z) if h is not None]
+    if not any(h > top for h in heights):
+        return []
+    h = max(heights)
+    return [
+        Diagnostic(
+            "CRF-E103",
+            f"an altitude of {h:g} m is higher than the operating area is "
+            f"wide ({top:g} m); the ceiling is {scene.area.ceiling_m:g} m",
+            action.span,
+        )
+    ]

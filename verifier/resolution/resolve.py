@@ -285,6 +285,7 @@ class _Resolver:
                 ra = self.action(a, uav)
                 if ra is None:
                     continue
+                self.diags += reach.altitude_problems(ra, self.scene)
                 self.order(ra, uav, airborne)
                 actions.append(ra)
             out.append(RTask(t.name.text, uav, self.roles[uav], after, tuple(actions), t.span))
