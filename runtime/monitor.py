@@ -50,6 +50,7 @@ class _Link:
     a: str
     b: str  # a UAV id, "base", or "@relay" (any airborne relay)
     max_m: float
+    any_of: tuple[str, ...] = ()  # b == "@relay": the relays that may meet it (empty: every relay)
 
 
 @dataclass(slots=True)
@@ -77,7 +78,7 @@ class Monitor:
     def _links(self) -> list[_Link]:
         rules = getattr(self.rules, "links", None)
         if rules:
-            return [_Link(r.a, r.b, float(r.max_m)) for r in rules]
+            return [_Link(r.a, r.b, float(r.max_m), tuple(getattr(r, "any_of", ()))) for r in rules]
         out = [
             _Link(u, "@relay", self.limits.relay_link_m)
             for u, r in sorted(self.roles.items())
@@ -214,20 +215,17 @@ class Monitor:
                 if not self.outside_base(pa):
                     self._flag(("CRF-E401", ln.a, ln.b), False, t_s, "")
                     continue
-                cands = relays if ln.b == "@relay" else [ln.b]
+                cands = (ln.any_of or relays) if ln.b == "@relay" else [ln.b]
                 ds = [math.dist(pa, pos[c]) for c in cands if c in pos and airborne[c]]
                 d = min(ds) if ds else math.inf
                 bad = d > ln.max_m
                 what = "a relay" if ln.b == "@relay" else ln.b
             if bad:
                 ok[ln.a] = False
-            self._flag(
-                ("CRF-E401", ln.a, ln.b),
-                bad,
-                t_s,
-                f"link {ln.a} -- {what} is {d:.1f} m, limit {ln.max_m:g} m",
-                d,
-            )
+            msg = f"link {ln.a} -- {what} is {d:.1f} m, limit {ln.max_m:g} m"
+            if ln.b == "@relay" and d == math.inf:
+                msg = f"{ln.a} is out while no relay ({', '.join(ln.any_of or relays)}) is airborne"
+            self._flag(("CRF-E401", ln.a, ln.b), bad, t_s, msg, d)
         self.link_ok = ok
 
     def contacts(self, t_s: float, world: World, uav_of_geom: dict[int, str]) -> None:

@@ -92,6 +92,16 @@ def plot_coverage(result: SimResult, path: Path) -> Path:
     return _save(fig, path)
 
 
+def _nearest_airborne(xyz: np.ndarray, relays: list[np.ndarray]) -> np.ndarray:
+    """Distance to the nearest airborne relay at each state (rule 3: any relay that is up meets
+    it, one on its pad none); NaN where no relay is up."""
+    d = np.full(len(xyz), np.inf)
+    for r in relays:
+        d = np.minimum(d, np.where(r[:, 2] >= AIRBORNE_M, np.linalg.norm(xyz - r, axis=1), np.inf))
+    d[~np.isfinite(d)] = np.nan
+    return d
+
+
 def plot_links(result: SimResult, path: Path) -> Path:
     """Link distances over time against their limits (to the nearest relay, relay to base)."""
     ts, tracks = _states(result)
@@ -102,9 +112,9 @@ def plot_links(result: SimResult, path: Path) -> Path:
         if not len(xyz):
             continue
         if roles.get(u) in ("inspector", "searcher") and relays:
-            d = np.min([np.linalg.norm(xyz - tracks[r], axis=1) for r in relays], axis=0)
+            d = _nearest_airborne(xyz, [tracks[r] for r in relays])
             d[xyz[:, 2] < AIRBORNE_M] = np.nan  # the link rule applies to airborne UAVs only
-            ax.plot(ts, d, color=COLORS.get(u), label=f"{u} to relay")
+            ax.plot(ts, d, color=COLORS.get(u), label=f"{u} to the nearest relay")
         elif roles.get(u) == "relay":
             ax.plot(
                 ts,

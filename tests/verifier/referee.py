@@ -153,19 +153,20 @@ def referee(program: A.Program, plan, scene, kb) -> list[Finding]:
         flag(rule, out_a & (dist > d - 2 * m + TOL_M), dist, d - 2 * m)
         flag(rule + " (depended-on UAV on the ground)", out_a & ~up[b], np.zeros(len(T)), 0.0)
 
-    # The knowledge base's rules 3 and 4 (one relay of the fleet block), the ceiling, collisions.
+    # The knowledge base's rules 3 (any airborne relay of the fleet block within the link) and 4
+    # (every relay), the ceiling, collisions.
     relays = sorted(u for u, r in roles.items() if r == "relay")
     for u, r in sorted(roles.items()):
         if r in ("inspector", "searcher") and relays:
-            near = np.min(
-                [np.linalg.norm(pos[u] - pos[x], axis=1) for x in relays if x in pos]
-                + [np.full(len(T), np.inf)],
-                axis=0,
-            )
-            any_up = np.any([up[x] for x in relays if x in pos] + [np.zeros(len(T), bool)], axis=0)
+            near = np.full(len(T), np.inf)  # the nearest airborne relay; inf: none is up
+            for x in relays:
+                if x in pos:
+                    d = np.linalg.norm(pos[u] - pos[x], axis=1)
+                    near = np.minimum(near, np.where(up[x], d, np.inf))
             out_u = up[u] & (horiz_from_base(u) > lim.base_area_radius_m)
             limit = lim.relay_link_m - 2 * m
-            flag(f"kb: rule 3 for {u}", out_u & ((near > limit + TOL_M) | ~any_up), near, limit)
+            value = np.where(np.isfinite(near), near, 0.0)  # none up: said as 0 against the limit
+            flag(f"kb: rule 3 for {u}", out_u & (near > limit + TOL_M), value, limit)
     for r in relays:
         link(r, "base", lim.relay_base_m, f"kb: rule 4 for {r}")
     ceiling = float(scene.area.ceiling_m) - m

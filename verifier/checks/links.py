@@ -1,6 +1,7 @@
 """CRF-E401: link rules. Whenever A is airborne outside the base area, B is airborne and within
 the limit (tightened by 6 m UAV-UAV, 3 m UAV-base). Distance is a convex quadratic per merged
-interval, so its maximum is at an end: exact; windows come from solving the quadratic."""
+interval, so its maximum is at an end: exact; windows come from solving the quadratic. Rule 3
+with several relays (B is any relay) is links_any's."""
 
 from __future__ import annotations
 
@@ -9,12 +10,9 @@ import numpy as np
 from dsl.diagnostics import Counterexample, Diagnostic, Related
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, merge_hits, pos
 from verifier.checks.context import AIRBORNE_EPS_M, Context
-from verifier.geometry.exact import (
-    intersect,
-    linear_violation,
-    outside_disc_pieces,
-    roots_at_distance,
-)
+from verifier.checks.links_any import check_any, out_pieces
+from verifier.geometry.exact import intersect, linear_violation, roots_at_distance
+from verifier.resolution.rules import ANY_RELAY
 
 CODES = ("CRF-E401",)
 
@@ -23,24 +21,11 @@ def check(ctx: Context) -> list[Diagnostic]:
     """Every link rule over the merged timeline of its two UAVs."""
     out: list[Diagnostic] = []
     for i, rule in enumerate(ctx.rules.links):
-        if rule.a in ctx.tracks and (rule.b == "base" or rule.b in ctx.tracks):
+        if rule.b == ANY_RELAY and rule.a in ctx.tracks:
+            out.extend(check_any(ctx, i, rule))
+        elif rule.a in ctx.tracks and (rule.b == "base" or rule.b in ctx.tracks):
             out.extend(_rule(ctx, i, rule))
     return out
-
-
-def out_pieces(ctx: Context, pa0, pa1) -> list[tuple[float, float]]:
-    """Where A is airborne outside the base area on one interval (the base area shrunk by the
-    tracking margin, so a UAV planned just inside it counts as out)."""
-    up = linear_violation(pa0[2], pa1[2], "<=", AIRBORNE_EPS_M, tol=0.0)
-    if up is None:
-        return []
-    radius = max(0.0, ctx.rules.base_area_radius_m - ctx.rules.tracking_margin_m)
-    pieces = []
-    for piece in outside_disc_pieces(pa0, pa1, ctx.base_xy, radius):
-        w = intersect(up, piece)
-        if w is not None and w[1] - w[0] > 1e-12:
-            pieces.append(w)
-    return pieces
 
 
 def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:

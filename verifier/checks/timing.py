@@ -7,6 +7,7 @@ import numpy as np
 from dsl.diagnostics import Counterexample, Diagnostic, Related
 from verifier.checks.common import pos
 from verifier.checks.context import AIRBORNE_EPS_M, Context, TrackArrays, airborne_on
+from verifier.resolution.rules import ANY_RELAY
 
 CODES = ("CRF-E203",)
 
@@ -35,10 +36,22 @@ def kept_for_detours(ctx: Context) -> set[str]:
     prov = {u for u, a in ctx.tracks.items() if a.has_provisional}
     out = set(prov)
     for link in ctx.rules.links:
-        for relay, other in ((link.a, link.b), (link.b, link.a)):
+        pairs = (
+            _any_relay_pairs(ctx, link)
+            if link.b == ANY_RELAY
+            else ((link.a, link.b), (link.b, link.a))
+        )
+        for relay, other in pairs:
             if other in prov and relay in ctx.tracks and ctx.tracks[relay].track.role == "relay":
                 out.add(relay)
     return out
+
+
+def _any_relay_pairs(ctx: Context, link) -> list[tuple[str, str]]:
+    """(relay, UAV) of an any-relay rule 3: the relays whose `relay` actions serve the UAV (their
+    tracks follow its detours), else every relay of the rule (a station may be what meets it)."""
+    serving = [r for r, u in ctx.rules.relay_serves if u == link.a and r in link.any_of]
+    return [(r, link.a) for r in (serving or link.any_of)]
 
 
 def check(ctx: Context) -> list[Diagnostic]:

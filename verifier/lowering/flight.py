@@ -369,8 +369,9 @@ class Flight:
         ctx, lim = self.ctx, self.ctx.limits
         rules = ctx.resolved.rules
         links = {}
-        for u in a.served:
+        for u in a.served:  # its pairwise links, and rule 3 met by any relay (this one too)
             given = [r.max_m for r in rules.links if {r.a, r.b} == {u, self.uav}]
+            given += [r.max_m for r in rules.links if r.a == u and self.uav in r.any_of]
             links[u] = min(given) if given else lim.relay_link_m
         base_lim = [r.max_m for r in rules.links if r.a == self.uav and r.b == "base"]
         return RelayRequest(

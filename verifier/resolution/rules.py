@@ -8,17 +8,33 @@ from typing import Any
 
 from dsl.span import Span
 
+ANY_RELAY = "@relay"  # the other end of rule 3 when a mission has several relays
+
 
 @dataclass(frozen=True, slots=True)
 class LinkRule:
     """Whenever `a` is airborne outside the base area, `b` is airborne and within `max_m` (3-D).
-    `b` may be "base" (the base station, always up)."""
+    `b` may be "base" (the base station, always up), or ANY_RELAY: then the rule is met by any
+    one of the relays `any_of` that is airborne and within `max_m` (rule 3, several relays)."""
 
     a: str
     b: str
     max_m: float
     span: Span | None = None  # None: the knowledge base's rule
     source: str = "kb"  # "kb" | "program"
+    any_of: tuple[str, ...] = ()  # b == ANY_RELAY: the mission's relays, sorted
+
+    @property
+    def others(self) -> tuple[str, ...]:
+        """Who can meet the rule: the relays of an any-relay rule, else (b,)."""
+        return self.any_of if self.b == ANY_RELAY else (self.b,)
+
+    @property
+    def text(self) -> str:
+        """How the rule reads in messages: `link UAV5 -- any relay (UAV3, UAV6)`."""
+        if self.b == ANY_RELAY:
+            return f"link {self.a} -- any relay ({', '.join(self.any_of)})"
+        return f"link {self.a} -- {self.b}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,6 +93,7 @@ class CoverRule:
 @dataclass(frozen=True, slots=True)
 class Rules:
     links: tuple[LinkRule, ...] = ()
+    relay_serves: tuple[tuple[str, str], ...] = ()  # (relay, UAV) of each `relay` action's list
     altitudes: tuple[AltitudeRule, ...] = ()
     bands: tuple[AltitudeBand, ...] = ()
     separation_m: float = 1.0  # collision distance unless a program states more
