@@ -143,6 +143,18 @@ class MappedRaster:
             return float(self.t_mapped[j, i])
         return math.inf
 
+    def mapped_times(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """mapped_time of many points at once (the same floor arithmetic, vectorised)."""
+        xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
+        if self.all_mapped:
+            return np.zeros(xs.shape)
+        fi = np.floor((xs - self.xmin) / self.cell_m)
+        fj = np.floor((ys - self.ymin) / self.cell_m)
+        ok = (fi >= 0) & (fi < self.nx) & (fj >= 0) & (fj < self.ny)
+        out = np.full(xs.shape, np.inf)
+        out[ok] = self.t_mapped[fj[ok].astype(np.intp), fi[ok].astype(np.intp)]
+        return out
+
     def cell_centers(self, i0: int, i1: int, j0: int, j1: int) -> tuple[np.ndarray, np.ndarray]:
         """Centre coordinates of the cells [j0:j1, i0:i1]."""
         cx0, cy0 = self._corner_grids(i0, i1, j0, j1)

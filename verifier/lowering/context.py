@@ -111,20 +111,18 @@ class FlightContext:
 
     def unmapped_on(self, pts_xy: list, t_s: float) -> bool:
         """True when some ground under the polyline (within the tracking margin) is not mapped by
-        t_s, outside the base area."""
-        if self.scene.known.obstacles:
+        t_s, outside the base area: samples every _SAMPLE_M along each leg, each with four
+        neighbours a margin away, looked up in the raster all at once."""
+        if self.scene.known.obstacles or len(pts_xy) < 2:
             return False
         base_r = self.limits.base_area_radius_m - self.limits.tracking_margin_m
+        xs, ys = polyline_samples(pts_xy, _SAMPLE_M)
+        far = _outside_disc(xs, ys, self.scene.base, base_r)
+        xs, ys = xs[far], ys[far]
         m = self.limits.tracking_margin_m + 1.0
-        for (ax, ay), (bx, by) in zip(pts_xy, pts_xy[1:], strict=False):
-            n = max(1, int(math.hypot(bx - ax, by - ay) / _SAMPLE_M))
-            for k in range(n + 1):
-                x, y = ax + (bx - ax) * k / n, ay + (by - ay) * k / n
-                if math.hypot(x - self.scene.base[0], y - self.scene.base[1]) <= base_r:
-                    continue
-                for ox, oy in ((0, 0), (m, 0), (-m, 0), (0, m), (0, -m)):
-                    if self.raster.mapped_time(x + ox, y + oy) > t_s:
-                        return True
+        for ox, oy in ((0, 0), (m, 0), (-m, 0), (0, m), (0, -m)):
+            if np.any(self.raster.mapped_times(xs + ox, ys + oy) > t_s):
+                return True
         return False
 
     def covered_time(self, flights: dict, window, task: str, region, frac: float) -> float | None:
@@ -171,6 +169,33 @@ class FlightContext:
             return window.start_s
         t_need = times[need - 1]
         return None if not math.isfinite(t_need) else float(t_need)
+
+
+def polyline_samples(pts_xy, step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points k/n of the way along each leg, k = 0..n, n = max(1, int(length / step_m)): the
+    same arithmetic (and so the same floats) as evaluating ax + (bx - ax) * k / n one by one."""
+    p = np.asarray(pts_xy, dtype=float)
+    a, d = p[:-1], p[1:] - p[:-1]
+    q = np.hypot(d[:, 0], d[:, 1]) / step_m
+    # numpy's hypot may differ from math.hypot in the last bit: near an integer, ask math.
+    for i in np.flatnonzero(np.abs(q - np.round(q)) <= 1e-9 * np.maximum(q, 1.0)):
+        q[i] = math.hypot(float(d[i, 0]), float(d[i, 1])) / step_m
+    n = np.maximum(1, q.astype(np.int64))
+    seg = np.repeat(np.arange(len(n)), n + 1)
+    k = (np.arange(len(seg)) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)).astype(float)
+    nn = n[seg].astype(float)
+    return a[seg, 0] + d[seg, 0] * k / nn, a[seg, 1] + d[seg, 1] * k / nn
+
+
+def _outside_disc(xs: np.ndarray, ys: np.ndarray, centre, r: float) -> np.ndarray:
+    """Which points are farther than r from centre, as math.hypot decides: numpy's hypot may
+    differ in the last bit, so points within a micrometre of the circle are decided by it."""
+    cx, cy = float(centre[0]), float(centre[1])
+    d = np.hypot(xs - cx, ys - cy)
+    out = d > r
+    for i in np.flatnonzero(np.abs(d - r) <= 1e-6):
+        out[i] = math.hypot(float(xs[i]) - cx, float(ys[i]) - cy) > r
+    return out
 
 
 def _empty_plan():
