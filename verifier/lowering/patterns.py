@@ -32,6 +32,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from verifier.geometry.convex import FastFence
 from verifier.lowering import scan_turns
 from verifier.lowering.rings import convex_ccw, min_corner_angle, ring_candidates
 from verifier.lowering.scan_candidate import (
@@ -140,9 +141,11 @@ def _clip_to_geofence(geofence, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a + lo * (b - a)
 
 
-def _lawnmower_variant(lanes, angle, geofence, reverse_order, first_dir):
+def _lawnmower_variant(lanes, angle, geofence, reverse_order, first_dir, fast=None):
     """Polyline (world frame) and segment kinds for one start corner: lanes to their coverage
-    ends (clipped to the geofence), joined by the fastest turn that fits (scan_turns)."""
+    ends (clipped to the geofence), joined by the fastest turn that fits (scan_turns). `fast`:
+    the geofence's FastFence (the same answers, sooner), built once per scan by the caller."""
+    fast = fast if fast is not None or geofence is None else FastFence(geofence)
     order = list(reversed(lanes)) if reverse_order else list(lanes)
     rot_ends: list[tuple[np.ndarray, np.ndarray, float]] = []
     for i, (y, x_lo, x_hi) in enumerate(order):
@@ -157,7 +160,7 @@ def _lawnmower_variant(lanes, angle, geofence, reverse_order, first_dir):
         if geofence is None:
             return np.ones(len(pts_rot), dtype=bool)
         world = _rot(pts_rot, -angle)
-        return np.asarray(geofence.contains_array(world[:, 0], world[:, 1]), dtype=bool)
+        return np.asarray(fast.contains_array(world[:, 0], world[:, 1]), dtype=bool)
 
     pts: list[Point] = []
     kinds: list[str] = []
@@ -182,6 +185,7 @@ def _from_rot(p: Point, angle: float) -> np.ndarray:
 
 def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanCandidate]:
     bnd = region_boundary(region)
+    fast = FastFence(geofence) if geofence is not None else None
     out: list[ScanCandidate] = []
     for deg in directions:
         angle = math.radians(deg)
@@ -190,7 +194,7 @@ def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanC
         for idx, (rev, first_dir) in enumerate(
             ((False, 1.0), (False, -1.0), (True, 1.0), (True, -1.0))
         ):
-            pts, kinds = _lawnmower_variant(lanes, angle, geofence, rev, first_dir)
+            pts, kinds = _lawnmower_variant(lanes, angle, geofence, rev, first_dir, fast)
             dist = math.hypot(pts[0][0] - start_xy[0], pts[0][1] - start_xy[1])
             variants.append((dist, idx, pts, kinds))
         variants.sort(key=lambda v: (round(v[0], 6), v[1]))
