@@ -201,15 +201,20 @@ def _far_hit(key, rule, seg: _Seg, part) -> Hit:
         t_worst=seg.time(s),
         value=value,
         badness=value,
-        positions={rule.a: pos(seg.a_at(s)), relay: pos(seg.relay_at(j, s))},
+        positions=_positions(rule, seg, s),
         uav=rule.a,
         info={"rule_limit_m": rule.max_m, "nearest_relay": relay},
     )
 
 
+def _positions(rule, seg: _Seg, s: float) -> dict:
+    """The UAV and every relay at s: each could meet the rule (so a finding involves each)."""
+    relays = {r: pos(seg.relay_at(j, s)) for j, (r, _, _) in enumerate(seg.relays)}
+    return {rule.a: pos(seg.a_at(s)), **relays}
+
+
 def _grounded_hit(key, rule, seg: _Seg, part) -> Hit:
     s = part[0]
-    relays = {r: pos(seg.relay_at(j, s)) for j, (r, _, _) in enumerate(seg.relays)}
     return Hit(
         key=key,
         t_lo=seg.time(part[0]),
@@ -217,7 +222,7 @@ def _grounded_hit(key, rule, seg: _Seg, part) -> Hit:
         t_worst=seg.time(s),
         value=0.0,
         badness=-seg.time(s),
-        positions={rule.a: pos(seg.a_at(s)), **relays},
+        positions=_positions(rule, seg, s),
         uav=rule.a,
     )
 
