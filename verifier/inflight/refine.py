@@ -37,7 +37,7 @@ from verifier.inflight.path import (
     split_at,
     velocity_at,
 )
-from verifier.inflight.reroute import Router, repair_points
+from verifier.inflight.reroute import Router, ends_blocked, repair_joined, repair_points
 from verifier.inflight.retime import retime_local
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.lowering.context import FlightContext
@@ -49,10 +49,11 @@ from verifier.relay.synthesis import RelayResult, synthesise_track
 from verifier.resolution.resolve import resolve
 
 log = logging.getLogger(__name__)
-UNMAPPED_ROUNDS = 3  # refinements tried, each keeping low legs farther from a zone's gap
+UNMAPPED_ROUNDS = 6  # refinements tried, each keeping low legs farther from a zone's gap
 UNMAPPED_REACH_M = 60.0  # a gap farther than this past a zone's mapping disc is not its doing
 UNMAPPED_CELL_M = 5.0  # two raster cell diagonals (the check's conservative cells), and slack
 RELAY_KNOTS_S = (2.5, 5.0)  # knot periods tried, in order, for a relay track re-made in flight
+RELAY_LEADS_S = (60.0, 180.0)  # a relay track is re-made this long before what it serves changes
 
 
 @dataclass(frozen=True)
@@ -194,14 +195,14 @@ class _Refiner:
             futures[uav] = self._future(ctx, router, uav, track, t_now, changes)
         tracks = Scheduler(self.resolved, plan, t_now, futures).run()
         for uav in sorted(special):
-            old = list(plan.uavs[uav].waypoints)
             served = self.relays[uav][1].served
-            moved = any(tracks.get(u) != list(plan.uavs[u].waypoints) for u in served)
-            if moved or self._own_conflicts(hz, plan.uavs[uav], t_now):
-                tracks[uav] = self._relay(ctx, uav, plan.uavs[uav], t_now, tracks)
-                changes.append(f"{uav}: relay track re-synthesised from t={t_now:.1f} s")
+            keep = min([diverge_s(plan.uavs[u], tracks[u], t_now) for u in served if u in tracks]
+                       + [self._own_conflict_s(hz, plan.uavs[uav], t_now)])  # fmt: skip
+            if keep < math.inf:
+                tracks[uav], t0 = self._relay(ctx, uav, plan.uavs[uav], t_now, keep, tracks)
+                changes.append(f"{uav}: relay track re-synthesised from t={t0:.1f} s")
             else:
-                tracks[uav] = old
+                tracks[uav] = list(plan.uavs[uav].waypoints)
         for uav in sorted(futures):
             dt = tracks[uav][-1].t_s - plan.uavs[uav].waypoints[-1].t_s
             if abs(dt) > 5e-4:
@@ -246,43 +247,86 @@ class _Refiner:
         pieces = pieces_of(future)
         flight = flight_for(ctx, self.scene, uav, track.role)
         speeds = {a.span: a.speed_mps for t in self.resolved.tasks for a in t.actions}
-        for i, piece in enumerate(pieces):
+        i = 0
+        while i < len(pieces):
+            piece = pieces[i]
             if piece.hover:
                 bad = conflicts(router.hz, piece.end_p, piece.end_p, piece.old_t1)
                 if bad:
                     raise RefineError(f"{uav} hovers in conflict with {', '.join(bad)}")
+                i += 1
                 continue
             if not piece_conflicts(router.hz, piece):
+                i += 1
                 continue
+            j = i  # a leg ending inside a keep-out is re-routed with the legs after it
+            while ends_blocked(router.hz, pieces[j]) and j + 1 < len(pieces) \
+                    and not pieces[j + 1].hover:  # fmt: skip
+                j += 1
             try:
-                pts, attrs = repair_points(router, piece)
+                parts = repair_joined(router, pieces[i : j + 1]) if j > i else \
+                    [repair_points(router, piece)]  # fmt: skip
             except RefineError as exc:
                 raise RefineError(f"{uav} at t={piece.old_t0:.1f} s: {exc}") from None
-            v_start = v0 if i == 0 else 0.0
-            pieces[i] = retime_local(piece, pts, attrs, v_start, flight.flimits,
-                                     speeds.get(piece.head.span))  # fmt: skip
-            dt = pieces[i].duration_s - piece.duration_s
-            changes.append(f"{uav} {piece.head.action or 'leg'} from t={piece.old_t0:.1f} s: "
-                           f"{'; '.join(piece.notes)} ({dt:+.1f} s)")  # fmt: skip
+            new = []
+            for k, part in enumerate(parts, start=i):
+                old = pieces[k]
+                if part is None:  # a transit the way round replaced
+                    changes.append(f"{uav} {old.head.action} from t={old.old_t0:.1f} s: "
+                                   f"replaced by the way round ({old.notes[0]})")  # fmt: skip
+                    continue
+                new.append(retime_local(old, *part, v0 if k == 0 else 0.0, flight.flimits,
+                                        speeds.get(old.head.span)))  # fmt: skip
+                dt = new[-1].duration_s - old.duration_s
+                changes.append(f"{uav} {old.head.action or 'leg'} from t={old.old_t0:.1f} s: "
+                               f"{'; '.join(old.notes)} ({dt:+.1f} s)")  # fmt: skip
+            pieces[i : j + 1] = new
+            i += len(new)
         return Future(uav, past, pieces, track.waypoints[-1])
 
-    def _own_conflicts(self, hz: Hazards, track: UavTrack, t_now: float) -> bool:
+    def _own_conflict_s(self, hz: Hazards, track: UavTrack, t_now: float) -> float:
+        """When the track's first motion piece that now conflicts starts (inf: none does)."""
         _past, future, _v = split_at(track, t_now)
-        return any(not p.hover and piece_conflicts(hz, p) for p in pieces_of(future))
+        bad = [p.old_t0 for p in pieces_of(future) if not p.hover and piece_conflicts(hz, p)]
+        return min(bad, default=math.inf)
 
-    def _relay(self, ctx, uav: str, track: UavTrack, t_now: float, tracks: dict) -> list:
+    def _relay(self, ctx, uav: str, track: UavTrack, t_now: float, keep_s: float,
+               tracks: dict) -> tuple[list, float]:  # fmt: skip
+        """The relay's track re-made for the refined `tracks`, and when the new part starts: its
+        old track is kept up to a little before `keep_s` (until then what it serves is
+        unchanged, so a short window is asked of the solver), else re-made from now."""
         task, action = self.relays[uav]
         later = [t for t in self.resolved.tasks if t.uav == uav]
         if later.index(task) != len(later) - 1:
             raise RefineError(f"{uav} has tasks after `{task.name}`; its relay cannot be re-made")
         wps = list(track.waypoints)
         k0 = next(k for k, w in enumerate(wps[:-1]) if w.action == "relay" and w.task == task.name)
-        if t_now <= wps[k0].t_s:
-            past, v_xy = wps[: k0 + 1], (0.0, 0.0)
-        else:
-            past, _f, _s = split_at(track, t_now)
-            v_xy = velocity_at(track, t_now)[:2]
-        return relay_from(ctx, self.scene, track, past, v_xy, task, action, tracks)
+        starts = [keep_s - lead for lead in RELAY_LEADS_S if keep_s - lead > t_now]
+        error = None
+        for t0 in [*starts, t_now]:
+            if t0 <= wps[k0].t_s:
+                past, v_xy = wps[: k0 + 1], (0.0, 0.0)
+            else:
+                past, _f, _s = split_at(track, t0)
+                v_xy = velocity_at(track, t0)[:2]
+            try:
+                return relay_from(ctx, self.scene, track, past, v_xy, task, action, tracks), t0
+            except RefineError as exc:
+                error = exc
+                log.info("relay %s re-made from t=%.1f s: %s", uav, t0, exc)
+        raise error
+
+
+def diverge_s(old: UavTrack, new: list[Waypoint], t_now: float) -> float:
+    """Until when the refined track `new` flies exactly as `old` from t_now (inf: throughout)."""
+    a = split_at(old, t_now)[1]
+    b = split_at(UavTrack(old.uav, old.role, tuple(new)), t_now)[1]
+    for k, (u, w) in enumerate(zip(a, b, strict=False)):
+        if abs(u.t_s - w.t_s) > 1e-6 or math.dist(u.p, w.p) > 1e-6:
+            if k and a[k - 1].p == u.p == w.p:  # a hover that ends at another time
+                return min(u.t_s, w.t_s)
+            return a[k - 1].t_s if k else t_now
+    return math.inf if len(a) == len(b) else a[min(len(a), len(b)) - 1].t_s
 
 
 def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, tracks: dict) -> list:

@@ -251,3 +251,31 @@ def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
             piece.notes.append(f"re-routed at {z:g} m around {', '.join(ids)}")
         k = j
     return new_pts, attrs
+
+
+def ends_blocked(hz: Hazards, piece: Piece) -> bool:
+    """Does the motion piece end where it now may not be (inside a keep-out when it gets there)?"""
+    return bool(conflicts(hz, piece.end_p, piece.end_p, piece.old_t1))
+
+
+def repair_joined(router: Router, pieces: list[Piece]) -> list[tuple[list, list[Waypoint]] | None]:
+    """Consecutive motion pieces whose joints lie inside keep-outs re-routed as one polyline,
+    then cut again where the edges' attributes pass from one piece to the next: the joint moves
+    to where the path leaves the keep-out. (points, attributes) per piece; None for a transit
+    the way round the keep-out replaced whole (only a transit may go: it does no task's work)."""
+    joined = Piece([w for p in pieces for w in p.wps], pieces[-1].end_p, pieces[-1].old_t1, False)
+    pts, attrs = repair_points(router, joined)
+    owner = {id(w): m for m, p in enumerate(pieces) for w in p.wps}
+    which = [owner[id(a)] for a in attrs]
+    gone = [p for m, p in enumerate(pieces) if m not in which]
+    if which != sorted(which) or any(p.head.action != "transit" for p in gone):
+        raise RefineError("the re-routed leg leaves out a part of the legs it joins")
+    out, lo = [], 0
+    for m, p in enumerate(pieces):
+        hi = lo + which.count(m)
+        out.append((pts[lo : hi + 1], attrs[lo:hi]) if hi > lo else None)
+        lo = hi
+        p.notes.extend(n for n in joined.notes if n not in p.notes)
+        if m:
+            p.notes.append("starts where the leg before it left the keep-out")
+    return out
