@@ -10,7 +10,7 @@ from typing import Any
 
 from crf_compiler.grounding.context import ContextPackage, fmt_num, fmt_point
 from crf_compiler.grounding.intent import Intent
-from crf_compiler.planning import reasoning
+from crf_compiler.planning import reasoning, team_forms
 from crf_compiler.planning.backend import Alternative, PlanAttempt
 from crf_compiler.planning.cells import polygon_text, zone_cells
 from crf_compiler.planning.emit import (
@@ -136,6 +136,7 @@ class TacticsPlanner:
             used.append(
                 sorted({tactics[leaf.duty].name for leaf in leaves if leaf.duty in tactics})
             )
+        team_forms.put_first(self, intent, scene, chosen, variants, (programs, trees, used))
         main_name, main_text, main_d = programs[0]
         steps = {
             "analyze": analysis,
@@ -243,7 +244,7 @@ class TacticsPlanner:
 
     @staticmethod
     def _variant_note(name: str) -> str:
-        return {
+        return team_forms.NOTES.get(name) or {
             "pipelined": "mapping and search pipelined sector by sector",
             "overlapped": "search of the zone starting once the first sector is mapped",
             "coordinated": "mapper and searcher cell by cell as a team: the mapper maps the "

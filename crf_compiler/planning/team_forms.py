@@ -1,0 +1,223 @@
+"""The team forms of a fleet with several searchers (issue 18): task blocks, links, task tree.
+
+`teams`: per team, map and search its band row by row (the coordinated form per team). The
+mapper maps the second row first, then the first (it flies over it anyway) and the rows beyond
+in order; the searchers search rows two, three, ... and the first row last, on their way home,
+so no UAV's last scan is a far row. A team of one searcher holds its mapper back (a row once
+the searcher has covered part of the row before: the mapper maps about twice as fast and must
+stay within one relay's reach); with two searchers the mapper is the slower and never waits.
+The mapper goes home with its searchers, over the first row. `teams-sequential`: each team
+maps its band, then its searchers search their columns whole."""
+
+from __future__ import annotations
+
+import re
+
+from crf_compiler.grounding.context import fmt_num
+from crf_compiler.planning import teams as T
+from crf_compiler.planning.cells import polygon_text
+from crf_compiler.planning.emit import Draft, TaskBlock, emit_program, fill_template
+from crf_compiler.planning.tree import COORDINATED_START_PCT, Decomposition, TaskNode
+
+NOTES = {
+    "teams": "the zone split among teams (inspector, searchers, relay), each mapping and "
+    "searching its band row by row",
+    "teams-sequential": "the zone split among teams, each mapping its band, then searching it",
+}
+_ALT = re.compile(r"(takeoff|altitude) (\d+(?:\.\d+)?) m")
+
+
+def offered(intent, scene, variants: list) -> bool:
+    """Team forms for map-and-search of the whole zone with no avoided sector or team size."""
+    base = variants[0][1]
+    mapped_search = intent.task_type == "map_and_search" or (
+        intent.task_type == "search" and not scene.known.obstacles
+    )
+    return (
+        mapped_search
+        and base.region == "zone"
+        and not base.sectors
+        and not intent.of_kind("team")
+        and not any(c.value.startswith("sector ") for c in intent.of_kind("avoid"))
+    )
+
+
+def put_first(planner, intent, scene, tactics: dict, variants: list, lists: tuple) -> None:
+    """Issue 18: the team forms, when offered, go before the three-UAV forms in `lists`
+    (programs, trees, tactics used); with one searcher nothing is added."""
+    if not variants or not offered(intent, scene, variants):
+        return
+    programs, trees, used = lists
+    extra = team_programs(planner, intent, scene, tactics, variants[0][1])
+    programs[:0] = [(name, text, d) for name, text, d, _, _ in extra]
+    trees[:0] = [tree for _, _, _, tree, _ in extra]
+    used[:0] = [u for _, _, _, _, u in extra]
+
+
+def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) -> list[tuple]:
+    """(name, program text, decomposition, task tree, tactics used) per team form, or none."""
+    m_alt = _first_altitude(tactics["mapping"].template, tactics["mapping"]) or 100.0
+    r_alt = _first_altitude(tactics["moving_relay"].template, tactics["moving_relay"]) or 110.0
+    teams, _spare = T.form_teams(planner.kb, scene, m_alt, r_alt)
+    if not teams:
+        return []
+    z = scene.zone
+    n_cols = sum(len(t.searchers) for t in teams)
+    lay = T.layout(z.center, z.radius_m, scene.base[:2], n_cols, planner.policy.cell_rows)
+    schedule = [c.value for c in intent.of_kind("schedule")]
+    names = ["teams-sequential"] if "sequential" in schedule else ["teams", "teams-sequential"]
+    out = []
+    for name in names:
+        leaves = (
+            _pipelined(teams, lay, scene) if name == "teams" else _sequential(teams, lay, scene)
+        )
+        blocks = [_block(planner, intent, scene, tactics, leaf, team) for leaf, team in leaves]
+        planner._fix_takeoffs_and_returns(blocks)
+        planner._apply_altitude_bounds(blocks, intent)
+        nodes = [leaf for leaf, _ in leaves]
+        planner._apply_patterns(blocks, nodes, intent)
+        fleet = sorted({(b.uav, leaf.role) for b, leaf in zip(blocks, nodes, strict=True)})
+        links = _links(teams, planner.kb.limits)
+        rest = planner._constraints(intent, scene, base, nodes, fleet, blocks)
+        constraints = links + [c for c in rest if not c.startswith("link ")]
+        draft = Draft(planner._mission_name(intent, name), fleet, constraints, blocks)
+        tree = _tree(intent, teams, leaves)
+        used = sorted({tactics[k].name for k in ("mapping", "search", "moving_relay")})
+        out.append((name, emit_program(draft), base, tree, used))
+    return out
+
+
+def _first_altitude(template: str, tactic) -> float | None:
+    for p in tactic.parameters:
+        if p.name == "altitude":
+            m = re.match(r"\s*(\d+(?:\.\d+)?)", str(p.default))
+            return float(m.group(1)) if m else None
+    return None
+
+
+def _leaf(task, duty, region, uav, role, name, after="", reason="") -> TaskNode:
+    sensor = {"mapping": "scene", "search": "infrared", "relay": "comms"}.get(duty, "")
+    node = TaskNode(task, duty, region, sensor, role, uav, name, reason=reason)
+    node.condition = after
+    node.depends_on = re.findall(r"(\w+)\.(?:done|covered)", after)
+    return node
+
+
+def _regions(team: T.Team, lay: T.Layout, scene) -> tuple[list[str], list[list[str]]]:
+    """The team's mapping rows (its band, kept inside the fence) and each searcher's cells."""
+    lim_inset = 36.0  # the mapping margin (30 m), the tracking margin (3 m) and a raster cell
+    first, last = team.columns[0], team.columns[-1]
+    maps = [
+        polygon_text(T.inside_fence(c, scene.area, lim_inset)) for c in T.cells(lay, first, last)
+    ]
+    searches = [
+        [polygon_text(c) for c in T.cells(lay, col, col, T.SEARCH_GAP_M)] for col in team.columns
+    ]
+    return maps, searches
+
+
+def _pipelined(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNode, T.Team]]:
+    out: list[tuple[TaskNode, T.Team]] = []
+    rows = len(lay.row_order)
+    map_order = [1, 0, *range(2, rows)] if rows > 1 else [0]
+    search_order = [*range(1, rows), 0] if rows > 1 else [0]
+    for k, team in enumerate(teams, start=1):
+        maps, searches = _regions(team, lay, scene)
+        cols = list(zip(team.searchers, team.columns, searches, strict=True))
+        for r in map_order:
+            after = ""
+            before = search_order[search_order.index(r) - 1] if r != search_order[0] else None
+            hold = len(team.searchers) == 1 and before is not None and r >= 2
+            if hold:
+                after = " and ".join(
+                    f"search_{c + 1}_{before + 1}.covered({cs[before]}, {COORDINATED_START_PCT}%)"
+                    for _, c, cs in cols
+                )
+            why = "held back so that one relay serves mapper and searcher" if hold else ""
+            out.append((_leaf(f"map row {r + 1} of band {k}", "mapping", maps[r], team.inspector,
+                              "inspector", f"mapping_{k}_{r + 1}", after, why), team))  # fmt: skip
+        done = " and ".join(f"search_{c + 1}_{map_order[-1] + 1}.done" for _, c, _ in cols)
+        home = _leaf(f"{team.inspector} home with its searchers", "return", maps[search_order[-1]],
+                     team.inspector, "inspector", f"homing_{k}", done)  # fmt: skip
+        out.append((home, team))
+        for uav, c, cs in cols:
+            for r in search_order:
+                out.append((_leaf(f"search row {r + 1} of column {c + 1}", "search", cs[r], uav,
+                                  "searcher", f"search_{c + 1}_{r + 1}", f"mapping_{k}_{r + 1}.done",
+                                  "low-flyable once mapped (rule 2)"), team))  # fmt: skip
+        out.append((_relay_leaf(k, team), team))
+    return out
+
+
+def _sequential(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNode, T.Team]]:
+    out: list[tuple[TaskNode, T.Team]] = []
+    for k, team in enumerate(teams, start=1):
+        first, last = team.columns[0], team.columns[-1]
+        band = T.inside_fence(T.band(T.disc_polygon(lay.center, lay.radius_m), "x",
+                                     *_span(lay, first, last)), scene.area, 36.0)  # fmt: skip
+        name = f"mapping_{k}"
+        out.append((_leaf(f"map band {k}", "mapping", polygon_text(band), team.inspector,
+                          "inspector", name), team))  # fmt: skip
+        out.append((_leaf(f"{team.inspector} home", "return", "", team.inspector, "inspector",
+                          f"homing_{k}", f"{name}.done"), team))  # fmt: skip
+        for uav, c in zip(team.searchers, team.columns, strict=True):
+            column = T.band(T.disc_polygon(lay.center, lay.radius_m), "x", *_span(lay, c, c, True))
+            out.append((_leaf(f"search column {c + 1}", "search", polygon_text(column), uav,
+                              "searcher", f"searching_{c + 1}", f"{name}.done",
+                              "mapping before low-altitude search (rule 2)"), team))  # fmt: skip
+        out.append((_relay_leaf(k, team), team))
+    return out
+
+
+def _span(lay: T.Layout, first: int, last: int, gap: bool = False) -> tuple:
+    lo, _ = T._cut(lay.x_cuts, first)
+    _, hi = T._cut(lay.x_cuts, last)
+    g = T.SEARCH_GAP_M / 2.0 if gap else 0.0
+    return (None if lo is None else lo + g, None if hi is None else hi - g)
+
+
+def _relay_leaf(k: int, team: T.Team) -> TaskNode:
+    return _leaf(f"keep team {k} linked to the base", "relay", "", team.relay, "relay",
+                 f"relaying_{k}", reason="rule 3 for the team's UAVs, rule 4")  # fmt: skip
+
+
+def _block(planner, intent, scene, tactics, leaf: TaskNode, team: T.Team) -> TaskBlock:
+    if leaf.duty == "relay":
+        served = ", ".join((team.inspector, *team.searchers))
+        high = [c.amount for c in intent.of_kind("relay_altitude")]
+        alt = high[0] if high and team.level == 0 else team.relay_altitude_m
+        t = tactics["moving_relay"]
+        actions = fill_template(t.template, {"altitude": f"{fmt_num(alt)} m", "SERVED": served})
+    elif leaf.duty == "return":
+        actions = [f"goto center of {leaf.region}", "return"] if leaf.region else ["return"]
+    else:
+        actions = planner._actions(leaf, intent, scene, tactics, [], {})
+        if leaf.duty == "mapping" and team.level:  # the second team maps 10 m lower
+            drop = T.LEVEL_STEP_M * team.level
+            actions = [_ALT.sub(lambda m: _lower(m, drop), a) for a in actions]
+    return TaskBlock(leaf.name, leaf.uav, actions, leaf.condition)
+
+
+def _lower(m: re.Match, drop: float) -> str:
+    return f"{m.group(1)} {fmt_num(float(m.group(2)) - drop)} m"
+
+
+def _links(teams: list[T.Team], lim) -> list[str]:
+    """Every field UAV linked to its team's relay, every relay to the base (stated rules)."""
+    out = []
+    for team in teams:
+        out += [
+            f"link {u} -- {team.relay} <= {fmt_num(lim.relay_link_m)} m"
+            for u in (team.inspector, *team.searchers)
+        ]
+        out.append(f"link {team.relay} -- base <= {fmt_num(lim.relay_base_m)} m")
+    return out
+
+
+def _tree(intent, teams: list[T.Team], leaves: list[tuple[TaskNode, T.Team]]) -> TaskNode:
+    subtasks = []
+    for k, team in enumerate(teams, start=1):
+        own = [leaf for leaf, t in leaves if t is team]
+        desc = f"team {k}: {team.inspector} maps, {', '.join(team.searchers)} search"
+        subtasks.append(TaskNode(desc, "team", "", subtasks=own))
+    return TaskNode(intent.utterance or intent.task_type, "mission", "zone", subtasks=subtasks)

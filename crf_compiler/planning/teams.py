@@ -1,0 +1,167 @@
+"""Fleets beyond three (issue 18): the zone divided among teams of inspector, searchers and relay.
+
+Each searcher gets a column of the zone (columns in x of equal area, so of about equal lane
+time); a team is one inspector, the searchers of adjacent columns and one relay, and its band is
+the union of its columns. Rows (stacked in y, counted from the base side) cut bands and columns
+into cells. Teams are formed from the pads west to east, so that no two UAVs of different teams
+cross on the way out; their mappers and relays fly 10 m apart in height. Relays beyond one per
+team stay on the pad: every field UAV already has its team's relay, and a spare serving two
+mappers would need them within one relay's reach of each other, which the split prevents."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from crf_compiler.planning.cells import _clip
+
+Point = tuple[float, float]
+
+MAX_TEAMS = 2  # the height levels below keep two teams' mappers and relays apart
+LEVEL_STEP_M = 10.0  # 1 m collision distance + 6 m tracking margin, rounded up
+LOW_RELAY_M = 80.0  # the second team's relay: under its mapper, over the searchers' 60 m transit
+SEARCH_GAP_M = 16.0  # columns' search cells stop 8 m short of a shared edge: turns never meet
+
+
+@dataclass(frozen=True)
+class Team:
+    """One inspector mapping the band of its searchers' columns, one relay serving all three."""
+
+    inspector: str
+    searchers: tuple[str, ...]
+    relay: str
+    columns: tuple[int, ...]  # the searchers' columns (west to east), same order as searchers
+    level: int  # 0, 1: the height level of the team's mapper and relay
+    map_altitude_m: float
+    relay_altitude_m: float
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Column cuts in x (west to east), row cuts in y, rows in order from the base side."""
+
+    center: Point
+    radius_m: float
+    x_cuts: tuple[float, ...]  # n_columns - 1 cuts
+    y_cuts: tuple[float, ...]  # n_rows - 1 cuts
+    row_order: tuple[int, ...]  # row indices (south to north) from the base side
+
+
+def chord_offsets(n: int) -> list[float]:
+    """Offsets, in radii from the centre, of the n - 1 parallel chords that cut a disc into n
+    parts of equal area (bisection on the segment area, a fixed number of steps)."""
+
+    def area(d: float) -> float:  # the unit disc's area left of the chord at offset d
+        return math.pi - math.acos(d) + d * math.sqrt(1.0 - d * d)
+
+    out = []
+    for i in range(1, n):
+        lo, hi = -1.0, 1.0
+        for _ in range(60):
+            mid = (lo + hi) / 2.0
+            lo, hi = (mid, hi) if area(mid) < i * math.pi / n else (lo, mid)
+        out.append((lo + hi) / 2.0)
+    return out
+
+
+def disc_polygon(center: Point, radius_m: float, vertices: int = 72) -> list[Point]:
+    """A polygon circumscribing the disc (whole-metre rounding stays outside it), as in cells."""
+    cx, cy = center
+    r = radius_m / math.cos(math.pi / vertices) + 1.0
+    return [
+        (
+            cx + r * math.cos(2 * math.pi * k / vertices),
+            cy + r * math.sin(2 * math.pi * k / vertices),
+        )
+        for k in range(vertices)
+    ]
+
+
+def band(poly: list[Point], axis: str, lo: float | None, hi: float | None) -> list[Point]:
+    """The part of a convex polygon with lo <= x <= hi (axis "x") or lo <= y <= hi ("y")."""
+    a, b = (1.0, 0.0) if axis == "x" else (0.0, 1.0)
+    if hi is not None:
+        poly = _clip(poly, a, b, hi)
+    if lo is not None:
+        poly = _clip(poly, -a, -b, -lo)
+    return poly
+
+
+def layout(center: Point, radius_m: float, base_xy: Point, columns: int, rows: int) -> Layout:
+    """Columns of equal area in x, rows of equal height in y ordered from the base side."""
+    cx, cy = center
+    x_cuts = tuple(cx + d * radius_m for d in chord_offsets(columns))
+    y_cuts = tuple(cy - radius_m + 2.0 * radius_m * i / rows for i in range(1, rows))
+    order = list(range(rows))
+    if abs(cy + radius_m - base_xy[1]) < abs(cy - radius_m - base_xy[1]):
+        order.reverse()
+    return Layout(center, radius_m, x_cuts, y_cuts, tuple(order))
+
+
+def _cut(cuts: tuple[float, ...], i: int) -> tuple[float | None, float | None]:
+    return (cuts[i - 1] if i > 0 else None, cuts[i] if i < len(cuts) else None)
+
+
+def cells(lay: Layout, first_col: int, last_col: int, gap_m: float = 0.0) -> list[list[Point]]:
+    """The cells of columns first_col..last_col (one band), in row order from the base side;
+    `gap_m`: the band stops gap_m / 2 short of every column cut it shares with another band."""
+    lo, _ = _cut(lay.x_cuts, first_col)
+    _, hi = _cut(lay.x_cuts, last_col)
+    lo = None if lo is None else lo + gap_m / 2.0
+    hi = None if hi is None else hi - gap_m / 2.0
+    column = band(disc_polygon(lay.center, lay.radius_m), "x", lo, hi)
+    return [band(column, "y", *_cut(lay.y_cuts, r)) for r in lay.row_order]
+
+
+def inside_fence(poly: list[Point], area, inset_m: float) -> list[Point]:
+    """The polygon kept inset_m inside the operating area (a mapping scan maps its region grown
+    by the mapping margin: its lanes then need no clipping at the geofence)."""
+    poly = band(poly, "x", area.min[0] + inset_m, area.max[0] - inset_m)
+    return band(poly, "y", area.min[1] + inset_m, area.max[1] - inset_m)
+
+
+def _by_pad(scene, uavs: list[str]) -> list[str]:
+    """UAVs west to east by their pads (then south to north, then id)."""
+
+    def key(u: str) -> tuple:
+        start = scene.uav_start(u) if hasattr(scene, "uav_start") else None
+        p = start.position if start is not None else (0.0, 0.0, 0.0)
+        return (round(p[0], 3), round(p[1], 3), u)
+
+    return sorted(uavs, key=key)
+
+
+def form_teams(
+    kb, scene, map_altitude_m: float, relay_altitude_m: float
+) -> tuple[list[Team], list[str]]:
+    """The teams for the KB's fleet, and the relays left on the pad; no teams (an empty list)
+    when the fleet has one searcher, so the three-UAV forms stay as they are."""
+    by_role: dict[str, list[str]] = {"inspector": [], "searcher": [], "relay": []}
+    for uid in sorted(kb.fleet):
+        spec = kb.fleet[uid]
+        wants = {"inspector": "scene", "searcher": "infrared", "relay": "comms"}.get(spec.role)
+        if wants and spec.has(wants):
+            by_role[spec.role].append(uid)
+    searchers = _by_pad(scene, by_role["searcher"])
+    n = min(len(by_role["inspector"]), len(by_role["relay"]), len(searchers), MAX_TEAMS)
+    if len(searchers) < 2 or n < 1:
+        return [], []
+    inspectors = _by_pad(scene, by_role["inspector"])[:n]
+    relays = _by_pad(scene, by_role["relay"])
+    teams, start = [], 0
+    for k in range(n):
+        size = len(searchers) // n + (1 if k < len(searchers) % n else 0)
+        cols = tuple(range(start, start + size))
+        teams.append(
+            Team(
+                inspectors[k],
+                tuple(searchers[c] for c in cols),
+                relays[k],
+                cols,
+                k,
+                map_altitude_m - LEVEL_STEP_M * k,
+                relay_altitude_m if k == 0 else LOW_RELAY_M - LEVEL_STEP_M * (k - 1),
+            )
+        )
+        start += size
+    return teams, relays[n:]
