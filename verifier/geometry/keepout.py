@@ -4,6 +4,7 @@ region a mapping scan must cover (its region grown by the mapping margin)."""
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -19,6 +20,20 @@ def grow(region, d_m: float):
         return region
     if isinstance(region, Circle):
         return Circle(tuple(region.center), region.radius + d_m)
+    try:
+        return _grown_hull(region, d_m)
+    except TypeError:  # an unhashable region: no cache
+        return _grow_hull(region, d_m)
+
+
+@lru_cache(maxsize=512)
+def _grown_hull(region, d_m: float):
+    """grow() of a hashable region, remembered: the relay's follower and the lowering grow
+    the same few regions by the same margins hundreds of times (the result is immutable)."""
+    return _grow_hull(region, d_m)
+
+
+def _grow_hull(region, d_m: float):
     pts = np.asarray(region.boundary(), dtype=float)
     r = d_m / math.cos(math.pi / _SIDES)  # circumscribed polygon of the disc
     ang = np.linspace(0.0, 2 * math.pi, _SIDES, endpoint=False)

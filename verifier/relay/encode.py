@@ -91,6 +91,7 @@ class Encoding:
         self._text = self._hard_text() + "".join(self._assert(r) for r in self.links)
         self.solver = self._new_solver()
         self._parsed = False
+        self.last_witness: tuple[int, int] | None = None  # _static_ok's last proof point
 
     def _new_solver(self) -> z3.Solver:
         s = z3.SolverFor("QF_LRA")
@@ -375,12 +376,25 @@ def _witness(box: tuple[int, int, int, int], rows: list[tuple]) -> tuple[int, in
     return None
 
 
+def _meets(point: tuple[int, int] | None, box, rows: list[tuple]) -> bool:
+    """Whether an integer point (mm) meets the box and every row exactly."""
+    if point is None:
+        return False
+    x, y = point
+    x0, x1, y0, y1 = box
+    return x0 <= x <= x1 and y0 <= y <= y1 and all(nx * x + ny * y <= rhs for nx, ny, rhs in rows)
+
+
 def _static_ok(enc: Encoding, t: float, witness: bool = True) -> bool:
     """Is there any relay position at time t inside every link polygon and the geofence? A
     witness checked in integer arithmetic says yes without z3; z3 decides the rest (and so
     proves every no). `witness=False`: z3 alone (tests compare the two)."""
     box, rows = _static_rows(enc, t)
-    if witness and _witness(box, rows) is not None:
+    if witness and _meets(enc.last_witness, box, rows):
+        return True  # the relay position that served a nearby time serves this one too
+    found = _witness(box, rows) if witness else None
+    if found is not None:
+        enc.last_witness = found
         return True
     s = z3.SolverFor("QF_LRA")
     s.set("rlimit", enc.rlimit)
