@@ -4,6 +4,7 @@ how checking grows with UAVs (3, 10, 30) and segments; medians over repeats, and
 from __future__ import annotations
 
 import logging
+import os
 import statistics
 import time
 
@@ -99,23 +100,49 @@ def dense_ratio(repeats: int, plan=None, rules=None, scene=None, kb=None, label=
 
     if plan is None:
         plan, rules, scene = three_uav_plan(), bench_rules(3), bench_scene(3)
-    exact_ms = median_ms(lambda: exact_codes(plan, rules, scene, kb), max(repeats, 5))
-    dense_ms = median_ms(lambda: dense_codes(plan, rules, scene), 1, warmup=0)
-    exact = exact_codes(plan, rules, scene, kb)
-    dense = dense_codes(plan, rules, scene)
+    # Both sides: medians of several runs, alternating, in wall and in CPU time (on shared,
+    # loaded cores the CPU time is the steadier of the two).
+    exact_run = lambda: exact_codes(plan, rules, scene, kb)  # noqa: E731
+    dense_run = lambda: dense_codes(plan, rules, scene)  # noqa: E731
+    n_exact, n_dense = max(repeats, 9), max(repeats, 5)
+    (exact_ms, exact_cpu), (dense_ms, dense_cpu) = _paired_medians(
+        exact_run, n_exact, dense_run, n_dense
+    )
+    exact, dense = exact_run(), dense_run()
     return {
         "plan": label,
         "rules": list(SAMPLED_RULES),
         "uavs": len(plan.uavs),
         "segments": plan.segment_count,
+        "repeats": {"exact": n_exact, "dense": n_dense},
         "exact_ms": round(exact_ms, 2),
         "dense_ms": round(dense_ms, 1),
         "dense_over_exact": round(dense_ms / exact_ms, 1),
+        "exact_cpu_ms": round(exact_cpu, 2),
+        "dense_cpu_ms": round(dense_cpu, 1),
+        "dense_over_exact_cpu": round(dense_cpu / exact_cpu, 1),
         "exact_codes": sorted(exact),
         "dense_codes": sorted(dense),
         "same_codes": exact == dense,
         "exact_finds_all_dense": exact >= dense,
     }
+
+
+def _paired_medians(a, n_a: int, b, n_b: int) -> tuple[tuple[float, float], ...]:
+    """((wall ms, CPU ms) of a, of b): medians, after one warm-up each; the runs interleave so
+    that a change of load touches both sides alike."""
+    a(), b()
+    samples: dict[int, list[tuple[float, float]]] = {0: [], 1: []}
+    for i in range(max(n_a, n_b)):
+        for side, fn, n in ((0, a, n_a), (1, b, n_b)):
+            if i < n:
+                w0, c0 = time.perf_counter(), time.process_time()
+                fn()
+                samples[side].append((time.perf_counter() - w0, time.process_time() - c0))
+    return tuple(
+        (1000 * statistics.median(w for w, _ in s), 1000 * statistics.median(c for _, c in s))
+        for s in (samples[0], samples[1])
+    )
 
 
 def dense_ratios(seed: int, repeats: int) -> list[dict]:
@@ -143,14 +170,24 @@ def dense_ratios(seed: int, repeats: int) -> list[dict]:
 
 def _fresh_runs_s(argv: list[str], repeats: int) -> list[float]:
     """Wall seconds of `repeats` fresh Python processes running argv (output discarded)."""
+    return [w for w, _ in _fresh_runs(argv, repeats)]
+
+
+def _fresh_runs(argv: list[str], repeats: int) -> list[tuple[float, float]]:
+    """(wall, CPU) seconds of `repeats` fresh Python processes running argv; CPU is the
+    child's user + system time."""
+    import resource
     import subprocess
     import sys
 
     samples = []
     for _ in range(repeats):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run([sys.executable, *argv], capture_output=True, check=False)
-        samples.append(time.perf_counter() - t0)
+        wall = time.perf_counter() - t0
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        samples.append((wall, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime))
     return samples
 
 
@@ -168,19 +205,21 @@ def cold_check(seed: int, repeats: int = 5) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         scene = Path(tmp) / "scene.json"
         scene.write_text(scene_to_json(generate_scene(seed)), encoding="utf-8")
-        bare = _fresh_runs_s(["-c", "import numpy, z3, lark"], repeats)
-        check = _fresh_runs_s(
-            ["-m", "crf_compiler.cli", "check", str(mission), "--scene", str(scene)], repeats
-        )
-    b, c = statistics.median(bare), statistics.median(check)
+        argv = ["-m", "crf_compiler.cli", "check", str(mission), "--scene", str(scene)]
+        bare, check = [], []
+        for _ in range(repeats):  # interleaved, so that both see the same load
+            bare += _fresh_runs(["-c", "import numpy, z3, lark"], 1)
+            check += _fresh_runs(argv, 1)
+    b, c = (statistics.median(w for w, _ in s) for s in (bare, check))
+    bc, cc = (statistics.median(u for _, u in s) for s in (bare, check))
     return {"repeats": repeats, "bare_imports_s": round(b, 3), "check_s": round(c, 3),
-            "ratio": round(c / b, 1)}  # fmt: skip
+            "ratio": round(c / b, 1), "bare_imports_cpu_s": round(bc, 3),
+            "check_cpu_s": round(cc, 3), "ratio_cpu": round(cc / bc, 1)}  # fmt: skip
 
 
 def plan_command(seed: int, repeats: int) -> dict:
     """`crf plan` of the unified intent on generate_scene(seed) in fresh processes: the median
     wall seconds of `repeats` runs (issue 17's target: <= 8 s) and the load average then."""
-    import os
     import tempfile
     from pathlib import Path
 
@@ -199,8 +238,10 @@ def plan_command(seed: int, repeats: int) -> dict:
             "load_average_1min": round(os.getloadavg()[0], 2)}  # fmt: skip
 
 
-def run_speed(seed: int = 0, repeats: int = 3, fly: bool = True, settings=None) -> dict:
-    """All speed figures, one document."""
+def run_speed(
+    seed: int = 0, repeats: int = 3, fly: bool = True, settings=None, relay: bool = True
+) -> dict:
+    """All speed figures, one document (with the load average at its end)."""
     from crf_compiler.bench.parse_speed import run as parse_run
 
     out = {"format": "crf-bench-speed/1", "repeats": repeats, "parse": parse_run(repeats)}
@@ -212,4 +253,9 @@ def run_speed(seed: int = 0, repeats: int = 3, fly: bool = True, settings=None) 
     out["exact_vs_dense"] = dense_ratios(seed, repeats)
     out["cold_check"] = cold_check(seed, max(5, repeats))
     out["plan_command"] = plan_command(seed, repeats)
+    if relay:
+        from crf_compiler.bench.speed_relay import relay_syntheses
+
+        out["relay_syntheses"] = relay_syntheses()
+    out["load_average"] = [round(x, 2) for x in os.getloadavg()]
     return out
