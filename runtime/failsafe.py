@@ -62,13 +62,33 @@ def send_home(sim, uids: list[str], t: float, S, reason: str) -> None:
 
 
 def served_by(sim, relay: str) -> list[str]:
-    """The UAVs whose link rules name this relay (or any relay)."""
+    """The UAVs this relay serves: those a link rule pairs with it (a stated link, or rule 3
+    with one relay), and those of an any-relay rule that its `relay` action lists
+    (Rules.relay_serves: its team). A UAV that no relay it may depend on lists (one a station
+    relay covers) is served by the nearest airborne one of those relays."""
+    serves = getattr(sim.monitor.rules, "relay_serves", ()) or ()
+    relays = sorted(u for u, r in sim.roles.items() if r == "relay")
     out = set()
     for ln in sim.monitor.links:
         for a, b in ((ln.a, ln.b), (ln.b, ln.a)):
-            if b in (relay, "@relay") and a not in ("base", "@relay", relay):
+            if a in ("base", "@relay", relay):
+                continue
+            if b == relay:
                 out.add(a)
+            elif b == "@relay" and relay in (ln.any_of or relays):
+                cands = ln.any_of or relays
+                listed = [r for r, u in serves if u == a and r in cands]
+                if relay in listed or (not listed and _nearest_up(sim, a, cands) == relay):
+                    out.add(a)
     return sorted(out)
+
+
+def _nearest_up(sim, uav: str, relays) -> str | None:
+    """The airborne relay of `relays` nearest `uav` now (ties: the first id), or None."""
+    p = sim.last_state[uav][0]
+    up = [(math.dist(p, sim.last_state[r][0]), r) for r in relays
+          if r in sim.uavs and sim.uavs[r].airborne]  # fmt: skip
+    return min(up)[1] if up else None
 
 
 def _escort(sim, sent: list[str], t: float) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -10,6 +11,7 @@ import numpy as np
 
 from runtime.monitor_rules import program_checks
 from runtime.params import Limits
+from runtime.proximity import SolidGrid, close_pairs
 from runtime.scene_view import SceneView
 from runtime.sensors import GroundMap
 from runtime.world import World
@@ -69,6 +71,9 @@ class Monitor:
     geofence: Any = None
     ceiling_m: float = 120.0
     contact_open: set = field(default_factory=set)
+    # the broad phase of the pairwise rules (runtime.proximity.all_pairs: the brute force)
+    pairs: Callable = close_pairs
+    grid: Any = None  # SolidGrid of the obstacles for clearance, built at the first tick
 
     def __post_init__(self) -> None:
         self.links = self._links()
@@ -119,6 +124,7 @@ class Monitor:
         (task, action) u is flying, for the program's altitude bands."""
         lim = self.limits
         ids = sorted(pos)
+        transit = lim.safe_transit_altitude_m
         for u in ids:
             p, up = pos[u], airborne[u]
             self._flag(
@@ -141,7 +147,7 @@ class Monitor:
             )
             low = (
                 up
-                and p[2] < lim.safe_transit_altitude_m
+                and p[2] < transit
                 and self.outside_base(p)
                 and not self.ground.is_mapped(p[0], p[1], t_s)
             )
@@ -150,7 +156,7 @@ class Monitor:
                 low,
                 t_s,
                 f"{u} at {p[2]:.1f} m over unmapped ground at ({p[0]:.1f}, {p[1]:.1f}), "
-                f"below {lim.safe_transit_altitude_m:g} m",
+                f"below {transit:g} m",
             )
             for z in winds_active:
                 c = z.center
@@ -161,18 +167,24 @@ class Monitor:
                     t_s,
                     f"{u} inside active wind zone {z.zone_id} ({d:.1f} m from its centre)",
                 )
-        for i, a in enumerate(ids):
-            for b in ids[i + 1 :]:
-                d = math.dist(pos[a], pos[b])
-                close = (
-                    airborne[a]
-                    and airborne[b]
-                    and d < max(lim.collision_distance_m, 2 * lim.airframe_radius_m)
-                )
-                self._flag(("CRF-E302", a, b), close, t_s, f"{a} and {b} {d:.2f} m apart", d)
+        limit = max(lim.collision_distance_m, 2 * lim.airframe_radius_m)
+        for a, b in self.near_pairs(pos, airborne, limit, ""):
+            d = math.dist(pos[a], pos[b])
+            close = airborne[a] and airborne[b] and d < limit
+            self._flag(("CRF-E302", a, b), close, t_s, f"{a} and {b} {d:.2f} m apart", d)
         self._check_clearance(t_s, pos, airborne)
         self._check_links(t_s, pos, airborne)
         program_checks(self, t_s, pos, airborne, segs or {})
+
+    def near_pairs(self, pos, airborne, reach: float, tag: str) -> list[tuple[str, str]]:
+        """The UAV pairs a pairwise rule must look at: the airborne ones the broad phase finds
+        within `reach`, and those with an episode open (keys (E302, a, tag + b)) to close it."""
+        up = [u for u in pos if airborne[u]]
+        found = set(self.pairs(pos, up, reach))
+        for code, a, what in self.open:
+            if code == "CRF-E302" and what.startswith(tag) and what[len(tag) :] in pos:
+                found.add((a, what[len(tag) :]))
+        return sorted(found)
 
     def _check_clearance(self, t_s, pos, airborne) -> None:
         """Rule 1 (CRF-E301) on the true state: no airborne UAV nearer a known obstacle than the
@@ -181,23 +193,32 @@ class Monitor:
         clearance = float(getattr(self.rules, "clearance_m", self.limits.default_clearance_m))
         limit = clearance + self.limits.airframe_radius_m
         seen = self.ground.discovered
-        for s in self.view.solids:
+        solids = self.view.solids
+        if self.grid is None:
+            self.grid = SolidGrid(solids, limit)
+        # broad phase: the (solid, UAV) pairs in the same grid cell, and the open episodes
+        cands = {(k, u) for u, p in pos.items() for k in self.grid.near(p[0], p[1])}
+        index = {s.obstacle_id: k for k, s in enumerate(solids)} if self.open else {}
+        for code, u, what in self.open:
+            if code == "CRF-E301" and what.startswith("clearance:") and u in pos:
+                cands.add((index[what[len("clearance:") :]], u))
+        for k, u in sorted(cands):
+            s, p = solids[k], pos[u]
             known = s.known or seen.get(s.obstacle_id, math.inf) <= t_s
             reach = math.hypot(s.half_extents[0], s.half_extents[1])  # a disc round the footprint
-            for u, p in sorted(pos.items()):
-                key = ("CRF-E301", u, f"clearance:{s.obstacle_id}")
-                far = math.hypot(p[0] - s.center[0], p[1] - s.center[1]) - reach
-                if far >= limit and key not in self.open:  # broad phase: cannot be near it
-                    continue
-                d = _solid_distance(s, p)
-                self._flag(
-                    key,
-                    known and airborne[u] and d < limit,
-                    t_s,
-                    f"{u} {d:.1f} m from obstacle {s.obstacle_id}, clearance {clearance:g} m "
-                    f"from the airframe ({limit:g} m from its centre)",
-                    d,
-                )
+            key = ("CRF-E301", u, f"clearance:{s.obstacle_id}")
+            far = math.hypot(p[0] - s.center[0], p[1] - s.center[1]) - reach
+            if far >= limit and key not in self.open:  # cannot be near it
+                continue
+            d = _solid_distance(s, p)
+            self._flag(
+                key,
+                known and airborne[u] and d < limit,
+                t_s,
+                f"{u} {d:.1f} m from obstacle {s.obstacle_id}, clearance {clearance:g} m "
+                f"from the airframe ({limit:g} m from its centre)",
+                d,
+            )
 
     def _check_links(self, t_s, pos, airborne) -> None:
         relays = [u for u, r in self.roles.items() if r == "relay" and u in pos]

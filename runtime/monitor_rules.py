@@ -1,5 +1,5 @@
 """The program's own stated rules on the true state: altitude bounds and bands (E303, E304),
-avoided regions (E306), a stated separation (E302)."""
+avoided regions (E306), a stated separation (E302, over the pairs the broad phase finds)."""
 
 from __future__ import annotations
 
@@ -41,18 +41,16 @@ def program_checks(mon: Any, t_s: float, pos: dict, airborne: dict, segs: dict) 
             )
     sep = float(getattr(rules, "separation_m", 0.0) or 0.0)
     if sep > mon.limits.collision_distance_m:
-        ids = sorted(pos)
-        for i, a in enumerate(ids):
-            for b in ids[i + 1 :]:
-                d = math.dist(pos[a], pos[b])
-                close = airborne[a] and airborne[b] and d < sep
-                mon._flag(
-                    ("CRF-E302", a, f"stated:{b}"),
-                    close,
-                    t_s,
-                    f"{a} and {b} {d:.1f} m apart, stated separation {sep:g} m",
-                    d,
-                )
+        for a, b in mon.near_pairs(pos, airborne, sep, "stated:"):
+            d = math.dist(pos[a], pos[b])
+            close = airborne[a] and airborne[b] and d < sep
+            mon._flag(
+                ("CRF-E302", a, f"stated:{b}"),
+                close,
+                t_s,
+                f"{a} and {b} {d:.1f} m apart, stated separation {sep:g} m",
+                d,
+            )
 
 
 def _altitude(mon: Any, r: Any, t_s: float, pos: dict, airborne: dict) -> None:
