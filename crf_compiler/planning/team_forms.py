@@ -1,13 +1,11 @@
 """The team forms of a fleet with several searchers (issue 18): task blocks, links, task tree.
 
-`teams`: per team, map and search its band row by row (the coordinated form per team). The
-mapper maps the second row first, then the first (it flies over it anyway) and the rows beyond
-in order; the searchers search rows two, three, ... and the first row last, on their way home,
-so no UAV's last scan is a far row. A team of one searcher holds its mapper back (a row once
-the searcher has covered part of the row before: the mapper maps about twice as fast and must
-stay within one relay's reach); with two searchers the mapper is the slower and never waits.
-The mapper goes home with its searchers, over the first row. `teams-sequential`: each team
-maps its band, then its searchers search their columns whole."""
+`teams`: per team, its band mapped and searched row by row from the base side (the coordinated
+form, one column per searcher). A team of one searcher holds its mapper back (row k once the
+searcher has covered part of row k - 1: the mapper maps about twice as fast and must stay within
+one relay's reach of it); with two searchers the mapper is the slower and never waits. The
+mapper goes home once its searchers have nearly covered the last row. `teams-sequential`: each
+team maps its band, then its searchers search their columns whole."""
 
 from __future__ import annotations
 
@@ -17,7 +15,12 @@ from crf_compiler.grounding.context import fmt_num
 from crf_compiler.planning import teams as T
 from crf_compiler.planning.cells import polygon_text
 from crf_compiler.planning.emit import Draft, TaskBlock, emit_program, fill_template
-from crf_compiler.planning.tree import COORDINATED_START_PCT, Decomposition, TaskNode
+from crf_compiler.planning.tree import (
+    COORDINATED_RELEASE_PCT,
+    COORDINATED_START_PCT,
+    Decomposition,
+    TaskNode,
+)
 
 NOTES = {
     "teams": "the zone split among teams (inspector, searchers, relay), each mapping and "
@@ -119,29 +122,28 @@ def _regions(team: T.Team, lay: T.Layout, scene) -> tuple[list[str], list[list[s
 def _pipelined(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNode, T.Team]]:
     out: list[tuple[TaskNode, T.Team]] = []
     rows = len(lay.row_order)
-    map_order = [1, 0, *range(2, rows)] if rows > 1 else [0]
-    search_order = [*range(1, rows), 0] if rows > 1 else [0]
     for k, team in enumerate(teams, start=1):
         maps, searches = _regions(team, lay, scene)
         cols = list(zip(team.searchers, team.columns, searches, strict=True))
-        for r in map_order:
-            after = ""
-            before = search_order[search_order.index(r) - 1] if r != search_order[0] else None
-            hold = len(team.searchers) == 1 and before is not None and r >= 2
-            if hold:
+        hold = len(team.searchers) == 1  # the mapper outpaces one searcher: keep it near
+        for r in range(rows):
+            after, why = "", ""
+            if hold and r >= 2:
                 after = " and ".join(
-                    f"search_{c + 1}_{before + 1}.covered({cs[before]}, {COORDINATED_START_PCT}%)"
+                    f"search_{c + 1}_{r}.covered({cs[r - 1]}, {COORDINATED_START_PCT}%)"
                     for _, c, cs in cols
                 )
-            why = "held back so that one relay serves mapper and searcher" if hold else ""
+                why = "held back so that one relay serves mapper and searcher"
             out.append((_leaf(f"map row {r + 1} of band {k}", "mapping", maps[r], team.inspector,
                               "inspector", f"mapping_{k}_{r + 1}", after, why), team))  # fmt: skip
-        done = " and ".join(f"search_{c + 1}_{map_order[-1] + 1}.done" for _, c, _ in cols)
-        home = _leaf(f"{team.inspector} home with its searchers", "return", maps[search_order[-1]],
-                     team.inspector, "inspector", f"homing_{k}", done)  # fmt: skip
-        out.append((home, team))
+        release = " and ".join(
+            f"search_{c + 1}_{rows}.covered({cs[-1]}, {COORDINATED_RELEASE_PCT}%)"
+            for _, c, cs in cols
+        )
+        out.append((_leaf(f"{team.inspector} home with its searchers", "return", "",
+                          team.inspector, "inspector", f"homing_{k}", release), team))  # fmt: skip
         for uav, c, cs in cols:
-            for r in search_order:
+            for r in range(rows):
                 out.append((_leaf(f"search row {r + 1} of column {c + 1}", "search", cs[r], uav,
                                   "searcher", f"search_{c + 1}_{r + 1}", f"mapping_{k}_{r + 1}.done",
                                   "low-flyable once mapped (rule 2)"), team))  # fmt: skip
