@@ -7,6 +7,7 @@ import math
 from collections.abc import Iterable
 
 from knowledge_base.geometry import region_gap, region_inside_circle
+from knowledge_base.kb_model import fleet_order
 from knowledge_base.scene import Scene
 
 MIN_ZONE_DISTANCE_M = 600.0
@@ -60,7 +61,7 @@ def _zone_problems(scene: Scene) -> list[str]:
 
 def _uav_problems(scene: Scene, fleet_ids: Iterable[str] | None) -> list[str]:
     out = _duplicates([u.id for u in scene.uavs], "id", "uavs")
-    fleet = sorted(fleet_ids) if fleet_ids is not None else None
+    fleet = fleet_order(fleet_ids) if fleet_ids is not None else None
     for i, u in enumerate(scene.uavs):
         if fleet is not None and u.id not in fleet:
             out.append(f"uavs[{i}].id: {u.id!r} is not a fleet UAV (fleet: {', '.join(fleet)})")

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Iterable
 from dataclasses import replace
 
 from knowledge_base.feasibility import MIN_ZONE_DISTANCE_M, feasibility_problems
 from knowledge_base.geometry import Circle, region_gap, region_inside_circle
+from knowledge_base.kb_model import fleet_order
 from knowledge_base.scene import (
     Area,
     BoxObstacle,
@@ -27,6 +29,16 @@ from knowledge_base.scene import (
 AREA_HALF_M = 1000.0
 CEILING_M = 120.0
 PADS = (("UAV1", (0.0, -25.0, 0.0)), ("UAV2", (0.0, 0.0, 0.0)), ("UAV3", (0.0, 25.0, 0.0)))
+# With a larger fleet the 4th UAV on, in fleet order, stand here (Table 2): 15 pads in all,
+# at least 20 m apart, all inside the base area (the farthest is 47.2 m from the base).
+MORE_PADS = (
+    (-20.0, -25.0, 0.0), (-20.0, 0.0, 0.0), (-20.0, 25.0, 0.0),
+    (20.0, -25.0, 0.0), (20.0, 0.0, 0.0), (20.0, 25.0, 0.0),
+    (-40.0, -25.0, 0.0), (-40.0, 0.0, 0.0), (-40.0, 25.0, 0.0),
+    (40.0, -25.0, 0.0), (40.0, 0.0, 0.0), (40.0, 25.0, 0.0),
+)  # fmt: skip
+PAD_POSITIONS = tuple(p for _, p in PADS) + MORE_PADS
+MAX_PADS = len(PAD_POSITIONS)
 ZONE_RADIUS_M = 500.0
 OBSTACLES = (5, 10)
 LANDMARKS = (1, 3)
@@ -183,10 +195,37 @@ def _wind_zones(rng: random.Random, zone: Zone) -> tuple[WindZone, ...]:
     return tuple(out)
 
 
-def generate_scene(seed: int) -> Scene:
-    """A feasible random scene per Table 2, fully determined by `seed` (an integer >= 0)."""
+def pads(
+    uav_ids: Iterable[str] | None = None,
+) -> tuple[tuple[str, tuple[float, float, float]], ...]:
+    """(id, pad position) for each UAV, in fleet order: the k-th UAV on the k-th pad of Table 2
+    (the paper's UAV1-3 first, then [-20, -25], [-20, 0], ...). None: the paper's three.
+    Raises ValueError for no UAVs, repeated ids or more than 15 (the pads there are)."""
+    if uav_ids is None:
+        return PADS
+    ids = [str(u) for u in uav_ids]
+    if not ids:
+        raise ValueError("the fleet has no UAVs: a scene needs a pad for at least one")
+    repeated = sorted({u for u in ids if ids.count(u) > 1})
+    if repeated:
+        raise ValueError(f"UAV ids repeat: {', '.join(repeated)}")
+    if len(ids) > MAX_PADS:
+        raise ValueError(
+            f"the fleet has {len(ids)} UAVs; the generator lays at most {MAX_PADS} pads "
+            f"(spec/scene-format.md, base station): write the scene's uavs by hand"
+        )
+    return tuple(zip(fleet_order(ids), PAD_POSITIONS, strict=False))
+
+
+def generate_scene(seed: int, uav_ids: Iterable[str] | None = None) -> Scene:
+    """A feasible random scene per Table 2, fully determined by `seed` (an integer >= 0).
+
+    `uav_ids` (e.g. a knowledge base's fleet) get one pad each (`pads`); None, the default,
+    gives the paper's UAV1-3. The site (zone, obstacles, survivors, wind) depends on the seed
+    alone, so a larger fleet's scene differs from the paper's only in `uavs`."""
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    placed = pads(uav_ids)
     rng = random.Random(seed)
     zone = _zone(rng)
     obstacles = _obstacles(rng, zone)
@@ -196,13 +235,13 @@ def generate_scene(seed: int) -> Scene:
         geo_origin=GEO_ORIGIN,
         area=Area((-AREA_HALF_M, -AREA_HALF_M), (AREA_HALF_M, AREA_HALF_M), CEILING_M),
         zone=zone,
-        uavs=tuple(UavStart(uid, pos) for uid, pos in PADS),
+        uavs=tuple(UavStart(uid, pos) for uid, pos in placed),
         obstacles=obstacles,
         survivors=_survivors(rng, zone, obstacles),
         wind_zones=_wind_zones(rng, zone),
         known=Known(False, False),
     )
-    problems = feasibility_problems(scene, [uid for uid, _ in PADS])
+    problems = feasibility_problems(scene, [uid for uid, _ in placed])
     if problems:  # a generator bug, never a user error
         raise RuntimeError(f"generator produced an infeasible scene for seed {seed}: {problems}")
     return scene

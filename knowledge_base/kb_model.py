@@ -4,11 +4,26 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 ROLES = ("inspector", "searcher", "relay")
 PAYLOADS = ("scene", "infrared", "comms")
+
+_DIGITS = re.compile(r"(\d+)")
+
+
+def natural_key(uav_id: str) -> tuple:
+    """Sort key for ids with numbers in them, in numeric order: UAV2 before UAV10."""
+    parts = _DIGITS.split(str(uav_id))
+    return tuple((0, int(p), p) if p.isdecimal() else (1, 0, p) for p in parts if p != "")
+
+
+def fleet_order(uav_ids: Iterable[str]) -> list[str]:
+    """UAV ids in fleet order: numeric order of the numbers in them (UAV1, UAV2, ..., UAV10)."""
+    return sorted(uav_ids, key=natural_key)
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,7 +197,10 @@ class Exemplar:
 
 @dataclass(frozen=True)
 class KnowledgeBase:
-    """The whole knowledge base as typed objects; `digest()` identifies its content."""
+    """The whole knowledge base as typed objects; `digest()` identifies its content.
+
+    `fleet` is in fleet order (`fleet_order`); `fleet_name` is the fleet it was loaded with
+    (`load_kb(fleet=...)`: a shipped name or a file), None for the knowledge base's own."""
 
     fleet: dict[str, UavSpec]
     limits: Limits
@@ -192,6 +210,7 @@ class KnowledgeBase:
     exemplars: tuple[Exemplar, ...]
     source: str = "<built-in>"
     canonical: str = field(default="", repr=False)
+    fleet_name: str | None = field(default=None, compare=False)  # content is what compares
 
     def __hash__(self) -> int:
         return hash(self.canonical)
@@ -205,8 +224,12 @@ class KnowledgeBase:
         return self.fleet.get(uav_id)
 
     def uavs_with_role(self, role: str) -> list[UavSpec]:
-        """Fleet UAVs whose default role is `role`, in id order."""
-        return [u for _, u in sorted(self.fleet.items()) if u.role == role]
+        """Fleet UAVs whose default role is `role`, in fleet order (UAV2 before UAV10)."""
+        return [self.fleet[uid] for uid in fleet_order(self.fleet) if self.fleet[uid].role == role]
+
+    def fleet_ids(self) -> list[str]:
+        """The fleet's UAV ids in fleet order."""
+        return fleet_order(self.fleet)
 
     def rule(self, rule_id: int) -> Rule | None:
         """Rule by its number (1-7)."""

@@ -44,7 +44,7 @@ def run_demo(
     files: list[Path] = []
 
     progress(f"scene: generating seed {seed}")
-    scene = generate_scene(seed)
+    scene = generate_scene(seed, kb.fleet_ids())  # a pad per fleet UAV (the paper's: UAV1-3)
     (out / "scene.json").write_text(scene_to_json(scene), encoding="utf-8")
     render_scene_png(scene, out / "scene.png")
     files += [out / "scene.json", out / "scene.png"]

@@ -41,6 +41,8 @@ class SceneJob:
     backend: Any  # crf_compiler.planning.factory.BackendOptions
     settings: Any = None  # runtime.params.SimSettings, None for the defaults
     use_embeddings: bool = True
+    kb_dir: str | None = None  # another knowledge base (None: the built-in one)
+    fleet: str | None = None  # knowledge_base.kb.load_kb(fleet=...): a shipped name or a file
 
 
 def parse_configs(text: str | None, backend_name: str) -> tuple[tuple[str, ...], list[str]]:
@@ -270,8 +272,8 @@ def run_scene(job: SceneJob) -> list[dict]:
     from knowledge_base.generator import generate_scene
     from knowledge_base.kb import load_kb
 
-    kb = load_kb()
-    scene = generate_scene(job.seed)
+    kb = load_kb(job.kb_dir, fleet=job.fleet)
+    scene = generate_scene(job.seed, kb.fleet_ids())  # a pad per fleet UAV (default: UAV1-3)
     runs: dict[str, dict] = {}
     pkg, plan_s, first = None, 0.0, ""
     if any(c != "direct" for c in job.configs):

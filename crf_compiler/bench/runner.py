@@ -55,12 +55,15 @@ def run_mission_bench(
     settings: Any = None,
     use_embeddings: bool = True,
     show_progress: bool = True,
+    kb_dir: str | None = None,
+    fleet: str | None = None,
 ) -> dict:
     """The unified mission over scenes generate_scene(seed + i), i < scenes, for each
     configuration; writes results.json, table.md, msr.png and runs.png into out_dir and
     returns the results document. `executor` is "local" (a process pool) or "dask" (the
     cluster at `scheduler`, else a LocalCluster). Raises BenchError / BackendError /
-    ExecutorError on bad options."""
+    ExecutorError on bad options. `kb_dir` and `fleet` choose the knowledge base and fleet as
+    knowledge_base.kb.load_kb does (each worker loads it; scenes get a pad per fleet UAV)."""
     from crf_compiler.planning.factory import BackendOptions, check_options
 
     opts = backend or BackendOptions()
@@ -70,7 +73,10 @@ def run_mission_bench(
         log.warning("%s", msg)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [SceneJob(i, seed + i, chosen, opts, settings, use_embeddings) for i in range(scenes)]
+    jobs = [
+        SceneJob(i, seed + i, chosen, opts, settings, use_embeddings, kb_dir, fleet)
+        for i in range(scenes)
+    ]
     t0 = time.perf_counter()
     where = {"executor": executor, "workers": max(1, workers), "scheduler": scheduler}
     runs = _execute(jobs, show_progress, **where)
@@ -84,6 +90,8 @@ def run_mission_bench(
         "seed": seed,
         "seeds": [j.seed for j in jobs],
         "backend": opts.name,
+        **({"kb": str(kb_dir)} if kb_dir is not None else {}),
+        **({"fleet": str(fleet)} if fleet is not None else {}),
         "configs": list(chosen),
         "skipped": skipped,
         "workers": workers,

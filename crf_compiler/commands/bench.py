@@ -7,6 +7,7 @@ import json
 import click
 
 from crf_compiler.commands.llm_options import backend_options, backend_options_from, quiet_option
+from knowledge_base.cli_support import kb_option, load_kb_or_exit, selected_fleet
 
 
 @click.group()
@@ -69,19 +70,32 @@ def _usage_error(message: str) -> None:
 @click.option("--scheduler", help="Dask scheduler address (host:port), with --executor dask.")
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
 @quiet_option
+@kb_option
 def mission_cmd(
-    scenes, seed, out_dir, backend_opts, configs, workers, executor, scheduler, fmt, quiet
+    scenes, seed, out_dir, backend_opts, configs, workers, executor, scheduler, fmt, quiet, kb_dir
 ) -> None:
-    """The unified mission over generated scenes, per configuration (the paper's Table 1)."""
+    """The unified mission over generated scenes, per configuration (the paper's Table 1);
+    with --fleet, scenes with a pad per fleet UAV."""
     import logging
+    from pathlib import Path
 
     from crf_compiler.bench.executors import ExecutorError
     from crf_compiler.bench.mission import BenchError
     from crf_compiler.bench.runner import run_mission_bench
     from crf_compiler.planning.factory import BackendError
+    from knowledge_base.generator import pads
+    from knowledge_base.kb import fleet_names
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     opts = backend_options_from(backend_opts)
+    kb = load_kb_or_exit(kb_dir)  # a bad --kb or --fleet stops here, not in every worker
+    try:
+        pads(kb.fleet_ids())
+    except ValueError as exc:
+        _usage_error(str(exc))
+    fleet = selected_fleet()
+    if fleet is not None and fleet not in fleet_names():
+        fleet = str(Path(fleet).resolve())  # a file: the same one from every worker's directory
     try:
         doc = run_mission_bench(
             out_dir,
@@ -93,6 +107,8 @@ def mission_cmd(
             executor=executor,
             scheduler=scheduler,
             show_progress=fmt == "human" and not quiet,
+            kb_dir=str(Path(kb_dir).resolve()) if kb_dir is not None else None,
+            fleet=fleet,
         )
     except (BenchError, BackendError, ExecutorError) as exc:
         _usage_error(str(exc))
@@ -101,8 +117,6 @@ def mission_cmd(
     if fmt == "json":
         click.echo(json.dumps({k: v for k, v in doc.items() if k != "runs"}, indent=1))
         return
-    from pathlib import Path
-
     click.echo((Path(out_dir) / "table.md").read_text(encoding="utf-8"))
     click.echo(
         f"{scenes} scenes in {doc['wall_s']} s on {doc['executor']}; wrote "
@@ -187,15 +201,25 @@ def speed_cmd(seed, repeats, no_fly, fmt, quiet) -> None:
         click.echo(
             f"exact checks vs dense 0.1 s sampling of {', '.join(d['rules'])} on {d['plan']} "
             f"({d['uavs']} UAVs, {d['segments']} segments): {d['exact_ms']} ms vs "
-            f"{d['dense_ms']} ms = {d['dense_over_exact']}x; same codes: {d['same_codes']} "
+            f"{d['dense_ms']} ms = {d['dense_over_exact']}x (CPU time "
+            f"{d['dense_over_exact_cpu']}x); same codes: {d['same_codes']} "
             f"(exact {d['exact_codes']}, sampling {d['dense_codes']})"
         )
     cc, pc = r["cold_check"], r["plan_command"]
     click.echo(
         f"cold crf check (unified mission): {cc['check_s']} s vs bare import numpy, z3, lark "
-        f"{cc['bare_imports_s']} s = {cc['ratio']}x (median of {cc['repeats']} fresh processes)"
+        f"{cc['bare_imports_s']} s = {cc['ratio']}x (median of {cc['repeats']} fresh processes; "
+        f"CPU time {cc['check_cpu_s']} s vs {cc['bare_imports_cpu_s']} s = {cc['ratio_cpu']}x)"
     )
     click.echo(
         f"crf plan (unified intent): median {pc['median_s']} s of {pc['repeats']} fresh "
         f"processes {pc['samples_s']}; load average {pc['load_average_1min']}"
     )
+    if "relay_syntheses" in r:
+        rs = r["relay_syntheses"]
+        click.echo(
+            f"relay syntheses ({rs['syntheses']}, unified + avoid-northwest, scenes 0-14): median "
+            f"{rs['median_s']} s, max {rs['max_s']} s, {rs['over_bound']} over {rs['bound_s']:g} s "
+            f"(CPU median {rs['cpu_median_s']} s, max {rs['cpu_max_s']} s)"
+        )
+    click.echo(f"load average at the end: {r['load_average']}")

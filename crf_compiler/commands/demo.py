@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS
+from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE
 from crf_compiler.commands.llm_options import quiet_option
 from knowledge_base.cli_support import kb_option, load_kb_or_exit
 
@@ -35,8 +35,14 @@ def demo(out_dir: Path, seed: int, no_fly: bool, quiet: bool, kb_dir: Path | Non
     """Generate a scene, plan the paper's unified mission offline, verify it, fly it, report."""
     from crf_compiler.bench.demo_run import run_demo
     from crf_compiler.progress import reporter
+    from knowledge_base.generator import pads
 
     kb = load_kb_or_exit(kb_dir)
+    try:
+        pads(kb.fleet_ids())  # the generated scene needs a pad per fleet UAV
+    except ValueError as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_USAGE)
     # run_demo's phases: scene, planning, verifying, and flying unless --no-fly
     with reporter("crf demo", quiet=quiet, total=3 if no_fly else 4) as progress:
         r = run_demo(

@@ -10,6 +10,7 @@ import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_UNPROVEN, EXIT_USAGE
 from crf_compiler.commands.llm_options import backend_options, backend_options_from, quiet_option
+from knowledge_base.cli_support import kb_option, selected_fleet
 
 EXIT_BY_STATUS = {
     "ok": EXIT_OK,
@@ -28,14 +29,16 @@ def _fail(message: str) -> None:
 def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
     from crf_compiler.grounding.context import AnnotationError, load_annotations
     from knowledge_base import SceneError, load_scene
-    from knowledge_base.kb import KBError, load_kb
+    from knowledge_base.kb import FleetError, KBError, load_kb
 
     try:
-        kb = load_kb(kb_dir)
+        kb = load_kb(kb_dir, fleet=selected_fleet())
+    except FleetError as exc:
+        _fail("--fleet: " + "; ".join(exc.problems))
     except KBError as exc:
         _fail("knowledge base: " + "; ".join(getattr(exc, "problems", [str(exc)])))
     try:
-        scene = load_scene(scene_path, tuple(kb.fleet))
+        scene = load_scene(scene_path, kb.fleet_ids())
     except SceneError as exc:
         _fail("scene: " + "; ".join(getattr(exc, "problems", [str(exc)])))
     except OSError as exc:
@@ -147,7 +150,7 @@ def _utterance(intent: str | None, audio: str | None, fmt: str):
 @click.option("--annotations", type=click.Path(dir_okay=False), help="Marks on the map (JSON).")
 @click.option("--audio", type=click.Path(dir_okay=False), help="Spoken intent (speech to text).")
 @click.option("--no-kb", is_flag=True, help="LLM backends: plan without the knowledge base.")
-@click.option("--kb", "kb_dir", type=click.Path(file_okay=False), help="Another knowledge base.")
+@kb_option
 @backend_options
 @click.option(
     "--grounder",

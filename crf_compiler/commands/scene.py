@@ -8,7 +8,13 @@ from pathlib import Path
 
 import click
 
-from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
+from knowledge_base.cli_support import (
+    EXIT_USAGE,
+    kb_option,
+    load_kb_or_exit,
+    load_scene_or_exit,
+    selected_fleet,
+)
 
 log = logging.getLogger(__name__)
 
@@ -27,12 +33,21 @@ def scene() -> None:
     default=None,
     help="Write the scene here (default: stdout).",
 )
-def generate(seed: int, output: Path | None) -> None:
-    """A random feasible scene per the paper's Table 2; the same seed gives the same bytes."""
+@kb_option
+def generate(seed: int, output: Path | None, kb_dir: Path | None) -> None:
+    """A random feasible scene per the paper's Table 2; the same seed gives the same bytes.
+    With --fleet (or --kb), one pad per fleet UAV in fleet order (15 at most)."""
     from knowledge_base.generator import generate_scene
     from knowledge_base.scene import scene_to_json
 
-    text = scene_to_json(generate_scene(seed))
+    uav_ids = None  # the paper's UAV1-3, without loading the KB
+    if kb_dir is not None or selected_fleet() is not None:
+        uav_ids = load_kb_or_exit(kb_dir).fleet_ids()
+    try:
+        text = scene_to_json(generate_scene(seed, uav_ids))
+    except ValueError as exc:  # more UAVs than pads: a fleet the generator cannot lay out
+        click.echo(f"error: {exc}", err=True)
+        raise click.exceptions.Exit(EXIT_USAGE) from None
     if output is None:
         click.echo(text, nl=False)
         return
