@@ -1,0 +1,110 @@
+"""Fleets beyond three (issue 18): the tactics planner divides the zone among teams of the six-
+and nine-UAV fleets; the six-UAV teams form verifies and takes at most 0.6x the three-UAV plan."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
+from crf_compiler.pipeline import plan_mission
+from crf_compiler.planning import teams as T
+from crf_compiler.planning.tactics import TacticsPlanner
+from knowledge_base.generator import generate_scene
+from knowledge_base.geometry import Polygon
+from knowledge_base.kb import load_kb
+from verifier import verify
+
+UNIFIED = "map the zone, then search it for survivors with thermal, keep a relay link"
+
+
+def _attempts(fleet: str | None, seed: int) -> tuple[dict, object, object]:
+    kb = load_kb(fleet=fleet) if fleet else load_kb()
+    scene = generate_scene(seed, kb.fleet) if fleet else generate_scene(seed)
+    ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
+    pkg = plan_mission(ctx, kb, backend=TacticsPlanner(kb), verify=None, use_embeddings=False)
+    return {a.name: a.program_text for a in pkg.attempts}, scene, kb
+
+
+def _searcher_lane_s(plan, uav: str) -> float:
+    w = plan.uavs[uav].waypoints
+    return sum(b.t_s - a.t_s for a, b in zip(w, w[1:], strict=False) if a.sensor == "infrared")
+
+
+def test_equal_area_chords():
+    assert T.chord_offsets(2) == pytest.approx([0.0], abs=1e-12)
+    quarter = T.chord_offsets(4)
+    assert quarter == pytest.approx([-0.40397, 0.0, 0.40397], abs=1e-4)
+
+
+@pytest.mark.parametrize("fleet,searchers", [("six", 2), ("nine", 4)])
+def test_columns_cover_the_zone_with_equal_areas(fleet, searchers):
+    kb = load_kb(fleet=fleet)
+    scene = generate_scene(3, kb.fleet)
+    z = scene.zone
+    lay = T.layout(z.center, z.radius_m, scene.base[:2], searchers, 4)
+    areas = []
+    for c in range(searchers):
+        disc = [Polygon(tuple(p)) for p in T.cells(lay, c, c)]
+        areas.append(sum(_clipped_area(p, z) for p in disc))
+    assert sum(areas) == pytest.approx(3.14159 * z.radius_m**2, rel=0.01)
+    assert max(areas) / min(areas) < 1.02
+    teams, spare = T.form_teams(kb, scene, 100.0, 110.0)
+    assert sorted(u for t in teams for u in t.searchers) == sorted(
+        u for u, s in kb.fleet.items() if s.role == "searcher"
+    )
+    assert len(teams) == 2 and len(spare) == (1 if fleet == "nine" else 0)
+
+
+def _clipped_area(poly: Polygon, zone) -> float:
+    """The area of a cell inside the zone disc (a grid of 5 m points)."""
+    import numpy as np
+
+    xs = np.arange(zone.center[0] - zone.radius_m, zone.center[0] + zone.radius_m, 5.0) + 2.5
+    ys = np.arange(zone.center[1] - zone.radius_m, zone.center[1] + zone.radius_m, 5.0) + 2.5
+    gx, gy = (g.ravel() for g in np.meshgrid(xs, ys))
+    keep = (gx - zone.center[0]) ** 2 + (gy - zone.center[1]) ** 2 <= zone.radius_m**2
+    return float(poly.contains_array(gx[keep], gy[keep]).sum()) * 25.0
+
+
+@pytest.mark.parametrize("fleet", ["six", "nine"])
+def test_team_forms_come_first_use_every_searcher_and_are_deterministic(fleet):
+    forms, _, kb = _attempts(fleet, 4)
+    assert list(forms)[:2] == ["teams", "teams-sequential"]
+    text = forms["teams"]
+    for uav, spec in kb.fleet.items():
+        if spec.role != "relay":
+            assert re.search(rf"^task \w+ by {uav}\b", text, re.M), uav
+    relays = re.findall(r"^  relay (.+) altitude", text, re.M)
+    assert len(relays) == 2  # one per team; a nine-UAV fleet's third relay stays on the pad
+    assert len(re.findall(r"^  link \w+ -- base", text, re.M)) == 2
+    assert forms == _attempts(fleet, 4)[0]
+
+
+def test_three_uav_fleet_is_offered_no_team_form():
+    forms, _, _ = _attempts(None, 4)
+    assert not any(name.startswith("teams") for name in forms)
+
+
+def test_six_uav_teams_form_verifies_balanced_and_fast():
+    forms, scene, kb = _attempts("six", 4)
+    v = verify(forms["teams"], "teams.crf", scene, kb)
+    assert v.verdict == "valid", [d.code for d in v.errors]
+    lanes = [_searcher_lane_s(v.plan, u) for u, s in kb.fleet.items() if s.role == "searcher"]
+    assert min(lanes) > 0 and max(lanes) / min(lanes) <= 1.3
+    three, scene3, kb3 = _attempts(None, 4)
+    v3 = verify(three["sequential"], "sequential.crf", scene3, kb3)
+    assert v3.verdict == "valid"
+    assert v.plan.duration_s <= 0.6 * v3.plan.duration_s
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 2, 7])
+def test_six_uav_pipeline_chooses_a_team_plan(seed):
+    kb = load_kb(fleet="six")
+    scene = generate_scene(seed, kb.fleet)
+    ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
+    pkg = plan_mission(ctx, kb, use_embeddings=False)
+    assert pkg.status == "ok" and pkg.candidate.startswith("teams")
+    assert pkg.verdict == "valid"
