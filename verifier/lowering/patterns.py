@@ -141,11 +141,9 @@ def _clip_to_geofence(geofence, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a + lo * (b - a)
 
 
-def _lawnmower_variant(lanes, angle, geofence, reverse_order, first_dir, fast=None):
-    """Polyline (world frame) and segment kinds for one start corner: lanes to their coverage
-    ends (clipped to the geofence), joined by the fastest turn that fits (scan_turns). `fast`:
-    the geofence's FastFence (the same answers, sooner), built once per scan by the caller."""
-    fast = fast if fast is not None or geofence is None else FastFence(geofence)
+def _variant_ends(lanes, angle, geofence, reverse_order, first_dir):
+    """Rotated-frame (start, end, direction) of every lane for one start corner: lanes to their
+    coverage ends, clipped to the geofence."""
     order = list(reversed(lanes)) if reverse_order else list(lanes)
     rot_ends: list[tuple[np.ndarray, np.ndarray, float]] = []
     for i, (y, x_lo, x_hi) in enumerate(order):
@@ -155,21 +153,27 @@ def _lawnmower_variant(lanes, angle, geofence, reverse_order, first_dir, fast=No
         a = _clip_to_geofence(geofence, mid, _from_rot((start, y), angle))
         b = _clip_to_geofence(geofence, mid, _from_rot((end, y), angle))
         rot_ends.append((_rot(a[None, :], angle)[0], _rot(b[None, :], angle)[0], direction))
+    return rot_ends
 
-    def inside(pts_rot: np.ndarray) -> np.ndarray:
-        if geofence is None:
-            return np.ones(len(pts_rot), dtype=bool)
-        world = _rot(pts_rot, -angle)
-        return np.asarray(fast.contains_array(world[:, 0], world[:, 1]), dtype=bool)
 
+def _turn_requests(rot_ends) -> list[tuple[Point, Point, float]]:
+    """(end of lane i, start of lane i + 1, direction of lane i) of every turn."""
+    return [
+        (tuple(rot_ends[i - 1][1]), tuple(rot_ends[i][0]), rot_ends[i - 1][2])
+        for i in range(1, len(rot_ends))
+    ]
+
+
+def _variant_path(rot_ends, turns, angle):
+    """Polyline (world frame) and segment kinds of one start corner: its lanes joined by its
+    turns (scan_turns.smooth_turns, one list of points per turn)."""
     pts: list[Point] = []
     kinds: list[str] = []
     for i, (a, b, _direction) in enumerate(rot_ends):
         if i == 0:
             pts.append(tuple(a))
         else:
-            prev_end, prev_dir = rot_ends[i - 1][1], rot_ends[i - 1][2]
-            for p in scan_turns.smooth_turn(tuple(prev_end), tuple(a), prev_dir, inside):
+            for p in turns[i - 1]:
                 pts.append(p)
                 kinds.append("turn")
         if np.linalg.norm(b - a) > 1e-9:
@@ -177,6 +181,18 @@ def _lawnmower_variant(lanes, angle, geofence, reverse_order, first_dir, fast=No
             kinds.append("lane")
     world = _rot(np.asarray(pts, dtype=float), -angle)
     return [tuple(p) for p in world], kinds
+
+
+def _fence_test(fast, angle):
+    """Which rotated-frame points (N, 2) the fence holds (all of them without a fence)."""
+
+    def inside(pts_rot: np.ndarray) -> np.ndarray:
+        if fast is None:
+            return np.ones(len(pts_rot), dtype=bool)
+        world = _rot(pts_rot, -angle)
+        return np.asarray(fast.contains_array(world[:, 0], world[:, 1]), dtype=bool)
+
+    return inside
 
 
 def _from_rot(p: Point, angle: float) -> np.ndarray:
@@ -190,11 +206,17 @@ def _lawnmower(region, spacing, r, start_xy, geofence, directions) -> list[ScanC
     for deg in directions:
         angle = math.radians(deg)
         lanes = _lanes(_rot(bnd, angle), spacing, r)
+        ends = [
+            _variant_ends(lanes, angle, geofence, rev, first_dir)
+            for rev, first_dir in ((False, 1.0), (False, -1.0), (True, 1.0), (True, -1.0))
+        ]
+        # The turns of the four start corners share one fence: laid out together.
+        requests = [_turn_requests(e) for e in ends]
+        flat = scan_turns.smooth_turns([q for r in requests for q in r], _fence_test(fast, angle))
         variants = []
-        for idx, (rev, first_dir) in enumerate(
-            ((False, 1.0), (False, -1.0), (True, 1.0), (True, -1.0))
-        ):
-            pts, kinds = _lawnmower_variant(lanes, angle, geofence, rev, first_dir, fast)
+        for idx, e in enumerate(ends):
+            turns, flat = flat[: len(requests[idx])], flat[len(requests[idx]) :]
+            pts, kinds = _variant_path(e, turns, angle)
             dist = math.hypot(pts[0][0] - start_xy[0], pts[0][1] - start_xy[1])
             variants.append((dist, idx, pts, kinds))
         variants.sort(key=lambda v: (round(v[0], 6), v[1]))

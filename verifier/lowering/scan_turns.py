@@ -37,6 +37,7 @@ ARC_STEP_RAD = math.radians(10.0)  # chord angle: keeps v * |du| well under 2 m/
 # Radius ladder as fractions of half the lane spacing (1.0: the semicircle).
 _RADIUS_FRACTIONS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.42, 0.35, 0.28, 0.22, 0.17, 0.12, 0.08)
 _CHECK_STEP_M = 2.0
+_KEY_CHUNK = 16  # shapes per turn whose key points are tested in one round
 _MIN_PIECE_M = 1.0  # shorter pieces are merged (a tiny chord would force a slow corner)
 # Arcs tighter than this fly slower than sqrt(a rho) (merged pieces, corner plateaus): measured
 # against time_polyline, about a second per arc.
@@ -69,11 +70,15 @@ def _lost_s(v: np.ndarray, sp: TurnSpeeds) -> np.ndarray:
     return (sp.cruise_mps - v) ** 2 / (sp.accel_mps2 * sp.cruise_mps)
 
 
-def _lsl_table(u_b: float, h: float, sp: TurnSpeeds) -> dict[str, np.ndarray]:
-    """Every radius pair of the ladder: radii, line heading phi, line length, time estimate."""
-    ladder = np.asarray(_RADIUS_FRACTIONS) * h / 2
-    r1, r2 = (g.ravel() for g in np.meshgrid(ladder, ladder, indexing="ij"))
-    dx, dy = np.full_like(r1, u_b), h - r2 - r1
+def _lsl_table(u_b: np.ndarray, h: np.ndarray, sp: TurnSpeeds) -> dict[str, np.ndarray]:
+    """Every radius pair of the ladder for each of M turns (u_b, h: (M,)): radii, line heading
+    phi, line length, time estimate, each (M, K). Element by element the arithmetic of one
+    turn alone (the transcendental functions see contiguous arrays either way)."""
+    u_b, h = np.asarray(u_b, dtype=float), np.asarray(h, dtype=float)
+    ladder = np.asarray(_RADIUS_FRACTIONS)[None, :] * h[:, None] / 2
+    n = len(_RADIUS_FRACTIONS)
+    r1, r2 = np.repeat(ladder, n, axis=1), np.tile(ladder, (1, n))  # meshgrid "ij", raveled
+    dx, dy = np.repeat(u_b[:, None], n * n, axis=1), h[:, None] - r2 - r1
     dist = np.hypot(dx, dy)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(dist > 1e-9, (r1 - r2) / dist, 0.0)
@@ -102,41 +107,42 @@ def _lsl_table(u_b: float, h: float, sp: TurnSpeeds) -> dict[str, np.ndarray]:
     return {"r1": r1, "r2": r2, "phi": phi, "ok": ok, "t_s": t_s, "u_b": u_b, "h": h}
 
 
-def _key_points(table: dict[str, np.ndarray]) -> np.ndarray:
-    """(K, M, 2) local-frame sample points of every shape (arc starts, quarters, ends): a cheap
-    first fence test before the full one."""
-    r1, r2, phi = table["r1"], table["r2"], table["phi"]
+def _key_points(r1, r2, phi, u_b, h) -> np.ndarray:
+    """(..., P, 2) local-frame sample points of shapes (radii r1, r2, heading phi of turns
+    u_b, h, all of one shape; arc starts, quarters, ends): a cheap first fence test."""
     c1x, c1y = np.zeros_like(r1), r1
-    c2x, c2y = np.full_like(r2, table["u_b"]), table["h"] - r2
+    c2y = h - r2
     thetas = [np.minimum(phi, ARC_STEP_RAD)] + [phi * f for f in (0.25, 0.5, 0.75, 1.0)]
-    pts = [np.stack([c1x + r1 * np.sin(t), c1y - r1 * np.cos(t)], axis=1) for t in thetas]
+    pts = [np.stack([c1x + r1 * np.sin(t), c1y - r1 * np.cos(t)], axis=-1) for t in thetas]
     rest = math.pi - phi
     thetas2 = [phi + rest * f for f in (0.25, 0.5, 0.75)] + [
         math.pi - np.minimum(rest, ARC_STEP_RAD)
     ]
-    pts += [np.stack([c2x + r2 * np.sin(t), c2y - r2 * np.cos(t)], axis=1) for t in thetas2]
-    return np.stack(pts, axis=1)
+    pts += [np.stack([u_b + r2 * np.sin(t), c2y - r2 * np.cos(t)], axis=-1) for t in thetas2]
+    return np.stack(pts, axis=-2)
 
 
-def _arc(center: np.ndarray, rho: float, th0: float, th1: float) -> list[np.ndarray]:
-    """Points of a left arc for headings th0 -> th1 (excluding th0), local frame."""
+def _arc(center, rho: float, th0: float, th1: float) -> list[tuple[float, float]]:
+    """Points of a left arc for headings th0 -> th1 (excluding th0), local frame (the float
+    arithmetic of center + rho * (sin, -cos), one point at a time)."""
     if th1 - th0 <= 1e-9:
         return []
     n = max(1, math.ceil((th1 - th0) / ARC_STEP_RAD - 1e-9))
     ths = th0 + (th1 - th0) * np.arange(1, n + 1) / n
-    return [center + rho * np.array([math.sin(t), -math.cos(t)]) for t in ths]
+    cx, cy = center
+    return [(cx + rho * math.sin(t), cy + rho * -math.cos(t)) for t in ths.tolist()]
 
 
 def _lsl_points(u_b: float, h: float, r1: float, r2: float, phi: float) -> np.ndarray:
     """Local-frame points after A up to B of one arc-line-arc turn."""
-    c1, c2 = np.array([0.0, r1]), np.array([u_b, h - r2])
-    pts = _arc(c1, r1, 0.0, phi)
-    p2 = c2 + r2 * np.array([math.sin(phi), -math.cos(phi)])
-    if not pts or np.linalg.norm(p2 - pts[-1]) > 1e-9:
+    c2 = (u_b, h - r2)
+    pts = _arc((0.0, r1), r1, 0.0, phi)
+    p2 = (c2[0] + r2 * math.sin(phi), c2[1] + r2 * -math.cos(phi))
+    if not pts or np.linalg.norm(np.array(p2) - np.array(pts[-1])) > 1e-9:
         pts.append(p2)
     pts.extend(_arc(c2, r2, phi, math.pi))
-    pts[-1] = np.array([u_b, h])
-    return _merge_short(np.asarray(pts))
+    pts[-1] = (u_b, h)
+    return _merge_short(np.asarray(pts, dtype=float))
 
 
 def _merge_short(pts: np.ndarray) -> np.ndarray:
@@ -173,28 +179,131 @@ def smooth_turn(
     lanes along x; `direction` is +1 when the ending lane flies +x). The fastest arc-line-arc
     shape whose samples `inside` accepts, else the straight connector [b_rot]. `speeds` rank
     the shapes (default: the built-in knowledge base's)."""
-    ax, ay = a_rot
-    bx, by = b_rot
-    sgn_y = 1.0 if by >= ay else -1.0
-    u_b, h = direction * (bx - ax), sgn_y * (by - ay)
-    if h <= 1e-6:
-        return [(float(bx), float(by))]
-    table = _lsl_table(u_b, h, speeds or builtin_speeds())
-    local = _key_points(table)
-    k_n, m_n = local.shape[:2]
-    flat = local.reshape(-1, 2)
-    rot = np.column_stack([ax + direction * flat[:, 0], ay + sgn_y * flat[:, 1]])
-    passed = table["ok"] & np.asarray(inside(rot), dtype=bool).reshape(k_n, m_n).all(axis=1)
-    order = np.lexsort((np.arange(k_n), np.round(table["t_s"], 9)))
-    for k in order:
-        if not passed[k]:
-            continue
-        pts = _lsl_points(u_b, h, table["r1"][k], table["r2"][k], table["phi"][k])
-        rot = np.column_stack([ax + direction * pts[:, 0], ay + sgn_y * pts[:, 1]])
-        if np.all(inside(_densify(np.array([ax, ay]), rot))):
-            rot[-1] = (bx, by)
-            return [(float(x), float(y)) for x, y in rot]
-    return [(float(bx), float(by))]
+    return smooth_turns([(a_rot, b_rot, direction)], inside, speeds)[0]
+
+
+@dataclass(frozen=True, slots=True)
+class _Turn:
+    """One turn in its local frame: A = (ax, ay), B = (bx, by), u_b, h, and the mirror signs."""
+
+    ax: float
+    ay: float
+    bx: float
+    by: float
+    direction: float
+    sgn_y: float
+    u_b: float
+    h: float
+
+    def to_rot(self, local: np.ndarray) -> np.ndarray:
+        """Local points (N, 2) in the rotated frame."""
+        return np.column_stack(
+            [self.ax + self.direction * local[:, 0], self.ay + self.sgn_y * local[:, 1]]
+        )
+
+
+def smooth_turns(
+    turns: list[tuple[Point, Point, float]], inside: Inside, speeds: TurnSpeeds | None = None
+) -> list[list[Point]]:
+    """smooth_turn of many (a_rot, b_rot, direction) at once, with the same answers: the shape
+    tables, the key-point test and each turn's first full test are done for all together."""
+    out: list[list[Point] | None] = [None] * len(turns)
+    live: list[tuple[int, _Turn]] = []
+    for i, ((ax, ay), (bx, by), direction) in enumerate(turns):
+        sgn_y = 1.0 if by >= ay else -1.0
+        u_b, h = direction * (bx - ax), sgn_y * (by - ay)
+        if h <= 1e-6:
+            out[i] = [(float(bx), float(by))]
+        else:
+            live.append((i, _Turn(ax, ay, bx, by, direction, sgn_y, u_b, h)))
+    if live:
+        table = _lsl_table([t.u_b for _, t in live], [t.h for _, t in live],
+                           speeds or builtin_speeds())  # fmt: skip
+        rank = np.round(table["t_s"], 9)
+        orders = []  # per turn its feasible shapes, fastest first
+        for m in range(len(live)):
+            order = np.lexsort((np.arange(rank.shape[1]), rank[m]))
+            orders.append(order[table["ok"][m, order]].tolist())
+        firsts = _first_key_fits(live, table, orders, inside)
+        for (i, _), pts in zip(live, _first_fits(live, table, orders, firsts, inside), strict=True):
+            out[i] = pts
+    return out  # type: ignore[return-value]
+
+
+def _key_fits(live, table, pairs: list[tuple[int, int]], inside) -> np.ndarray:
+    """For (turn m, shape k) pairs: whether all the shape's key points are inside."""
+    m_idx = np.array([m for m, _ in pairs])
+    k_idx = np.array([k for _, k in pairs])
+    local = _key_points(table["r1"][m_idx, k_idx], table["r2"][m_idx, k_idx],
+                        table["phi"][m_idx, k_idx], table["u_b"][m_idx], table["h"][m_idx])  # fmt: skip
+    ax = np.array([live[m][1].ax for m, _ in pairs])[:, None]
+    ay = np.array([live[m][1].ay for m, _ in pairs])[:, None]
+    dirs = np.array([live[m][1].direction for m, _ in pairs])[:, None]
+    sgns = np.array([live[m][1].sgn_y for m, _ in pairs])[:, None]
+    rot = np.stack([ax + dirs * local[..., 0], ay + sgns * local[..., 1]], axis=-1)
+    fits = np.asarray(inside(rot.reshape(-1, 2)), dtype=bool)
+    return fits.reshape(len(pairs), -1).all(axis=1)
+
+
+def _first_key_fits(live, table, orders, inside) -> list[int | None]:
+    """Per turn the position in its order of the first shape whose key points are inside
+    (None: none is). Shapes are tested _KEY_CHUNK at a time from the fastest, all turns
+    together: the one that fits is nearly always among the first few."""
+    first: list[int | None] = [None] * len(live)
+    start = [0] * len(live)
+    pending = [m for m in range(len(live)) if orders[m]]
+    while pending:
+        spans = {m: range(start[m], min(start[m] + _KEY_CHUNK, len(orders[m]))) for m in pending}
+        pairs = [(m, orders[m][j]) for m in pending for j in spans[m]]
+        fits = iter(_key_fits(live, table, pairs, inside).tolist())
+        still = []
+        for m in pending:
+            hits = [j for j in spans[m] if next(fits)]
+            if hits:
+                first[m] = hits[0]
+            elif spans[m].stop < len(orders[m]):
+                start[m] = spans[m].stop
+                still.append(m)
+        pending = still
+    return first
+
+
+def _shape(turn: _Turn, table, m: int, k: int) -> np.ndarray:
+    """Rotated-frame points after A up to B of shape k of turn m."""
+    local = _lsl_points(turn.u_b, turn.h, table["r1"][m, k], table["r2"][m, k], table["phi"][m, k])
+    return turn.to_rot(local)
+
+
+def _first_fits(live, table, orders, firsts, inside) -> list[list[Point]]:
+    """Per turn the first shape in its order whose key points and densified points are all
+    inside (every turn's first candidate tested in one call), else the straight connector."""
+    cands = [
+        None if j is None else _shape(t, table, m, orders[m][j])
+        for m, ((_, t), j) in enumerate(zip(live, firsts, strict=True))
+    ]
+    samples = [_densify(np.array([t.ax, t.ay]), r) for (_, t), r in zip(live, cands, strict=True)
+               if r is not None]  # fmt: skip
+    ok = iter(
+        np.split(np.asarray(inside(np.vstack(samples)), dtype=bool),
+                 np.cumsum([len(x) for x in samples])[:-1])
+        if samples else []
+    )  # fmt: skip
+    out = []
+    for m, ((_, t), j) in enumerate(zip(live, firsts, strict=True)):
+        rot = cands[m] if j is not None and np.all(next(ok)) else None
+        for k in orders[m][j + 1 :] if rot is None and j is not None else ():
+            if not _key_fits(live, table, [(m, k)], inside)[0]:
+                continue
+            cand = _shape(t, table, m, k)
+            if np.all(inside(_densify(np.array([t.ax, t.ay]), cand))):
+                rot = cand
+                break
+        if rot is None:
+            out.append([(float(t.bx), float(t.by))])
+        else:
+            rot[-1] = (t.bx, t.by)
+            out.append([(x, y) for x, y in rot.tolist()])
+    return out
 
 
 # --- fillets at the corners of keep-out detours ------------------------------------------------
