@@ -5,12 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-UAV_COLOURS = {"UAV1": "#1f77b4", "UAV2": "#d62728", "UAV3": "#2ca02c"}
-_OTHER = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
-
-
-def colour_of(uav: str, index: int) -> str:
-    return UAV_COLOURS.get(uav, _OTHER[index % len(_OTHER)])
+from runtime.colours import fleet_colours, id_order
 
 
 def draw_plan(ax, plan, scene, diagnostics=()) -> None:
@@ -18,8 +13,9 @@ def draw_plan(ax, plan, scene, diagnostics=()) -> None:
     from knowledge_base.mapview import draw_scene
 
     draw_scene(ax, scene, show_hidden=False, labels=True)
-    for i, (uav, track) in enumerate(sorted(plan.uavs.items())):
-        colour = colour_of(uav, i)
+    colours = fleet_colours({u: t.role for u, t in plan.uavs.items()})
+    for uav in sorted(plan.uavs, key=id_order):
+        track, colour = plan.uavs[uav], colours[uav]
         wps = track.waypoints
         ax.plot(
             [w.p[0] for w in wps],

@@ -13,17 +13,20 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
+from runtime.colours import fleet_colours, id_order  # noqa: E402
 from runtime.flight import SimResult  # noqa: E402
 from verifier.plan import AIRBORNE_M  # noqa: E402
-
-COLORS = {"UAV1": "#1f77b4", "UAV2": "#d62728", "UAV3": "#2ca02c"}
 
 
 def _states(result: SimResult) -> tuple[list[float], dict[str, np.ndarray]]:
     rows = [e for e in result.trace_events if e["kind"] == "state"]
     ts = [e["t_s"] for e in rows]
-    ids = sorted(rows[0]["uavs"]) if rows else []
+    ids = sorted(rows[0]["uavs"], key=id_order) if rows else []
     return ts, {u: np.array([e["uavs"][u]["p"] for e in rows]) for u in ids}
+
+
+def _colours(result: SimResult, tracks) -> dict[str, str]:
+    return fleet_colours({u: result.roles.get(u, "") for u in tracks})
 
 
 def _draw_outlines(ax, result: SimResult) -> None:
@@ -61,9 +64,10 @@ def plot_trajectories(result: SimResult, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(8, 8))
     _scene_background(ax, result)
     _, tracks = _states(result)
+    colours = _colours(result, tracks)
     for u, xyz in tracks.items():
         if len(xyz):
-            ax.plot(xyz[:, 0], xyz[:, 1], lw=1.0, color=COLORS.get(u), label=f"{u} flown")
+            ax.plot(xyz[:, 0], xyz[:, 1], lw=1.0, color=colours[u], label=f"{u} flown")
     for s in result.metrics["survivors"]:
         ax.plot(*s["position"][:2], "*", ms=12, color="gold", mec="k")
     ax.set_aspect("equal")
@@ -108,18 +112,19 @@ def plot_links(result: SimResult, path: Path) -> Path:
     lim, roles, base = result.limits, result.roles, result.view.base
     relays = [u for u, r in roles.items() if r == "relay" and u in tracks]
     fig, ax = plt.subplots(figsize=(10, 4))
+    colours = _colours(result, tracks)
     for u, xyz in tracks.items():
         if not len(xyz):
             continue
         if roles.get(u) in ("inspector", "searcher") and relays:
             d = _nearest_airborne(xyz, [tracks[r] for r in relays])
             d[xyz[:, 2] < AIRBORNE_M] = np.nan  # the link rule applies to airborne UAVs only
-            ax.plot(ts, d, color=COLORS.get(u), label=f"{u} to the nearest relay")
+            ax.plot(ts, d, color=colours[u], label=f"{u} to the nearest relay")
         elif roles.get(u) == "relay":
             ax.plot(
                 ts,
                 np.linalg.norm(xyz - np.array(base), axis=1),
-                color=COLORS.get(u),
+                color=colours[u],
                 label=f"{u} to base",
             )
     ax.axhline(lim.relay_link_m, color="k", ls="--", lw=0.8, label=f"link {lim.relay_link_m:g} m")

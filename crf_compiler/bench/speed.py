@@ -253,6 +253,9 @@ def run_speed(
     out["exact_vs_dense"] = dense_ratios(seed, repeats)
     out["cold_check"] = cold_check(seed, max(5, repeats))
     out["plan_command"] = plan_command(seed, repeats)
+    from crf_compiler.bench.fleet_mission import nine_phases
+
+    out["nine_uavs"] = nine_phases(repeats, fly)  # issue 18: the verifier and runtime at N
     if relay:
         from crf_compiler.bench.speed_relay import relay_syntheses
 

@@ -215,6 +215,19 @@ def speed_cmd(seed, repeats, no_fly, fmt, quiet) -> None:
         f"crf plan (unified intent): median {pc['median_s']} s of {pc['repeats']} fresh "
         f"processes {pc['samples_s']}; load average {pc['load_average_1min']}"
     )
+    if "nine_uavs" in r:
+        n = r["nine_uavs"]
+        click.echo(
+            f"nine UAVs (crf_compiler.bench.fleet_mission, scene seed {n['seed']}, "
+            f"{n['segments']} segments, {n['verdict']}): verify phases (median, ms) "
+            f"{n['verify_ms']}; cold crf check --fleet nine {n['cold_check_s']} s"
+        )
+        for kind, f in n.get("flight", {}).items():
+            click.echo(
+                f"  flight {kind}: {f['simulate_s']} s wall, {f['real_time_factor']}x real time; "
+                f"success {f['success']}, {f['violations']} violation(s), {f['replans']} "
+                f"replan(s), {f['failsafes']} failsafe(s)"
+            )
     if "relay_syntheses" in r:
         rs = r["relay_syntheses"]
         click.echo(
