@@ -79,3 +79,52 @@ def test_mapped_times_match_one_lookup_at_a_time():
     xs, ys = rng.uniform(-260, 260, 500), rng.uniform(-260, 260, 500)
     got = ctx.raster.mapped_times(xs, ys)
     assert got.tolist() == [ctx.raster.mapped_time(x, y) for x, y in zip(xs, ys, strict=True)]
+
+
+def _textbook_add_segment(raster: MappedRaster, t0, t1, p0, p1) -> None:
+    """add_segment as first written (-b -/+ sqrt(disc) over 2a on the corner grid)."""
+    r = min(float(p0[2]), float(p1[2]))
+    sl = raster._window(min(p0[0], p1[0]) - r, min(p0[1], p1[1]) - r,
+                        max(p0[0], p1[0]) + r, max(p0[1], p1[1]) + r)  # fmt: skip
+    if r <= 0.0 or sl is None:
+        return
+    (i0, i1), (j0, j1) = sl
+    xs = raster.xmin + np.arange(i0, i1 + 1) * raster.cell_m
+    ys = raster.ymin + np.arange(j0, j1 + 1) * raster.cell_m
+    ex, ey = float(p0[0]) - xs[None, :], float(p0[1]) - ys[:, None]
+    dx, dy = float(p1[0] - p0[0]), float(p1[1] - p0[1])
+    a = dx * dx + dy * dy
+    c = ex * ex + ey * ey - r * r
+    if a <= 0.0:
+        lo_c, hi_c = np.where(c <= 0, 0.0, 2.0), np.where(c <= 0, 1.0, -1.0)
+    else:
+        b = 2.0 * (ex * dx + ey * dy)
+        disc = b * b - 4 * a * c
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        lo_c = np.where(disc >= 0, (-b - sq) / (2 * a), 2.0)
+        hi_c = np.where(disc >= 0, (-b + sq) / (2 * a), -1.0)
+    lo = np.maximum(
+        np.maximum(lo_c[:-1, :-1], lo_c[1:, :-1]), np.maximum(lo_c[:-1, 1:], lo_c[1:, 1:])
+    )
+    hi = np.minimum(
+        np.minimum(hi_c[:-1, :-1], hi_c[1:, :-1]), np.minimum(hi_c[:-1, 1:], hi_c[1:, 1:])
+    )
+    lo, hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
+    t = np.where(lo <= hi, t0 + lo * (t1 - t0), np.inf)
+    block = raster.t_mapped[j0:j1, i0:i1]
+    np.minimum(block, t, out=block)
+
+
+def test_add_segment_gives_the_textbook_floats():
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        fast, slow = (MappedRaster(-300.0, -250.0, 300, 260) for _ in range(2))
+        t, p = 0.0, np.array([*rng.uniform(-200, 200, 2), rng.choice([0.0, 20.0, 100.0])])
+        for _ in range(20):
+            q = p + np.array([*rng.normal(0, 60 if rng.random() < 0.7 else 2, 2), 0.0])
+            q = p.copy() if rng.random() < 0.1 else q  # a hover
+            dt = float(rng.uniform(0, 30))
+            fast.add_segment(t, t + dt, tuple(p), tuple(q))
+            _textbook_add_segment(slow, t, t + dt, tuple(p), tuple(q))
+            t, p = t + dt, q
+        assert np.array_equal(fast.t_mapped, slow.t_mapped)

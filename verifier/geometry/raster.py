@@ -109,27 +109,27 @@ class MappedRaster:
         ey = float(p0[1]) - ys[:, None]
         dx, dy = float(p1[0] - p0[0]), float(p1[1] - p0[1])
         a = dx * dx + dy * dy
-        c = ex * ex + ey * ey - r * r
+        c = ex * ex + ey * ey
+        c -= r * r
         if a <= 0.0:
             lo_c = np.where(c <= 0, 0.0, 2.0)
             hi_c = np.where(c <= 0, 1.0, -1.0)
         else:
-            b = 2.0 * (ex * dx + ey * dy)
-            disc = b * b - 4 * a * c
-            sq = np.sqrt(np.maximum(disc, 0.0))
-            lo_c = np.where(disc >= 0, (-b - sq) / (2 * a), 2.0)
-            hi_c = np.where(disc >= 0, (-b + sq) / (2 * a), -1.0)
-        lo = np.maximum(
-            np.maximum(lo_c[:-1, :-1], lo_c[1:, :-1]), np.maximum(lo_c[:-1, 1:], lo_c[1:, 1:])
-        )
-        hi = np.minimum(
-            np.minimum(hi_c[:-1, :-1], hi_c[1:, :-1]), np.minimum(hi_c[:-1, 1:], hi_c[1:, 1:])
-        )
-        lo = np.maximum(lo, 0.0)
-        hi = np.minimum(hi, 1.0)
-        t = np.where(lo <= hi, t0 + lo * (t1 - t0), np.inf)
+            lo_c, hi_c = _corner_roots(ex, ey, dx, dy, a, c)
+        lo = np.maximum(lo_c[:-1, :-1], lo_c[1:, :-1])
+        np.maximum(lo, lo_c[:-1, 1:], out=lo)
+        np.maximum(lo, lo_c[1:, 1:], out=lo)
+        hi = np.minimum(hi_c[:-1, :-1], hi_c[1:, :-1])
+        np.minimum(hi, hi_c[:-1, 1:], out=hi)
+        np.minimum(hi, hi_c[1:, 1:], out=hi)
+        np.maximum(lo, 0.0, out=lo)
+        np.minimum(hi, 1.0, out=hi)
+        empty = lo > hi
+        lo *= t1 - t0
+        lo += t0
+        lo[empty] = np.inf
         block = self.t_mapped[j0:j1, i0:i1]
-        np.minimum(block, t, out=block)
+        np.minimum(block, lo, out=block)
 
     # --- queries ---
 
@@ -206,6 +206,25 @@ class MappedRaster:
         xs = self.xmin + np.arange(i0, i1) * self.cell_m
         ys = self.ymin + np.arange(j0, j1) * self.cell_m
         return np.meshgrid(xs, ys)
+
+
+def _corner_roots(ex, ey, dx: float, dy: float, a: float, c: np.ndarray):
+    """(lo, hi) per corner: the roots in s of |corner - (p0 + s d)| = r, lo = 2 and hi = -1 where
+    there are none. Fewer passes than the textbook -b -/+ sqrt(disc) over 2a, with the same
+    floats: doubling, negating and commuting are exact (b = 2 (ex dx + ey dy))."""
+    b = ex * (2.0 * dx) + ey * (2.0 * dy)
+    disc = b * b
+    disc -= (4 * a) * c
+    none = ~(disc >= 0)
+    sq = np.maximum(disc, 0.0, out=disc)
+    np.sqrt(sq, out=sq)
+    lo = b + sq  # -(-b - sq)
+    lo /= -2 * a
+    hi = np.subtract(sq, b, out=sq)  # -b + sq
+    hi /= 2 * a
+    lo[none] = 2.0
+    hi[none] = -1.0
+    return lo, hi
 
 
 def _default_bounds(plan: Plan, scene) -> tuple[float, float, float, float]:
