@@ -20,6 +20,9 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
         if not U.ref.airborne():
             send_home(sim, [u], t, S, "the UAVs it escorted have landed")
         return
+    if U.mode == "plan" and U.airborne and sim.roles.get(u) == "relay" and _team_down(sim, u):
+        send_home(sim, [u], t, S, "the UAVs it serves have landed or stay on their pads")
+        return
     if U.airborne and U.flown_s >= lim.usable_endurance_s:
         send_home(sim, [u], t, S, "endurance reserve reached")
         return
@@ -81,6 +84,16 @@ def served_by(sim, relay: str) -> list[str]:
                 if relay in listed or (not listed and _nearest_up(sim, a, cands) == relay):
                     out.add(a)
     return sorted(out)
+
+
+def _team_down(sim, relay: str) -> bool:
+    """Launches were cancelled and every UAV this relay serves is down for good (landed, or
+    kept on its pad): its planned track would follow no one. (With one relay a cancel comes
+    with that relay escorting or sent home itself, so this is for a fleet of teams.)"""
+    if not any(X.mode == "grounded" for X in sim.uavs.values()):
+        return False
+    served = served_by(sim, relay)
+    return bool(served) and all(sim.uavs[x].mode in ("landed", "grounded") for x in served)
 
 
 def _nearest_up(sim, uav: str, relays) -> str | None:

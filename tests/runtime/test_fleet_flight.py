@@ -190,3 +190,21 @@ def test_nine_uavs_fly_the_strips_mission_with_refinement():
     assert m["success"] and m["violations"] == [] and m["failsafes"] == 0 and m["replans"] >= 1
     assert all(m["flight_time_s"][u] > 0 for u in NINE_ROLES)
     assert all(not math.isnan(x) for x in m["max_tracking_error_m"].values())
+
+
+@pytest.mark.slow
+def test_a_relay_whose_team_stays_on_the_ground_goes_home():
+    """Scene 2 without refinement: a wind alert sends relay UAV3 home and every searcher's
+    launch is cancelled; UAV6 (its team UAV5, UAV7 on their pads) goes home at once, UAV9 when
+    its mapper UAV4 has landed (UAV8 on its pad), instead of following no one to the end."""
+    kb, scene, _, v = nine(NINE_SEED)
+    res = simulate(v.plan, scene, kb, verification=v)
+    assert res.metrics["violations"] == []
+    (cancel,) = _decisions(res, "launch_cancelled")
+    assert cancel["uavs"] == ["UAV2", "UAV5", "UAV7", "UAV8"]
+    home = {e["uavs"][0]: e["t_s"] for e in _decisions(res, "failsafe_return")
+            if e["reason"].startswith("the UAVs it serves have landed")}  # fmt: skip
+    landed4 = next(e["t_s"] for e in res.trace_events if e.get("type") == "landed"
+                   and e["uav"] == "UAV4")  # fmt: skip
+    assert sorted(home) == ["UAV6", "UAV9"]
+    assert home["UAV6"] - cancel["t_s"] < 0.1 and home["UAV9"] == landed4
