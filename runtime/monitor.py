@@ -127,37 +127,29 @@ class Monitor:
         transit = lim.safe_transit_altitude_m
         for u in ids:
             p, up = pos[u], airborne[u]
-            self._flag(
-                ("CRF-E303", u, "ceiling"),
-                p[2] > self.ceiling_m,
-                t_s,
-                f"{u} at {p[2]:.1f} m above the ceiling {self.ceiling_m:g} m",
-                p[2],
-            )
+            high = p[2] > self.ceiling_m  # messages are written only for a new episode
+            msg = f"{u} at {p[2]:.1f} m above the ceiling {self.ceiling_m:g} m" if high else ""
+            self._flag(("CRF-E303", u, "ceiling"), high, t_s, msg, p[2])
             inside = (
                 self.geofence.contains(p[0], p[1])
                 if self.geofence is not None
                 else self.view.in_area(p[0], p[1])
             )
-            self._flag(
-                ("CRF-E305", u, "fence"),
-                not inside,
-                t_s,
-                f"{u} left the geofence at ({p[0]:.1f}, {p[1]:.1f})",
-            )
+            msg = "" if inside else f"{u} left the geofence at ({p[0]:.1f}, {p[1]:.1f})"
+            self._flag(("CRF-E305", u, "fence"), not inside, t_s, msg)
             low = (
                 up
                 and p[2] < transit
                 and self.outside_base(p)
                 and not self.ground.is_mapped(p[0], p[1], t_s)
             )
-            self._flag(
-                ("CRF-E304", u, "unmapped"),
-                low,
-                t_s,
+            msg = (
                 f"{u} at {p[2]:.1f} m over unmapped ground at ({p[0]:.1f}, {p[1]:.1f}), "
-                f"below {transit:g} m",
+                f"below {transit:g} m"
+                if low
+                else ""
             )
+            self._flag(("CRF-E304", u, "unmapped"), low, t_s, msg)
             for z in winds_active:
                 c = z.center
                 d = math.dist((p[0], p[1], p[2]), c)
@@ -273,13 +265,9 @@ class Monitor:
     def endurance(self, t_s: float, uav: str, flown_s: float) -> None:
         """Rule 7: flight time within the usable endurance."""
         lim = self.limits.usable_endurance_s
-        self._flag(
-            ("CRF-E203", uav, "endurance"),
-            flown_s > lim,
-            t_s,
-            f"{uav} has flown {flown_s:.0f} s, usable endurance {lim:.0f} s",
-            flown_s,
-        )
+        over = flown_s > lim
+        msg = f"{uav} has flown {flown_s:.0f} s, usable endurance {lim:.0f} s" if over else ""
+        self._flag(("CRF-E203", uav, "endurance"), over, t_s, msg, flown_s)
 
     def close(self, t_s: float) -> None:
         """End the mission: close open episodes."""

@@ -64,10 +64,5 @@ def _altitude(mon: Any, r: Any, t_s: float, pos: dict, airborne: dict) -> None:
     broken = applies and (z < r.limit_m if r.op == ">=" else z > r.limit_m)
     code = "CRF-E304" if r.over_unmapped else "CRF-E303"
     where = " over unmapped ground" if r.over_unmapped else ""
-    mon._flag(
-        (code, r.uav, f"alt{r.op}{r.limit_m:g}"),
-        broken,
-        t_s,
-        f"{r.uav} at {z:.1f} m{where}, stated altitude {r.op} {r.limit_m:g} m",
-        z,
-    )
+    msg = f"{r.uav} at {z:.1f} m{where}, stated altitude {r.op} {r.limit_m:g} m" if broken else ""
+    mon._flag((code, r.uav, f"alt{r.op}{r.limit_m:g}"), broken, t_s, msg, z)
