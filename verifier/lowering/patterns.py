@@ -255,6 +255,23 @@ def boundary(keepouts, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a + lo * (b - a)
 
 
+def _sampled_hits(pts: np.ndarray, keepouts):
+    """Per segment of the polyline: its samples (xs, ys), _SAMPLE_STEP_M apart, and which lie in
+    a keep-out (one in_keepout call for all; its answer for a point does not depend on the
+    others)."""
+    xs_all, ys_all = [], []
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        n = max(2, math.ceil(np.linalg.norm(b - a) / _SAMPLE_STEP_M) + 1)
+        ts = np.linspace(0.0, 1.0, n)
+        xs_all.append(a[0] + ts * (b[0] - a[0]))
+        ys_all.append(a[1] + ts * (b[1] - a[1]))
+    if not xs_all:
+        return []
+    hits = in_keepout(keepouts, np.concatenate(xs_all), np.concatenate(ys_all))
+    cuts = np.cumsum([len(x) for x in xs_all])[:-1]
+    return zip(xs_all, ys_all, np.split(hits, cuts), strict=True)
+
+
 def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | None:
     """Split the path where it crosses keep-outs and join the pieces with the connector."""
     pts = np.asarray(cand.points, dtype=float)
@@ -263,13 +280,9 @@ def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | 
     if in_keepout(keepouts, pts[:1, 0], pts[:1, 1])[0]:
         raise PatternError(f"{cand.label}: the scan starts inside a keep-out region")
     exit_pt = None  # where the path entered a keep-out (waiting for it to come out)
-    for k in range(len(pts) - 1):
-        a, b = pts[k], pts[k + 1]
-        n = max(2, math.ceil(np.linalg.norm(b - a) / _SAMPLE_STEP_M) + 1)
-        ts = np.linspace(0.0, 1.0, n)
-        xs, ys = a[0] + ts * (b[0] - a[0]), a[1] + ts * (b[1] - a[1])
-        hit = in_keepout(keepouts, xs, ys)
-        for j in range(1, n):
+    for k, (xs, ys, hit) in enumerate(_sampled_hits(pts, keepouts)):
+        b = pts[k + 1]
+        for j in (np.flatnonzero(hit[1:] != hit[:-1]) + 1).tolist():  # only where hit changes
             p_prev, p_cur = np.array([xs[j - 1], ys[j - 1]]), np.array([xs[j], ys[j]])
             if exit_pt is None and hit[j] and not hit[j - 1]:
                 exit_pt = boundary(keepouts, p_prev, p_cur)
