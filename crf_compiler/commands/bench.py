@@ -124,6 +124,45 @@ def mission_cmd(
     )
 
 
+@bench.command("fleets")
+@click.option("--fleets", default="three,six,nine", show_default=True, help="Comma-separated.")
+@click.option("--scenes", type=click.IntRange(min=1), default=10, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True, help="Scene i is seed + i.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
+@click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
+@click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
+@quiet_option
+@click.option("--kb", "kb_dir", type=click.Path(exists=True, file_okay=False))
+def fleets_cmd(fleets, scenes, seed, out_dir, workers, fmt, quiet, kb_dir) -> None:
+    """Fleet scaling: the unified mission (configuration full) flown on the same scenes with
+    each fleet; mission time, success, coverage and survivors side by side."""
+    import logging
+    from pathlib import Path
+
+    from crf_compiler.bench.fleet_scaling import run_fleet_scaling
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    names = tuple(n.strip() for n in fleets.split(",") if n.strip())
+    if not names:
+        _usage_error("--fleets: name at least one fleet")
+    for name in names:
+        load_kb_or_exit(kb_dir, fleet=name)  # a bad name stops here, not after an hour of flying
+    doc = run_fleet_scaling(
+        out_dir,
+        fleets=names,
+        scenes=scenes,
+        seed=seed,
+        workers=workers,
+        show_progress=fmt == "human" and not quiet,
+        kb_dir=kb_dir,
+    )
+    if fmt == "json":
+        click.echo(json.dumps(doc, indent=1))
+        return
+    click.echo(Path(doc["files"][1]).read_text(encoding="utf-8"))
+    click.echo("wrote " + ", ".join(doc["files"]))
+
+
 @bench.command("verifier")
 @click.option("--scenes", type=click.IntRange(min=1), default=1, show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True)
