@@ -173,9 +173,9 @@ def _fresh_runs_s(argv: list[str], repeats: int) -> list[float]:
     return [w for w, _ in _fresh_runs(argv, repeats)]
 
 
-def _fresh_runs(argv: list[str], repeats: int) -> list[tuple[float, float]]:
-    """(wall, CPU) seconds of `repeats` fresh Python processes running argv; CPU is the
-    child's user + system time."""
+def _fresh_runs(argv: list[str], repeats: int, env=None) -> list[tuple[float, float]]:
+    """(wall, CPU) seconds of `repeats` fresh Python processes running argv (with `env`, else
+    this one's); CPU is the child's user + system time."""
     import resource
     import subprocess
     import sys
@@ -184,7 +184,7 @@ def _fresh_runs(argv: list[str], repeats: int) -> list[tuple[float, float]]:
     for _ in range(repeats):
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, *argv], capture_output=True, check=False)
+        subprocess.run([sys.executable, *argv], capture_output=True, check=False, env=env)
         wall = time.perf_counter() - t0
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         samples.append((wall, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime))
@@ -194,7 +194,11 @@ def _fresh_runs(argv: list[str], repeats: int) -> list[tuple[float, float]]:
 def cold_check(seed: int, repeats: int = 5) -> dict:
     """A cold `crf check examples/unified-sar.crf --scene S` process against a bare
     `import numpy, z3, lark` one: medians of `repeats` fresh processes each, and their ratio
-    (issue 17's target: <= 4x)."""
+    (issue 17's target: <= 4x), in wall and in CPU time. Also with a bytecode cache: where
+    PYTHONDONTWRITEBYTECODE is set (as in some sandboxes) every start compiles crf's ~130
+    modules from source, which site-packages' compiled numpy, z3 and lark never do; the cache
+    lives in a temporary directory (PYTHONPYCACHEPREFIX), the checkout is not touched."""
+    import os
     import tempfile
     from pathlib import Path
 
@@ -206,15 +210,24 @@ def cold_check(seed: int, repeats: int = 5) -> dict:
         scene = Path(tmp) / "scene.json"
         scene.write_text(scene_to_json(generate_scene(seed)), encoding="utf-8")
         argv = ["-m", "crf_compiler.cli", "check", str(mission), "--scene", str(scene)]
-        bare, check = [], []
-        for _ in range(repeats):  # interleaved, so that both see the same load
-            bare += _fresh_runs(["-c", "import numpy, z3, lark"], 1)
-            check += _fresh_runs(argv, 1)
-    b, c = (statistics.median(w for w, _ in s) for s in (bare, check))
-    bc, cc = (statistics.median(u for _, u in s) for s in (bare, check))
+        cached = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        cached["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
+        _fresh_runs(argv, 1, cached)  # fills the cache
+        runs: dict[str, list] = {"bare": [], "check": [], "cached": []}
+        for _ in range(repeats):  # interleaved, so that all see the same load
+            runs["bare"] += _fresh_runs(["-c", "import numpy, z3, lark"], 1)
+            runs["check"] += _fresh_runs(argv, 1)
+            runs["cached"] += _fresh_runs(argv, 1, cached)
+    wall = {k: statistics.median(w for w, _ in v) for k, v in runs.items()}
+    cpu = {k: statistics.median(u for _, u in v) for k, v in runs.items()}
+    b, c, bc = wall["bare"], wall["check"], cpu["bare"]
     return {"repeats": repeats, "bare_imports_s": round(b, 3), "check_s": round(c, 3),
             "ratio": round(c / b, 1), "bare_imports_cpu_s": round(bc, 3),
-            "check_cpu_s": round(cc, 3), "ratio_cpu": round(cc / bc, 1)}  # fmt: skip
+            "check_cpu_s": round(cpu["check"], 3), "ratio_cpu": round(cpu["check"] / bc, 1),
+            "bytecode_cached": {"check_s": round(wall["cached"], 3),
+                                "ratio": round(wall["cached"] / b, 1),
+                                "check_cpu_s": round(cpu["cached"], 3),
+                                "ratio_cpu": round(cpu["cached"] / bc, 1)}}  # fmt: skip
 
 
 def plan_command(seed: int, repeats: int) -> dict:

@@ -250,6 +250,12 @@ def speed_cmd(seed, repeats, no_fly, fmt, quiet) -> None:
         f"{cc['bare_imports_s']} s = {cc['ratio']}x (median of {cc['repeats']} fresh processes; "
         f"CPU time {cc['check_cpu_s']} s vs {cc['bare_imports_cpu_s']} s = {cc['ratio_cpu']}x)"
     )
+    if "bytecode_cached" in cc:
+        bc = cc["bytecode_cached"]
+        click.echo(
+            f"  with a bytecode cache: {bc['check_s']} s = {bc['ratio']}x (CPU time "
+            f"{bc['check_cpu_s']} s = {bc['ratio_cpu']}x)"
+        )
     click.echo(
         f"crf plan (unified intent): median {pc['median_s']} s of {pc['repeats']} fresh "
         f"processes {pc['samples_s']}; load average {pc['load_average_1min']}"
