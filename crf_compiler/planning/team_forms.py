@@ -108,13 +108,16 @@ def _leaf(task, duty, region, uav, role, name, after="", reason="") -> TaskNode:
 
 def _regions(team: T.Team, lay: T.Layout, scene) -> tuple[list[str], list[list[str]]]:
     """The team's mapping rows (its band, kept inside the fence) and each searcher's cells."""
-    lim_inset = 36.0  # the mapping margin (30 m), the tracking margin (3 m) and a raster cell
     first, last = team.columns[0], team.columns[-1]
-    maps = [
-        polygon_text(T.inside_fence(c, scene.area, lim_inset)) for c in T.cells(lay, first, last)
-    ]
+    maps = [polygon_text(T.inside_fence(c, scene.area)) for c in T.cells(lay, first, last)]
+    # A search cell stays inside its mapping cell where the zone meets the fence: the low lanes'
+    # turns then stay over the ground its mapping scan maps (rule 2, CRF-E304).
     searches = [
-        [polygon_text(c) for c in T.cells(lay, col, col, T.SEARCH_GAP_M)] for col in team.columns
+        [
+            polygon_text(T.inside_fence(c, scene.area))
+            for c in T.cells(lay, col, col, T.SEARCH_GAP_M)
+        ]
+        for col in team.columns
     ]
     return maps, searches
 
@@ -128,7 +131,7 @@ def _pipelined(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNode
         hold = len(team.searchers) == 1  # the mapper outpaces one searcher: keep it near
         for r in range(rows):
             after, why = "", ""
-            if hold and r >= 2:
+            if hold and r >= 1:
                 after = " and ".join(
                     f"search_{c + 1}_{r}.covered({cs[r - 1]}, {COORDINATED_START_PCT}%)"
                     for _, c, cs in cols
@@ -156,14 +159,15 @@ def _sequential(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNod
     for k, team in enumerate(teams, start=1):
         first, last = team.columns[0], team.columns[-1]
         band = T.inside_fence(T.band(T.disc_polygon(lay.center, lay.radius_m), "x",
-                                     *_span(lay, first, last)), scene.area, 36.0)  # fmt: skip
+                                     *_span(lay, first, last)), scene.area)  # fmt: skip
         name = f"mapping_{k}"
         out.append((_leaf(f"map band {k}", "mapping", polygon_text(band), team.inspector,
                           "inspector", name), team))  # fmt: skip
         out.append((_leaf(f"{team.inspector} home", "return", "", team.inspector, "inspector",
                           f"homing_{k}", f"{name}.done"), team))  # fmt: skip
         for uav, c in zip(team.searchers, team.columns, strict=True):
-            column = T.band(T.disc_polygon(lay.center, lay.radius_m), "x", *_span(lay, c, c, True))
+            column = T.inside_fence(T.band(T.disc_polygon(lay.center, lay.radius_m), "x",
+                                           *_span(lay, c, c, True)), scene.area)  # fmt: skip
             out.append((_leaf(f"search column {c + 1}", "search", polygon_text(column), uav,
                               "searcher", f"searching_{c + 1}", f"{name}.done",
                               "mapping before low-altitude search (rule 2)"), team))  # fmt: skip

@@ -113,7 +113,10 @@ def cells(lay: Layout, first_col: int, last_col: int, gap_m: float = 0.0) -> lis
     return [band(column, "y", *_cut(lay.y_cuts, r)) for r in lay.row_order]
 
 
-def inside_fence(poly: list[Point], area, inset_m: float) -> list[Point]:
+FENCE_INSET_M = 36.0  # the mapping margin (30 m), the tracking margin (3 m) and a raster cell
+
+
+def inside_fence(poly: list[Point], area, inset_m: float = FENCE_INSET_M) -> list[Point]:
     """The polygon kept inset_m inside the operating area (a mapping scan maps its region grown
     by the mapping margin: its lanes then need no clipping at the geofence)."""
     poly = band(poly, "x", area.min[0] + inset_m, area.max[0] - inset_m)
