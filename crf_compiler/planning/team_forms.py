@@ -61,9 +61,10 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
     """(name, program text, decomposition, task tree, tactics used) per team form, or none."""
     m_alt = _first_altitude(tactics["mapping"].template, tactics["mapping"]) or 100.0
     r_alt = _first_altitude(tactics["moving_relay"].template, tactics["moving_relay"]) or 110.0
-    teams, _spare = T.form_teams(planner.kb, scene, m_alt, r_alt)
+    teams, spare = T.form_teams(planner.kb, scene, m_alt, r_alt)
     if not teams:
         return []
+    groups = T.relay_groups(teams, spare)
     z = scene.zone
     n_cols = sum(len(t.searchers) for t in teams)
     lay = T.layout(z.center, z.radius_m, scene.base[:2], n_cols, planner.policy.cell_rows)
@@ -71,16 +72,19 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
     names = ["teams-sequential"] if "sequential" in schedule else ["teams", "teams-sequential"]
     out = []
     for name in names:
-        leaves = (
-            _pipelined(teams, lay, scene) if name == "teams" else _sequential(teams, lay, scene)
-        )
-        blocks = [_block(planner, intent, scene, tactics, leaf, team) for leaf, team in leaves]
+        form = _pipelined if name == "teams" else _sequential
+        leaves = form(teams, lay, scene, groups)
+        relays = {f"relaying_{i}": g for i, g in enumerate(groups, start=1)}
+        blocks = [
+            _block(planner, intent, scene, tactics, leaf, team, relays.get(leaf.name))
+            for leaf, team in leaves
+        ]
         planner._fix_takeoffs_and_returns(blocks)
         planner._apply_altitude_bounds(blocks, intent)
         nodes = [leaf for leaf, _ in leaves]
         planner._apply_patterns(blocks, nodes, intent)
         fleet = sorted({(b.uav, leaf.role) for b, leaf in zip(blocks, nodes, strict=True)})
-        links = _links(teams, planner.kb.limits)
+        links = _links(groups, planner.kb.limits)
         rest = planner._constraints(intent, scene, base, nodes, fleet, blocks)
         constraints = links + [c for c in rest if not c.startswith("link ")]
         draft = Draft(planner._mission_name(intent, name), fleet, constraints, blocks)
@@ -122,7 +126,7 @@ def _regions(team: T.Team, lay: T.Layout, scene) -> tuple[list[str], list[list[s
     return maps, searches
 
 
-def _pipelined(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNode, T.Team]]:
+def _pipelined(teams: list[T.Team], lay: T.Layout, scene, groups) -> list[tuple[TaskNode, T.Team]]:
     out: list[tuple[TaskNode, T.Team]] = []
     rows = len(lay.row_order)
     for k, team in enumerate(teams, start=1):
@@ -150,11 +154,11 @@ def _pipelined(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNode
                 out.append((_leaf(f"search row {r + 1} of column {c + 1}", "search", cs[r], uav,
                                   "searcher", f"search_{c + 1}_{r + 1}", f"mapping_{k}_{r + 1}.done",
                                   "low-flyable once mapped (rule 2)"), team))  # fmt: skip
-        out.append((_relay_leaf(k, team), team))
+        out += _relay_leaves(k, team, groups)
     return out
 
 
-def _sequential(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNode, T.Team]]:
+def _sequential(teams: list[T.Team], lay: T.Layout, scene, groups) -> list[tuple[TaskNode, T.Team]]:
     out: list[tuple[TaskNode, T.Team]] = []
     for k, team in enumerate(teams, start=1):
         first, last = team.columns[0], team.columns[-1]
@@ -171,7 +175,7 @@ def _sequential(teams: list[T.Team], lay: T.Layout, scene) -> list[tuple[TaskNod
             out.append((_leaf(f"search column {c + 1}", "search", polygon_text(column), uav,
                               "searcher", f"searching_{c + 1}", f"{name}.done",
                               "mapping before low-altitude search (rule 2)"), team))  # fmt: skip
-        out.append((_relay_leaf(k, team), team))
+        out += _relay_leaves(k, team, groups)
     return out
 
 
@@ -182,16 +186,31 @@ def _span(lay: T.Layout, first: int, last: int, gap: bool = False) -> tuple:
     return (None if lo is None else lo + g, None if hi is None else hi - g)
 
 
-def _relay_leaf(k: int, team: T.Team) -> TaskNode:
-    return _leaf(f"keep team {k} linked to the base", "relay", "", team.relay, "relay",
-                 f"relaying_{k}", reason="rule 3 for the team's UAVs, rule 4")  # fmt: skip
+def _relay_leaves(k: int, team: T.Team, groups: list[T.RelayGroup]) -> list:
+    """The relay leaves of team k (1-based): its groups', numbered over all groups."""
+    return [
+        (
+            _leaf(
+                f"keep {', '.join(g.served)} linked to the base",
+                "relay",
+                "",
+                g.relay,
+                "relay",
+                f"relaying_{i}",
+                reason="rule 3 for the UAVs it serves, rule 4",
+            ),
+            team,
+        )  # fmt: skip
+        for i, g in enumerate(groups, start=1)
+        if g.team == k - 1
+    ]
 
 
-def _block(planner, intent, scene, tactics, leaf: TaskNode, team: T.Team) -> TaskBlock:
+def _block(planner, intent, scene, tactics, leaf: TaskNode, team: T.Team, group) -> TaskBlock:
     if leaf.duty == "relay":
-        served = ", ".join((team.inspector, *team.searchers))
+        served = ", ".join(group.served)
         high = [c.amount for c in intent.of_kind("relay_altitude")]
-        alt = high[0] if high and team.level == 0 else team.relay_altitude_m
+        alt = high[0] if high and group.relay == team.relay and not team.level else group.altitude_m
         t = tactics["moving_relay"]
         actions = fill_template(t.template, {"altitude": f"{fmt_num(alt)} m", "SERVED": served})
     elif leaf.duty == "return":
@@ -208,15 +227,12 @@ def _lower(m: re.Match, drop: float) -> str:
     return f"{m.group(1)} {fmt_num(float(m.group(2)) - drop)} m"
 
 
-def _links(teams: list[T.Team], lim) -> list[str]:
-    """Every field UAV linked to its team's relay, every relay to the base (stated rules)."""
+def _links(groups: list[T.RelayGroup], lim) -> list[str]:
+    """Every field UAV linked to the relay serving it, every relay to the base (stated rules)."""
     out = []
-    for team in teams:
-        out += [
-            f"link {u} -- {team.relay} <= {fmt_num(lim.relay_link_m)} m"
-            for u in (team.inspector, *team.searchers)
-        ]
-        out.append(f"link {team.relay} -- base <= {fmt_num(lim.relay_base_m)} m")
+    for g in groups:
+        out += [f"link {u} -- {g.relay} <= {fmt_num(lim.relay_link_m)} m" for u in g.served]
+        out.append(f"link {g.relay} -- base <= {fmt_num(lim.relay_base_m)} m")
     return out
 
 

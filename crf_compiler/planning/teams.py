@@ -20,6 +20,7 @@ Point = tuple[float, float]
 MAX_TEAMS = 2  # the height levels below keep two teams' mappers and relays apart
 LEVEL_STEP_M = 10.0  # 1 m collision distance + 6 m tracking margin, rounded up
 LOW_RELAY_M = 80.0  # the second team's relay: under its mapper, over the searchers' 60 m transit
+EDGE_RELAY_M = 70.0  # a relay of the searchers at the teams' shared edge: 7 m over their transit
 SEARCH_GAP_M = 16.0  # columns' search cells stop 8 m short of a shared edge: turns never meet
 
 
@@ -168,3 +169,32 @@ def form_teams(
         )
         start += size
     return teams, relays[n:]
+
+
+@dataclass(frozen=True)
+class RelayGroup:
+    """One relay and the field UAVs its `relay` action serves (and the stated links bind)."""
+
+    relay: str
+    served: tuple[str, ...]
+    altitude_m: float
+    team: int  # index of the team the group belongs to in the task tree
+
+
+def relay_groups(teams: list[Team], spare: list[str]) -> list[RelayGroup]:
+    """Who each relay serves. One relay per team by default; with a spare relay and two teams of
+    two searchers (nine UAVs), a compact pair per relay, west to east: the first team's mapper
+    with its western searcher, the two searchers on the teams' shared edge (the spare), the
+    second team's mapper with its eastern searcher. A relay serving a mapper and two searchers
+    must span a whole band row and the row behind it; pairs of neighbours leave it room."""
+    if len(teams) != 2 or not spare or any(len(t.searchers) != 2 for t in teams):
+        return [
+            RelayGroup(t.relay, (t.inspector, *t.searchers), t.relay_altitude_m, k)
+            for k, t in enumerate(teams)
+        ]
+    west, east = teams
+    return [
+        RelayGroup(west.relay, (west.inspector, west.searchers[0]), west.relay_altitude_m, 0),
+        RelayGroup(spare[0], (west.searchers[1], east.searchers[0]), EDGE_RELAY_M, 1),
+        RelayGroup(east.relay, (east.inspector, east.searchers[1]), east.relay_altitude_m, 1),
+    ]
