@@ -1,11 +1,13 @@
 """The team forms of a fleet with several searchers (issue 18): task blocks, links, task tree.
 
 `teams`: per team, its band mapped and searched row by row from the base side (the coordinated
-form, one column per searcher). A team of one searcher holds its mapper back (row k once the
-searcher has covered part of row k - 1: the mapper maps about twice as fast and must stay within
-one relay's reach of it); with two searchers the mapper is the slower and never waits. The
-mapper goes home once its searchers have nearly covered the last row. `teams-sequential`: each
-team maps its band, then its searchers search their columns whole."""
+form, one column per searcher). A team of one searcher holds its mapper back (row k >= 2 once
+the searcher has covered 40 % of row k - 1: the mapper maps about twice as fast and must stay
+within one relay's reach of it); with two searchers the mapper keeps pace and waits once, for
+row 2 until they have reached row 1 (while they fly out, its relay must not also follow it to
+row 2's far end). A team's second searcher flies out higher. The mapper goes home once its
+searchers have nearly covered the last row. `teams-sequential`: each team maps its band, then
+its searchers search their columns whole."""
 
 from __future__ import annotations
 
@@ -27,6 +29,8 @@ NOTES = {
     "searching its band row by row",
     "teams-sequential": "the zone split among teams, each mapping its band, then searching it",
 }
+HOLD_ROWS = (1,)  # two searchers: the rows (0-based) whose mapping waits for them
+ARRIVED_PCT = 5  # a searcher has reached its cell and begun its lanes
 _ALT = re.compile(r"(takeoff|altitude) (\d+(?:\.\d+)?) m")
 
 
@@ -80,6 +84,7 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
             for leaf, team in leaves
         ]
         planner._fix_takeoffs_and_returns(blocks)
+        _lift_second_searchers(blocks, teams)
         planner._apply_altitude_bounds(blocks, intent)
         nodes = [leaf for leaf, _ in leaves]
         planner._apply_patterns(blocks, nodes, intent)
@@ -132,15 +137,16 @@ def _pipelined(teams: list[T.Team], lay: T.Layout, scene, groups) -> list[tuple[
     for k, team in enumerate(teams, start=1):
         maps, searches = _regions(team, lay, scene)
         cols = list(zip(team.searchers, team.columns, searches, strict=True))
-        hold = len(team.searchers) == 1  # the mapper outpaces one searcher: keep it near
+        # The mapper outpaces one searcher: held at 40 % of the row behind. Two searchers keep
+        # pace with it: held only until they have reached the row behind (a few per cent).
+        pct = COORDINATED_START_PCT if len(team.searchers) == 1 else ARRIVED_PCT
         for r in range(rows):
             after, why = "", ""
-            if hold and r >= 1:
+            if r >= 1 and (len(team.searchers) == 1 or r in HOLD_ROWS):
                 after = " and ".join(
-                    f"search_{c + 1}_{r}.covered({cs[r - 1]}, {COORDINATED_START_PCT}%)"
-                    for _, c, cs in cols
+                    f"search_{c + 1}_{r}.covered({cs[r - 1]}, {pct}%)" for _, c, cs in cols
                 )
-                why = "held back so that one relay serves mapper and searcher"
+                why = "held back so that one relay serves the mapper and a searcher"
             out.append((_leaf(f"map row {r + 1} of band {k}", "mapping", maps[r], team.inspector,
                               "inspector", f"mapping_{k}_{r + 1}", after, why), team))  # fmt: skip
         release = " and ".join(
@@ -221,6 +227,16 @@ def _block(planner, intent, scene, tactics, leaf: TaskNode, team: T.Team, group)
             drop = T.LEVEL_STEP_M * team.level
             actions = [_ALT.sub(lambda m: _lower(m, drop), a) for a in actions]
     return TaskBlock(leaf.name, leaf.uav, actions, leaf.condition)
+
+
+def _lift_second_searchers(blocks: list[TaskBlock], teams: list[T.Team]) -> None:
+    """A team's searchers take off together: all but the first fly out at a higher transit
+    altitude, so their ways from neighbouring pads may cross (CRF-E302)."""
+    late = {u for t in teams for u in t.searchers[1:]}
+    for b in blocks:
+        if b.uav in late and b.actions and b.actions[0].startswith("takeoff"):
+            b.actions[0] = f"takeoff {fmt_num(T.HIGH_TRANSIT_M)} m"
+            late.discard(b.uav)
 
 
 def _lower(m: re.Match, drop: float) -> str:

@@ -4,9 +4,10 @@ Each searcher gets a column of the zone (columns in x of equal area, so of about
 time); a team is one inspector, the searchers of adjacent columns and one relay, and its band is
 the union of its columns. Rows (stacked in y, counted from the base side) cut bands and columns
 into cells. Teams are formed from the pads west to east, so that no two UAVs of different teams
-cross on the way out; their mappers and relays fly 10 m apart in height. Relays beyond one per
-team stay on the pad: every field UAV already has its team's relay, and a spare serving two
-mappers would need them within one relay's reach of each other, which the split prevents."""
+cross on the way out; their mappers and relays fly 10 m apart in height. A spare relay (nine
+UAVs) splits what the team relays serve into compact pairs (`relay_groups`); a spare serving
+the two mappers would need them within one relay's reach of each other, which the split
+prevents."""
 
 from __future__ import annotations
 
@@ -20,8 +21,10 @@ Point = tuple[float, float]
 MAX_TEAMS = 2  # the height levels below keep two teams' mappers and relays apart
 LEVEL_STEP_M = 10.0  # 1 m collision distance + 6 m tracking margin, rounded up
 LOW_RELAY_M = 80.0  # the second team's relay: under its mapper, over the searchers' 60 m transit
-EDGE_RELAY_M = 70.0  # a relay of the searchers at the teams' shared edge: 7 m over their transit
-SEARCH_GAP_M = 16.0  # columns' search cells stop 8 m short of a shared edge: turns never meet
+EDGE_RELAY_M = 117.0  # the spare relay: over every other level, under the ceiling less 3 m
+HIGH_TRANSIT_M = 70.0  # a team's second searcher flies out 7 m over the first's 63 m transit
+SEARCH_GAP_M = 40.0  # search cells stop 20 m short of a shared edge: mirrored turns, which reach
+# about 14 m past a cell's edge, stay 7 m apart
 
 
 @dataclass(frozen=True)
