@@ -1,5 +1,6 @@
 """Fleets beyond three (issue 18): the tactics planner divides the zone among teams of the six-
-and nine-UAV fleets; the six-UAV teams form verifies and takes at most 0.6x the three-UAV plan."""
+and nine-UAV fleets; the teams form verifies and takes at most 0.55x (six) and 0.4x (nine) of
+the three-UAV plan; nine UAVs fly every searcher and relay."""
 
 from __future__ import annotations
 
@@ -76,10 +77,37 @@ def test_team_forms_come_first_use_every_searcher_and_are_deterministic(fleet):
     for uav, spec in kb.fleet.items():
         if spec.role != "relay":
             assert re.search(rf"^task \w+ by {uav}\b", text, re.M), uav
-    relays = re.findall(r"^  relay (.+) altitude", text, re.M)
-    assert len(relays) == 2  # one per team; a nine-UAV fleet's third relay stays on the pad
-    assert len(re.findall(r"^  link \w+ -- base", text, re.M)) == 2
+    served = [r.split(", ") for r in re.findall(r"^  relay (.+) altitude", text, re.M)]
+    n_relays = sum(1 for s in kb.fleet.values() if s.role == "relay")
+    assert len(served) == n_relays  # six: one per team; nine: the third relay flies too
+    assert len(re.findall(r"^  link \w+ -- base", text, re.M)) == n_relays
+    field = sorted(u for u, s in kb.fleet.items() if s.role != "relay")
+    assert sorted(u for group in served for u in group) == field  # each served once
+    for group in served:  # and bound to that relay by a stated link
+        relay = re.search(rf"^  link {group[0]} -- (UAV\d+) <= 400 m", text, re.M).group(1)
+        assert all(re.search(rf"^  link {u} -- {relay} <= 400 m", text, re.M) for u in group)
     assert forms == _attempts(fleet, 4)[0]
+
+
+def test_nine_uav_relays_serve_compact_pairs_west_to_east():
+    kb = load_kb(fleet="nine")
+    scene = generate_scene(4, kb.fleet)
+    teams, spare = T.form_teams(kb, scene, 100.0, 110.0)
+    groups = T.relay_groups(teams, spare)
+    west, east = teams
+    assert [g.served for g in groups] == [
+        (west.inspector, west.searchers[0]),
+        (west.searchers[1], east.searchers[0]),
+        (east.inspector, east.searchers[1]),
+    ]
+    assert len({g.relay for g in groups}) == 3 and groups[1].relay == spare[0]
+    heights = sorted(
+        [t.map_altitude_m for t in teams] + [g.altitude_m for g in groups] + [T.HIGH_TRANSIT_M]
+    )
+    assert min(b - a for a, b in zip(heights, heights[1:], strict=False)) >= 7.0
+    six = load_kb(fleet="six")
+    six_teams, six_spare = T.form_teams(six, generate_scene(4, six.fleet), 100.0, 110.0)
+    assert [g.relay for g in T.relay_groups(six_teams, six_spare)] == [t.relay for t in six_teams]
 
 
 def test_three_uav_fleet_is_offered_no_team_form():
@@ -87,24 +115,33 @@ def test_three_uav_fleet_is_offered_no_team_form():
     assert not any(name.startswith("teams") for name in forms)
 
 
-def test_six_uav_teams_form_verifies_balanced_and_fast():
-    forms, scene, kb = _attempts("six", 4)
-    v = verify(forms["teams"], "teams.crf", scene, kb)
-    assert v.verdict == "valid", [d.code for d in v.errors]
-    lanes = [_searcher_lane_s(v.plan, u) for u, s in kb.fleet.items() if s.role == "searcher"]
-    assert min(lanes) > 0 and max(lanes) / min(lanes) <= 1.3
+@pytest.fixture(scope="module")
+def three_uav_s() -> float:
+    """The three-UAV plan's duration on scene 4 (its chosen, sequential form)."""
     three, scene3, kb3 = _attempts(None, 4)
     v3 = verify(three["sequential"], "sequential.crf", scene3, kb3)
     assert v3.verdict == "valid"
-    assert v.plan.duration_s <= 0.6 * v3.plan.duration_s
+    return v3.plan.duration_s
+
+
+@pytest.mark.parametrize("fleet,ratio", [("six", 0.55), ("nine", 0.4)])
+def test_teams_form_verifies_uses_every_uav_balanced_and_fast(fleet, ratio, three_uav_s):
+    forms, scene, kb = _attempts(fleet, 4)
+    v = verify(forms["teams"], "teams.crf", scene, kb)
+    assert v.verdict == "valid", [(d.code, d.message) for d in v.diagnostics]
+    lanes = [_searcher_lane_s(v.plan, u) for u, s in kb.fleet.items() if s.role == "searcher"]
+    assert min(lanes) > 0 and max(lanes) / min(lanes) <= 1.3
+    for uav in kb.fleet:  # every UAV of the fleet flies, the nine-UAV fleet's third relay too
+        assert max(w.p[2] for w in v.plan.uavs[uav].waypoints) > 20.0, uav
+    assert v.plan.duration_s <= ratio * three_uav_s
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 2, 7])
-def test_six_uav_pipeline_chooses_a_team_plan(seed):
-    kb = load_kb(fleet="six")
+@pytest.mark.parametrize("fleet,seed", [("six", 0), ("six", 7), ("nine", 5), ("nine", 9)])
+def test_pipeline_chooses_the_teams_plan(fleet, seed):
+    kb = load_kb(fleet=fleet)
     scene = generate_scene(seed, kb.fleet)
     ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
     pkg = plan_mission(ctx, kb, use_embeddings=False)
-    assert pkg.status == "ok" and pkg.candidate.startswith("teams")
+    assert pkg.status == "ok" and pkg.candidate == "teams"
     assert pkg.verdict == "valid"
