@@ -8,6 +8,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from knowledge_base.distance import point_segment_distance
 
 Timed = tuple[float, tuple[float, float, float]]
@@ -56,6 +58,25 @@ def position(points: Sequence[Timed], t_s: float) -> tuple[float, float, float]:
     return (pa[0] + s * (pb[0] - pa[0]), pa[1] + s * (pb[1] - pa[1]), pa[2] + s * (pb[2] - pa[2]))
 
 
+def positions(points: Sequence[Timed], times: Sequence[float]) -> list[tuple[float, ...]]:
+    """position() at many times at once: the same segment (the last point at or before t) and
+    the same float operations, element by element, so the same tuples."""
+    if not times:
+        return []
+    pt = np.array([t for t, _ in points], dtype=float)
+    pp = np.array([p for _, p in points], dtype=float)
+    ts = np.asarray(times, dtype=float)
+    lo = np.clip(np.searchsorted(pt, ts, side="right") - 1, 0, len(pt) - 1)
+    hi = np.minimum(lo + 1, len(pt) - 1)
+    a, b = pp[lo], pp[hi]
+    with np.errstate(divide="ignore", invalid="ignore"):  # the ends' rows are not used
+        s = (ts - pt[lo]) / (pt[hi] - pt[lo])
+        mid = (a + s[:, None] * (b - a)).tolist()
+    first, last = points[0], points[-1]
+    return [first[1] if t <= first[0] else last[1] if t >= last[0] else tuple(m)
+            for t, m in zip(ts.tolist(), mid, strict=True)]  # fmt: skip
+
+
 def outside_base(prob: RelayProblem, p: Sequence[float]) -> bool:
     """Airborne (z > 1 cm) and horizontally outside the base area."""
     bx, by, _ = prob.base_xyz
@@ -66,7 +87,7 @@ def constrained_times(prob: RelayProblem, uav: str, times: Sequence[float]) -> l
     """Merged times at which the link to `uav` must hold: both ends of every interval during
     which it may be airborne outside the base area (exact, as distance is convex there)."""
     pts = prob.served[uav]
-    flags = [outside_base(prob, position(pts, t)) for t in times]
+    flags = [outside_base(prob, q) for q in positions(pts, times)]
     keep = set()
     for i in range(len(times) - 1):
         if flags[i] or flags[i + 1]:
@@ -133,11 +154,12 @@ def link_slacks(prob: RelayProblem, track: Sequence[Timed]) -> tuple[float, list
     times = merged_times(prob, [t for t, _ in track])
     slack = math.inf
     problems = []
-    for t in times:
-        slack = min(slack, prob.base_m - math.dist(position(track, t), prob.base_xyz))
+    for q in positions(track, times):
+        slack = min(slack, prob.base_m - math.dist(q, prob.base_xyz))
     for uav, limit_m in prob.link_m.items():
-        for t in constrained_times(prob, uav, times):
-            d = math.dist(position(track, t), position(prob.served[uav], t))
+        ts = constrained_times(prob, uav, times)
+        for t, q, r in zip(ts, positions(track, ts), positions(prob.served[uav], ts), strict=True):
+            d = math.dist(q, r)
             slack = min(slack, limit_m - d)
             if d > limit_m + EPS:
                 problems.append((t, f"link to {uav} {d:.3f} m > {limit_m:g} m at t={t:g} s"))
