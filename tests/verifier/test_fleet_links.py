@@ -227,6 +227,19 @@ def test_a_stated_pairwise_link_binds_pairwise(kb6, scene6):
     assert not any(x.code == "CRF-W603" for x in v.diagnostics)
 
 
+def test_a_chained_relay_link_is_checked_between_the_two_relays(kb6, scene6):
+    """`link UAV6 -- UAV3` chains team 2's relay to team 1's: a pairwise rule between two
+    airborne relays, broken where the relays, each following its team, are 619 m apart, and
+    met with a limit above that."""
+    text = mission(("link UAV6 -- UAV3 <= 400 m",))
+    v = _check(text, scene6, kb6)
+    (d,) = _e401(v)
+    assert d.message.startswith("link UAV6 -- UAV3 is 619.2 m at t = 164.3 s")
+    line = next(i for i, x in enumerate(text.splitlines(), 1) if "link UAV6 -- UAV3" in x)
+    assert d.span.line == line
+    assert _check(mission(("link UAV6 -- UAV3 <= 800 m",)), scene6, kb6).verdict == "valid"
+
+
 def test_a_looser_pairwise_link_warns_and_both_rules_hold(kb6, scene6):
     v = verify(mission(("link UAV5 -- UAV6 <= 500 m",)), "two.crf", None, kb6)
     (w,) = [d for d in v.diagnostics if d.code == "CRF-W603"]
