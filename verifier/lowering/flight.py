@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from dsl.diagnostics import Counterexample, Diagnostic
 from knowledge_base.geometry import rect
 from verifier.geometry.keepout import Intersection, grow
+from verifier.geometry.raster import CELL_M
 from verifier.lowering import patterns
 from verifier.lowering.context import FlightContext
 from verifier.lowering.kinematics import FlightLimits, time_polyline
@@ -274,10 +275,12 @@ class Flight:
         fence = rect(ctx.bounds[:2], ctx.bounds[2:])
         if a.altitude_m < ctx.limits.safe_transit_altitude_m and not ctx.scene.known.obstacles:
             # A low scan keeps its lane ends and turns over the ground a mapping scan of the
-            # same region maps (its margin, less the tracking margin and a raster cell).
+            # same region maps (its margin, less the tracking margin and a raster cell's
+            # diagonal rounded up to the metre: 3 m for 2 m cells).
             lim = ctx.limits
+            cell = math.ceil(math.hypot(CELL_M, CELL_M))
             fence = Intersection(
-                fence, grow(a.region, lim.mapping_margin_m - lim.tracking_margin_m - 3.0)
+                fence, grow(a.region, lim.mapping_margin_m - lim.tracking_margin_m - cell)
             )
         try:
             cands = patterns.scan_paths(
