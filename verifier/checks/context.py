@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from itertools import chain
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -13,6 +15,7 @@ from verifier.plan import Plan, UavTrack, Waypoint
 from verifier.resolution.rules import Rules
 
 AIRBORNE_EPS_M = 1e-6  # z above this is airborne (plans are rounded to 1 mm)
+_T_S, _P = attrgetter("t_s"), attrgetter("p")
 
 
 @dataclass(frozen=True)
@@ -26,13 +29,18 @@ class TrackArrays:
 
     @classmethod
     def of(cls, track: UavTrack) -> TrackArrays:
-        t = np.array([w.t_s for w in track.waypoints], dtype=float)
-        p = np.array([w.p for w in track.waypoints], dtype=float).reshape(-1, 3)
+        wps, n = track.waypoints, len(track.waypoints)
+        # fromiter over the attributes: the same floats as np.array of the lists, faster
+        t = np.fromiter(map(_T_S, wps), float, n)
+        p = np.fromiter(chain.from_iterable(map(_P, wps)), float, 3 * n).reshape(-1, 3)
         return cls(track.uav, track, t, p)
 
     def at(self, times: np.ndarray) -> np.ndarray:
         """Positions (M, 3) at the given times (resting before the first and after the last)."""
-        return np.stack([np.interp(times, self.t, self.p[:, i]) for i in range(3)], axis=1)
+        out = np.empty((len(times), 3))  # filled column by column: np.stack costs more here
+        for i in range(3):
+            out[:, i] = np.interp(times, self.t, self.p[:, i])
+        return out
 
     def segment_index(self, t_s: float) -> int:
         """Index k of the segment (waypoints[k], waypoints[k+1]) flown at t_s (clamped)."""
@@ -107,8 +115,45 @@ class Context:
         """Union of two UAVs' waypoint times and both positions there: both move linearly
         between consecutive times, so pair distances are exact quadratics per interval."""
         ta, tb = self.tracks[a], self.tracks[b]
-        t = np.union1d(ta.t, tb.t)
-        return t, ta.at(t), tb.at(t)
+        if len(self.breakpoints) > 2 * (len(ta.t) + len(tb.t)):  # many UAVs: the pair's own
+            t = np.union1d(ta.t, tb.t)  # union is far shorter than the merged timeline
+            return t, ta.at(t), tb.at(t)
+        m = self.pair_mask(a, b)
+        return self.breakpoints[m], self.at_breakpoints(a)[m], self.at_breakpoints(b)[m]
+
+    def pair_mask(self, a: str, b: str) -> np.ndarray:
+        """Which merged breakpoints are waypoint times of a or b (their union's members)."""
+        m = np.zeros(len(self.breakpoints), dtype=bool)
+        m[self.breakpoint_index(a)] = True
+        m[self.breakpoint_index(b)] = True
+        return m
+
+    @cached_property
+    def members(self) -> np.ndarray:
+        """(U, N) in tracks order: whether each merged breakpoint is a waypoint time of the UAV."""
+        m = np.zeros((len(self.tracks), len(self.breakpoints)), dtype=bool)
+        for i, u in enumerate(self.tracks):
+            m[i, self.breakpoint_index(u)] = True
+        return m
+
+    def breakpoint_index(self, uav: str) -> np.ndarray:
+        """Where the UAV's waypoint times sit in the merged breakpoints (each is one of them)."""
+        key = ("index", uav)
+        if key not in self._memo:
+            self._memo[key] = np.searchsorted(self.breakpoints, self.tracks[uav].t)
+        return self._memo[key]
+
+    def at_breakpoints(self, uav: str) -> np.ndarray:
+        """The UAV's positions (N, 3) at every merged breakpoint, interpolated once. np.interp
+        is elementwise, so any subset equals interpolating at that subset alone."""
+        key = ("at", uav)
+        if key not in self._memo:
+            self._memo[key] = self.tracks[uav].at(self.breakpoints)
+        return self._memo[key]
+
+    @cached_property
+    def _memo(self) -> dict:
+        return {}
 
     def segments(self, uav: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(t0, t1, p0, p1) arrays of one UAV's segments."""

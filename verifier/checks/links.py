@@ -34,7 +34,7 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
     limit = rule.max_m - tighten
     if base:
         t = ctx.tracks[rule.a].t
-        pa = ctx.tracks[rule.a].at(t)
+        pa = ctx.at_breakpoints(rule.a)[ctx.breakpoint_index(rule.a)]  # = at(t), interpolated once
         pb = np.tile(ctx.base_xyz, (len(t), 1))
     else:
         t, pa, pb = ctx.pair_timeline(rule.a, rule.b)

@@ -24,9 +24,11 @@ def check(ctx: Context) -> list[Diagnostic]:
     """Every pair of UAVs, on every interval where both are airborne."""
     rules = ctx.rules
     limit = separation_limit_m(rules)
-    hits: list[Hit] = []
-    for (a, b), blocks in candidate_pairs(ctx, limit).items():
-        hits.extend(_pair_hits(ctx, a, b, limit, blocks))
+    pairs = candidate_pairs(ctx, limit)
+    if len(ctx.tracks) <= _FEW_UAVS:  # every pair, all in one numpy pass
+        hits = few_pairs_hits(ctx, list(pairs), limit)
+    else:
+        hits = [h for (a, b), bl in pairs.items() for h in _pair_hits(ctx, a, b, limit, bl)]
     stated = max(rules.separation_m, 2.0 * rules.airframe_radius_m)
 
     def describe(h: Hit, w) -> str:
@@ -131,27 +133,95 @@ def _pair_hits(ctx: Context, a: str, b: str, limit: float, blocks=None) -> list[
     dist, s = closest_approach(d0, dd)
     bad = np.nonzero(dist < limit)[0]
     idx = np.nonzero(both)[0][bad]
-    hits = []
-    for j, k in zip(bad, idx, strict=True):
-        t0, t1 = float(t0s[k]), float(t1s[k])
-        roots = roots_at_distance(d0[j], dd[j], limit)
-        s_lo, s_hi = (0.0, 1.0) if roots is None else (max(0.0, roots[0]), min(1.0, roots[1]))
-        sj = float(s[j])
-        tw = t0 + sj * (t1 - t0)
-        blame = b if ctx.tracks[b].waypoint_at(tw).action in ("relay", "station") else a
-        hits.append(
-            Hit(
-                key=(a, b),
-                t_lo=t0 + s_lo * (t1 - t0),
-                t_hi=t0 + s_hi * (t1 - t0),
-                t_worst=tw,
-                value=float(dist[j]),
-                badness=-float(dist[j]),
-                positions={
-                    a: pos(pa0[k] + sj * (pa1[k] - pa0[k])),
-                    b: pos(pb0[k] + sj * (pb1[k] - pb0[k])),
-                },
-                uav=blame,
-            )
-        )
-    return hits
+    ends = (pa0, pa1, pb0, pb1)
+    return [
+        _hit(ctx, (a, b), t0s[k], t1s[k], [e[k] for e in ends], d0[j], dd[j], dist[j], s[j], limit)
+        for j, k in zip(bad, idx, strict=True)
+    ]
+
+
+def few_pairs_hits(ctx: Context, pairs: list, limit: float) -> list[Hit]:
+    """`_pair_hits` of every pair over its whole timeline, all pairs in one numpy pass: each
+    pair's times are the merged breakpoints it owns, its positions the UAVs' positions there
+    (interpolated once per UAV), so intervals, floats and hits are the same, in pair order.
+    Only the pair intervals that meet a block of breakpoints where the two boxes come within
+    the limit are examined (distance only: airborne is tested on the whole interval after)."""
+    names = list(ctx.tracks)
+    if len(pairs) == 0 or len(ctx.breakpoints) < 2:
+        return []
+    at = np.stack([ctx.at_breakpoints(u) for u in names])  # (U, N, 3)
+    ia = np.array([names.index(a) for a, _ in pairs])
+    ib = np.array([names.index(b) for _, b in pairs])
+    near = near_intervals(at, ia, ib, limit + _PRUNE_SLACK_M)  # (pairs, N - 1)
+    owner, i0, i1 = pair_intervals(ctx.members[ia] | ctx.members[ib], near)
+    ua, ub = ia[owner], ib[owner]
+    pa0, pa1, pb0, pb1 = at[ua, i0], at[ua, i1], at[ub, i0], at[ub, i1]
+    both = airborne_on(pa0[:, 2], pa1[:, 2]) & airborne_on(pb0[:, 2], pb1[:, 2])
+    d0 = (pa0 - pb0)[both]
+    dd = (pa1 - pb1)[both] - d0
+    dist, s = closest_approach(d0, dd)
+    bad = np.nonzero(dist < limit)[0]
+    idx = np.nonzero(both)[0][bad]
+    t, ends = ctx.breakpoints, (pa0, pa1, pb0, pb1)
+    return [
+        _hit(ctx, pairs[owner[k]], t[i0[k]], t[i1[k]], [e[k] for e in ends], d0[j], dd[j],
+             dist[j], s[j], limit)
+        for j, k in zip(bad, idx, strict=True)
+    ]  # fmt: skip
+
+
+def pair_intervals(member: np.ndarray, near: np.ndarray):
+    """(owner, i0, i1): the intervals of each pair's own timeline (its member breakpoints, (P, N))
+    that contain a near interval of the merged timeline (P, N - 1), in pair then time order."""
+    n = member.shape[1]
+    ar = np.arange(n)
+    last = np.maximum.accumulate(np.where(member, ar, -1), axis=1)  # last member <= m
+    after = np.minimum.accumulate(np.where(member, ar, n)[:, ::-1], axis=1)[:, ::-1]  # >= m
+    kk, mm = np.nonzero(near)
+    start = last[kk, mm]  # the pair interval holding merged interval mm starts there
+    ok = start >= 0
+    sel = np.zeros(member.shape, dtype=bool)
+    sel[kk[ok], start[ok]] = True
+    owner, i0 = np.nonzero(sel)
+    i1 = after[owner, np.minimum(i0 + 1, n - 1)]
+    keep = (i0 < n - 1) & (i1 < n)  # the pair's last time starts no interval
+    return owner[keep], i0[keep], i1[keep]
+
+
+_FEW_BLOCK = 32  # merged breakpoints per block of the few-UAV broad phase
+
+
+def near_intervals(at: np.ndarray, ia, ib, reach: float) -> np.ndarray:
+    """(pairs, N - 1): whether each interval of merged breakpoints lies in a block where the
+    boxes of UAVs ia[k] and ib[k] (their positions at the block's breakpoints, ends included:
+    each moves linearly between breakpoints) are within `reach` along every axis."""
+    n = at.shape[1]
+    starts = np.arange(0, n - 1, _FEW_BLOCK)
+    closing = at[:, np.minimum(starts + _FEW_BLOCK, n - 1)]  # the next block's first point
+    lo = np.minimum(np.minimum.reduceat(at, starts, axis=1), closing)  # (U, B, 3)
+    hi = np.maximum(np.maximum.reduceat(at, starts, axis=1), closing)
+    gap = np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib])  # (pairs, B, 3)
+    near = np.all(gap <= reach, axis=2)
+    return np.repeat(near, _FEW_BLOCK, axis=1)[:, : n - 1]
+
+
+def _hit(ctx: Context, key, t0, t1, ends, d0, dd, dist, s, limit: float) -> Hit:
+    """One flagged interval: its window (the roots at the limit), worst instant and blame."""
+    a, b = key
+    pa0, pa1, pb0, pb1 = ends
+    t0, t1 = float(t0), float(t1)
+    roots = roots_at_distance(d0, dd, limit)
+    s_lo, s_hi = (0.0, 1.0) if roots is None else (max(0.0, roots[0]), min(1.0, roots[1]))
+    sj = float(s)
+    tw = t0 + sj * (t1 - t0)
+    blame = b if ctx.tracks[b].waypoint_at(tw).action in ("relay", "station") else a
+    return Hit(
+        key=(a, b),
+        t_lo=t0 + s_lo * (t1 - t0),
+        t_hi=t0 + s_hi * (t1 - t0),
+        t_worst=tw,
+        value=float(dist),
+        badness=-float(dist),
+        positions={a: pos(pa0 + sj * (pa1 - pa0)), b: pos(pb0 + sj * (pb1 - pb0))},
+        uav=blame,
+    )
