@@ -26,6 +26,7 @@ from dsl.diagnostics import has_errors
 from verifier.checks.run import check
 from verifier.geometry.keepout import wind_disc
 from verifier.inflight.known import InFlightScheduler
+from verifier.inflight.past import future_report
 from verifier.inflight.path import (
     UNMAPPED_M,
     Hazards,
@@ -37,8 +38,14 @@ from verifier.inflight.path import (
     split_at,
     velocity_at,
 )
-from verifier.inflight.reroute import Router, ends_blocked, repair_joined, repair_points
-from verifier.inflight.retime import retime_local
+from verifier.inflight.reroute import (
+    Router,
+    ends_blocked,
+    move_start,
+    repair_joined,
+    repair_points,
+)
+from verifier.inflight.retime import retime, retime_local
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.lowering.context import FlightContext
 from verifier.lowering.flight import Flight, landed_s
@@ -134,6 +141,7 @@ class _Refiner:
                 return None
             t_check = time.perf_counter()
             report = check(plan, self.resolved.rules, scene_now, self.kb, now_s=t_now)
+            report, past = future_report(report, t_now)
             check_ms += 1000 * (time.perf_counter() - t_check)
             if report.verdict == "valid" or not self._widen(report, knowledge, unmapped):
                 break
@@ -144,6 +152,10 @@ class _Refiner:
                         t_now, event.kind, report.verdict, "; ".join(errs) or "unknown",
                         "; ".join(changes))  # fmt: skip
             return None
+        if past:  # flown already: logged, not undone
+            log.warning("refine at t=%.1f s (%s): violations before now kept: %s", t_now,
+                        event.kind, "; ".join(past))  # fmt: skip
+            changes = [*changes, *(f"before t={t_now:.1f} s, not undone: {m}" for m in past)]
         record = RefineRecord("valid", plan.digest(), knowledge.plan.digest(), event.kind, t_now,
                               tuple(changes), timings, self.resolved.rules, report, plan)  # fmt: skip
         self.records.append(record)
@@ -280,8 +292,13 @@ class _Refiner:
                 dt = new[-1].duration_s - old.duration_s
                 changes.append(f"{uav} {old.head.action or 'leg'} from t={old.old_t0:.1f} s: "
                                f"{'; '.join(old.notes)} ({dt:+.1f} s)")  # fmt: skip
+            end0 = pieces[j].end_p
             pieces[i : j + 1] = new
             i += len(new)
+            if new and math.dist(new[-1].end_p, end0) > 1e-6:
+                _carry(pieces, i, end0, new[-1].end_p, flight, speeds)
+                changes.append(f"{uav}: what followed t={new[-1].old_t1:.1f} s starts where the "
+                               "re-routed leg now ends")  # fmt: skip
         return Future(uav, past, pieces, track.waypoints[-1])
 
     def _own_conflict_s(self, hz: Hazards, track: UavTrack, t_now: float) -> float:
@@ -315,6 +332,22 @@ class _Refiner:
                 error = exc
                 log.info("relay %s re-made from t=%.1f s: %s", uav, t0, exc)
         raise error
+
+
+def _carry(pieces: list, i: int, old, end, flight, speeds: dict) -> None:
+    """The pieces from i on, which began where a re-routed leg used to end (`old`), begin where
+    it ends now: hovers there move, and the next motion piece (with a climb or descent there)
+    starts from `end`, timed again; the caller's loop then checks them like any other piece."""
+    while i < len(pieces) and pieces[i].hover and math.dist(pieces[i].end_p, old) < 1e-9:
+        p = pieces[i]
+        pieces[i] = Piece([replace(w, p=end) for w in p.wps], end, p.old_t1, True, True, p.notes)
+        i += 1
+    if i < len(pieces) and not pieces[i].hover:
+        p = pieces[i]
+        pts = move_start([w.p for w in p.wps] + [p.end_p], old, end[:2])
+        p.notes.append("starts where the leg before it now ends")
+        pieces[i] = retime(p, pts, list(p.wps), p.old_t0, 0.0, flight.flimits,
+                           speeds.get(p.head.span))  # fmt: skip
 
 
 def diverge_s(old: UavTrack, new: list[Waypoint], t_now: float) -> float:

@@ -158,6 +158,12 @@ def _rerouteis_level(router: Router, pts2: list, z_m: float, ids: list[str], t_e
         e, out_p = _first_exit(keep, pts2)
         head, pts2 = [tuple(pts2[0])], [_escape(keep, pts2[0]), out_p, *pts2[e + 1 :]]
         kinds = ["0", str(e), *kinds[e:]]
+    if any(k.contains(*pts2[-1]) for k in keep):
+        # ends inside (the leg's last stretch lies too near what is now known): end where the
+        # path last enters the keep-out; the caller moves what follows to the new end
+        e, in_p = _first_exit(keep, pts2[::-1])
+        f = len(pts2) - 2 - e  # the same edge, counted forwards
+        pts2, kinds = [*pts2[: f + 1], in_p], kinds[: f + 1]
     cand = patterns.ScanCandidate("refine", "refined leg", tuple(map(tuple, pts2)),
                                   tuple(kinds), 0.0)  # fmt: skip
     try:
@@ -249,8 +255,23 @@ def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
             new_pts += [(x, y, z) for x, y in pts2[1:]]
             attrs += [piece.wps[k + (s if s >= 0 else -1 - s)] for s in src]
             piece.notes.append(f"re-routed at {z:g} m around {', '.join(ids)}")
+            if (
+                math.dist(pts2[-1], pts[j][:2]) > 1e-6
+            ):  # it ends short: a climb from there moves with it
+                piece.notes.append("ends where it enters the keep-out")
+                pts = pts[:j] + move_start(pts[j:], pts[j], pts2[-1])
         k = j
     return new_pts, attrs
+
+
+def move_start(pts: list, old, new_xy) -> list:
+    """`pts` with its leading points above `old` (its start, and a climb or descent there)
+    moved to new_xy at their own heights."""
+    out, k = list(pts), 0
+    while k < len(out) and math.dist(out[k][:2], old[:2]) < 1e-9:
+        out[k] = (float(new_xy[0]), float(new_xy[1]), out[k][2])
+        k += 1
+    return out
 
 
 def ends_blocked(hz: Hazards, piece: Piece) -> bool:
