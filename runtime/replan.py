@@ -39,6 +39,8 @@ class WorldKnowledge:
 
 
 def _knowledge(sim, t: float, S) -> WorldKnowledge:
+    if not S:  # asked from a camera frame (revealed obstacles): this control step's states
+        S = getattr(sim, "last_state", None) or {}
     return WorldKnowledge(
         t,
         sim.plan,
