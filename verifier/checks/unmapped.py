@@ -33,7 +33,9 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
     # planned this far from the base, a flown UAV may already be outside the base area
     base_r = max(0.0, ctx.rules.base_area_radius_m - margin)
     hits = []
-    for t0, t1, p0, p1 in zip(*ctx.segments(rule.uav), strict=True):
+    segs = ctx.segments(rule.uav)
+    for k in _may_hit(raster, segs, rule.limit_m, margin + raster.half_diag_m):
+        t0, t1, p0, p1 = (x[k] for x in segs)
         low = linear_violation(p0[2], p1[2], ">=", rule.limit_m)
         if low is None:
             continue
@@ -66,6 +68,35 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
     )
 
 
+_BOX_SLACK_M = 1e-6  # a piece's ends, p0 + s (p1 - p0), may lie this far outside the segment's box
+
+
+def _may_hit(raster, segs, limit_m: float, reach: float) -> np.ndarray:
+    """Indices of the segments that can give a hit: below the limit somewhere (the comparisons
+    of linear_violation, vectorised) and not wholly over ground mapped by their start (the box
+    around the segment, grown by `reach`, inside the raster and mapped by t0: each piece's box
+    lies inside it and starts no earlier, so `_mapped_before` would pass it)."""
+    t0, _t1, p0, p1 = segs
+    lim = -limit_m
+    lim += 1e-6  # linear_violation's tolerance, added as it adds it
+    low = np.nonzero((-p0[:, 2] > lim) | (-p1[:, 2] > lim))[0]
+    grow = reach + _BOX_SLACK_M
+    lo = np.minimum(p0[low, :2], p1[low, :2]) - grow
+    hi = np.maximum(p0[low, :2], p1[low, :2]) + grow
+    x_end, y_end = raster.xmin + raster.nx * raster.cell_m, raster.ymin + raster.ny * raster.cell_m
+    inside = (lo[:, 0] >= raster.xmin) & (lo[:, 1] >= raster.ymin)
+    inside &= (hi[:, 0] <= x_end) & (hi[:, 1] <= y_end)
+    i0 = np.floor((lo[:, 0] - raster.xmin) / raster.cell_m).astype(int)
+    j0 = np.floor((lo[:, 1] - raster.ymin) / raster.cell_m).astype(int)
+    i1 = np.floor((hi[:, 0] - raster.xmin) / raster.cell_m).astype(int) + 1
+    j1 = np.floor((hi[:, 1] - raster.ymin) / raster.cell_m).astype(int) + 1
+    tm, keep = raster.t_mapped, []
+    for k, ok, a, b, c, d, t in zip(low, inside, i0, i1, j0, j1, t0[low], strict=True):
+        if not (ok and tm[c:d, a:b].max() <= t):
+            keep.append(k)
+    return np.asarray(keep, dtype=int)
+
+
 def _mapped_before(raster, a, b, reach: float, t_s: float) -> bool:
     """True when every cell in the box around the piece ab lies inside the raster and was mapped
     by t_s (then no cell near the piece can be unmapped while the UAV is there)."""
@@ -93,12 +124,9 @@ def _piece_hit(raster, key, uav, t0, t1, p0, p1, w, margin) -> Hit | None:
     reach = margin + raster.half_diag_m  # a cell meets the margin disc if its centre is this near
     if _mapped_before(raster, a, b, reach, t0 + s_lo * (t1 - t0)):
         return None  # fast path: every cell of the box around the piece is mapped before it
-    got, partly_outside = raster.cells_near(
-        min(a[0], b[0]) - reach,
-        min(a[1], b[1]) - reach,
-        max(a[0], b[0]) + reach,
-        max(a[1], b[1]) + reach,
-    )
+    box = (min(a[0], b[0]) - reach, min(a[1], b[1]) - reach)
+    box += (max(a[0], b[0]) + reach, max(a[1], b[1]) + reach)
+    got, partly_outside = _cells_near(raster, box, a, b, reach + raster.cell_m)
     dt = t1 - t0
     if got is None:
         return _hit(key, uav, t0, dt, p0, p1, s_lo, s_hi, s_lo, (a[0], a[1]), None)
@@ -149,6 +177,48 @@ def _piece_hit(raster, key, uav, t0, t1, p0, p1, w, margin) -> Hit | None:
         cell,
         None if math.isinf(mapped) else mapped,
     )
+
+
+def _cells_near(raster, box, a, b, pad: float):
+    """raster.cells_near(*box) (centres x, y and mapped times, and whether the box reaches
+    outside the raster) for only the cells whose centre may lie within `pad` of the piece ab,
+    flattened in row-major order (the first of equal minima is the same cell): a long diagonal
+    piece's box holds ~100k cells, the band around it a few hundred per metre."""
+    xmin, ymin, xmax, ymax = box
+    inside = xmin >= raster.xmin and ymin >= raster.ymin
+    inside = inside and xmax <= raster.xmin + raster.nx * raster.cell_m
+    inside = inside and ymax <= raster.ymin + raster.ny * raster.cell_m
+    sl = raster._window(xmin, ymin, xmax, ymax)
+    if sl is None:
+        return None, not inside
+    (i0, i1), (j0, j1) = sl
+    # cell_centers' arithmetic: corner, then half a cell
+    xs = raster.xmin + np.arange(i0, i1) * raster.cell_m + 0.5 * raster.cell_m
+    ys = raster.ymin + np.arange(j0, j1) * raster.cell_m + 0.5 * raster.cell_m
+    rows, cols = band(xs, ys, a, b, pad)
+    return (xs[cols], ys[rows], raster.t_mapped[j0:j1, i0:i1][rows, cols]), not inside
+
+
+def band(xs, ys, a, b, pad: float) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols), row-major, of the grid points (xs[col], ys[row]) that may lie within `pad`
+    of the segment ab: a row meets the segment where |y(s) - y| <= pad, x linear in s, so the
+    row's points are one column range (a superset of those within pad)."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    if dy != 0.0:
+        s1, s2 = (ys - pad - a[1]) / dy, (ys + pad - a[1]) / dy
+        s_lo, s_hi = np.minimum(s1, s2), np.maximum(s1, s2)
+        rows_ok = (s_lo <= 1.0) & (s_hi >= 0.0)
+        s_lo, s_hi = np.clip(s_lo, 0.0, 1.0), np.clip(s_hi, 0.0, 1.0)
+    else:
+        rows_ok = np.abs(ys - a[1]) <= pad
+        s_lo, s_hi = np.zeros(len(ys)), np.ones(len(ys))
+    x_lo, x_hi = a[0] + s_lo * dx, a[0] + s_hi * dx
+    c_lo = np.searchsorted(xs, np.minimum(x_lo, x_hi) - pad, side="left")
+    c_hi = np.searchsorted(xs, np.maximum(x_lo, x_hi) + pad, side="right")
+    counts = np.where(rows_ok, np.maximum(c_hi - c_lo, 0), 0)
+    rows = np.repeat(np.arange(len(ys)), counts)
+    cols = np.repeat(c_lo - (np.cumsum(counts) - counts), counts) + np.arange(int(counts.sum()))
+    return rows, cols
 
 
 def _hit(key, uav, t0, dt, p0, p1, s_lo, s_hi, s_worst, cell, mapped_s) -> Hit:
