@@ -307,6 +307,9 @@ def _sense(sim: _Sim, u: str, U: _Uav, p, t: float, map_frame: bool, cov_frame: 
     sensor = U.ref.sensor_at(t) if U.mode == "plan" else "off"
     if cov_frame or sensor != U.sensor:
         sim.cov.update(u, sensor, p, t)
+    # the mapping camera also takes a frame where it is switched on and off: the verifier maps
+    # a scan's whole length, frames every 2 s alone missed its first and last stretch (seed 12)
+    switched = (sensor == "scene") != (U.sensor == "scene")
     U.sensor = sensor
     if sensor != "off":
         sim.sensors_used.add(sensor)
@@ -321,10 +324,12 @@ def _sense(sim: _Sim, u: str, U: _Uav, p, t: float, map_frame: bool, cov_frame: 
                 position=[round(c, 3) for c in found[2]],
                 uav_position=[round(c, 2) for c in p],
             )
-    if sensor != "scene":
+    if sensor != "scene" and not switched:
         sim.cam.last.pop(u, None)
-    elif map_frame:
+    elif map_frame or switched:
         new = sim.cam.frame(u, p, t)
+        if sensor != "scene":
+            sim.cam.last.pop(u, None)
         sim.event(t, "map_update", uav=u, mapped_cells=sim.ground.raster.covered_cells)
         if new:
             sim.event(t, "obstacles_discovered", uav=u, obstacles=new)

@@ -15,7 +15,8 @@ from runtime.world import GROUP_WORLD, World
 
 class GroundMap:
     """What the runtime has learnt of the ground: mapped cells (conservative), the obstacles seen,
-    and the heights found of those not known before flight."""
+    and the heights of those not known before flight: a seen obstacle's whole footprint at its
+    top, as the monitor and the refinement take it (known in full once seen)."""
 
     def __init__(self, view: SceneView, cell_m: float, base_radius_m: float) -> None:
         self.raster = Raster(
@@ -27,6 +28,31 @@ class GroundMap:
         self.base_r = base_radius_m
         self.discovered: dict[str, float] = {}  # obstacle id -> first seen t_s
         self.known_before = frozenset(s.obstacle_id for s in view.solids if s.known)
+        self.solids = {s.obstacle_id: s for s in view.solids}
+
+    def reveal(self, oid: str) -> tuple[float, float, float, float]:
+        """Raise every cell touching obstacle `oid`'s footprint to its top; its bounding box.
+        The rays' own hit heights under-report thin solids (oblique rays from 100 m meet a
+        1.6 m wall's sides, up to 10 m below its top): never smaller than what was seen."""
+        s, r = self.solids[oid], self.raster
+        reach = math.hypot(s.half_extents[0], s.half_extents[1])
+        box = (s.center[0] - reach, s.center[1] - reach, s.center[0] + reach, s.center[1] + reach)
+        i0, i1 = (
+            max(0, int((box[0] - r.x0) // r.cell)),
+            min(r.nx, int((box[2] - r.x0) // r.cell) + 1),
+        )
+        j0, j1 = (
+            max(0, int((box[1] - r.y0) // r.cell)),
+            min(r.ny, int((box[3] - r.y0) // r.cell) + 1),
+        )
+        half_diag = r.cell * math.sqrt(
+            0.5
+        )  # a cell touches the footprint if its centre is this near
+        for j in range(j0, j1):
+            for i in range(i0, i1):
+                if s.distance_2d(float(r.xc[i]), float(r.yc[j])) <= half_diag:
+                    self.height_m[j, i] = max(float(self.height_m[j, i]), s.top_m)
+        return box
 
     def is_mapped(self, x: float, y: float, t_s: float) -> bool:
         """Known ground at (x, y) by t_s: base area, all-known scenes, or covered by mapping."""
@@ -114,9 +140,9 @@ class MappingCamera:
             self.n,
             10.0 * alt + 10.0,
         )
-        return self._record(pnt, d, t_s)
+        return self._record(t_s)
 
-    def _record(self, pnt, d, t_s: float) -> list[str]:
+    def _record(self, t_s: float) -> list[str]:
         hits = np.nonzero(self.geomid >= 0)[0]
         new: list[str] = []
         obst = self.w.obstacle_geoms
@@ -126,18 +152,16 @@ class MappingCamera:
             gid = int(self.geomid[k])
             if gid not in obst:
                 continue
-            hx, hy, hz = pnt + self.dist[k] * d[k]
-            ij = self.map.raster.index(hx, hy)
             oid = obst[gid]
-            if oid not in self.map.discovered:
-                self.map.discovered[oid] = t_s
-                new.append(oid)
+            if oid in self.map.discovered:
+                continue
+            self.map.discovered[oid] = t_s
+            new.append(oid)
             if oid in self.map.known_before:
                 continue  # the plan was verified against its exact shape: not news for legs
-            if ij is not None and hz > self.map.height_m[ij[1], ij[0]] + 0.5:
-                self.map.height_m[ij[1], ij[0]] = hz
-                box = [min(box[0], hx), min(box[1], hy), max(box[2], hx), max(box[3], hy)]
-                grew.add(oid)
+            b = self.map.reveal(oid)
+            box = [min(box[0], b[0]), min(box[1], b[1]), max(box[2], b[2]), max(box[3], b[3])]
+            grew.add(oid)
         if grew:
             self.raised = (*box, tuple(sorted(grew)))
         return new
