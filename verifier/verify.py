@@ -40,14 +40,19 @@ class Verification:
     def errors(self) -> tuple[Diagnostic, ...]:
         return tuple(d for d in self.diagnostics if d.is_error)
 
-    def to_json(self) -> dict:
+    def stats(self) -> dict:
+        """The check's stats and the phases' timings (to_json's "stats", without the plan
+        digest and diagnostics to_json also builds)."""
         stats = dict(getattr(self.report, "stats", {}) or {})
         stats.update({f"{k}_ms": round(v, 1) for k, v in self.timings_ms.items()})
+        return stats
+
+    def to_json(self) -> dict:
         out = {
             "verdict": self.verdict,
             "mission": self.mission,
             "diagnostics": [d.to_json() for d in self.diagnostics],
-            "stats": stats,
+            "stats": self.stats(),
         }
         if self.plan is not None:
             out["plan_hash"] = self.plan.digest()

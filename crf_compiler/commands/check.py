@@ -42,7 +42,7 @@ def report(v, text: str, fmt: str, verbose: bool) -> None:
     for d in shown:
         click.echo(render_human(d, text))
         click.echo()
-    stats = v.to_json()["stats"]
+    stats = v.stats()  # not to_json(): its plan digest costs ~25 ms
     parts = [f"verdict: {v.verdict}"]
     if v.plan is not None:
         parts.append(

@@ -11,9 +11,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.verifier.test_separation_broad import LIMIT, RULES, track
-from verifier.checks import separation
-from verifier.checks.context import Context
+from verifier.checks import links, separation
+from verifier.checks.context import AIRBORNE_EPS_M, Context
+from verifier.checks.links_any import out_pieces
 from verifier.plan import Plan, UavTrack, Waypoint
+from verifier.resolution.rules import LinkRule, Rules
 
 SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -86,3 +88,67 @@ def test_a_long_pair_interval_across_blocks_is_found_once():
     got = separation.few_pairs_hits(ctx, [("UAV1", "UAV2")], LIMIT)
     assert _full(got) == _full(_plain_separation(ctx))
     assert len(got) == 2 and abs(got[0].t_hi - 500.0) < 1e-9
+
+
+wide = st.floats(-160.0, 160.0, allow_nan=False).map(lambda v: round(v, 1))
+low = st.one_of(st.just(0.0), st.floats(0.0, 30.0).map(lambda v: round(v, 1)))
+
+
+@st.composite
+def wide_track(draw, uav: str) -> UavTrack:
+    """Waypoints in and out of the base area (50 m), some repeated times, some on the ground."""
+    t, wps = draw(st.floats(0.0, 30.0)), []
+    for _ in range(draw(st.integers(2, 9))):
+        wps.append(Waypoint(t, (draw(wide), draw(wide), draw(low))))
+        t += draw(st.one_of(st.just(0.0), st.floats(0.5, 40.0)))
+    return UavTrack(uav, "searcher", tuple(wps))
+
+
+@st.composite
+def linked(draw) -> tuple[Plan, Rules]:
+    n = draw(st.integers(2, 4))
+    plan = Plan("random", "none", {f"UAV{i}": draw(wide_track(f"UAV{i}")) for i in range(1, n + 1)})
+    names = sorted(plan.uavs)
+    links = []
+    for _ in range(draw(st.integers(1, 4))):
+        a = draw(st.sampled_from(names))
+        b = draw(st.sampled_from(["base", *(u for u in names if u != a)]))
+        links.append(LinkRule(a, b, draw(st.floats(20.0, 200.0))))
+    return plan, Rules(links=tuple(links))
+
+
+def _plain_link_hits(ctx: Context, i: int, rule) -> tuple[list, list]:
+    """The rule's own timeline (union1d and interpolation), every flagged interval walked."""
+    base = rule.b == "base"
+    limit = rule.max_m - ctx.rules.tracking_margin_m * (1 if base else 2)
+    ta = ctx.tracks[rule.a]
+    if base:
+        t, pa = ta.t, ta.at(ta.t)
+        pb = np.tile(ctx.base_xyz, (len(t), 1))
+    else:
+        t = np.union1d(ta.t, ctx.tracks[rule.b].t)
+        pa, pb = ta.at(t), ctx.tracks[rule.b].at(t)
+    d = np.linalg.norm(pa - pb, axis=1)
+    flag = np.maximum(d[:-1], d[1:]) > limit
+    if not base:
+        flag |= np.minimum(pb[:-1, 2], pb[1:, 2]) <= AIRBORNE_EPS_M
+    flag &= np.maximum(pa[:-1, 2], pa[1:, 2]) > AIRBORNE_EPS_M
+    far, grounded = [], []
+    for k in np.nonzero(flag)[0]:
+        seg = (t[k], t[k + 1], pa[k], pa[k + 1], pb[k], pb[k + 1])
+        for w in out_pieces(ctx, pa[k], pa[k + 1]):
+            far += links._far_hits((i, "far"), rule, seg, w, limit)
+            g = None if base else links._grounded_hit((i, "ground"), rule, seg, w)
+            grounded += [g] if g is not None else []
+    return far, grounded
+
+
+@SETTINGS
+@given(case=linked())
+def test_link_rules_give_the_plain_hits(case):
+    plan, rules = case
+    ctx = Context.build(plan, rules, None)
+    got = links.rule_hits(ctx)
+    for i, rule in enumerate(rules.links):
+        far, grounded = _plain_link_hits(ctx, i, rule)
+        assert _full(got[i][0]) == _full(far) and _full(got[i][1]) == _full(grounded)

@@ -20,25 +20,40 @@ CODES = ("CRF-E401",)
 def check(ctx: Context) -> list[Diagnostic]:
     """Every link rule over the merged timeline of its two UAVs."""
     out: list[Diagnostic] = []
+    hits = rule_hits(ctx)
     for i, rule in enumerate(ctx.rules.links):
         if rule.b == ANY_RELAY and rule.a in ctx.tracks:
             out.extend(check_any(ctx, i, rule))
-        elif rule.a in ctx.tracks and (rule.b == "base" or rule.b in ctx.tracks):
-            out.extend(_rule(ctx, i, rule))
+        elif i in hits:
+            out.extend(_diagnostics(ctx, rule, *hits[i]))
     return out
 
 
-def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
+def _plain_rules(ctx: Context) -> list:
+    """(index, rule) of the rules between a UAV and the base or one other UAV, both flying."""
+    return [
+        (i, r)
+        for i, r in enumerate(ctx.rules.links)
+        if r.b != ANY_RELAY and r.a in ctx.tracks and (r.b == "base" or r.b in ctx.tracks)
+    ]
+
+
+def rule_hits(ctx: Context) -> dict[int, tuple[list[Hit], list[Hit]]]:
+    """Rule index -> (far hits, grounded hits) of every plain rule."""
+    return {i: _rule_hits(ctx, i, rule) for i, rule in _plain_rules(ctx)}
+
+
+def _rule_hits(ctx: Context, i: int, rule) -> tuple[list[Hit], list[Hit]]:
+    """The rule's timeline (a pair's merged times, for the base A's own), its intervals flagged
+    at once; only those where A may be out of the base area are walked one by one."""
     base = rule.b == "base"
-    tighten = ctx.rules.tracking_margin_m * (1 if base else 2)
-    limit = rule.max_m - tighten
+    limit = rule.max_m - ctx.rules.tracking_margin_m * (1 if base else 2)
     if base:
         t = ctx.tracks[rule.a].t
         pa = ctx.at_breakpoints(rule.a)[ctx.breakpoint_index(rule.a)]  # = at(t), interpolated once
         pb = np.tile(ctx.base_xyz, (len(t), 1))
     else:
         t, pa, pb = ctx.pair_timeline(rule.a, rule.b)
-    far, grounded = [], []
     # Distance is convex on each interval: below the limit at both ends means below it on
     # every piece; with B airborne at both ends (z linear) B is airborne throughout.
     d = np.linalg.norm(pa - pb, axis=1)
@@ -50,14 +65,39 @@ def _rule(ctx: Context, i: int, rule) -> list[Diagnostic]:
         else (np.minimum(zb[:-1], zb[1:]) <= AIRBORNE_EPS_M)
     )
     a_up = np.maximum(pa[:-1, 2], pa[1:, 2]) > AIRBORNE_EPS_M
-    for k in np.nonzero((may_far | may_ground) & a_up)[0]:
+    ks = np.nonzero((may_far | may_ground) & a_up)[0]
+    ks = ks[~_inside_base(ctx, pa[ks], pa[ks + 1])]
+    far, grounded = [], []
+    for k in ks:
+        seg = (t[k], t[k + 1], pa[k], pa[k + 1], pb[k], pb[k + 1])
         for w in out_pieces(ctx, pa[k], pa[k + 1]):
-            seg = (t[k], t[k + 1], pa[k], pa[k + 1], pb[k], pb[k + 1])
             far.extend(_far_hits((i, "far"), rule, seg, w, limit))
             if not base:
                 g = _grounded_hit((i, "ground"), rule, seg, w)
                 if g is not None:
                     grounded.append(g)
+    return far, grounded
+
+
+_INSIDE_M = 1e-3  # both ends this far inside the base area: no out piece, by far more than rounding
+
+
+def _inside_base(ctx: Context, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Intervals wholly inside the shrunk base area (a disc is convex), where out_pieces finds
+    nothing: the root below 0 is at least _INSIDE_M / (2 r) away."""
+    radius = max(0.0, ctx.rules.base_area_radius_m - ctx.rules.tracking_margin_m) - _INSIDE_M
+    if radius <= 0.0:
+        return np.zeros(len(p0), dtype=bool)
+    c = ctx.base_xy
+    d0 = np.hypot(p0[:, 0] - c[0], p0[:, 1] - c[1])
+    d1 = np.hypot(p1[:, 0] - c[0], p1[:, 1] - c[1])
+    return (d0 <= radius) & (d1 <= radius)
+
+
+def _diagnostics(ctx: Context, rule, far: list[Hit], grounded: list[Hit]) -> list[Diagnostic]:
+    base = rule.b == "base"
+    tighten = ctx.rules.tracking_margin_m * (1 if base else 2)
+    limit = rule.max_m - tighten
     b_name = "the base" if base else rule.b
 
     def describe(h: Hit, w) -> str:
