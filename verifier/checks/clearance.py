@@ -46,12 +46,17 @@ def check(ctx: Context) -> list[Diagnostic]:
         return []
     seg_lo, seg_hi = np.minimum(p0, p1), np.maximum(p0, p1)
     hits: list[Hit] = []
-    for ob in obstacles:
-        solid = ob.solid()
-        lo, hi = solid_aabb(solid, limit)
-        near = np.nonzero(np.all(seg_hi >= lo, axis=1) & np.all(seg_lo <= hi, axis=1))[0]
-        if len(near) == 0:
-            continue
+    solids = [ob.solid() for ob in obstacles]
+    if not solids:
+        return []
+    # Every segment's box against every obstacle's grown box in one pass (segments x obstacles).
+    boxes = np.array([solid_aabb(solid, limit) for solid in solids])
+    overlap = np.all(seg_hi[:, None, :] >= boxes[None, :, 0, :], axis=2) & np.all(
+        seg_lo[:, None, :] <= boxes[None, :, 1, :], axis=2
+    )
+    for m in np.nonzero(overlap.any(axis=0))[0]:
+        ob, solid = obstacles[m], solids[m]
+        near = np.nonzero(overlap[:, m])[0]
         _kind, center, yaw, half = solid_params(solid)
         near = near[
             segments_near_box(
