@@ -49,11 +49,13 @@ def check(ctx: Context) -> list[Diagnostic]:
     solids = [ob.solid() for ob in obstacles]
     if not solids:
         return []
-    # Every segment's box against every obstacle's grown box in one pass (segments x obstacles).
+    # Every segment's box against every obstacle's grown box at once (segments x obstacles),
+    # one axis at a time: numpy's reduction over a length-3 axis costs more than the compares.
     boxes = np.array([solid_aabb(solid, limit) for solid in solids])
-    overlap = np.all(seg_hi[:, None, :] >= boxes[None, :, 0, :], axis=2) & np.all(
-        seg_lo[:, None, :] <= boxes[None, :, 1, :], axis=2
-    )
+    overlap = np.ones((len(p0), len(solids)), dtype=bool)
+    for d in range(3):
+        overlap &= seg_hi[:, d, None] >= boxes[None, :, 0, d]
+        overlap &= seg_lo[:, d, None] <= boxes[None, :, 1, d]
     for m in np.nonzero(overlap.any(axis=0))[0]:
         ob, solid = obstacles[m], solids[m]
         near = np.nonzero(overlap[:, m])[0]
