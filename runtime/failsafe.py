@@ -7,8 +7,16 @@ import math
 
 from runtime.schedule import BrakeThen, HoldReference, return_home
 from verifier.geometry.keepout import out_of_disc, wind_disc
+from verifier.plan import AIRBORNE_M
 from verifier.relay.follow import REACH_ROOM_M
 from verifier.routing import router as routing
+
+PREDICT_DT_S = 0.5  # the relay's planned track is checked against a return at this step
+# An escort that also serves UAVs on their plan sends them home too once one of the UAVs is
+# farther than the link less the tracking margin less this from the escort's goal: the
+# escort's lag (~2 s at cruise, 19 m) plus what the gap grows while the recalled UAVs brake and
+# climb to the transit altitude as the others fly home (~12 s at 9.5 m/s, half of it: ~60 m).
+ESCORT_ROOM_M = 100.0
 
 
 def failsafes(sim, u: str, U, t: float, S) -> None:
@@ -19,6 +27,8 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
     if U.mode == "escort":
         if not U.ref.airborne():
             send_home(sim, [u], t, S, "the UAVs it escorted have landed")
+        else:
+            _keep_together(sim, U.ref, t, S)
         return
     if U.mode == "plan" and U.airborne and sim.roles.get(u) == "relay" and _team_down(sim, u):
         send_home(sim, [u], t, S, "the UAVs it serves have landed or stay on their pads")
@@ -40,6 +50,7 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
         sim.decision(
             t, "failsafe_hold", uavs=[u], reason=f"link lost for more than {st.link_grace_s:g} s"
         )
+        _escort(sim, [u], t)  # its relay comes (its planned track lost it)
     elif U.mode == "hold" and U.hold_since is not None and t - U.hold_since > st.link_hold_s:
         send_home(sim, [u], t, S, "link not restored while holding")
 
@@ -105,24 +116,79 @@ def _nearest_up(sim, uav: str, relays) -> str | None:
 
 
 def _escort(sim, sent: list[str], t: float) -> None:
-    """A relay still on its plan whose airborne UAVs are all off their plans now stays with them
-    (its planned track followed where they were meant to be): it flies over their mean
-    position, within the base link, and goes home once they have all landed."""
+    """A relay still on its plan that serves a UAV just sent home (or held) leaves its plan to
+    stay with the UAVs it serves (EscortReference) and goes home once they have all landed:
+    when every airborne one is off its plan (its planned track followed where they were meant
+    to be), or when its planned track would lose one of them before it is in the base area
+    (checked on the return's reference; a held UAV has already lost it). A relay whose plan
+    keeps them all in range stays on it."""
     for r, U in sorted(sim.uavs.items()):
         if sim.roles.get(r) != "relay" or U.mode != "plan" or not U.airborne:
             continue
         served = served_by(sim, r)
         up = [u for u in served if sim.uavs[u].airborne]
-        if not any(u in sent for u in served) or any(sim.uavs[u].mode == "plan" for u in up):
-            continue  # its planned track still serves a UAV on its plan
+        if not any(u in sent for u in served):
+            continue
+        on_plan = [u for u in up if sim.uavs[u].mode == "plan"]
+        off = [u for u in up if sim.uavs[u].mode != "plan"]
+        if on_plan and _plan_keeps(sim, r, off, t):
+            continue  # its planned track still serves them all
         U.mode, U.ref = "escort", EscortReference(sim, r, served)
-        sim.decision(t, "relay_escort", uavs=[r], serving=served,
-                     reason="the UAVs it serves were sent home")  # fmt: skip
+        reason = "the UAVs it serves were sent home"
+        if on_plan:
+            reason = f"its planned track would lose {', '.join(off)} on the way home"
+        sim.decision(t, "relay_escort", uavs=[r], serving=served, reason=reason)
+
+
+def _link_m(sim, u: str, relay: str) -> float:
+    """The tightest link the monitor holds u to that this relay can meet."""
+    ms = [ln.max_m for ln in sim.monitor.links if ln.a == u and ln.b in (relay, "@relay")]
+    return min(ms, default=sim.lim.relay_link_m)
+
+
+def _plan_keeps(sim, relay: str, off: list[str], t: float) -> bool:
+    """Does the relay's planned track keep every UAV of `off` within its link less the tracking
+    margin (less what a sampling step can hide) until it is down or in the base area?"""
+    lim, ref = sim.lim, sim.uavs[relay].ref
+    step_m = 2 * lim.cruise_speed_mps * PREDICT_DT_S / 2  # the gap moves at most 2 x cruise
+    for u in off:
+        X = sim.uavs[u]
+        if X.mode != "return":
+            return False  # held: out of range already
+        bound = _link_m(sim, u, relay) - lim.tracking_margin_m - step_m
+        n = max(0, math.ceil((X.ref.end_s - t) / PREDICT_DT_S))
+        for k in range(n + 1):
+            tk = t + k * PREDICT_DT_S
+            p = X.ref.at(tk)[0]
+            if p[2] <= AIRBORNE_M or not sim.monitor.outside_base(p):
+                continue
+            q = ref.at(tk)[0]
+            if q[2] <= AIRBORNE_M or math.dist(p, q) > bound:
+                return False
+    return True
+
+
+def _keep_together(sim, esc, t: float, S) -> None:
+    """An escort that still serves UAVs on their plan: once one relay can no longer keep them
+    all and the returning ones (ESCORT_ROOM_M), the ones on their plan return too, together."""
+    on_plan = [u for u in esc.airborne() if sim.uavs[u].mode == "plan"]
+    if not on_plan:
+        return
+    g = esc.goal()
+    lim = sim.lim
+    for u in esc.airborne():
+        p = sim.last_state[u][0]
+        room = _link_m(sim, u, esc.relay) - lim.tracking_margin_m - ESCORT_ROOM_M
+        if sim.monitor.outside_base(p) and math.dist((*g, esc.z), p) > room:
+            send_home(sim, on_plan, t, S,
+                      f"too far from the UAVs {esc.relay} escorts home: returning together")  # fmt: skip
+            return
 
 
 class EscortReference:
-    """Over the mean position of the airborne served UAVs (read from the simulation's last
-    state), at the relay's altitude, kept inside the base link's reach; at most cruise speed."""
+    """Over the mean position of the airborne served UAVs, those sent home and those still on
+    their plan (read from the simulation's last state), at the relay's altitude, kept inside
+    the base link's reach; at most cruise speed."""
 
     def __init__(self, sim, relay: str, served: list[str]) -> None:
         self.sim, self.relay, self.served = sim, relay, served
@@ -132,19 +198,24 @@ class EscortReference:
     def airborne(self) -> list[str]:
         return [u for u in self.served if self.sim.uavs[u].airborne]
 
-    def at(self, t_s: float):
-        sim, lim = self.sim, self.sim.lim
-        p = sim.last_state[self.relay][0]
-        ups = self.airborne()
-        if not ups:
-            return (p[0], p[1], self.z), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    def goal(self) -> tuple[float, float]:
+        """Where the relay is going: the served UAVs' mean (x, y) inside the base link's reach."""
+        sim, ups = self.sim, self.airborne()
         gx = sum(sim.last_state[u][0][0] for u in ups) / len(ups)
         gy = sum(sim.last_state[u][0][1] for u in ups) / len(ups)
         bx, by = sim.view.base[0], sim.view.base[1]
-        reach = max(0.0, lim.relay_base_m - REACH_ROOM_M)  # the lowering's room inside the reach
+        reach = max(0.0, sim.lim.relay_base_m - REACH_ROOM_M)  # the lowering's room
         d = math.hypot(gx - bx, gy - by)
         if d > reach:
             gx, gy = bx + (gx - bx) * reach / d, by + (gy - by) * reach / d
+        return gx, gy
+
+    def at(self, t_s: float):
+        sim, lim = self.sim, self.sim.lim
+        p = sim.last_state[self.relay][0]
+        if not self.airborne():
+            return (p[0], p[1], self.z), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        gx, gy = self.goal()
         dx, dy = gx - p[0], gy - p[1]
         dist = math.hypot(dx, dy)
         if dist < 1e-6:
