@@ -158,8 +158,8 @@ def _decisions(res, kind: str) -> list[dict]:
 def test_nine_uavs_unrefined_each_relay_escorts_its_own_team():
     """Without refinement a searcher whose provisional leg mapping blocks goes home (on scene 0:
     UAV2, UAV5, UAV7); its own team's relay (the one whose `relay` action lists it) escorts it
-    once all its team is off its plan (UAV3 at once, UAV1 has landed; UAV6 when UAV7 follows
-    UAV5), while UAV9 keeps following UAV8, still on its plan."""
+    (UAV3 at once, UAV1 has landed; UAV6 at once too, with UAV7 still on its plan: UAV6's
+    planned track would lose UAV5 on the way home), while UAV9 keeps following UAV8."""
     kb, scene, _, v = nine(0)
     res = simulate(v.plan, scene, kb, verification=v)
     assert res.metrics["violations"] == []
@@ -171,7 +171,7 @@ def test_nine_uavs_unrefined_each_relay_escorts_its_own_team():
     assert sorted(escorts) == ["UAV3", "UAV6"]
     assert escorts["UAV3"]["serving"] == teams["UAV3"] and escorts["UAV3"]["t_s"] == sent["UAV2"]
     assert escorts["UAV6"]["serving"] == teams["UAV6"]
-    assert escorts["UAV6"]["t_s"] == max(sent["UAV5"], sent["UAV7"])
+    assert escorts["UAV6"]["t_s"] == sent["UAV5"] and "lose UAV5" in escorts["UAV6"]["reason"]
     assert "UAV9" not in sent and _landed_by(res, "UAV8", math.inf)
 
 
