@@ -34,7 +34,7 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
         send_home(sim, [u], t, S, "the UAVs it serves have landed or stay on their pads")
         return
     if U.airborne and U.flown_s >= lim.usable_endurance_s:
-        send_home(sim, [u], t, S, "endurance reserve reached")
+        send_home(sim, [u], t, S, "endurance reserve reached", stay_with=False)
         return
     if U.mode == "plan" and t >= U.blocked_from_s:
         send_home(sim, [u], t, S, "provisional leg blocked by revealed obstacles, no refined plan")
@@ -55,10 +55,12 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
         send_home(sim, [u], t, S, "link not restored while holding")
 
 
-def send_home(sim, uids: list[str], t: float, S, reason: str) -> None:
+def send_home(sim, uids: list[str], t: float, S, reason: str, stay_with: bool = True) -> None:
     """Brake, climb to the transit altitude (with the tracking margin: the ground below may not
     be mapped), fly home around the announced wind zones and avoided regions, and land
-    (airborne UAVs not already going)."""
+    (airborne UAVs not already going). A relay sent home with UAVs it serves whose way home
+    its own would not keep in range escorts them instead (unless `stay_with` is False: its
+    endurance is spent)."""
     sent = []
     transit = sim.lim.safe_transit_altitude_m + sim.lim.tracking_margin_m
     for u in uids:
@@ -69,10 +71,32 @@ def send_home(sim, uids: list[str], t: float, S, reason: str) -> None:
         U.mode = "return"
         U.ref = return_home(t, S[u][0], pad, transit, sim.lim, S[u][2], _way_home(sim, pad))
         sent.append(u)
+    stay = [r for r in sent if stay_with and sim.roles.get(r) == "relay" and _lost(sim, r, t)]
+    sent = [u for u in sent if u not in stay]
     if sent:
         sim.decision(t, "failsafe_return", uavs=sent, reason=reason)
+    for r in stay:
+        served = served_by(sim, r)
+        sim.uavs[r].mode, sim.uavs[r].ref = "escort", EscortReference(sim, r, served)
+        sim.decision(t, "relay_escort", uavs=[r], serving=served,
+                     reason=f"sent home ({reason}); its way home would lose "
+                     f"{', '.join(_off(sim, r))}")  # fmt: skip
+    if sent or stay:
         _cancel_launches(sim, t)
         _escort(sim, sent, t)
+
+
+def _off(sim, relay: str) -> list[str]:
+    """The airborne UAVs this relay serves that are off their plans (going home or held)."""
+    return [u for u in served_by(sim, relay)
+            if sim.uavs[u].airborne and sim.uavs[u].mode in ("return", "hold")]  # fmt: skip
+
+
+def _lost(sim, relay: str, t: float) -> bool:
+    """Would the relay's own way home lose one of the UAVs it serves that are off their plans
+    before they are home (or have they lost it already)?"""
+    off = _off(sim, relay)
+    return bool(off) and not _plan_keeps(sim, relay, off, t)
 
 
 def served_by(sim, relay: str) -> list[str]:
@@ -147,8 +171,9 @@ def _link_m(sim, u: str, relay: str) -> float:
 
 
 def _plan_keeps(sim, relay: str, off: list[str], t: float) -> bool:
-    """Does the relay's planned track keep every UAV of `off` within its link less the tracking
-    margin (less what a sampling step can hide) until it is down or in the base area?"""
+    """Does the relay's reference (its planned track, or its way home) keep every UAV of `off`
+    within its link less the tracking margin (less what a sampling step can hide) until it is
+    down or in the base area?"""
     lim, ref = sim.lim, sim.uavs[relay].ref
     step_m = 2 * lim.cruise_speed_mps * PREDICT_DT_S / 2  # the gap moves at most 2 x cruise
     for u in off:
@@ -208,6 +233,13 @@ class EscortReference:
         d = math.hypot(gx - bx, gy - by)
         if d > reach:
             gx, gy = bx + (gx - bx) * reach / d, by + (gy - by) * reach / d
+        lim, rules = sim.lim, sim.monitor.rules
+        wind_m = float(getattr(getattr(rules, "wind", None), "margin_m", 0.0) or 0.0)
+        for w in sim.view.wind_zones:  # not into an announced zone at its altitude
+            disc = wind_disc(w, self.z, wind_m + lim.tracking_margin_m)
+            known = w.known_at_start or w.zone_id in sim.alerted
+            if known and disc is not None and math.dist((gx, gy), disc.center) < disc.radius:
+                gx, gy = out_of_disc(disc, (gx, gy), 2.0)
         return gx, gy
 
     def at(self, t_s: float):

@@ -90,3 +90,20 @@ def test_a_relay_whose_plan_keeps_the_return_in_range_stays_on_it():
     assert _decisions(res, "relay_escort") == []
     assert _codes(res) == [], res.metrics["violations"][:2]
     assert all(res.metrics["returned"].values())
+
+
+def test_a_relay_sent_home_with_the_uav_it_serves_escorts_it_when_its_way_would_lose_it():
+    """Abort: every UAV home. UAV2 searches low (30 m) 850 m out, the relay hovers 375 m
+    nearer the base; while UAV2 climbs to the transit altitude the relay, flying home alone,
+    would draw away out of range, so it escorts UAV2 instead."""
+    plan = plan_of(
+        _out_and_stay("UAV2", "searcher", (0, 0), 30.0, (850, 0), 200.0),
+        _out_and_stay("UAV3", "relay", (0, 25), 110.0, (475, 25), 260.0),
+    )
+    res = simulate(plan, scene(), None, verification=verified(plan), abort_s=130.0)
+    ret = _decisions(res, "failsafe_return")
+    assert ret[0]["uavs"] == ["UAV2"] and ret[0]["t_s"] == 130.0
+    esc = _decisions(res, "relay_escort")
+    assert esc and esc[0]["uavs"] == ["UAV3"] and "abort command" in esc[0]["reason"]
+    assert "CRF-E401" not in _codes(res)  # (30 m over unmapped ground is CRF-E304 here)
+    assert all(res.metrics["returned"].values())
