@@ -167,7 +167,9 @@ def test_case5_ceiling_has_the_tracking_margin(kb):
 
 def test_case6_a_missing_relay_track_is_said_once_at_the_relay_action(kb):
     text = (EXAMPLES / "avoid-northwest.crf").read_text()
-    v = _verify(text, 4, kb)
+    # scene 19: z3's windows run out of their resource count (scene 4 verifies since the
+    # avoided sector is scanned in cells and its relay track found, issue 15)
+    v = _verify(text, 19, kb)
     errs = _errors(v)
     relay_line = _line_of(text, "relay UAV1")
     assert [d.code for d in errs] == ["CRF-U901"] and errs[0].span.line == relay_line

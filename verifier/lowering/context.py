@@ -100,6 +100,10 @@ class FlightContext:
         ]
         return out
 
+    def holes(self) -> list:
+        """The avoided regions as keep-outs (grown): a scan lays its lanes in the cells left."""
+        return [grow(r, m + _KEEPOUT_SLACK_M) for r, m in self.avoids]
+
     def route(self, a, b, altitude_m: float):
         avoid = list(self.avoids) + [
             (d, 0.0)

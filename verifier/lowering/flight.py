@@ -291,6 +291,8 @@ class Flight:
                 footprint,
                 start_xy=self.pos[:2],
                 geofence=fence,
+                holes=ctx.holes(),
+                core=a.region,
             )
         except patterns.PatternError as exc:
             return [Diagnostic("CRF-E103", f"cannot lay out this scan: {exc}", a.span)]

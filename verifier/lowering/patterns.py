@@ -34,6 +34,7 @@ import numpy as np
 
 from verifier.geometry.convex import FastFence
 from verifier.lowering import scan_turns
+from verifier.lowering.cells import cell_lawnmower
 from verifier.lowering.rings import convex_ccw, min_corner_angle, ring_candidates
 from verifier.lowering.scan_candidate import (
     Connector,
@@ -346,6 +347,8 @@ def scan_paths(
     keepouts: Sequence = (),
     connector: Connector | None = None,
     directions_deg: Sequence[float] = DEFAULT_DIRECTIONS_DEG,
+    holes: Sequence = (),
+    core=None,
 ) -> list[ScanCandidate]:
     """Every candidate path for a scan, in the fixed order the caller should try them.
 
@@ -353,9 +356,15 @@ def scan_paths(
     (the KB's 90-degree cameras), the spacing to 2 r (1 - overlap). `keepouts`: 2-D regions
     (already inflated) the path must not enter: the path is split where it would, and the
     pieces are joined by `connector(a, b) -> [a, ..., b] | None` (None: no route, the candidate
-    is dropped). Spiral with no explicit spacing uses the corner-safe spacing (module doc)."""
+    is dropped). Spiral with no explicit spacing uses the corner-safe spacing (module doc).
+    `holes`: 2-D regions (grown) taken out of the region: a lawnmower is then laid out in
+    boustrophedon cells of what is left (verifier.lowering.cells); `core`: the region before
+    a mapping margin grew it (cells of margin alone are not scanned)."""
     r, s = _check_params(pattern, altitude_m, spacing_m, footprint_radius_m)
-    if pattern == "lawnmower":
+    if pattern == "lawnmower" and holes:
+        cands = cell_lawnmower(region, core or region, holes, s, r, start_xy, geofence,
+                               directions_deg, _lanes, _rot, _clip_to_geofence)  # fmt: skip
+    elif pattern == "lawnmower":
         cands = _lawnmower(region, s, r, start_xy, geofence, directions_deg)
     else:
         if pattern == "spiral" and spacing_m is None:

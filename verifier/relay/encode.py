@@ -10,6 +10,7 @@ from fractions import Fraction
 import z3
 
 from knowledge_base.distance import closest_point, point_segment_distance
+from verifier.relay.cuts import bad_runs, region_cut, run_cuts
 from verifier.relay.track_check import (
     RelayProblem,
     Timed,
@@ -241,14 +242,21 @@ class Encoding:
 
     def add_cuts(self, track: Sequence[Timed]) -> bool:
         """For every relay segment inside an avoided disc or active wind disc, keep both its
-        knots beyond the tangent line facing the segment's closest point. False if nothing new."""
+        knots beyond the tangent line facing the segment's closest point; every run of segments
+        into another avoided region beyond one of its supporting lines (verifier.relay.cuts).
+        False if nothing new."""
         added = []
-        for k in range(len(track) - 1):
-            for disc in self._discs(track[k][0], track[k + 1][0]):
-                cut = self._cut(track, k, *disc)
-                if cut is not None and cut not in self.cuts:
-                    self.cuts.add(cut)
-                    added.append(cut)
+        cuts = [self._cut(track, k, *disc) for k in range(len(track) - 1)
+                for disc in self._discs(track[k][0], track[k + 1][0])]  # fmt: skip
+        for region, margin_m in self.prob.avoid:
+            if not _is_disc(region):  # a sector or polygon: one cut by its boundary per run
+                for pts, segs in run_cuts(bad_runs(region, margin_m, track), track):
+                    cut = region_cut(region, margin_m, pts)
+                    cuts += [None if cut is None else (j, *cut) for j in segs]
+        for cut in cuts:
+            if cut is not None and cut not in self.cuts:
+                self.cuts.add(cut)
+                added.append(cut)
         for k, ux, uy, rhs in added:
             for j in (k, k + 1):
                 self._text += self._assert((None, [(-ux, f"x{j}"), (-uy, f"y{j}")], -rhs))
@@ -259,7 +267,8 @@ class Encoding:
         p = self.prob
         out = []
         for region, margin_m in p.avoid:
-            out.append(_region_disc(region, margin_m))
+            if _is_disc(region):
+                out.append(_region_disc(region, margin_m))
         for c, radius_m, active_s in p.winds:
             dz = p.altitude_m - c[2]
             if tb > active_s and radius_m > abs(dz):
@@ -314,16 +323,13 @@ def chord_deviation(pts: Sequence[Timed], ta: float, tb: float, inner: Sequence[
     return worst + (0.001 if worst else 0.0)
 
 
+def _is_disc(region) -> bool:
+    return getattr(region, "radius", None) is not None and not hasattr(region, "quadrant")
+
+
 def _region_disc(region, margin_m: float) -> tuple[tuple[float, float], float]:
-    """A disc that contains the region widened by its margin (exact for circles)."""
-    centre = getattr(region, "center", None)
-    radius = getattr(region, "radius", None)
-    if centre is not None and radius is not None and not hasattr(region, "quadrant"):
-        return (float(centre[0]), float(centre[1])), float(radius) + margin_m
-    xmin, ymin, xmax, ymax = region.bounds()
-    return ((xmin + xmax) / 2, (ymin + ymax) / 2), math.hypot(
-        xmax - xmin, ymax - ymin
-    ) / 2 + margin_m
+    """A disc region widened by its margin (others are cut by verifier.relay.cuts)."""
+    return (float(region.center[0]), float(region.center[1])), float(region.radius) + margin_m
 
 
 def _static_rows(enc: Encoding, t: float) -> tuple[tuple[int, int, int, int], list[tuple]]:

@@ -17,6 +17,9 @@ from verifier.relay.track_check import (
 from verifier.routing.router import route
 
 LOOK_S = (-20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0)  # sample offsets around the target time
+# Looking further ahead: a relay between a UAV coming home and one setting out round an avoided
+# region must start across before the second is out (tried when the first look fails).
+FAR_LOOK_S = (-20.0, 0.0, 20.0, 40.0, 60.0, 80.0)
 DETOUR_LOOK_S = 60.0  # wind zones that become active this soon are already avoided
 DETOUR_ROOM_M = 30.0
 AVOID_ROOM_M = 40.0  # the relay keeps this much more than an avoided region's margin
@@ -25,12 +28,13 @@ IDLE_LOOK_S, IDLE_STEP_S = 900.0, 5.0  # how far ahead an idle relay looks for i
 SAFETY = 0.97  # command a little under every limit, so 1 mm rounding still verifies
 
 
-def _target(prob: RelayProblem, t: float, last: tuple[float, float]) -> tuple[float, float]:
+def _target(prob: RelayProblem, t: float, last: tuple[float, float],
+            look_s: Sequence[float] = LOOK_S) -> tuple[float, float]:  # fmt: skip
     """The mean of the served UAVs' positions near t (those airborne, once any of them is out of
     the base area), pulled inside the base disc; with none out, where the next one comes out."""
     xs, ys = [], []
     for pts in prob.served.values():
-        samples = [position(pts, t + dt) for dt in LOOK_S]
+        samples = [position(pts, t + dt) for dt in look_s]
         if not any(outside_base(prob, p) for p in samples):
             continue
         for p in samples:
@@ -101,7 +105,7 @@ def _next_active(prob: RelayProblem, t: float) -> tuple[float, float] | None:
 
 
 def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float], t: float,
-            coast: tuple[float, float], reach_side: bool):  # fmt: skip
+            coast: tuple[float, float], reach_side: bool, memo: dict | None = None):  # fmt: skip
     """Keep the goal out of avoided regions (nearest point outside), route around them on the
     corner graph when the way crosses one, and aim beside wind discs that become active (on
     the side the way passes, or with reach_side the side within the base link's reach)."""
@@ -111,7 +115,12 @@ def _detour(prob: RelayProblem, p: tuple[float, float], goal: tuple[float, float
             min(region.segment_distance(p, goal), region.segment_distance(p, coast))
             < margin_m + AVOID_ROOM_M
         ):
-            way = _route_around(prob, p, goal)
+            key = (p, goal)  # the two ways of passing wind discs share a prefix: one route
+            if memo is None or key not in memo:
+                way = _route_around(prob, p, goal)
+                if memo is not None:
+                    memo[key] = way
+            way = memo[key] if memo is not None else way
             if way is not None:
                 return way
     discs = []
@@ -180,10 +189,16 @@ def _step(v: tuple[float, float], want: tuple[float, float], limit: float) -> tu
 
 
 def follow_track(
-    prob: RelayProblem, knots: Sequence[float], reach_side: bool = False
+    prob: RelayProblem,
+    knots: Sequence[float],
+    reach_side: bool = False,
+    look_s: Sequence[float] = LOOK_S,
+    memo: dict | None = None,
 ) -> list[Timed]:
     """Knot positions (1 mm) of a relay that chases its target, braking so that it can stop.
-    reach_side: pass wind discs on the side within the base link's reach (see _beside)."""
+    reach_side: pass wind discs on the side within the base link's reach (see _beside);
+    look_s: the sample offsets of the served UAVs' positions the target is the mean of;
+    memo: routes round avoided regions already found, (p, goal) -> first corner (same answers)."""
     vmax = prob.max_speed_mps * SAFETY
     dv = prob.accel_limit_mps * SAFETY
     p, v = prob.start_xy, prob.start_velocity
@@ -193,7 +208,8 @@ def follow_track(
         remaining = len(knots) - 1 - k  # segments left, this one included
         brake_s = (math.hypot(*v) / dv + 1) * dt
         coast = (p[0] + v[0] * brake_s, p[1] + v[1] * brake_s)
-        goal = _detour(prob, p, _target(prob, knots[k + 1], p), knots[k], coast, reach_side)
+        target = _target(prob, knots[k + 1], p, look_s)
+        goal = _detour(prob, p, target, knots[k], coast, reach_side, memo)
         gx, gy = goal[0] - p[0], goal[1] - p[1]
         dist = math.hypot(gx, gy)
         # distance needed to brake from speed s in steps of dv per segment of dt: ~ s^2 dt / (2 dv)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from verifier.relay.encode import Encoding, knot_times, static_window
-from verifier.relay.follow import follow_track
+from verifier.relay.follow import FAR_LOOK_S, LOOK_S, follow_track
 from verifier.relay.request import RelayRequest
 from verifier.relay.track_check import (
     RelayProblem,
@@ -139,14 +139,32 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
             f"{MAX_KNOTS} knots",
         )
     knots = knot_times(prob, req.knot_period_s)
+    # the follower's usual look first, then a farther one, each mended by z3 where it fails
+    for look_s in (LOOK_S, FAR_LOOK_S) if req.method == "auto" else ():
+        found = _followed(prob, knots, rlimit, look_s)
+        if found is not None:
+            return found
+    stats = {"knots": len(knots), "method": "z3"}
+    window = static_window(prob, Encoding(prob, knots[:2], rlimit), merged_times(prob, knots))
+    if window is not None:
+        msg = f"no relay position at {prob.altitude_m:g} m keeps every link from t={window[0]:g} to {window[1]:g} s"
+        return RelayResult(None, "infeasible", window, msg, stats=stats)
+    return _windowed(prob, knots, rlimit, stats)
+
+
+def _followed(prob: RelayProblem, knots: list[float], rlimit: int,
+              look_s: Sequence[float]) -> RelayResult | None:  # fmt: skip
+    """A follower candidate that verifies, else the least wrong one mended by z3, or None."""
     rejected: list[tuple[int, list[Timed]]] = []  # (violations, candidate)
-    for reach_side in (False, True) if req.method == "auto" else ():
-        candidate = follow_track(prob, knots, reach_side)
+    far = {} if look_s == LOOK_S else {"look_s": max(look_s)}
+    memo: dict = {}
+    for reach_side in (False, True):
+        candidate = follow_track(prob, knots, reach_side, look_s, memo)
         if any(c == candidate for _, c in rejected):
             continue  # no wind disc made the two ways of passing differ
         margin, problems = verify_track(prob, candidate)
         if not problems:
-            stats = {"knots": len(knots), "method": "follow"}
+            stats = {"knots": len(knots), "method": "follow", **far}
             return RelayResult(tuple(candidate), "ok", None, "relay track verified", margin, stats)
         log.debug("relay follow candidate rejected: %s", problems[:3])
         rejected.append((len(problems), candidate))
@@ -154,14 +172,9 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
         mended, repairs = _repair(prob, candidate, knots, rlimit)
         if mended is not None:
             margin = verify_track(prob, mended)[0]
-            stats = {"knots": len(knots), "method": "follow+z3", "repairs": repairs}
+            stats = {"knots": len(knots), "method": "follow+z3", "repairs": repairs, **far}
             return RelayResult(tuple(mended), "ok", None, "relay track verified", margin, stats)
-    stats = {"knots": len(knots), "method": "z3"}
-    window = static_window(prob, Encoding(prob, knots[:2], rlimit), merged_times(prob, knots))
-    if window is not None:
-        msg = f"no relay position at {prob.altitude_m:g} m keeps every link from t={window[0]:g} to {window[1]:g} s"
-        return RelayResult(None, "infeasible", window, msg, stats=stats)
-    return _windowed(prob, knots, rlimit, stats)
+    return None
 
 
 def _windowed(prob: RelayProblem, knots: list[float], rlimit: int, stats: dict) -> RelayResult:
@@ -210,6 +223,8 @@ def _repair(prob: RelayProblem, track: list[Timed], knots: list[float],
     each bad stretch, from the track's state where the window starts to the track's position
     and velocity where it ends, so the follower's look-ahead keeps the rest out of dead ends
     (z3's own windows cannot see past their end). (None, n) when a stretch cannot be mended."""
+    if _hopeless(prob, track, knots):
+        return None, 0
     for n in range(MAX_REPAIRS + 1):
         bad = sorted({_knot_at(knots, t) for t, _ in timed_problems(prob, track)[1]})
         if not bad:
@@ -233,6 +248,24 @@ def _repair(prob: RelayProblem, track: list[Timed], knots: list[float],
         else:
             return None, n
     return None, MAX_REPAIRS
+
+
+def _hopeless(prob: RelayProblem, track: list[Timed], knots: list[float]) -> bool:
+    """Whether some bad stretch is too long for _repair's widest window whatever is mended
+    before it (an earlier window takes at most `trim` of its first knots; mending never changes
+    the track outside its window), so _repair would give up: without the z3 work on earlier
+    stretches (2-3 s on avoid-northwest scenes 7 and 8)."""
+    bad = sorted({_knot_at(knots, t) for t, _ in timed_problems(prob, track)[1]})
+    trim, pad = max(REPAIR_PADS) + 2 - REPAIR_GAP, max(REPAIR_PADS)
+    lo = 0
+    for i, k in enumerate(bad):
+        if i == 0 or k - bad[i - 1] >= REPAIR_GAP:
+            lo = k
+        hi = k + 1
+        inner = lo >= 2 * pad + trim and hi + pad <= len(knots) - 1
+        if inner and hi - (lo + trim) + 2 * min(REPAIR_PADS) > MAX_REPAIR_KNOTS:
+            return True
+    return False
 
 
 def _knot_at(knots: list[float], t: float) -> int:
