@@ -224,8 +224,10 @@ class EscortReference:
         return [u for u in self.served if self.sim.uavs[u].airborne]
 
     def goal(self) -> tuple[float, float]:
-        """Where the relay is going: the served UAVs' mean (x, y) inside the base link's reach."""
+        """Where the relay is going: the served UAVs' mean (x, y) inside the base link's reach,
+        of those outside the base area when there are any (the others need no link)."""
         sim, ups = self.sim, self.airborne()
+        ups = [u for u in ups if sim.monitor.outside_base(sim.last_state[u][0])] or ups
         gx = sum(sim.last_state[u][0][0] for u in ups) / len(ups)
         gy = sum(sim.last_state[u][0][1] for u in ups) / len(ups)
         bx, by = sim.view.base[0], sim.view.base[1]
