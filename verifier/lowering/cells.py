@@ -3,8 +3,9 @@
 Lanes are laid as for the whole region (`patterns._lanes`: same directions, spacing, lane
 heights). Each lane's band |y - y_i| <= spacing / 2 (rotated frame) is sampled on a 1 m grid;
 the free part (in the region, in no hole) falls into runs along x, and each run gets its own
-lane, its ends placed so that the footprint reaches every free sample of the run (the coverage
-rule of `patterns`, less a sample step for the grid). A run continues the cell of the run
+lane on a line in no hole (the centre line, else the clear row nearest it), its ends placed so
+that the footprint reaches every free sample of the run (the coverage rule of `patterns`, less
+a sample step for the grid). A run continues the cell of the run
 below it when each overlaps only the other; otherwise a new cell starts (the classic
 boustrophedon split where a hole opens or closes). Each cell is swept on its own, lanes joined
 by the same turns as a whole-region lawnmower; cells are visited nearest entry first (any of a
