@@ -5,7 +5,9 @@ searcher's lanes over the zone (a disc) at the knowledge base's spacing for its 
 each lane the chord of the disc at its offset (no footprint extension, no turns), flown at
 cruise speed; plus the transit from the base to the zone's nearest point and back at cruise
 speed; plus the climb to the safe transit altitude and the landing from it. No plan can be
-faster: the searcher must fly every lane, and it cannot start before it gets there.
+faster: the searcher must fly every lane, and it cannot start before it gets there. With k
+searchers in the fleet the lanes are shared among them at best (length / k each), and each
+still flies the transit and the climb.
 """
 
 from __future__ import annotations
@@ -17,8 +19,9 @@ SEARCH_ALTITUDE_M = 30.0  # the search tactic's default altitude (the searcher's
 
 
 def floor_s(scene: Any, kb: Any, search_altitude_m: float = SEARCH_ALTITUDE_M) -> float:
-    """Lanes / cruise + transit + climb and landing, for the searcher over the zone."""
+    """Lanes / (cruise x searchers) + transit + climb and landing, over the zone."""
     lim = kb.limits
+    searchers = max(1, sum(1 for spec in kb.fleet.values() if spec.role == "searcher"))
     radius = scene.zone.radius_m
     spacing = lim.lane_spacing_m("infrared", search_altitude_m)
     n = max(1, math.ceil(2.0 * radius / spacing))
@@ -31,7 +34,7 @@ def floor_s(scene: Any, kb: Any, search_altitude_m: float = SEARCH_ALTITUDE_M) -
     transit = 2.0 * max(0.0, math.hypot(cx - bx, cy - by) - radius)
     h = lim.safe_transit_altitude_m
     vertical = h / lim.climb_rate_mps + h / lim.descent_rate_mps
-    return (lanes + transit) / lim.cruise_speed_mps + vertical
+    return (lanes / searchers + transit) / lim.cruise_speed_mps + vertical
 
 
 def _role_track(plan: Any, role: str) -> Any:
