@@ -32,6 +32,11 @@ NOTES = {
 HOLD_ROWS = (1,)  # two searchers: the rows (0-based) whose mapping waits for them
 ARRIVED_PCT = 5  # a searcher has reached its cell and begun its lanes
 _ALT = re.compile(r"(takeoff|altitude) (\d+(?:\.\d+)?) m")
+# Mapping lanes spread evenly over a row (`_spaced`) for one-searcher teams (six UAVs) only: on
+# the nine-UAV fleet the moved row times brought a team's two searchers' mirrored turns together
+# (scenes 1 and 9, CRF-E302), and nine found 96 % of the survivors as it was.
+EVEN_LANES_TEAM = 1
+_POINT = re.compile(r"\((-?\d+(?:\.\d+)?), (-?\d+(?:\.\d+)?)\)")
 
 
 def offered(intent, scene, variants: list) -> bool:
@@ -226,7 +231,25 @@ def _block(planner, intent, scene, tactics, leaf: TaskNode, team: T.Team, group)
         if leaf.duty == "mapping" and team.level:  # the second team maps 10 m lower
             drop = T.LEVEL_STEP_M * team.level
             actions = [_ALT.sub(lambda m: _lower(m, drop), a) for a in actions]
+        if leaf.duty == "mapping" and len(team.searchers) == EVEN_LANES_TEAM:
+            actions = [_spaced(a, leaf.region, planner.kb.limits) for a in actions]
     return TaskBlock(leaf.name, leaf.uav, actions, leaf.condition)
+
+
+def _spaced(action: str, region: str, lim) -> str:
+    """A mapping scan with its lanes spread evenly over its cell (`teams.even_spacing_m`): a
+    lane cut short around a wind zone then leaves no ground out of its neighbours' reach (a
+    gap the refinement keeps every low leg out of). Other actions, or an explicit spacing, as
+    they are."""
+    alt = _ALT.search(action)
+    if not action.startswith("scan ") or " spacing " in action or alt is None:
+        return action
+    pts = [(float(x), float(y)) for x, y in _POINT.findall(region)]
+    default = lim.lane_spacing_m("scene", float(alt.group(2)))
+    spacing = T.even_spacing_m(pts, default, lim.mapping_margin_m)
+    if spacing >= default:
+        return action
+    return f"{action} spacing {fmt_num(spacing)} m"
 
 
 def _lift_second_searchers(blocks: list[TaskBlock], teams: list[T.Team]) -> None:

@@ -117,6 +117,22 @@ def cells(lay: Layout, first_col: int, last_col: int, gap_m: float = 0.0) -> lis
     return [band(column, "y", *_cut(lay.y_cuts, r)) for r in lay.row_order]
 
 
+GROWN_SLACK_M = 2.0  # the lowering grows a region by circumscribed discs: a little more
+
+
+def even_spacing_m(poly: list[Point], default_m: float, margin_m: float) -> float:
+    """Lane spacing for an east-west lawnmower over a row cell: the lawnmower lays
+    n = ceil(H / spacing) lanes, centred, over the cell's height grown by the mapping margin
+    (H); here the n lanes of the default spacing spread over all of H (with a little slack and
+    rounded up to 0.1 m, so that n lanes still do)."""
+    ys = [p[1] for p in poly]
+    height = max(ys) - min(ys) + 2.0 * margin_m + GROWN_SLACK_M
+    if height <= 2.0 * margin_m + GROWN_SLACK_M or default_m <= 0.0:
+        return default_m
+    n = max(1, math.ceil(height / default_m - 1e-9))
+    return min(default_m, math.ceil(10.0 * height / n) / 10.0)
+
+
 FENCE_INSET_M = 36.0  # the mapping margin (30 m), the tracking margin (3 m) and a raster cell
 
 

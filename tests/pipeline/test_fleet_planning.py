@@ -4,6 +4,7 @@ the three-UAV plan; nine UAVs fly every searcher and relay."""
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -145,3 +146,44 @@ def test_pipeline_chooses_the_teams_plan(fleet, seed):
     pkg = plan_mission(ctx, kb, use_embeddings=False)
     assert pkg.status == "ok" and pkg.candidate == "teams"
     assert pkg.verdict == "valid"
+
+
+def _mapping_lane_ys(plan, uav: str) -> list[float]:
+    """The heights (y) of a mapper's east-west lanes (level scene-camera runs over 100 m)."""
+    w = plan.uavs[uav].waypoints
+    return sorted(
+        a.p[1]
+        for a, b in zip(w, w[1:], strict=False)
+        if a.sensor == "scene" and abs(a.p[1] - b.p[1]) < 0.5 and abs(a.p[0] - b.p[0]) > 100
+    )
+
+
+def test_team_mapping_lanes_are_evenly_spaced_over_the_band():
+    """Issue 18, seeds 2 and 6: a row scan that starts or ends inside an announced wind zone is
+    cut where it comes out, and the ground its lane left is mapped by no neighbour at 1.8 x the
+    altitude; the refinement then keeps every low leg that much farther from the zone and the
+    searchers miss survivors beside it. Rows' lanes are spread evenly over their cells: no two
+    consecutive lanes of a band farther apart than 160 m (the default at 100 m: 180 m). Teams of
+    two searchers (nine UAVs) keep the default spacing."""
+    forms, scene, kb = _attempts("six", 4)
+    text = forms["teams"]
+    assert re.search(r"with scene pattern lawnmower altitude 100 m spacing 15\d(\.\d)? m", text)
+    v = verify(text, "teams.crf", scene, kb)
+    assert v.verdict == "valid", [(d.code, d.message) for d in v.diagnostics if d.is_error]
+    teams, _ = T.form_teams(kb, scene, 100.0, 110.0)
+    for team in teams:
+        ys = _mapping_lane_ys(v.plan, team.inspector)
+        gaps = [b - a for a, b in zip(ys, ys[1:], strict=False) if b - a > 1.0]
+        assert len(gaps) >= 4, ys
+        assert max(gaps) <= 160.0, (team.inspector, ys)
+    nine = _attempts("nine", 4)[0]["teams"]
+    assert "with scene" in nine and not re.search(r"with scene .* spacing", nine)
+
+
+def test_even_spacing_keeps_the_lane_count():
+    cell = [(0.0, 0.0), (500.0, 0.0), (500.0, 250.0), (0.0, 250.0)]
+    s = T.even_spacing_m(cell, 180.0, 30.0)
+    grown = 250.0 + 60.0 + T.GROWN_SLACK_M
+    assert math.ceil(grown / s) == math.ceil(grown / 180.0) == 2
+    assert 150.0 < s < 160.0
+    assert T.even_spacing_m(cell, 400.0, 30.0) == pytest.approx(grown, abs=0.1)  # one lane
