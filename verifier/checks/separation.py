@@ -127,12 +127,7 @@ def _pair_hits(ctx: Context, a: str, b: str, limit: float, blocks=None) -> list[
     pa, pb = ta.at(t[need]), tb.at(t[need])
     i0 = np.searchsorted(need, sel)
     pa0, pa1, pb0, pb1 = pa[i0], pa[i0 + 1], pb[i0], pb[i0 + 1]
-    both = airborne_on(pa0[:, 2], pa1[:, 2]) & airborne_on(pb0[:, 2], pb1[:, 2])
-    d0 = (pa0 - pb0)[both]
-    dd = (pa1 - pb1)[both] - d0
-    dist, s = closest_approach(d0, dd)
-    bad = np.nonzero(dist < limit)[0]
-    idx = np.nonzero(both)[0][bad]
+    d0, dd, dist, s, bad, idx = _closest(pa0, pa1, pb0, pb1, limit)
     ends = (pa0, pa1, pb0, pb1)
     return [
         _hit(ctx, (a, b), t0s[k], t1s[k], [e[k] for e in ends], d0[j], dd[j], dist[j], s[j], limit)
@@ -156,18 +151,25 @@ def few_pairs_hits(ctx: Context, pairs: list, limit: float) -> list[Hit]:
     owner, i0, i1 = pair_intervals(ctx.members[ia] | ctx.members[ib], near)
     ua, ub = ia[owner], ib[owner]
     pa0, pa1, pb0, pb1 = at[ua, i0], at[ua, i1], at[ub, i0], at[ub, i1]
-    both = airborne_on(pa0[:, 2], pa1[:, 2]) & airborne_on(pb0[:, 2], pb1[:, 2])
-    d0 = (pa0 - pb0)[both]
-    dd = (pa1 - pb1)[both] - d0
-    dist, s = closest_approach(d0, dd)
-    bad = np.nonzero(dist < limit)[0]
-    idx = np.nonzero(both)[0][bad]
+    d0, dd, dist, s, bad, idx = _closest(pa0, pa1, pb0, pb1, limit)
     t, ends = ctx.breakpoints, (pa0, pa1, pb0, pb1)
     return [
         _hit(ctx, pairs[owner[k]], t[i0[k]], t[i1[k]], [e[k] for e in ends], d0[j], dd[j],
              dist[j], s[j], limit)
         for j, k in zip(bad, idx, strict=True)
     ]  # fmt: skip
+
+
+def _closest(pa0, pa1, pb0, pb1, limit: float):
+    """On intervals where both UAVs are airborne, their closest approach (relative start d0,
+    relative motion dd, distance, parameter s); `bad` indexes those below the limit, `idx`
+    the same intervals among all given."""
+    both = airborne_on(pa0[:, 2], pa1[:, 2]) & airborne_on(pb0[:, 2], pb1[:, 2])
+    d0 = (pa0 - pb0)[both]
+    dd = (pa1 - pb1)[both] - d0
+    dist, s = closest_approach(d0, dd)
+    bad = np.nonzero(dist < limit)[0]
+    return d0, dd, dist, s, bad, np.nonzero(both)[0][bad]
 
 
 def pair_intervals(member: np.ndarray, near: np.ndarray):
