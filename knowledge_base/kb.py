@@ -163,7 +163,7 @@ class _Loader:
             return None
         if data is None:  # an empty document (or only comments): say so, never load nothing
             label, sink = self._sink(name)
-            sink.append(f"{label}: empty (the knowledge base needs its content)")
+            sink.append(f"{label}: the document: empty (the knowledge base needs its content)")
             return None
         self.raw[name] = data
         return data

@@ -274,3 +274,16 @@ def test_a_six_uav_scene_is_not_a_three_uav_fleets(kb, fleets):
     ]
     # a scene may hold fewer UAVs than the fleet: the paper's scene is fine for six
     assert feasibility_problems(generate_scene(1), fleets["six"].fleet_ids()) == []
+
+
+@pytest.mark.parametrize("text", ["null\n", "# only a comment\n", ""])
+def test_an_empty_kb_file_is_reported_at_the_document(tmp_path, text) -> None:
+    """Found by the KB fuzz (`fleet.yaml` = `null`): the problem names its place."""
+    root = tmp_path / "kb"
+    shutil.copytree(builtin_kb_dir(), root)
+    (root / "fleet.yaml").write_text(text)
+    with pytest.raises(KBError) as err:
+        load_kb(root)
+    assert err.value.problems == [
+        "fleet.yaml: the document: empty (the knowledge base needs its content)"
+    ]
