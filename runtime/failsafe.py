@@ -39,6 +39,10 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
     if U.mode == "plan" and t >= U.blocked_from_s:
         send_home(sim, [u], t, S, "provisional leg blocked by revealed obstacles, no refined plan")
         return
+    if U.mode == "plan" and U.airborne and _low_ahead(sim, u, U, t):
+        send_home(sim, [u], t, S, "its planned track goes below the transit altitude over "
+                  "ground left unmapped (a UAV that was to map it left its plan)")  # fmt: skip
+        return
     ok = sim.monitor.link_ok.get(u, True)
     if ok or not U.airborne:
         U.link_bad_since = None
@@ -53,6 +57,29 @@ def failsafes(sim, u: str, U, t: float, S) -> None:
         _escort(sim, [u], t)  # its relay comes (its planned track lost it)
     elif U.mode == "hold" and U.hold_since is not None and t - U.hold_since > st.link_hold_s:
         send_home(sim, [u], t, S, "link not restored while holding")
+
+
+def _low_ahead(sim, u: str, U, t: float) -> bool:
+    """Once a UAV has left its plan (sent home, held, escorting, kept on its pad), the ground a
+    UAV still on its plan was to find mapped may never be (nine seed 10: UAV4, sent home by a
+    wind alert, was to map UAV2's next strips; UAV2 scanned them at 30 m, CRF-E304). Does u's
+    planned track go below the transit altitude outside the base area over ground not mapped
+    now within the time to brake and the tracking margin (checked every PREDICT_DT_S)?"""
+    if all(X.mode == "plan" for X in sim.uavs.values()):
+        return False  # the verified plan holds: its mapping comes as planned
+    lim = sim.lim
+    ahead_s = lim.cruise_speed_mps / lim.accel_mps2 + lim.tracking_margin_m / lim.cruise_speed_mps
+    n = math.ceil((ahead_s + 1.0) / PREDICT_DT_S)
+    for k in range(n + 1):
+        tk = t + k * PREDICT_DT_S
+        if tk > U.ref.end_s:
+            break
+        p = U.ref.at(tk)[0]
+        if p[2] <= AIRBORNE_M or p[2] >= lim.safe_transit_altitude_m:
+            continue
+        if sim.monitor.outside_base(p) and not sim.ground.is_mapped(p[0], p[1], t):
+            return True
+    return False
 
 
 def send_home(sim, uids: list[str], t: float, S, reason: str, stay_with: bool = True) -> None:
@@ -224,10 +251,16 @@ class EscortReference:
         return [u for u in self.served if self.sim.uavs[u].airborne]
 
     def goal(self) -> tuple[float, float]:
-        """Where the relay is going: the served UAVs' mean (x, y) inside the base link's reach,
-        of those outside the base area when there are any (the others need no link)."""
-        sim, ups = self.sim, self.airborne()
-        ups = [u for u in ups if sim.monitor.outside_base(sim.last_state[u][0])] or ups
+        """Where the relay is going: the mean (x, y) of the served UAVs outside the base area
+        (inside it they need no link: with none out it holds where it is), inside the base
+        link's reach, out of the announced wind zones, and never over another airborne UAV
+        (standoff_m: a served UAV's landing descent or a return's climb would pass through it,
+        nine seed 20: UAV1 landed through its escort UAV3, CRF-E302)."""
+        sim = self.sim
+        ups = [u for u in self.airborne() if sim.monitor.outside_base(sim.last_state[u][0])]
+        if not ups:
+            p = sim.last_state[self.relay][0]
+            return self._clear(p[0], p[1])
         gx = sum(sim.last_state[u][0][0] for u in ups) / len(ups)
         gy = sum(sim.last_state[u][0][1] for u in ups) / len(ups)
         bx, by = sim.view.base[0], sim.view.base[1]
@@ -242,6 +275,36 @@ class EscortReference:
             known = w.known_at_start or w.zone_id in sim.alerted
             if known and disc is not None and math.dist((gx, gy), disc.center) < disc.radius:
                 gx, gy = out_of_disc(disc, (gx, gy), 2.0)
+        return self._clear(gx, gy)
+
+    def standoff_m(self) -> float:
+        """The horizontal room kept from other airborne UAVs: the collision limit plus both
+        tracking margins plus what the escort lags in a second at cruise."""
+        lim = self.sim.lim
+        limit = max(lim.collision_distance_m, 2 * lim.airframe_radius_m)
+        return limit + 2 * lim.tracking_margin_m + lim.cruise_speed_mps
+
+    def _clear(self, gx: float, gy: float) -> tuple[float, float]:
+        """(gx, gy) moved out of the standoff circle of every other airborne UAV, towards the
+        side the escort is on (a few passes; the nearest UAVs first)."""
+        sim, room = self.sim, self.standoff_m()
+        me = sim.last_state[self.relay][0]
+        others = [sim.last_state[u][0] for u, X in sorted(sim.uavs.items())
+                  if u != self.relay and X.airborne]  # fmt: skip
+        for _ in range(3):
+            moved = False
+            for q in sorted(others, key=lambda q: math.hypot(q[0] - gx, q[1] - gy)):
+                d = math.hypot(gx - q[0], gy - q[1])
+                if d >= room:
+                    continue
+                if d > 1e-6:
+                    ux, uy = (gx - q[0]) / d, (gy - q[1]) / d
+                else:  # right over it: back towards the escort (else any fixed side)
+                    dm = math.hypot(me[0] - q[0], me[1] - q[1])
+                    ux, uy = ((me[0] - q[0]) / dm, (me[1] - q[1]) / dm) if dm > 1e-6 else (1, 0)
+                gx, gy, moved = q[0] + ux * room, q[1] + uy * room, True
+            if not moved:
+                break
         return gx, gy
 
     def at(self, t_s: float):
