@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dsl.diagnostics import Counterexample, Diagnostic, Related
-from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, merge_hits, pos
+from dsl.diagnostics import Diagnostic
+from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import AIRBORNE_EPS_M, Context
-from verifier.checks.links_any import check_any, out_pieces
+from verifier.checks.links_any import check_any, grounded_diagnostics, out_pieces
 from verifier.geometry.exact import intersect, linear_violation, roots_at_distance
 from verifier.resolution.rules import ANY_RELAY
 
@@ -187,34 +187,13 @@ def _grounded_hit(key, rule, seg, w) -> Hit | None:
 
 
 def _grounded_items(hits, rule, ctx, span) -> list[Diagnostic]:
-    out = []
-    for h, w, more in merge_hits(hits):
-        msg = (
-            f"{rule.a} is out (airborne outside the base area) at t = {h.t_worst:.1f} s "
-            f"(window {w[0]:.1f}-{w[1]:.1f} s) while {rule.b}, which it depends on "
-            f"(link {rule.a} -- {rule.b}), is on the ground"
-        )
-        if more:
-            msg += f" ({more} more windows not shown)"
-        rspan = ctx.tracks[rule.a].span_at(h.t_worst)
-        related = (Related(f"{rule.a} is out here", rspan),) if rspan is not None else ()
-        cex = Counterexample(
-            t_s=h.t_worst,
-            window_s=w,
-            positions=h.positions,
-            value=0.0,
-            limit=None,
-            extra={"grounded": rule.b},
-        )
-        out.append(
-            Diagnostic(
-                "CRF-E401",
-                msg,
-                span,
-                related,
-                f"take {rule.b} off before {rule.a} leaves the base area and land "
-                f"it after {rule.a} is back",
-                cex,
-            )
-        )
-    return out
+    return grounded_diagnostics(
+        hits,
+        ctx,
+        rule.a,
+        f"{rule.b}, which it depends on (link {rule.a} -- {rule.b}), is on the ground",
+        rule.b,
+        span,
+        f"take {rule.b} off before {rule.a} leaves the base area and land it after {rule.a} "
+        "is back",
+    )

@@ -245,26 +245,38 @@ def _far_items(hits, rule, ctx: Context, limit: float) -> list[Diagnostic]:
 
 
 def _grounded_items(hits, rule, ctx: Context) -> list[Diagnostic]:
-    out = []
     names = ", ".join(rule.any_of)
+    return grounded_diagnostics(
+        hits,
+        ctx,
+        rule.a,
+        f"no relay it may depend on ({names}; {rule.text}) is airborne",
+        names,
+        rule.span,
+        f"keep a relay airborne from before {rule.a} leaves the base area until it is back",
+    )
+
+
+def grounded_diagnostics(hits, ctx: Context, uav: str, why: str, grounded: str, span, hint):
+    """One CRF-E401 per merged window where `uav` is out while what it depends on (`why`,
+    the end of the message) is not airborne."""
+    out = []
     for h, w, more in merge_hits(hits):
         msg = (
-            f"{rule.a} is out (airborne outside the base area) at t = {h.t_worst:.1f} s "
-            f"(window {w[0]:.1f}-{w[1]:.1f} s) while no relay it may depend on ({names}; "
-            f"{rule.text}) is airborne"
+            f"{uav} is out (airborne outside the base area) at t = {h.t_worst:.1f} s "
+            f"(window {w[0]:.1f}-{w[1]:.1f} s) while {why}"
         )
         if more:
             msg += f" ({more} more windows not shown)"
-        rspan = ctx.tracks[rule.a].span_at(h.t_worst)
-        related = (Related(f"{rule.a} is out here", rspan),) if rspan is not None else ()
+        rspan = ctx.tracks[uav].span_at(h.t_worst)
+        related = (Related(f"{uav} is out here", rspan),) if rspan is not None else ()
         cex = Counterexample(
             t_s=h.t_worst,
             window_s=w,
             positions=h.positions,
             value=0.0,
             limit=None,
-            extra={"grounded": names},
+            extra={"grounded": grounded},
         )
-        hint = f"keep a relay airborne from before {rule.a} leaves the base area until it is back"
-        out.append(Diagnostic("CRF-E401", msg, rule.span, related, hint, cex))
+        out.append(Diagnostic("CRF-E401", msg, span, related, hint, cex))
     return out
