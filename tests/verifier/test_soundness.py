@@ -93,34 +93,25 @@ def test_case3_reversed_link_keeps_the_knowledge_bases_rule(kb):
     assert not any(d.code == "CRF-W603" for d in v.diagnostics)  # a different rule, not looser
 
 
-def _track(uav, points):
-    return UavTrack(
-        uav, "relay", tuple(Waypoint(t, p, "off", "job", action=a) for t, p, a in points)
-    )
+def _relay_plan(points) -> Plan:
+    """A plan of one relay, UAV3, through (t, position, action) points."""
+    wps = tuple(Waypoint(t, p, "off", "job", action=a) for t, p, a in points)
+    return Plan("m", "s", {"UAV3": UavTrack("UAV3", "relay", wps)}, {}, {})
 
 
 def test_case4_a_join_velocity_step_is_a_compiler_defect_never_valid():
     # 1.5 m/s climbing into 1.8 m/s level flight: each path within 2 m/s of rest, the join not
-    plan = Plan(
-        "m",
-        "s",
-        {
-            "UAV3": _track(
-                "UAV3",
-                [
-                    (0.0, (0.0, 0.0, 0.0), "takeoff"),
-                    (40.0, (0.0, 0.0, 60.0), "takeoff"),
-                    (41.0, (0.0, 0.0, 61.5), "relay"),
-                    (51.0, (18.0, 0.0, 61.5), "return"),
-                    (52.0, (18.0, 0.0, 61.5), "return"),
-                    (62.0, (0.0, 0.0, 61.5), "land"),
-                    (63.0, (0.0, 0.0, 61.5), "land"),
-                    (103.0, (0.0, 0.0, 0.0), "land"),
-                ],
-            )
-        },
-        {},
-        {},
+    plan = _relay_plan(
+        [
+            (0.0, (0.0, 0.0, 0.0), "takeoff"),
+            (40.0, (0.0, 0.0, 60.0), "takeoff"),
+            (41.0, (0.0, 0.0, 61.5), "relay"),
+            (51.0, (18.0, 0.0, 61.5), "return"),
+            (52.0, (18.0, 0.0, 61.5), "return"),
+            (62.0, (0.0, 0.0, 61.5), "land"),
+            (63.0, (0.0, 0.0, 61.5), "land"),
+            (103.0, (0.0, 0.0, 0.0), "land"),
+        ]
     )
     rep = check(plan, Rules(), None, flyable=True)
     u901 = [d for d in rep.diagnostics if d.code == "CRF-U901"]
@@ -137,22 +128,13 @@ def test_case4_the_unified_mission_joins_are_flyable_on_scene_11(kb):
 
 
 def test_case5_ceiling_has_the_tracking_margin(kb):
-    plan = Plan(
-        "m",
-        "s",
-        {
-            "UAV3": _track(
-                "UAV3",
-                [
-                    (0.0, (0.0, 0.0, 0.0), "takeoff"),
-                    (60.0, (0.0, 0.0, 118.5), "takeoff"),
-                    (70.0, (0.0, 0.0, 118.5), "station"),
-                    (130.0, (0.0, 0.0, 0.0), "land"),
-                ],
-            )
-        },
-        {},
-        {},
+    plan = _relay_plan(
+        [
+            (0.0, (0.0, 0.0, 0.0), "takeoff"),
+            (60.0, (0.0, 0.0, 118.5), "takeoff"),
+            (70.0, (0.0, 0.0, 118.5), "station"),
+            (130.0, (0.0, 0.0, 0.0), "land"),
+        ]
     )
     rep = check(plan, Rules(ceiling_m=120.0), None, flyable=True)
     e303 = [d for d in rep.diagnostics if d.code == "CRF-E303"]
