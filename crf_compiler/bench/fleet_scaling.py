@@ -11,9 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from crf_compiler.bench.runner import run_mission_bench
+from knowledge_base.kb import PAPER_FLEET_NAMES, load_kb
 
 DEFAULT_FLEETS = ("three", "six", "nine")
-PAPER_FLEETS = ("three", "paper")
 
 
 def _median(values: list[float]) -> float | None:
@@ -138,8 +138,6 @@ def run_fleet_scaling(
 ) -> dict:
     """Run the mission benchmark (config `full`) for each fleet into out_dir/<fleet>/ and write
     fleets.json, fleets.md and fleets.png comparing them (the first fleet is the reference)."""
-    from knowledge_base.kb import load_kb
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     per_fleet: dict[str, list[dict]] = {}
@@ -156,7 +154,7 @@ def run_fleet_scaling(
             scheduler=scheduler,
             show_progress=show_progress,
             kb_dir=kb_dir,
-            fleet=None if name in PAPER_FLEETS else name,
+            fleet=None if name in PAPER_FLEET_NAMES else name,
         )
         per_fleet[name] = doc["runs"]
         reference = per_fleet[fleets[0]] if name != fleets[0] else None
