@@ -19,7 +19,7 @@ EXIT_USAGE = 2
 # nested contexts and meant for such helpers), so that `load_kb_or_exit` finds it.
 FLEET_META = "crf.fleet"
 
-_kb_dir_option = click.option(
+kb_dir_option = click.option(
     "--kb",
     "kb_dir",
     type=click.Path(exists=True, file_okay=False, dir_okay=True, path_type=Path),
@@ -48,7 +48,7 @@ _fleet_option = click.option(
 def kb_option(f: Any) -> Any:
     """`--kb DIR` (the command gets `kb_dir`) and `--fleet NAME|FILE` (read by
     `load_kb_or_exit` and `selected_fleet`, so a command's signature does not change)."""
-    return _kb_dir_option(_fleet_option(f))
+    return kb_dir_option(_fleet_option(f))
 
 
 def selected_fleet() -> str | None:

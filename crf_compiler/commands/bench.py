@@ -7,7 +7,7 @@ import json
 import click
 
 from crf_compiler.commands.llm_options import backend_options, backend_options_from, quiet_option
-from knowledge_base.cli_support import kb_option, load_kb_or_exit, selected_fleet
+from knowledge_base.cli_support import kb_dir_option, kb_option, load_kb_or_exit, selected_fleet
 
 
 @click.group()
@@ -132,7 +132,7 @@ def mission_cmd(
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
 @quiet_option
-@click.option("--kb", "kb_dir", type=click.Path(exists=True, file_okay=False))
+@kb_dir_option  # its own --fleets, not the one --fleet of the other commands
 def fleets_cmd(fleets, scenes, seed, out_dir, workers, fmt, quiet, kb_dir) -> None:
     """Fleet scaling: the unified mission (configuration full) flown on the same scenes with
     each fleet; mission time, success, coverage and survivors side by side."""
@@ -154,7 +154,7 @@ def fleets_cmd(fleets, scenes, seed, out_dir, workers, fmt, quiet, kb_dir) -> No
         seed=seed,
         workers=workers,
         show_progress=fmt == "human" and not quiet,
-        kb_dir=kb_dir,
+        kb_dir=str(Path(kb_dir).resolve()) if kb_dir is not None else None,
     )
     if fmt == "json":
         click.echo(json.dumps(doc, indent=1))
