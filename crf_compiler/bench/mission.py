@@ -43,6 +43,7 @@ class SceneJob:
     use_embeddings: bool = True
     kb_dir: str | None = None  # another knowledge base (None: the built-in one)
     fleet: str | None = None  # knowledge_base.kb.load_kb(fleet=...): a shipped name or a file
+    feedback: tuple[str, ...] = ()  # the operator's rejections, applied in order (crf plan's)
 
 
 def parse_configs(text: str | None, backend_name: str) -> tuple[tuple[str, ...], list[str]]:
@@ -67,8 +68,10 @@ def parse_configs(text: str | None, backend_name: str) -> tuple[tuple[str, ...],
     return tuple(dict.fromkeys(wanted)), skipped
 
 
-def _plan(scene, kb, opts, use_embeddings: bool):
-    """The solution package for the unified mission on this scene, and the seconds it took."""
+def _plan(scene, kb, opts, use_embeddings: bool, feedback: tuple[str, ...] = ()):
+    """The solution package for the unified mission on this scene, with the operator's
+    rejections applied in order by the pipeline (as `crf plan --feedback`), and the seconds it
+    took."""
     from crf_compiler.bench.demo_run import UNIFIED_INTENT
     from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
     from crf_compiler.pipeline import plan_mission
@@ -84,26 +87,51 @@ def _plan(scene, kb, opts, use_embeddings: bool):
             backend=backend.planner,
             grounder=backend.grounder,
             use_embeddings=use_embeddings,
+            feedback=feedback,
         )
         return pkg, time.perf_counter() - t0
     finally:
         backend.close()
 
 
+def _final_stage(pkg) -> str:
+    """The pipeline stage whose program the package keeps: "initial", or "feedback N" for the
+    last rejection that was honoured (a rejection not honoured keeps the program before it)."""
+    stage = "initial"
+    for i, rev in enumerate(pkg.revisions, start=1):
+        if rev.get("honoured"):
+            stage = f"feedback {i}"
+    return stage
+
+
 def _first_program(pkg) -> str:
-    """The planner's first program (round 0, primary candidate), before any repair."""
+    """The planner's first program (round 0, primary candidate) of the kept stage, before any
+    repair: with feedback, the first program written for the last honoured rejection."""
+    stage = _final_stage(pkg)
     for attempt in pkg.attempts:
-        if attempt.program_text.strip():
+        if attempt.stage == stage and attempt.program_text.strip():
             return attempt.program_text
     return ""
 
 
+def _unhonoured(pkg) -> list[str]:
+    """One line per operator rejection the pipeline could not honour, saying why."""
+    out = []
+    for i, rev in enumerate(pkg.revisions, start=1):
+        if not rev.get("honoured"):
+            conflict, question = rev.get("conflict") or {}, rev.get("clarification") or {}
+            why = conflict.get("message") or question.get("question") or rev.get("verdict")
+            out.append(f"feedback {i} {rev.get('text')!r} not honoured ({why})")
+    return out
+
+
 def _forms(pkg) -> dict:
     """Planned mission time (s) of each form the planner first offered (e.g. sequential and
-    pipelined), None where that form did not verify."""
+    pipelined) at the kept stage, None where that form did not verify."""
     out = {}
+    stage = _final_stage(pkg)
     for a in pkg.attempts:
-        if a.stage == "initial" and a.round == 0:
+        if a.stage == stage and a.round == 0:
             ok = a.verdict == "valid" and a.duration_s is not None
             out[a.name] = round(a.duration_s, 1) if ok else None
     return out
@@ -236,6 +264,14 @@ def _same_flight(run: dict, other: dict) -> bool:
 
 def _config_run(job, scene, kb, config, pkg, plan_s, first, done) -> dict:
     run = _empty_run(job, scene, config, plan_s)
+    if job.feedback:
+        run["feedback_honoured"] = [bool(rev.get("honoured")) for rev in pkg.revisions]
+        unhonoured = _unhonoured(pkg)
+        if unhonoured:  # a program from before a rejection is not what the operator asked
+            run["note"] = "not flown: " + "; ".join(unhonoured)
+            if config == "full":
+                run["planned_forms"], run["chosen_form"] = _forms(pkg), pkg.candidate
+            return run
     if config == "no-feedback":
         _fly(run, first, scene, kb, job, replan=False, unverified=False)
     elif config == "full":
@@ -256,8 +292,13 @@ def _config_run(job, scene, kb, config, pkg, plan_s, first, done) -> dict:
 
 
 def _direct_run(job, scene, kb) -> dict:
-    pkg, plan_s = _plan(scene, kb, replace(job.backend, use_kb=False), job.use_embeddings)
+    direct = replace(job.backend, use_kb=False)
+    pkg, plan_s = _plan(scene, kb, direct, job.use_embeddings, job.feedback)
     run = _empty_run(job, scene, "direct", plan_s)
+    unhonoured = _unhonoured(pkg)
+    if unhonoured:
+        run["note"] = "not flown: " + "; ".join(unhonoured)
+        return run
     if not pkg.program:
         run["note"] = f"not flown: the pipeline ended {pkg.status} ({pkg.stopped})"
         return run
@@ -277,7 +318,7 @@ def run_scene(job: SceneJob) -> list[dict]:
     runs: dict[str, dict] = {}
     pkg, plan_s, first = None, 0.0, ""
     if any(c != "direct" for c in job.configs):
-        pkg, plan_s = _plan(scene, kb, job.backend, job.use_embeddings)
+        pkg, plan_s = _plan(scene, kb, job.backend, job.use_embeddings, job.feedback)
         first = _first_program(pkg)
     for config in job.configs:
         try:

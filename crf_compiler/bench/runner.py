@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import platform
 import time
 from dataclasses import asdict
@@ -57,13 +58,16 @@ def run_mission_bench(
     show_progress: bool = True,
     kb_dir: str | None = None,
     fleet: str | None = None,
+    feedback: tuple[str, ...] = (),
 ) -> dict:
     """The unified mission over scenes generate_scene(seed + i), i < scenes, for each
     configuration; writes results.json, table.md, msr.png and runs.png into out_dir and
     returns the results document. `executor` is "local" (a process pool) or "dask" (the
     cluster at `scheduler`, else a LocalCluster). Raises BenchError / BackendError /
     ExecutorError on bad options. `kb_dir` and `fleet` choose the knowledge base and fleet as
-    knowledge_base.kb.load_kb does (each worker loads it; scenes get a pad per fleet UAV)."""
+    knowledge_base.kb.load_kb does (each worker loads it; scenes get a pad per fleet UAV).
+    `feedback`: the operator's rejections, applied to every scene's plan in order as `crf plan
+    --feedback` does; the backend's `coordinated_search` offers the coordinated form."""
     from crf_compiler.planning.factory import BackendOptions, check_options
 
     opts = backend or BackendOptions()
@@ -74,9 +78,10 @@ def run_mission_bench(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [
-        SceneJob(i, seed + i, chosen, opts, settings, use_embeddings, kb_dir, fleet)
+        SceneJob(i, seed + i, chosen, opts, settings, use_embeddings, kb_dir, fleet, feedback)
         for i in range(scenes)
     ]
+    load_before = _load_average()
     t0 = time.perf_counter()
     where = {"executor": executor, "workers": max(1, workers), "scheduler": scheduler}
     runs = _execute(jobs, show_progress, **where)
@@ -93,19 +98,53 @@ def run_mission_bench(
         **({"kb": str(kb_dir)} if kb_dir is not None else {}),
         **({"fleet": str(fleet)} if fleet is not None else {}),
         "configs": list(chosen),
+        "feedback": list(feedback),
+        "coordinated_search": _coordinated(opts),
         "skipped": skipped,
         "workers": workers,
         "executor": describe(executor, max(1, workers), scheduler),
         "settings": asdict(settings) if settings is not None else "runtime defaults",
         "machine": {"python": platform.python_version(), "cpu": platform.machine()},
         "wall_s": round(wall_s, 1),
+        "load_average": {"start": load_before, "end": _load_average()},
         "rows": rows,
         "runs": runs,
     }
     (out / "results.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
     forms = forms_table(runs)
-    table = markdown_table(rows, scenes) + (f"\n{forms}" if forms else "")
+    table = markdown_table(rows, scenes) + _settings_line(doc) + (f"\n{forms}" if forms else "")
     (out / "table.md").write_text(table, encoding="utf-8")
     doc["files"] = [str(out / "results.json"), str(out / "table.md")]
     doc["files"] += [str(p) for p in write_plots(rows, runs, out)]
     return doc
+
+
+def _load_average() -> list[float] | None:
+    """The 1, 5 and 15 minute load averages (None where the platform has none)."""
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except (AttributeError, OSError):
+        return None
+
+
+def _coordinated(opts: Any) -> bool | None:
+    """Whether the tactics planner offered the coordinated form (None: an LLM backend)."""
+    from crf_compiler.planning.tactics import Policy
+
+    if opts.name != "tactics":
+        return None
+    chosen = opts.coordinated_search
+    return Policy().coordinated_search if chosen is None else chosen
+
+
+def _settings_line(doc: dict) -> str:
+    """The run's planner settings under the table: the forms offered and the feedback."""
+    parts = []
+    if doc["coordinated_search"] is not None:
+        offered = "offered" if doc["coordinated_search"] else "not offered"
+        parts.append(f"coordinated form {offered}")
+    if doc["feedback"]:
+        parts.append("operator feedback, in order: " + "; ".join(repr(f) for f in doc["feedback"]))
+    else:
+        parts.append("no operator feedback")
+    return "\nPlanner settings: " + ", ".join(parts) + ".\n"

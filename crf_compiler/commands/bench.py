@@ -59,6 +59,21 @@ def _usage_error(message: str) -> None:
     "--configs",
     help="Comma-separated: no-feedback,full,unverified,direct (default: all that apply).",
 )
+@click.option(
+    "--feedback",
+    multiple=True,
+    metavar="TEXT",
+    help="An operator rejection applied to every scene's plan, in order (repeatable), as "
+    "crf plan --feedback does; its runs fly only when every rejection was honoured.",
+)
+@click.option(
+    "--coordinated/--no-coordinated",
+    "coordinated",
+    default=None,
+    help="tactics: offer (or not) the coordinated map-and-search form, the mapper and searcher "
+    "cell by cell as a team (Policy.coordinated_search); it is chosen when it verifies "
+    "fastest. Default: the planner's policy.",
+)
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
 @click.option(
     "--executor",
@@ -72,7 +87,19 @@ def _usage_error(message: str) -> None:
 @quiet_option
 @kb_option
 def mission_cmd(
-    scenes, seed, out_dir, backend_opts, configs, workers, executor, scheduler, fmt, quiet, kb_dir
+    scenes,
+    seed,
+    out_dir,
+    backend_opts,
+    configs,
+    feedback,
+    coordinated,
+    workers,
+    executor,
+    scheduler,
+    fmt,
+    quiet,
+    kb_dir,
 ) -> None:
     """The unified mission over generated scenes, per configuration (the paper's Table 1);
     with --fleet, scenes with a pad per fleet UAV."""
@@ -87,7 +114,9 @@ def mission_cmd(
     from knowledge_base.kb import fleet_names
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    opts = backend_options_from(backend_opts)
+    opts = backend_options_from(backend_opts, coordinated_search=coordinated)
+    if any(not text.strip() for text in feedback):
+        _usage_error("--feedback: an empty rejection; say what to change, e.g. 'avoid sector B'")
     kb = load_kb_or_exit(kb_dir)  # a bad --kb or --fleet stops here, not in every worker
     try:
         pads(kb.fleet_ids())
@@ -109,6 +138,7 @@ def mission_cmd(
             show_progress=fmt == "human" and not quiet,
             kb_dir=str(Path(kb_dir).resolve()) if kb_dir is not None else None,
             fleet=fleet,
+            feedback=tuple(feedback),
         )
     except (BenchError, BackendError, ExecutorError) as exc:
         _usage_error(str(exc))

@@ -17,7 +17,7 @@ from crf_compiler.llm.openai_client import GRAMMAR_MODES, OpenAIClient
 from crf_compiler.llm.replay import RecordingClient, ReplayClient
 from crf_compiler.llm.schema import SchemaClient
 from crf_compiler.planning.llm_backend import LlmPlanner
-from crf_compiler.planning.tactics import TacticsPlanner
+from crf_compiler.planning.tactics import Policy, TacticsPlanner
 
 log = logging.getLogger(__name__)
 
@@ -48,6 +48,9 @@ class BackendOptions:
     seed: int = 0
     max_tokens: int = DEFAULT_MAX_TOKENS  # generate and repair answers (the program)
     max_retries: int = 3
+    # tactics: offer the coordinated map-and-search form (Policy.coordinated_search); None
+    # keeps the Policy's default
+    coordinated_search: bool | None = None
 
 
 @dataclass
@@ -84,7 +87,9 @@ def check_options(opts: BackendOptions) -> None:
         raise BackendError(f"retries {opts.max_retries}: expected 0 or more")
     if opts.name == "tactics":
         _check_tactics(opts)
-    elif opts.replay is None:
+        return
+    _check_no_tactics_options(opts)
+    if opts.replay is None:
         _check_live(opts)
 
 
@@ -100,6 +105,14 @@ def _check_tactics(opts: BackendOptions) -> None:
     ):
         if value:
             raise BackendError(f"{flag} needs an LLM backend (--backend openai or hf)")
+
+
+def _check_no_tactics_options(opts: BackendOptions) -> None:
+    if opts.coordinated_search is not None:
+        raise BackendError(
+            "--coordinated/--no-coordinated choose the tactics planner's forms; "
+            f"the {opts.name} backend writes its own program"
+        )
 
 
 def _check_live(opts: BackendOptions) -> None:
@@ -155,7 +168,10 @@ def build_backend(opts: BackendOptions, kb: Any, progress: Progress | None = Non
     `progress(stage, detail)` hears each exchange with the model and each wait to retry."""
     check_options(opts)
     if opts.name == "tactics":
-        return Backend(TacticsPlanner(kb), RulesGrounder(kb))
+        policy = Policy()
+        if opts.coordinated_search is not None:
+            policy = Policy(coordinated_search=opts.coordinated_search)
+        return Backend(TacticsPlanner(kb, policy), RulesGrounder(kb))
     client = make_client(opts, progress)
     name = opts.name if opts.use_kb else f"{opts.name}-direct"
     planner = LlmPlanner(
