@@ -10,15 +10,15 @@ from verifier.checks.context import Context
 from verifier.geometry.exact import (
     _to_local,
     local_distance,
-    segments_near_box,
-    segments_solid_distance,
-    solid_aabb,
+    local_segments,
+    local_segments_distance,
+    segments_near_solids,
     solid_params,
     sublevel_intervals,
 )
 
 CODES = ("CRF-E301",)
-# A segment farther than limit + this from the solid's grown box is not examined further.
+# A segment whose distance is bounded below by more than limit + this is not examined further.
 _SLACK_M = 1e-6
 
 
@@ -27,71 +27,30 @@ def clearance_limit_m(rules) -> float:
     return rules.clearance_m + rules.airframe_radius_m + rules.tracking_margin_m
 
 
-def all_segments(ctx: Context):
-    """Every UAV's segments stacked: (uav index array, names, t0, t1, p0, p1)."""
-    names = list(ctx.tracks)
-    parts = [ctx.segments(u) for u in names]
-    idx = np.concatenate([np.full(len(p[0]), i) for i, p in enumerate(parts)]) if parts else []
-    cat = [np.concatenate([p[j] for p in parts]) for j in range(4)] if parts else [np.zeros(0)] * 4
-    return np.asarray(idx, dtype=int), names, *cat
-
-
 def check(ctx: Context) -> list[Diagnostic]:
     """Every segment of every UAV against every known obstacle: distance >= limit."""
     rules = ctx.rules
     limit = clearance_limit_m(rules)
     obstacles = ctx.scene.known_obstacles() if ctx.scene is not None else ()
-    idx, names, t0, t1, p0, p1 = all_segments(ctx)
-    if len(t0) == 0:
+    arrays = ctx.plan_arrays
+    if not obstacles or len(arrays.t) < 2:
         return []
-    seg_lo, seg_hi = np.minimum(p0, p1), np.maximum(p0, p1)
+    names, t, p = arrays.names, arrays.t, arrays.p
     hits: list[Hit] = []
-    solids = [ob.solid() for ob in obstacles]
-    if not solids:
-        return []
-    # Every segment's box against every obstacle's grown box at once (segments x obstacles),
-    # one axis at a time: numpy's reduction over a length-3 axis costs more than the compares.
-    boxes = np.array([solid_aabb(solid, limit) for solid in solids])
-    overlap = np.ones((len(p0), len(solids)), dtype=bool)
-    for d in range(3):
-        overlap &= seg_hi[:, d, None] >= boxes[None, :, 0, d]
-        overlap &= seg_lo[:, d, None] <= boxes[None, :, 1, d]
-    for m in np.nonzero(overlap.any(axis=0))[0]:
-        ob, solid = obstacles[m], solids[m]
-        near = np.nonzero(overlap[:, m])[0]
-        _kind, center, yaw, half = solid_params(solid)
-        near = near[
-            segments_near_box(
-                p0[near], p1[near], center, yaw, half, limit + _SLACK_M, _kind == "cylinder"
-            )
-        ]
-        if len(near) == 0:
-            continue
-        dist, s = segments_solid_distance(p0[near], p1[near], solid)
-        bad = np.nonzero(dist < limit)[0]
-        if len(bad) == 0:
-            continue
-        k = near[bad]
-        a, b = p0[k], p1[k]
-        s_lo, s_hi = sublevel_intervals(
-            lambda u, a=a, b=b, c=center, y=yaw, h=half, box=_kind == "box": local_distance(
-                _to_local(a + u[:, None] * (b - a), c, y), h, box
-            ),
-            s[bad],
-            limit,
-        )
+    for ob, k, dist, s, (s_lo, s_hi) in _near_segments(arrays, obstacles, limit):
+        solid = ob.solid()
         for j, kk in enumerate(k):
             hits.append(
                 _hit(
                     ob,
                     solid,
-                    names[idx[kk]],
-                    t0[kk],
-                    t1[kk],
-                    p0[kk],
-                    p1[kk],
-                    dist[bad[j]],
-                    s[bad[j]],
+                    names[arrays.owner[kk]],
+                    t[kk],
+                    t[kk + 1],
+                    p[kk],
+                    p[kk + 1],
+                    dist[j],
+                    s[j],
                     (s_lo[j], s_hi[j]),
                 )
             )
@@ -115,6 +74,35 @@ def check(ctx: Context) -> list[Diagnostic]:
     return diagnostics_from_hits(
         "CRF-E301", hits, ctx, span=span, limit=limit, describe=describe, hint=hint
     )
+
+
+def _near_segments(arrays, obstacles, limit: float):
+    """Per obstacle with segments below the limit: (obstacle, segment indices k into the plan's
+    arrays, distances, where (s), the windows (s_lo, s_hi) below the limit). The broad phase
+    (segments_near_solids) only drops segments that cannot be below the limit, so those left
+    are the ones the exact distance of every segment flags, with the same floats (each is
+    computed row by row, in the solid's frame as segments_solid_distance does)."""
+    lo, hi = arrays.segment_bounds
+    p = arrays.p
+    solids = [ob.solid() for ob in obstacles]
+    which, ks = segments_near_solids(p, lo, hi, solids, limit, _SLACK_M)
+    for i in np.unique(which):
+        kind, center, yaw, half = solid_params(solids[i])
+        near = ks[which == i]
+        lp, ld = local_segments(p[near], p[near + 1], center, yaw)
+        dist, s = local_segments_distance(lp, ld, half, kind == "box")
+        bad = np.nonzero(dist < limit)[0]
+        if len(bad) == 0:
+            continue
+        a, b = p[near[bad]], p[near[bad] + 1]
+        window = sublevel_intervals(
+            lambda u, a=a, b=b, c=center, y=yaw, h=half, box=kind == "box": local_distance(
+                _to_local(a + u[:, None] * (b - a), c, y), h, box
+            ),
+            s[bad],
+            limit,
+        )
+        yield obstacles[i], near[bad], dist[bad], s[bad], window
 
 
 def _hit(ob, solid, uav, t0, t1, p0, p1, dist, s, window) -> Hit:

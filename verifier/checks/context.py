@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import chain
@@ -29,6 +30,7 @@ class TrackArrays:
 
     @classmethod
     def of(cls, track: UavTrack) -> TrackArrays:
+        """The plain conversion of one track (Context.build converts the whole plan at once)."""
         wps, n = track.waypoints, len(track.waypoints)
         # fromiter over the attributes: the same floats as np.array of the lists, faster
         t = np.fromiter(map(_T_S, wps), float, n)
@@ -92,13 +94,19 @@ class Context:
         mapped: Any = None,
         now_s: float = 0.0,
     ) -> Context:
-        """Arrays per UAV and the merged breakpoints of every UAV's waypoint times."""
-        tracks = {
-            u: TrackArrays.of(plan.uavs[u]) for u in sorted(plan.uavs) if plan.uavs[u].waypoints
-        }
-        times = [a.t for a in tracks.values()]
-        bps = np.unique(np.concatenate(times)) if times else np.zeros(0)
-        return cls(plan, rules, scene, kb, mapped, tracks, bps, now_s)
+        """Arrays per UAV (views of the whole plan's, PlanArrays) and the merged breakpoints of
+        every UAV's waypoint times."""
+        arrays = PlanArrays.of([plan.uavs[u] for u in sorted(plan.uavs) if plan.uavs[u].waypoints])
+        tracks = {a.uav: a for a in arrays.track_arrays()}
+        bps = np.unique(arrays.t) if len(arrays.t) else np.zeros(0)
+        ctx = cls(plan, rules, scene, kb, mapped, tracks, bps, now_s)
+        ctx.__dict__["plan_arrays"] = arrays  # the cached_property, filled at once
+        return ctx
+
+    @cached_property
+    def plan_arrays(self) -> PlanArrays:
+        """Every UAV's waypoints one after another (a Context made without `build`)."""
+        return PlanArrays.stack(list(self.tracks.values()))
 
     @cached_property
     def base_xy(self) -> np.ndarray:
@@ -159,6 +167,77 @@ class Context:
         """(t0, t1, p0, p1) arrays of one UAV's segments."""
         a = self.tracks[uav]
         return a.t[:-1], a.t[1:], a.p[:-1], a.p[1:]
+
+
+@dataclass(frozen=True)
+class PlanArrays:
+    """Every UAV's waypoints one after another, in tracks order: times (N,), positions (N, 3).
+    Segment k joins waypoints k and k + 1 unless k is the last waypoint of a UAV: `real` (N - 1,)
+    says which are segments, `owner` (N - 1,) whose (index in `names`)."""
+
+    names: tuple[str, ...]
+    tracks: tuple[UavTrack, ...]
+    starts: tuple[int, ...]  # where each UAV's waypoints begin; len(t) closes the last
+    t: np.ndarray
+    p: np.ndarray
+
+    @classmethod
+    def of(cls, tracks: list[UavTrack]) -> PlanArrays:
+        """One conversion of the whole plan. struct.pack stores each Python float as the C
+        double it is, so the arrays hold the same floats as TrackArrays.of, and one pass over
+        the plan costs less than a numpy conversion per UAV and per field."""
+        wps = list(chain.from_iterable(tr.waypoints for tr in tracks))
+        n = len(wps)
+        t = np.frombuffer(struct.pack(f"{n}d", *map(_T_S, wps)))
+        p = np.frombuffer(struct.pack(f"{3 * n}d", *chain.from_iterable(map(_P, wps))))
+        starts = np.cumsum([0, *(len(tr.waypoints) for tr in tracks)])[:-1]
+        names = tuple(tr.uav for tr in tracks)
+        return cls(names, tuple(tracks), tuple(int(k) for k in starts), t, p.reshape(n, 3))
+
+    @classmethod
+    def stack(cls, arrays: list[TrackArrays]) -> PlanArrays:
+        """The same from per-UAV arrays already made."""
+        n = [len(a.t) for a in arrays]
+        t = np.concatenate([a.t for a in arrays]) if arrays else np.zeros(0)
+        p = np.concatenate([a.p for a in arrays]) if arrays else np.zeros((0, 3))
+        starts = tuple(int(k) for k in np.cumsum([0, *n])[:-1])
+        return cls(tuple(a.uav for a in arrays), tuple(a.track for a in arrays), starts, t, p)
+
+    def track_arrays(self) -> list[TrackArrays]:
+        """Each UAV's TrackArrays: views of these arrays."""
+        ends = (*self.starts[1:], len(self.t))
+        return [
+            TrackArrays(u, tr, self.t[a:b], self.p[a:b])
+            for u, tr, a, b in zip(self.names, self.tracks, self.starts, ends, strict=True)
+        ]
+
+    @cached_property
+    def real(self) -> np.ndarray:
+        real = np.ones(max(len(self.t) - 1, 0), dtype=bool)
+        real[[s - 1 for s in self.starts[1:]]] = False  # a UAV's last waypoint to the next's first
+        return real
+
+    @cached_property
+    def owner(self) -> np.ndarray:
+        owner = np.zeros(max(len(self.t) - 1, 0), dtype=np.intp)
+        for k, s in enumerate(self.starts[1:], start=1):
+            owner[s:] = k
+        return owner
+
+    @cached_property
+    def columns(self) -> np.ndarray:
+        """Positions as (3, N), each coordinate contiguous (cheaper to compare one by one)."""
+        return np.ascontiguousarray(self.p.T)
+
+    @cached_property
+    def segment_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per coordinate (3, N - 1): the lower and upper end of every segment; empty (inf,
+        -inf) where k joins two UAVs, so that no box test takes it."""
+        c = self.columns
+        lo, hi = np.minimum(c[:, :-1], c[:, 1:]), np.maximum(c[:, :-1], c[:, 1:])
+        joins = [s - 1 for s in self.starts[1:]]
+        lo[:, joins], hi[:, joins] = np.inf, -np.inf
+        return lo, hi
 
 
 def airborne_on(z0: np.ndarray, z1: np.ndarray) -> np.ndarray:

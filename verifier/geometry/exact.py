@@ -129,14 +129,93 @@ def segments_solid_distance(p, q, solid) -> tuple[np.ndarray, np.ndarray]:
     """Minimum distance from each segment p[i]q[i] (arrays (N, 3)) to `solid`, and its s in [0, 1].
 
     Exact for boxes (closed form); for cylinders a certified lower bound within 1e-12 m/km."""
-    p = np.atleast_2d(np.asarray(p, dtype=float))
-    q = np.atleast_2d(np.asarray(q, dtype=float))
     kind, center, yaw, half = solid_params(solid)
-    lp = _to_local(p, center, yaw)
-    ld = _to_local(q, center, yaw) - lp
-    if kind == "box":
-        return _segments_box(lp, ld, half)
-    return _segments_cylinder(lp, ld, half)
+    lp, ld = local_segments(p, q, center, yaw)
+    return local_segments_distance(lp, ld, half, kind == "box")
+
+
+def local_segments(p, q, center, yaw: float) -> tuple[np.ndarray, np.ndarray]:
+    """Segments p[i]q[i] (N, 3) in a solid's frame: start points and motions (N, 3) each."""
+    lp = _to_local(np.atleast_2d(np.asarray(p, dtype=float)), center, yaw)
+    return lp, _to_local(np.atleast_2d(np.asarray(q, dtype=float)), center, yaw) - lp
+
+
+def local_segments_distance(lp, ld, half, box: bool) -> tuple[np.ndarray, np.ndarray]:
+    """`segments_solid_distance` of segments already in the solid's frame (local_segments)."""
+    return _segments_box(lp, ld, half) if box else _segments_cylinder(lp, ld, half)
+
+
+def segments_near_solids(p, lo, hi, solids, limit: float, slack: float):
+    """(solid index, k) of every segment k, from p[k] to p[k + 1], that may come within `limit`
+    of solid i: a superset of those whose distance (segments_solid_distance) is below it, in
+    solid then segment order. lo, hi (3, M) are the segments' bounds per coordinate.
+
+    All solids at once, since on a plan's few candidates numpy's calls cost more than their
+    arithmetic: the segment's box against the solid's grown by `limit`; then, grown by
+    limit + slack, a lower bound of the distance to the solid's own box (a cylinder's box holds
+    it), from the supporting planes at the ends (the distance is convex along a segment, so it
+    is above its tangents there; tight on short segments); the separating-axis test of segment
+    and box (long segments); for a cylinder its axis within radius + reach in the plane."""
+    params = [solid_params(s) for s in solids]
+    boxes = np.array([solid_aabb(s, limit) for s in solids])  # (O, 2, 3)
+    o, k = np.nonzero(
+        ((hi[None] >= boxes[:, 0, :, None]) & (lo[None] <= boxes[:, 1, :, None])).all(axis=1)
+    )
+    if len(o) == 0:
+        return o, k
+    reach = limit + slack
+    center = np.array([c for _, c, _, _ in params])[o]
+    yaw = np.array([y for _, _, y, _ in params])[o]
+    ext = np.array([h for _, _, _, h in params])[o]  # (P, 3) the solid's own box
+    rel = p[np.stack([k, k + 1], axis=1)] - center[:, None, :]  # (P, 2 ends, 3)
+    cs, sn = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    x = cs * rel[..., 0] + sn * rel[..., 1]
+    y = cs * rel[..., 1] - sn * rel[..., 0]
+    z = rel[..., 2]
+    hx, hy, hz = ext[:, 0:1], ext[:, 1:2], ext[:, 2:3]
+    ex = x - np.minimum(np.maximum(x, -hx), hx)  # each end's way from its nearest point
+    ey = y - np.minimum(np.maximum(y, -hy), hy)
+    ez = z - np.minimum(np.maximum(z, -hz), hz)
+    dist = np.sqrt(ex * ex + ey * ey + ez * ez)  # (P, 2)
+    dx, dy, dz = x[:, 1:] - x[:, :1], y[:, 1:] - y[:, :1], z[:, 1:] - z[:, :1]
+    rate = (ex * dx + ey * dy + ez * dz) / np.maximum(dist, 1e-300)  # 0 for an end inside
+    b0, b1, g0, g1 = dist[:, 0], dist[:, 1], rate[:, 0], rate[:, 1]
+    # plane 0: b0 + s g0; plane 1: b1 - (1 - s) g1; the bound is their maximum's minimum
+    slope = g0 - g1
+    cross = np.minimum(np.maximum((b1 - g1 - b0) / np.where(slope != 0.0, slope, np.inf), 0), 1)
+    bound = np.minimum(
+        np.minimum(np.maximum(b0, b1 - g1), np.maximum(b0 + g0, b1)),
+        np.maximum(b0 + cross * g0, b1 - (1.0 - cross) * g1),
+    )
+    keep = np.flatnonzero(bound <= reach)
+    if len(keep):
+        lp = np.stack([x[keep, 0], y[keep, 0], z[keep, 0]], axis=1)
+        ld = np.stack([dx[keep, 0], dy[keep, 0], dz[keep, 0]], axis=1)
+        cyl = np.array([kind == "cylinder" for kind, _, _, _ in params])[o[keep]]
+        keep = keep[_near_box(lp, ld, ext[keep] + reach, cyl, ext[keep, 0] + reach)]
+    return o[keep], k[keep]
+
+
+def _near_box(lp, d, ext, cylinder, radius) -> np.ndarray:
+    """Which local segments meet their box of half sizes ext (N, 3): the separating-axis test
+    (along each box axis, and each cross product of the segment with one, the two do not
+    overlap exactly when their projections do not); and for those of a `cylinder` (N,) bool,
+    whose horizontal path comes within `radius` (N,) of the axis."""
+    h = 0.5 * d  # the segment: centre m, half motion h
+    m = lp + h
+    ah = np.abs(h)
+    near = (np.abs(m) <= ext + ah).all(axis=1)
+    (m0, m1, m2), (h0, h1, h2), (a0, a1, a2), (e0, e1, e2) = m.T, h.T, ah.T, ext.T
+    near &= np.abs(m1 * h2 - m2 * h1) <= e1 * a2 + e2 * a1
+    near &= np.abs(m2 * h0 - m0 * h2) <= e0 * a2 + e2 * a0
+    near &= np.abs(m0 * h1 - m1 * h0) <= e0 * a1 + e1 * a0
+    if cylinder.any():
+        x, y, dx, dy = lp[:, 0], lp[:, 1], d[:, 0], d[:, 1]
+        a, b = dx * dx + dy * dy, x * dx + y * dy
+        s = np.minimum(np.maximum(-b / np.maximum(a, 1e-300), 0.0), 1.0)  # a = 0: s = 0
+        cx, cy = x + s * dx, y + s * dy
+        near &= ~cylinder | (cx * cx + cy * cy <= radius * radius)
+    return near
 
 
 def segment_solid_distance(p, q, solid) -> tuple[float, float]:
@@ -259,34 +338,6 @@ def sublevel_intervals(
         return np.where(already, out, outside)
 
     return edge(0.0), edge(1.0)
-
-
-def segments_near_box(
-    p, q, center, yaw: float, half, grow_m: float, cylinder: bool = False
-) -> np.ndarray:
-    """Mask of the segments p[i]q[i] (N, 3) that meet the solid's local box (half sizes `half`,
-    for a cylinder its bounding box) grown by grow_m: an exact slab test, a superset of the
-    segments within grow_m of the solid. For a `cylinder`, also within radius + grow_m of its
-    axis in the plane (the distance to a vertical cylinder is at least that distance less the
-    radius)."""
-    lp = _to_local(np.atleast_2d(np.asarray(p, dtype=float)), center, yaw)
-    d = _to_local(np.atleast_2d(np.asarray(q, dtype=float)), center, yaw) - lp
-    ext = np.asarray(half, dtype=float) + grow_m
-    lo, hi = np.zeros(len(lp)), np.ones(len(lp))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a = (-ext - lp) / d
-        b = (ext - lp) / d
-    still = np.abs(d) <= 0.0
-    inside = np.abs(lp) <= ext
-    enter = np.where(still, np.where(inside, 0.0, 2.0), np.minimum(a, b))
-    leave = np.where(still, np.where(inside, 1.0, -1.0), np.maximum(a, b))
-    lo = np.maximum(lo, enter.max(axis=1))
-    hi = np.minimum(hi, leave.min(axis=1))
-    near = lo <= hi
-    if cylinder:  # and the horizontal path comes within radius + grow_m of the axis
-        dist, _ = closest_approach(lp[:, :2], d[:, :2])
-        near &= dist <= half[0] + grow_m
-    return near
 
 
 def disc_inside_interval(p0, p1, center, radius: float) -> tuple[float, float] | None:
