@@ -25,6 +25,7 @@ from dsl import parse
 from dsl.diagnostics import has_errors
 from verifier.checks.run import check
 from verifier.geometry.keepout import wind_disc
+from verifier.inflight.in_step import RelayGapError, hold_in_step, insert_holds, separation_pairs
 from verifier.inflight.known import InFlightScheduler
 from verifier.inflight.past import future_report
 from verifier.inflight.path import (
@@ -38,25 +39,27 @@ from verifier.inflight.path import (
     split_at,
     velocity_at,
 )
+from verifier.inflight.plan_parts import mapping_altitudes, relay_end, scene_as_known, task_windows
 from verifier.inflight.reroute import (
     Router,
     ends_blocked,
     move_start,
     repair_joined,
     repair_points,
+    unless_collapsed,
 )
 from verifier.inflight.retime import retime, retime_local
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.lowering.context import FlightContext
 from verifier.lowering.flight import Flight, landed_s
 from verifier.lowering.margins import inside_margins
-from verifier.plan import Plan, TaskWindow, UavTrack, Waypoint
+from verifier.plan import Plan, UavTrack, Waypoint
 from verifier.relay.request import RelayRequest
 from verifier.relay.synthesis import RelayResult, synthesise_track
 from verifier.resolution.resolve import resolve
 
 log = logging.getLogger(__name__)
-UNMAPPED_ROUNDS = 6  # refinements tried, each keeping low legs farther from a zone's gap
+REFINE_ROUNDS = 8  # refinements tried: low legs farther from a zone's gap, or UAVs held in step
 UNMAPPED_REACH_M = 60.0  # a gap farther than this past a zone's mapping disc is not its doing
 UNMAPPED_CELL_M = 5.0  # two raster cell diagonals (the check's conservative cells), and slack
 RELAY_KNOTS_S = (2.5, 5.0)  # knot periods tried, in order, for a relay track re-made in flight
@@ -114,16 +117,11 @@ def make_refiner(program_text: str, filename: str, scene, kb, *, wind_alerts: bo
     return refine
 
 
-def scene_as_known(scene, discovered: dict):
-    """The scene with the obstacles mapping discovered marked known."""
-    obstacles = tuple(replace(o, known=True) if o.id in discovered else o for o in scene.obstacles)
-    return replace(scene, obstacles=obstacles)
-
-
 class _Refiner:
     def __init__(self, resolved, scene, kb) -> None:
         self.resolved, self.scene, self.kb = resolved, scene, kb
         self.records: list[RefineRecord] = []
+        self.placed: dict = {}  # uav -> the motion pieces the last refined plan placed (in_step)
         self.relays = {
             t.uav: (t, a) for t in resolved.tasks for a in t.actions if a.kind == "relay"
         }
@@ -132,10 +130,17 @@ class _Refiner:
         t_start = time.perf_counter()
         t_now = float(knowledge.t_s)
         unmapped: dict[str, float] = {}
-        check_ms = 0.0
-        for _round in range(UNMAPPED_ROUNDS):
+        holds: dict[str, dict[float, float]] = {}  # uav -> {old start of a leg: seconds held}
+        check_ms, report = 0.0, None
+        for _round in range(REFINE_ROUNDS):
             try:
-                plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, unmapped)
+                plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, unmapped,
+                                                              holds)  # fmt: skip
+            except RelayGapError as exc:  # the UAVs the relay serves drifted apart: hold
+                if hold_in_step(exc.served, exc.window_s[0], self.placed, holds, t_now):
+                    continue
+                log.warning("refine at t=%.1f s (%s) declined: %s", t_now, event.kind, exc)
+                return None
             except RefineError as exc:
                 log.warning("refine at t=%.1f s (%s) declined: %s", t_now, event.kind, exc)
                 return None
@@ -143,9 +148,15 @@ class _Refiner:
             report = check(plan, self.resolved.rules, scene_now, self.kb, now_s=t_now)
             report, past = future_report(report, t_now)
             check_ms += 1000 * (time.perf_counter() - t_check)
-            if report.verdict == "valid" or not self._widen(report, knowledge, unmapped):
+            if report.verdict == "valid" or not (
+                self._widen(report, knowledge, unmapped) or self._in_step(report, holds, t_now)
+            ):
                 break
         timings = {"refine": 1000 * (time.perf_counter() - t_start) - check_ms, "check": check_ms}
+        if report is None:
+            log.warning("refine at t=%.1f s (%s) declined: no relay track after %d rounds of "
+                        "holds", t_now, event.kind, REFINE_ROUNDS)  # fmt: skip
+            return None
         if report.verdict != "valid":
             errs = [f"{d.code} {d.message}" for d in report.diagnostics if d.is_error][:3]
             log.warning("refine at t=%.1f s (%s): the refined plan is %s: %s (changes: %s)",
@@ -170,7 +181,7 @@ class _Refiner:
         lim = self.kb.limits
         zones = [w for w in self.scene.wind_zones
                  if w.id in knowledge.alerted_wind_zones or self.scene.known.wind_zones]  # fmt: skip
-        alts = _mapping_altitudes(knowledge.plan)
+        alts = mapping_altitudes(knowledge.plan)
         grew = False
         for d in report.diagnostics:
             cell = (d.counterexample.extra or {}).get("cell") if d.counterexample else None
@@ -188,8 +199,16 @@ class _Refiner:
                     unmapped[w.id], grew = need, True
         return grew
 
+    def _in_step(self, report, holds: dict, t_now: float) -> bool:
+        """Two refined UAVs too close (CRF-E302): the one less delayed there holds (in_step)."""
+        for pair, t_s in separation_pairs(report, self.placed):
+            if hold_in_step(pair, t_s, self.placed, holds, t_now):
+                return True
+        return False
+
     # -- building the refined plan ----------------------------------------------------------------
-    def _refined_plan(self, event, knowledge, t_now: float, unmapped: dict | None = None):
+    def _refined_plan(self, event, knowledge, t_now: float, unmapped: dict | None = None,
+                      holds: dict | None = None):  # fmt: skip
         plan = knowledge.plan
         discovered = dict(knowledge.discovered_obstacles)
         scene_now = scene_as_known(self.scene, discovered)
@@ -200,12 +219,16 @@ class _Refiner:
         changes: list[str] = []
         futures = {}
         special = {u for u, (t, a) in self.relays.items() if u in plan.uavs
-                   and _relay_end(plan.uavs[u], t.name) > t_now}  # fmt: skip
+                   and relay_end(plan.uavs[u], t.name) > t_now}  # fmt: skip
         for uav, track in plan.uavs.items():
             if uav in special:
                 continue
             futures[uav] = self._future(ctx, router, uav, track, t_now, changes)
-        tracks = Scheduler(self.resolved, plan, t_now, futures).run()
+            held = insert_holds(futures[uav].pieces, (holds or {}).get(uav, {}), t_now)
+            changes += [f"{uav} {h}" for h in held]
+        scheduler = Scheduler(self.resolved, plan, t_now, futures)
+        tracks = scheduler.run()
+        self.placed = scheduler.placed
         for uav in sorted(special):
             served = self.relays[uav][1].served
             keep = min([diverge_s(plan.uavs[u], tracks[u], t_now) for u in served if u in tracks]
@@ -243,7 +266,7 @@ class _Refiner:
         cell = float(getattr(getattr(knowledge.ground, "raster", None), "cell", 0.0) or 0.0)
         # the runtime finds conflicts on its map's cells: keep that far more from footprints
         extra = 2.0 * cell * math.sqrt(0.5) + 0.2
-        alts = _mapping_altitudes(knowledge.plan)
+        alts = mapping_altitudes(knowledge.plan)
         return Hazards(
             [(o.id, o.solid(), o.footprint()) for o in new],
             list(ctx.winds),
@@ -277,9 +300,10 @@ class _Refiner:
                 j += 1
             try:
                 parts = repair_joined(router, pieces[i : j + 1]) if j > i else \
-                    [repair_points(router, piece)]  # fmt: skip
+                    [unless_collapsed(piece, repair_points(router, piece))]  # fmt: skip
             except RefineError as exc:
                 raise RefineError(f"{uav} at t={piece.old_t0:.1f} s: {exc}") from None
+            start0 = piece.head.p
             new = []
             for k, part in enumerate(parts, start=i):
                 old = pieces[k]
@@ -295,9 +319,11 @@ class _Refiner:
             end0 = pieces[j].end_p
             pieces[i : j + 1] = new
             i += len(new)
-            if new and math.dist(new[-1].end_p, end0) > 1e-6:
-                _carry(pieces, i, end0, new[-1].end_p, flight, speeds)
-                changes.append(f"{uav}: what followed t={new[-1].old_t1:.1f} s starts where the "
+            end_now = new[-1].end_p if new else start0  # no leg left: what follows starts here
+            if math.dist(end_now, end0) > 1e-6:
+                _carry(pieces, i, end0, end_now, flight, speeds)
+                changes.append(f"{uav}: what followed t={(new[-1] if new else piece).old_t1:.1f} s starts "
+                               "where the "
                                "re-routed leg now ends")  # fmt: skip
         return Future(uav, past, pieces, track.waypoints[-1])
 
@@ -374,7 +400,11 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
     if end > flight.t + 1e-6:
         res = _synthesise(flight.relay_request(action, served, end, v_xy))
         if res.status != "ok":
-            raise RefineError(f"{track.uav}: no relay track from t={flight.t:.1f} s: {res.message}")
+            msg = f"{track.uav}: no relay track from t={flight.t:.1f} s: {res.message}"
+            where = res.window_s or [res.stats.get("follow_failed_s")] * 2
+            if where[0] is not None:  # the served UAVs may be held in step there, then again
+                raise RelayGapError(msg, track.uav, tuple(u for u, _ in served), where)
+            raise RefineError(msg)
         flight._append(list(res.waypoints), "off", "relay", task, action.span)
     sched = InFlightScheduler(tracks, [u.id for u in scene.uavs])
     for a in rest:
@@ -384,12 +414,6 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
     return flight.waypoints
 
 
-def _mapping_altitudes(plan: Plan) -> tuple[float, ...]:
-    """The altitudes the plan maps at (scene-camera scans)."""
-    return tuple(sorted({w.p[2] for t in plan.uavs.values() for w in t.waypoints[:-1]
-                         if w.sensor == "scene" and w.action == "scan"}))  # fmt: skip
-
-
 def flight_for(ctx, scene, uav: str, role: str, waypoints=None) -> Flight:
     """A Flight of the lowering for `uav`, from its pad or carrying on from `waypoints`."""
     pad = scene.uav_start(uav).position
@@ -397,13 +421,6 @@ def flight_for(ctx, scene, uav: str, role: str, waypoints=None) -> Flight:
     if waypoints is not None:
         f.waypoints = list(waypoints)
     return f
-
-
-def _relay_end(track: UavTrack, task: str) -> float:
-    """When the relay action of `task` ends in this track (-inf: it has none)."""
-    wps = track.waypoints
-    ks = [k for k in range(len(wps) - 1) if wps[k].action == "relay" and wps[k].task == task]
-    return wps[ks[-1] + 1].t_s if ks else -math.inf
 
 
 def _synthesise(request: RelayRequest) -> RelayResult:
@@ -418,19 +435,6 @@ def _synthesise(request: RelayRequest) -> RelayResult:
         if res.status == "ok":
             break
     return res
-
-
-def task_windows(plan: Plan, tracks: dict[str, list[Waypoint]]) -> dict[str, TaskWindow]:
-    """Task windows read off the refined tracks (first segment of the task to its end)."""
-    out = {}
-    for name, win in plan.tasks.items():
-        wps = tracks.get(win.uav, [])
-        ks = [k for k, w in enumerate(wps[:-1]) if w.task == name]
-        if ks:
-            out[name] = replace(win, start_s=wps[ks[0]].t_s, end_s=wps[ks[-1] + 1].t_s)
-        else:
-            out[name] = win
-    return out
 
 
 __all__ = ["Piece", "RefineError", "RefineRecord", "make_refiner", "scene_as_known"]

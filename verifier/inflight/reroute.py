@@ -300,3 +300,13 @@ def repair_joined(router: Router, pieces: list[Piece]) -> list[tuple[list, list[
         if m:
             p.notes.append("starts where the leg before it left the keep-out")
     return out
+
+
+def unless_collapsed(piece: Piece, part: tuple[list, list]) -> tuple[list, list] | None:
+    """None for a transit whose way round collapsed onto its start: it started at the edge of a
+    keep-out its end lies in (where the leg before it was cut), so no transit is left and what
+    followed it starts where it started. Any other piece keeps its part (no length: declined)."""
+    pts = part[0]
+    if piece.head.action == "transit" and path_length(pts) < 1e-6:
+        return None
+    return part

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from verifier.inflight.in_step import HOLD_NOTE, Placed
 from verifier.inflight.path import Piece, RefineError
 from verifier.plan import Plan, Waypoint
 from verifier.resolution.resolved import RCondition, Resolved
@@ -38,6 +39,7 @@ class Scheduler:
         self.tasks = {t.name: t for t in resolved.tasks}
         self.actions = {a.span: a for t in resolved.tasks for a in t.actions}
         self.new_end: dict[str, float] = {}
+        self.placed: dict[str, list[Placed]] = {u: [] for u in futures}  # motion pieces, in order
         self.last_piece = {}  # task -> (uav, index of its last piece)
         for u, f in futures.items():
             for i, p in enumerate(f.pieces):
@@ -80,6 +82,7 @@ class Scheduler:
             off = t0 - piece.old_t0
             f.out += [replace(w, t_s=round(w.t_s + off, 3)) for w in piece.wps]
             f.t_s = round(piece.old_t1 + off, 3)
+            self.placed[f.uav].append(Placed(t0, f.t_s, piece.old_t0, piece.old_t1))
         task = piece.head.task
         if task is not None and self.last_piece.get(task) == (f.uav, f.index):
             self.new_end[task] = f.t_s
@@ -91,6 +94,8 @@ class Scheduler:
         placed yet."""
         piece = f.pieces[f.index]
         head, keep = piece.head, f.t_s + piece.duration_s
+        if HOLD_NOTE in piece.notes:  # a hold keeps its length, whatever its leg's action
+            return keep
         if head.task is None and head.action == "wait":
             nxt = next((p.head.task for p in f.pieces[f.index + 1 :] if p.head.task), None)
             task = self.tasks.get(nxt) if nxt else None

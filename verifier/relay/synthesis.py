@@ -139,12 +139,15 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
             f"{MAX_KNOTS} knots",
         )
     knots = knot_times(prob, req.knot_period_s)
+    trouble: list[float] = []  # where the follower's candidates first failed
     # the follower's usual look first, then a farther one, each mended by z3 where it fails
     for look_s in (LOOK_S, FAR_LOOK_S) if req.method == "auto" else ():
-        found = _followed(prob, knots, rlimit, look_s)
+        found = _followed(prob, knots, rlimit, look_s, trouble)
         if found is not None:
             return found
     stats = {"knots": len(knots), "method": "z3"}
+    if trouble:  # for a refiner that may change the served tracks there (never a proof)
+        stats["follow_failed_s"] = min(trouble)
     window = static_window(prob, Encoding(prob, knots[:2], rlimit), merged_times(prob, knots))
     if window is not None:
         msg = f"no relay position at {prob.altitude_m:g} m keeps every link from t={window[0]:g} to {window[1]:g} s"
@@ -152,9 +155,10 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
     return _windowed(prob, knots, rlimit, stats)
 
 
-def _followed(prob: RelayProblem, knots: list[float], rlimit: int,
-              look_s: Sequence[float]) -> RelayResult | None:  # fmt: skip
-    """A follower candidate that verifies, else the least wrong one mended by z3, or None."""
+def _followed(prob: RelayProblem, knots: list[float], rlimit: int, look_s: Sequence[float],
+              trouble: list[float]) -> RelayResult | None:  # fmt: skip
+    """A follower candidate that verifies, else the least wrong one mended by z3, or None
+    (when each candidate's first violation is added to `trouble`)."""
     rejected: list[tuple[int, list[Timed]]] = []  # (violations, candidate)
     far = {} if look_s == LOOK_S else {"look_s": max(look_s)}
     memo: dict = {}
@@ -168,6 +172,7 @@ def _followed(prob: RelayProblem, knots: list[float], rlimit: int,
             return RelayResult(tuple(candidate), "ok", None, "relay track verified", margin, stats)
         log.debug("relay follow candidate rejected: %s", problems[:3])
         rejected.append((len(problems), candidate))
+        trouble.append(min(t for t, _ in timed_problems(prob, candidate)[1]))
     for _, candidate in sorted(rejected, key=lambda r: r[0]):  # the least wrong mended first
         mended, repairs = _repair(prob, candidate, knots, rlimit)
         if mended is not None:
