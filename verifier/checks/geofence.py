@@ -34,18 +34,23 @@ def check(ctx: Context) -> list[Diagnostic]:
     depth_fn, pieces_fn = _strategy(fence, margin)
     concave = _has_concave_depth(fence)
     hits = []
-    for uav in ctx.tracks:
-        t0s, t1s, p0s, p1s = ctx.segments(uav)
-        todo = range(len(t0s))
-        if concave:  # depth is concave along a segment: both ends deep enough -> all of it
-            d0 = _depths(fence, depth_fn, np.concatenate([p0s[:1], p1s]), margin)
-            ok = (d0[:-1] >= margin) & (d0[1:] >= margin)
-            todo = np.nonzero(~ok)[0]
-        for k in todo:
-            t0, t1, p0, p1 = t0s[k], t1s[k], p0s[k], p1s[k]
-            for piece in outside_disc_pieces(p0, p1, ctx.base_xy, ctx.rules.base_area_radius_m):
-                for w in pieces_fn(p0, p1, piece):
-                    hits.append(_hit(uav, t0, t1, p0, p1, w, depth_fn))
+    arrays = ctx.plan_arrays
+    if len(arrays.t) < 2:
+        return []
+    t, p = arrays.t, arrays.p
+    if concave and _box_is_deep(arrays.columns, depth_fn, margin):
+        todo = np.zeros(0, dtype=np.intp)
+    elif concave:  # depth is concave along a segment: both ends deep enough -> all of it
+        d = _depths(fence, depth_fn, p, margin)  # every UAV's waypoints in one pass
+        todo = np.flatnonzero(~((d[:-1] >= margin) & (d[1:] >= margin)) & arrays.real)
+    else:
+        todo = np.flatnonzero(arrays.real)
+    for k in todo:  # in UAV then segment order, as one UAV after the other
+        uav = arrays.names[arrays.owner[k]]
+        t0, t1, p0, p1 = t[k], t[k + 1], p[k], p[k + 1]
+        for piece in outside_disc_pieces(p0, p1, ctx.base_xy, ctx.rules.base_area_radius_m):
+            for w in pieces_fn(p0, p1, piece):
+                hits.append(_hit(uav, t0, t1, p0, p1, w, depth_fn))
 
     def describe(h: Hit, w) -> str:
         where = (
@@ -71,6 +76,17 @@ def check(ctx: Context) -> list[Diagnostic]:
 
 
 _BORDER_M = 1e-6  # vectorised depths this close to the margin are recomputed one by one
+
+
+def _box_is_deep(columns: np.ndarray, depth_fn, margin: float) -> bool:
+    """Whether the box of every waypoint (columns (3, N)) lies deeper than the margin, by more
+    than _BORDER_M: the depth is concave, so its least over the box is at a corner. Then every
+    waypoint's depth, vectorised or one by one, is at least the margin, and no segment is
+    examined (the plan well inside its fence, the usual case, costs four depths)."""
+    xs, ys = columns[0], columns[1]
+    x0, x1, y0, y1 = xs.min(), xs.max(), ys.min(), ys.max()
+    corners = ((x0, y0), (x1, y0), (x0, y1), (x1, y1))
+    return bool(min(depth_fn(c) for c in corners) >= margin + _BORDER_M)
 
 
 def _depths(fence, depth_fn, pts: np.ndarray, margin: float) -> np.ndarray:
