@@ -14,7 +14,7 @@ from crf_compiler.grounding.context import fmt_point
 Point = tuple[float, float]
 
 
-def _clip(poly: list[Point], a: float, b: float, c: float) -> list[Point]:
+def clip(poly: list[Point], a: float, b: float, c: float) -> list[Point]:
     """The part of a convex polygon where a*x + b*y <= c."""
     out: list[Point] = []
     for i, p in enumerate(poly):
@@ -26,6 +26,9 @@ def _clip(poly: list[Point], a: float, b: float, c: float) -> list[Point]:
             t = fp / (fp - fq)
             out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
     return out
+
+
+_clip = clip  # the name planning.teams imports
 
 
 def zone_cells(
@@ -54,13 +57,13 @@ def zone_cells(
         for j in range(cols):
             p = disc
             if i > 0:
-                p = _clip(p, 0.0, -1.0, -ys[i])
+                p = clip(p, 0.0, -1.0, -ys[i])
             if i < rows - 1:
-                p = _clip(p, 0.0, 1.0, ys[i + 1])
+                p = clip(p, 0.0, 1.0, ys[i + 1])
             if j > 0:
-                p = _clip(p, -1.0, 0.0, -xs[j])
+                p = clip(p, -1.0, 0.0, -xs[j])
             if j < cols - 1:
-                p = _clip(p, 1.0, 0.0, xs[j + 1])
+                p = clip(p, 1.0, 0.0, xs[j + 1])
             grid[(i, j)] = p
     bx, by = base_xy
     row_order = list(range(rows))

@@ -96,3 +96,11 @@ def laps_asked(utterance: str) -> int | None:
     if m and int(m.group(1)) > 0:
         return int(m.group(1))
     return next((n for w, n in _LAP_WORDS.items() if re.search(rf"\b{w}\b", t)), None)
+
+
+def around(actions: list[str], lead: tuple[str, ...], then: tuple[str, ...]) -> list[str]:
+    """A duty's actions with `lead` before them (after a leading takeoff) and `then` after."""
+    if not lead and not then:
+        return actions
+    k = 1 if actions and actions[0].startswith("takeoff") else 0
+    return [*actions[:k], *lead, *actions[k:], *then]

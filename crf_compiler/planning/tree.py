@@ -29,6 +29,8 @@ class TaskNode:
     condition: str = ""  # the `after` condition when it is not "every dependency done"
     release: str = ""  # what this UAV's homing waits for, when not this task's end
     reason: str = ""
+    lead: tuple[str, ...] = ()  # actions before the duty's own (after a takeoff)
+    then: tuple[str, ...] = ()  # actions after the duty's own
     subtasks: list[TaskNode] = field(default_factory=list)
 
     @property
@@ -54,6 +56,16 @@ class TaskNode:
 
 
 @dataclass(frozen=True)
+class RowStep:
+    """One row of the coordinated-rows form (planning.rows): its region, what the mapper does
+    after mapping it, what the searcher does before searching it."""
+
+    region: str
+    mapper_then: tuple[str, ...] = ()
+    searcher_lead: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Decomposition:
     """The choices that shape the tree: the scope, sectors for pipelining, what is known."""
 
@@ -65,6 +77,7 @@ class Decomposition:
     pipelined: bool = False
     follow: str = ""  # search the whole region once mapping has covered this sector
     cells: tuple[str, ...] = ()  # coordinated: cell regions (mission-language), in search order
+    rows: tuple[RowStep, ...] = ()  # coordinated-rows: the rows in the order flown
     ground_known: bool = False  # every obstacle known before flight: all ground counts as mapped
     relay_needed: bool = True
 
@@ -116,6 +129,8 @@ def _split(node: TaskNode, d: Decomposition) -> list[TaskNode]:
             )
         return children
     if node.duty == "map_and_search":
+        if d.rows:
+            return _coordinated_rows(node, d)
         if d.cells:
             return _coordinated(node, d)
         if d.follow:
@@ -223,6 +238,49 @@ def _coordinated(node: TaskNode, d: Decomposition) -> list[TaskNode]:
     return [
         TaskNode("map the cells in order", "sectors", node.region, subtasks=maps),
         TaskNode("search each cell once mapped", "sectors", node.region, subtasks=searches),
+    ]
+
+
+def _coordinated_rows(node: TaskNode, d: Decomposition) -> list[TaskNode]:
+    """Map and search row by row, in step (planning.rows): the mapper maps rows 1 and 2 at
+    once, then row k + 1 once the searcher has finished row k - 1; the searcher searches row k
+    once it is mapped, its first after a hold near it; the mapper goes home once the searcher
+    has nearly covered the last row."""
+    rows = d.rows
+    maps, searches = [], []
+    for k, row in enumerate(rows, start=1):
+        cond = f"searching_{k - 2}.done" if k >= 3 else ""
+        maps.append(
+            TaskNode(
+                f"map row {k} of {len(rows)}",
+                "mapping",
+                row.region,
+                name=f"mapping_{k}",
+                depends_on=[f"searching_{k - 2}"] if k >= 3 else [],
+                condition=cond,
+                reason="mapped alongside the searcher's lanes of the row before"
+                if k >= 2
+                else "the searcher's first row, mapped while it flies there",
+                then=row.mapper_then,
+            )
+        )
+        searches.append(
+            TaskNode(
+                f"search row {k} of {len(rows)}",
+                "search",
+                row.region,
+                name=f"searching_{k}",
+                depends_on=[f"mapping_{k}"] if k >= 2 else [],
+                reason=f"row {k} is low-flyable once mapping_{k} is done (rule 2)",
+                lead=row.searcher_lead,
+            )
+        )
+    maps[
+        -1
+    ].release = f"searching_{len(rows)}.covered({rows[-1].region}, {COORDINATED_RELEASE_PCT}%)"
+    return [
+        TaskNode("map the rows in order", "sectors", node.region, subtasks=maps),
+        TaskNode("search each row once mapped", "sectors", node.region, subtasks=searches),
     ]
 
 

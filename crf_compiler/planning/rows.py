@@ -1,0 +1,130 @@
+"""Rows of a zone for the coordinated map-and-search form `coordinated-rows` (issue 15).
+
+The zone is cut into rows across its whole width, stacked in y, each two search lanes high, so
+that one mapping lane maps a row and its margin. Rows run from the side away from the base to
+the side of the base: the searcher ends its work next to the base instead of flying home from
+the far side (both UAVs fly out once; the searcher's first row is mapped while it flies there).
+The two UAVs keep in step: the mapper maps row k + 1 alongside the searcher's first lane of row
+k, flies back along the row with its second lane, and waits at the row's far end for the
+searcher to finish row k, so the two stay one row apart and a single relay keeps both; the
+searcher waits once, near its first lane, for the first row's mapping. Every row's lanes run
+along x (the lowering's first lane direction) and start at the far end from the base.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Any
+
+from crf_compiler.grounding.context import fmt_num, fmt_point
+from crf_compiler.planning.cells import Point, clip, polygon_text
+from crf_compiler.planning.tree import RowStep
+
+LANES_PER_ROW = 2  # one mapping lane (180 m of footprint, less 2 x 30 m margin) maps two
+ROW_SLACK_M = 3.0  # rows a little under two spacings: the pattern lays ceil(height / spacing)
+END_INSET_M = 25.0  # the mapper waits and the searcher holds this far inside the zone's edge
+HOLD_ABOVE_TRANSIT_M = 10.0  # the searcher's wait over unmapped ground keeps clear of the bound
+ARC_VERTICES = 72
+
+
+def _disc(center: Point, radius_m: float) -> list[Point]:
+    """A polygon circumscribing the disc (whole-metre vertices stay outside it)."""
+    cx, cy = center
+    r_out = radius_m / math.cos(math.pi / ARC_VERTICES) + 1.0
+    return [
+        (
+            cx + r_out * math.cos(2 * math.pi * k / ARC_VERTICES),
+            cy + r_out * math.sin(2 * math.pi * k / ARC_VERTICES),
+        )
+        for k in range(ARC_VERTICES)
+    ]
+
+
+def row_edges(center: Point, radius_m: float, base_xy: Point, height_m: float) -> list[float]:
+    """The rows' edges in y, from the zone's edge away from the base to the one nearest it:
+    rows `height_m` high, the last one what remains (more than half a row's lanes)."""
+    cy, r = center[1], radius_m
+    step = 1.0 if base_xy[1] > cy else -1.0  # towards the base
+    edges = [cy - step * r]
+    while (cy + step * r - edges[-1]) * step > height_m * (1.0 + 0.5 / LANES_PER_ROW):
+        edges.append(edges[-1] + step * height_m)
+    edges.append(cy + step * r)
+    return edges
+
+
+def row_polygons(center: Point, radius_m: float, edges: list[float]) -> list[list[Point]]:
+    """The zone between consecutive edges, as polygons covering the disc."""
+    cy, r = center[1], radius_m
+    disc = _disc(center, radius_m)
+    out = []
+    for a, b in zip(edges, edges[1:], strict=False):
+        lo, hi = min(a, b), max(a, b)
+        p = disc
+        if lo > cy - r + 1e-6:
+            p = clip(p, 0.0, -1.0, -lo)
+        if hi < cy + r - 1e-6:
+            p = clip(p, 0.0, 1.0, hi)
+        out.append(p)
+    return out
+
+
+def far_end(center: Point, radius_m: float, base_xy: Point, y: float) -> Point:
+    """The end of the zone's chord at `y` away from the base in x, END_INSET_M inside."""
+    cx, cy = center
+    half = math.sqrt(max(0.0, radius_m * radius_m - (y - cy) ** 2))
+    away = 1.0 if base_xy[0] <= cx else -1.0
+    return (round(cx + away * max(0.0, half - END_INSET_M)), round(y))
+
+
+def lawnmower_altitude(kb: Any, duty: str) -> float | None:
+    """The altitude parameter of the knowledge base's lawnmower tactic for `duty`."""
+    for tactic in kb.tactics:
+        if tactic.duty == duty and "pattern lawnmower" in tactic.template:
+            for p in tactic.parameters:
+                m = (
+                    re.match(r"\s*(\d+(?:\.\d+)?)", str(p.default))
+                    if p.name == "altitude"
+                    else None
+                )
+                if m:
+                    return float(m.group(1))
+    return None
+
+
+def coordinated_rows(scene: Any, kb: Any) -> tuple[RowStep, ...]:
+    """The rows in the order flown, each with what the mapper does after mapping it and what
+    the searcher does before searching it (see the module doc); () when the zone has fewer
+    than three rows or the knowledge base has no lawnmower mapping and search tactics."""
+    lim = kb.limits
+    map_alt_m, search_alt_m = lawnmower_altitude(kb, "mapping"), lawnmower_altitude(kb, "search")
+    if map_alt_m is None or search_alt_m is None:
+        return ()
+    spacing = lim.lane_spacing_m("infrared", search_alt_m)
+    z, base = scene.zone, scene.base[:2]
+    edges = row_edges(z.center, z.radius_m, base, LANES_PER_ROW * spacing - ROW_SLACK_M)
+    polys = [polygon_text(p) for p in row_polygons(z.center, z.radius_m, edges)]
+    n = len(polys)
+    if n < 3:
+        return ()
+    at = f"altitude {fmt_num(map_alt_m)} m"
+    steps = []
+    for k in range(n):
+        if k == 0:
+            then: tuple[str, ...] = ()
+        elif k + 1 < n:  # back along the row with the searcher, to where row k + 2 starts
+            then = (f"goto {fmt_point(far_end(z.center, z.radius_m, base, edges[k + 1]))} {at}",)
+        else:  # the last row mapped: wait over its middle while the searcher finishes
+            middle = (round(z.center[0]), round((edges[k] + edges[k + 1]) / 2.0))
+            then = (f"goto {fmt_point(middle)} {at}",)
+        lead: tuple[str, ...] = ()
+        if k == 0:
+            first_lane = edges[0] + math.copysign(spacing / 2.0, edges[1] - edges[0])
+            hold = far_end(z.center, z.radius_m, base, first_lane)
+            hold_alt = lim.safe_transit_altitude_m + HOLD_ABOVE_TRANSIT_M
+            lead = (
+                f"goto {fmt_point(hold)} altitude {fmt_num(hold_alt)} m",
+                "hold until mapping_1.done",
+            )
+        steps.append(RowStep(polys[k], then, lead))
+    return tuple(steps)
