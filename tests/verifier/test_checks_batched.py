@@ -152,3 +152,41 @@ def test_link_rules_give_the_plain_hits(case):
     for i, rule in enumerate(rules.links):
         far, grounded = _plain_link_hits(ctx, i, rule)
         assert _full(got[i][0]) == _full(far) and _full(got[i][1]) == _full(grounded)
+
+
+def _plain_pair_intervals(member: np.ndarray, near: np.ndarray):
+    """Each pair's own intervals (consecutive members) holding a merged interval m of a near
+    block, walked one by one."""
+    n = member.shape[1]
+    owner, i0, i1 = [], [], []
+    for k in range(member.shape[0]):
+        idx = np.flatnonzero(member[k])
+        for j in range(len(idx) - 1):
+            ms = range(idx[j], idx[j + 1])
+            if any(m < n - 1 and near[k, m // separation._FEW_BLOCK] for m in ms):
+                owner.append(k)
+                i0.append(idx[j])
+                i1.append(idx[j + 1])
+    return owner, i0, i1
+
+
+@SETTINGS
+@given(
+    data=st.data(),
+    shape=st.tuples(st.integers(1, 4), st.integers(2, 140)),
+    block=st.sampled_from([1, 2, 5, 32]),
+)
+def test_block_pair_intervals_are_the_plain_ones(data, shape, block):
+    p, n = shape
+    member = np.array(data.draw(st.lists(st.lists(st.booleans(), min_size=n, max_size=n),
+                                         min_size=p, max_size=p)))  # fmt: skip
+    default = separation._FEW_BLOCK
+    try:
+        separation._FEW_BLOCK = block
+        b = len(range(0, n - 1, block))
+        near = np.array(data.draw(st.lists(st.lists(st.booleans(), min_size=b, max_size=b),
+                                           min_size=p, max_size=p))).reshape(p, b)  # fmt: skip
+        got = separation.block_pair_intervals(member, near)
+        assert [x.tolist() for x in got] == [list(x) for x in _plain_pair_intervals(member, near)]
+    finally:
+        separation._FEW_BLOCK = default

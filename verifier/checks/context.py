@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass, field
 from functools import cached_property
 from itertools import chain
@@ -39,10 +38,12 @@ class TrackArrays:
 
     def at(self, times: np.ndarray) -> np.ndarray:
         """Positions (M, 3) at the given times (resting before the first and after the last)."""
-        out = np.empty((len(times), 3))  # filled column by column: np.stack costs more here
+        # np.interp into contiguous rows, then one transposing copy: cheaper than writing
+        # each coordinate into a strided column (the same floats either way)
+        out = np.empty((3, len(times)))
         for i in range(3):
-            out[:, i] = np.interp(times, self.t, self.p[:, i])
-        return out
+            out[i] = np.interp(times, self.t, self.p[:, i])
+        return out.T.copy()
 
     def segment_index(self, t_s: float) -> int:
         """Index k of the segment (waypoints[k], waypoints[k+1]) flown at t_s (clamped)."""
@@ -152,11 +153,20 @@ class Context:
         return self._memo[key]
 
     def at_breakpoints(self, uav: str) -> np.ndarray:
-        """The UAV's positions (N, 3) at every merged breakpoint, interpolated once. np.interp
-        is elementwise, so any subset equals interpolating at that subset alone."""
+        """The UAV's positions (N, 3) at every merged breakpoint, interpolated once (a view of
+        `position_rows`). np.interp is elementwise, so any subset equals interpolating at that
+        subset alone."""
+        return self.position_rows(uav).T
+
+    def position_rows(self, uav: str) -> np.ndarray:
+        """at_breakpoints as (3, N): each coordinate's np.interp in a contiguous row."""
         key = ("at", uav)
         if key not in self._memo:
-            self._memo[key] = self.tracks[uav].at(self.breakpoints)
+            a = self.tracks[uav]
+            rows = np.empty((3, len(self.breakpoints)))
+            for i in range(3):
+                rows[i] = np.interp(self.breakpoints, a.t, a.p[:, i])
+            self._memo[key] = rows
         return self._memo[key]
 
     @cached_property
@@ -183,13 +193,12 @@ class PlanArrays:
 
     @classmethod
     def of(cls, tracks: list[UavTrack]) -> PlanArrays:
-        """One conversion of the whole plan. struct.pack stores each Python float as the C
-        double it is, so the arrays hold the same floats as TrackArrays.of, and one pass over
-        the plan costs less than a numpy conversion per UAV and per field."""
+        """One conversion of the whole plan (the same floats as TrackArrays.of), so that
+        numpy is called twice, not twice per UAV."""
         wps = list(chain.from_iterable(tr.waypoints for tr in tracks))
         n = len(wps)
-        t = np.frombuffer(struct.pack(f"{n}d", *map(_T_S, wps)))
-        p = np.frombuffer(struct.pack(f"{3 * n}d", *chain.from_iterable(map(_P, wps))))
+        t = np.fromiter(map(_T_S, wps), float, n)
+        p = np.fromiter(chain.from_iterable(map(_P, wps)), float, 3 * n)
         starts = np.cumsum([0, *(len(tr.waypoints) for tr in tracks)])[:-1]
         names = tuple(tr.uav for tr in tracks)
         return cls(names, tuple(tracks), tuple(int(k) for k in starts), t, p.reshape(n, 3))

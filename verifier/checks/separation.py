@@ -144,11 +144,12 @@ def few_pairs_hits(ctx: Context, pairs: list, limit: float) -> list[Hit]:
     names = list(ctx.tracks)
     if len(pairs) == 0 or len(ctx.breakpoints) < 2:
         return []
-    at = np.stack([ctx.at_breakpoints(u) for u in names])  # (U, N, 3)
+    rows = np.stack([ctx.position_rows(u) for u in names])  # (U, 3, N)
     ia = np.array([names.index(a) for a, _ in pairs])
     ib = np.array([names.index(b) for _, b in pairs])
-    near = near_intervals(at, ia, ib, limit + _PRUNE_SLACK_M)  # (pairs, N - 1)
-    owner, i0, i1 = pair_intervals(ctx.members[ia] | ctx.members[ib], near)
+    near = near_blocks(rows, ia, ib, limit + _PRUNE_SLACK_M)  # (pairs, blocks)
+    owner, i0, i1 = block_pair_intervals(ctx.members[ia] | ctx.members[ib], near)
+    at = rows.transpose(0, 2, 1)  # (U, N, 3), a view
     ua, ub = ia[owner], ib[owner]
     pa0, pa1, pb0, pb1 = at[ua, i0], at[ua, i1], at[ub, i0], at[ub, i1]
     d0, dd, dist, s, bad, idx = _closest(pa0, pa1, pb0, pb1, limit)
@@ -172,39 +173,54 @@ def _closest(pa0, pa1, pb0, pb1, limit: float):
     return d0, dd, dist, s, bad, np.nonzero(both)[0][bad]
 
 
-def pair_intervals(member: np.ndarray, near: np.ndarray):
-    """(owner, i0, i1): the intervals of each pair's own timeline (its member breakpoints, (P, N))
-    that contain a near interval of the merged timeline (P, N - 1), in pair then time order."""
+def block_pair_intervals(member: np.ndarray, near: np.ndarray):
+    """(owner, i0, i1): the intervals of each pair's own timeline (its member breakpoints,
+    (P, N)) that contain a merged interval of a near block (near (P, B), blocks of _FEW_BLOCK
+    merged intervals), in pair then time order. The members of all pairs in one sorted array
+    (pair k's shifted by k N); a block's merged intervals m0..m1 lie in the consecutive pair
+    intervals from the last member at or before m0 (or the pair's first, if none) to the last
+    at or before m1 (less one where no member of the pair follows it)."""
     n = member.shape[1]
-    ar = np.arange(n)
-    last = np.maximum.accumulate(np.where(member, ar, -1), axis=1)  # last member <= m
-    after = np.minimum.accumulate(np.where(member, ar, n)[:, ::-1], axis=1)[:, ::-1]  # >= m
-    kk, mm = np.nonzero(near)
-    start = last[kk, mm]  # the pair interval holding merged interval mm starts there
-    ok = start >= 0
-    sel = np.zeros(member.shape, dtype=bool)
-    sel[kk[ok], start[ok]] = True
-    owner, i0 = np.nonzero(sel)
-    i1 = after[owner, np.minimum(i0 + 1, n - 1)]
-    keep = (i0 < n - 1) & (i1 < n)  # the pair's last time starts no interval
-    return owner[keep], i0[keep], i1[keep]
+    flat = np.flatnonzero(member)  # k n + breakpoint index, pair-major
+    q, b = np.nonzero(near)
+    empty = np.zeros(0, dtype=np.intp)
+    if len(q) == 0 or len(flat) < 2:
+        return empty, empty, empty
+    base = q * n
+    m0 = b * _FEW_BLOCK
+    m1 = np.minimum(m0 + _FEW_BLOCK, n - 1) - 1
+    j0 = np.searchsorted(flat, base + m0, side="right") - 1
+    j0 += (j0 < 0) | (flat[np.maximum(j0, 0)] < base)  # none of the pair's at or before m0
+    j1 = np.searchsorted(flat, base + m1, side="right") - 1
+    nxt = np.minimum(j1 + 1, len(flat) - 1)
+    j1 -= (j1 + 1 >= len(flat)) | (flat[nxt] >= base + n)  # no member of the pair after j1
+    runs = j1 - j0 + 1
+    ok = runs > 0
+    if not ok.any():
+        return empty, empty, empty
+    j0, runs = j0[ok], runs[ok]
+    # every j of the runs j0..j1, each once (neighbouring blocks of a pair may share one)
+    first = np.repeat(j0 - np.cumsum(runs) + runs, runs)
+    js = np.unique(first + np.arange(int(runs.sum())))
+    owner = flat[js] // n
+    return owner, flat[js] - owner * n, flat[js + 1] - owner * n
 
 
 _FEW_BLOCK = 32  # merged breakpoints per block of the few-UAV broad phase
 
 
-def near_intervals(at: np.ndarray, ia, ib, reach: float) -> np.ndarray:
-    """(pairs, N - 1): whether each interval of merged breakpoints lies in a block where the
-    boxes of UAVs ia[k] and ib[k] (their positions at the block's breakpoints, ends included:
-    each moves linearly between breakpoints) are within `reach` along every axis."""
-    n = at.shape[1]
+def near_blocks(rows: np.ndarray, ia, ib, reach: float) -> np.ndarray:
+    """(pairs, blocks of _FEW_BLOCK merged intervals): whether the boxes of UAVs ia[k] and ib[k]
+    on the block (rows (U, 3, N): their positions at the block's breakpoints, and the next
+    block's first, as each moves linearly between breakpoints) are within `reach` along
+    every axis."""
+    n = rows.shape[2]
     starts = np.arange(0, n - 1, _FEW_BLOCK)
-    closing = at[:, np.minimum(starts + _FEW_BLOCK, n - 1)]  # the next block's first point
-    lo = np.minimum(np.minimum.reduceat(at, starts, axis=1), closing)  # (U, B, 3)
-    hi = np.maximum(np.maximum.reduceat(at, starts, axis=1), closing)
-    gap = np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib])  # (pairs, B, 3)
-    near = np.all(gap <= reach, axis=2)
-    return np.repeat(near, _FEW_BLOCK, axis=1)[:, : n - 1]
+    closing = rows[:, :, np.minimum(starts + _FEW_BLOCK, n - 1)]  # the next block's first point
+    lo = np.minimum(np.minimum.reduceat(rows, starts, axis=2), closing)  # (U, 3, B)
+    hi = np.maximum(np.maximum.reduceat(rows, starts, axis=2), closing)
+    gap = np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib])  # (pairs, 3, B)
+    return np.logical_and.reduce(gap <= reach, axis=1)
 
 
 def _hit(ctx: Context, key, t0, t1, ends, d0, dd, dist, s, limit: float) -> Hit:

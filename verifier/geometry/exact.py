@@ -259,13 +259,14 @@ def segment_region_distance(p, q, region) -> float:
 
 def closest_approach(d0: np.ndarray, dd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For relative motion d0 + s dd (arrays (N, k)), s in [0, 1]: minimum distance and its s."""
-    a = np.sum(dd * dd, axis=-1)
-    b = np.sum(d0 * dd, axis=-1)
+    # np.add.reduce is what np.sum and np.linalg.norm compute, without their wrappers
+    a = np.add.reduce(dd * dd, axis=-1)
+    b = np.add.reduce(d0 * dd, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(a > 0, -b / a, 0.0)
     s = np.clip(s, 0.0, 1.0)
-    dist = np.linalg.norm(d0 + s[..., None] * dd, axis=-1)
-    return dist, s
+    x = d0 + s[..., None] * dd
+    return np.sqrt(np.add.reduce(x * x, axis=-1)), s
 
 
 def roots_at_distance(d0, dd, r: float) -> tuple[float, float] | None:
