@@ -157,7 +157,10 @@ def test_wind_zone_announced_around_the_mapper_is_left_before_it_is_live(kb):
 def test_low_legs_keep_out_of_the_gap_a_mapping_detour_left(kb):
     """Scene 21: the mapper's lanes bend round wind-1 (announced at 65.6 s) and leave ground
     unmapped a little past the zone's disc; the searcher's lanes must keep out of that gap too
-    (the first refinement found CRF-E304 there and kept them farther out)."""
+    (the first refinement found CRF-E304 there and kept them off it: a gap disc round the cell,
+    verifier.inflight.gaps; the valid verdict includes the check of low legs over unmapped
+    ground). Elsewhere they may come as near as the default keep-out (before: a ring 10 m
+    farther out all round the zone)."""
     scene = generate_scene(21)
     plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
     t = 65.6
@@ -171,4 +174,5 @@ def test_low_legs_keep_out_of_the_gap_a_mapping_detour_left(kb):
     zone = scene.wind_zones[0]
     low = [w for w in new.uavs["UAV2"].waypoints if 0 < w.p[2] < 60 and w.action == "scan"]
     closest = min(math.dist(w.p[:2], zone.center[:2]) for w in low)
-    assert closest > zone.radius_m + 20.0 + 10.0  # beyond the 100 m disc plus the default 10 m
+    assert closest > zone.radius_m + 20.0  # outside the zone's low keep-out
+    assert not any(d.code == "CRF-E304" for d in record.report.diagnostics)

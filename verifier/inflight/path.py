@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from knowledge_base.geometry import Circle
 from verifier.geometry.exact import closest_approach, segment_clear
 from verifier.geometry.keepout import wind_disc
 from verifier.plan import UavTrack, Waypoint
@@ -60,6 +61,13 @@ class Hazards:
     low_m: float = 0.0  # below this (safe transit + tracking margin) legs need mapped ground ...
     map_alts_m: tuple = ()  # ... and mapping at these altitudes skips the zones' discs there
     unmapped_m: dict = field(default_factory=dict)  # zone id -> how far past (UNMAPPED_M)
+    gaps: dict = field(default_factory=dict)  # zone id -> ((x, y), r): unmapped ground (gaps.py)
+
+    def gap_discs(self, zone, z_m: float, extra_m: float = 0.0) -> list:
+        """Below low_m, discs round the ground beside the zone that a cut scan left unmapped."""
+        if z_m >= self.low_m:
+            return []
+        return [Circle(c, r + extra_m) for c, r in self.gaps.get(zone.id, ())]
 
     def disc(self, zone, z_m: float, extra_m: float = 0.0):
         """The zone's keep-out disc at z_m; below low_m also its disc at every mapping altitude
@@ -150,8 +158,8 @@ def conflicts(hz: Hazards, a, b, t_end_s: float) -> list[str]:
             ):
                 out.append(oid)
         for w in live_winds(hz, t_end_s):
-            disc = hz.disc(w, z)
-            if disc is not None and disc.segment_distance(a[:2], b[:2]) <= 1e-9:
+            discs = [hz.disc(w, z), *hz.gap_discs(w, z)]
+            if any(d is not None and d.segment_distance(a[:2], b[:2]) <= 1e-9 for d in discs):
                 out.append(w.id)
         return out
     for oid, solid, _fp in hz.solids:

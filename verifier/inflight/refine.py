@@ -24,12 +24,12 @@ from dataclasses import dataclass, replace
 from dsl import parse
 from dsl.diagnostics import has_errors
 from verifier.checks.run import check
-from verifier.geometry.keepout import wind_disc
+from verifier.inflight.gaps import Gaps
+from verifier.inflight.gaps import widen as widen_gaps
 from verifier.inflight.in_step import RelayGapError, hold_in_step, insert_holds, separation_pairs
 from verifier.inflight.known import InFlightScheduler
 from verifier.inflight.past import future_report
 from verifier.inflight.path import (
-    UNMAPPED_M,
     Hazards,
     Piece,
     RefineError,
@@ -59,9 +59,7 @@ from verifier.relay.synthesis import RelayResult, synthesise_track
 from verifier.resolution.resolve import resolve
 
 log = logging.getLogger(__name__)
-REFINE_ROUNDS = 8  # refinements tried: low legs farther from a zone's gap, or UAVs held in step
-UNMAPPED_REACH_M = 60.0  # a gap farther than this past a zone's mapping disc is not its doing
-UNMAPPED_CELL_M = 5.0  # two raster cell diagonals (the check's conservative cells), and slack
+REFINE_ROUNDS = 10  # refinements tried: low legs off a zone's unmapped gaps, or UAVs held in step
 RELAY_KNOTS_S = (2.5, 5.0)  # knot periods tried, in order, for a relay track re-made in flight
 RELAY_LEADS_S = (60.0, 180.0)  # a relay track is re-made this long before what it serves changes
 
@@ -129,12 +127,12 @@ class _Refiner:
     def refine(self, event, knowledge):
         t_start = time.perf_counter()
         t_now = float(knowledge.t_s)
-        unmapped: dict[str, float] = {}
+        gaps = Gaps()  # ground left unmapped that low legs keep from
         holds: dict[str, dict[float, float]] = {}  # uav -> {old start of a leg: seconds held}
         check_ms, report = 0.0, None
         for _round in range(REFINE_ROUNDS):
             try:
-                plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, unmapped,
+                plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, gaps,
                                                               holds)  # fmt: skip
             except RelayGapError as exc:  # the UAVs the relay serves drifted apart: hold
                 if hold_in_step(exc.served, exc.window_s[0], self.placed, holds, t_now):
@@ -149,7 +147,7 @@ class _Refiner:
             report, past = future_report(report, t_now)
             check_ms += 1000 * (time.perf_counter() - t_check)
             if report.verdict == "valid" or not (
-                self._widen(report, knowledge, unmapped) or self._in_step(report, holds, t_now)
+                self._widen(report, knowledge, gaps) or self._in_step(report, holds, t_now)
             ):
                 break
         timings = {"refine": 1000 * (time.perf_counter() - t_start) - check_ms, "check": check_ms}
@@ -174,30 +172,13 @@ class _Refiner:
                  "; ".join(changes))  # fmt: skip
         return plan, record
 
-    def _widen(self, report, knowledge, unmapped: dict) -> bool:
-        """A low leg over ground left unmapped where a mapping scan went round a wind zone
-        (CRF-E304 names the cell): keep low legs that much farther from that zone next round.
-        True if some zone's distance grew."""
-        lim = self.kb.limits
+    def _widen(self, report, knowledge, gaps: Gaps) -> bool:
+        """Low legs over ground a mapping scan round a wind zone left unmapped (gaps.widen)."""
         zones = [w for w in self.scene.wind_zones
                  if w.id in knowledge.alerted_wind_zones or self.scene.known.wind_zones]  # fmt: skip
-        alts = mapping_altitudes(knowledge.plan)
-        grew = False
-        for d in report.diagnostics:
-            cell = (d.counterexample.extra or {}).get("cell") if d.counterexample else None
-            if d.code != "CRF-E304" or cell is None:
-                continue
-            for w in zones:
-                discs = [wind_disc(w, a, self.resolved.rules.wind.margin_m + lim.tracking_margin_m)
-                         for a in alts]  # fmt: skip
-                r_map = max((c.radius for c in discs if c is not None), default=0.0)
-                past = math.dist(cell, w.center[:2]) - r_map
-                if r_map == 0.0 or past > UNMAPPED_REACH_M:
-                    continue  # not the gap this zone left
-                need = past + lim.tracking_margin_m + UNMAPPED_CELL_M
-                if need > unmapped.get(w.id, UNMAPPED_M) + 1e-6:
-                    unmapped[w.id], grew = need, True
-        return grew
+        margin = self.resolved.rules.wind.margin_m + self.kb.limits.tracking_margin_m
+        return widen_gaps(report, zones, mapping_altitudes(knowledge.plan), margin,
+                          self.kb.limits.tracking_margin_m, gaps)  # fmt: skip
 
     def _in_step(self, report, holds: dict, t_now: float) -> bool:
         """Two refined UAVs too close (CRF-E302): the one less delayed there holds (in_step)."""
@@ -207,14 +188,15 @@ class _Refiner:
         return False
 
     # -- building the refined plan ----------------------------------------------------------------
-    def _refined_plan(self, event, knowledge, t_now: float, unmapped: dict | None = None,
+    def _refined_plan(self, event, knowledge, t_now: float, gaps: Gaps | None = None,
                       holds: dict | None = None):  # fmt: skip
         plan = knowledge.plan
         discovered = dict(knowledge.discovered_obstacles)
         scene_now = scene_as_known(self.scene, discovered)
         ctx = FlightContext.build(self.resolved, scene_now, self.kb, {}, t_now)
         hz = replace(self._hazards(ctx, scene_now, discovered, knowledge),
-                     unmapped_m=dict(unmapped or {}))  # fmt: skip
+                     unmapped_m=dict(gaps.ring_m) if gaps else {},
+                     gaps=gaps.frozen_discs() if gaps else {})  # fmt: skip
         router = Router(ctx, hz)
         changes: list[str] = []
         futures = {}
