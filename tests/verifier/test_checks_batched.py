@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from tests.verifier.test_separation_broad import LIMIT, RULES, track
 from verifier.checks import links, separation
-from verifier.checks.context import AIRBORNE_EPS_M, Context
+from verifier.checks.context import AIRBORNE_EPS_M, Context, sorted_unique
 from verifier.checks.links_any import out_pieces
 from verifier.plan import Plan, UavTrack, Waypoint
 from verifier.resolution.rules import LinkRule, Rules
@@ -190,3 +190,29 @@ def test_block_pair_intervals_are_the_plain_ones(data, shape, block):
         assert [x.tolist() for x in got] == [list(x) for x in _plain_pair_intervals(member, near)]
     finally:
         separation._FEW_BLOCK = default
+
+
+@SETTINGS
+@given(
+    xs=st.lists(
+        st.one_of(
+            st.sampled_from([0.0, -0.0, 1.5, -2.25, float("nan"), 1e-300]),
+            st.floats(-1e6, 1e6, allow_nan=False),
+        ),
+        max_size=60,
+    )
+)
+def test_sorted_unique_is_np_unique_bit_for_bit(xs):
+    x = np.array(xs, dtype=float)
+    assert sorted_unique(x).tobytes() == np.unique(x).tobytes()
+
+
+@SETTINGS
+@given(plan=few())
+def test_position_rows_are_each_uavs_interpolation_at_the_breakpoints(plan):
+    ctx = Context.build(plan, RULES, None)
+    rows = ctx.all_position_rows()
+    for i, (u, a) in enumerate(ctx.tracks.items()):
+        plain = np.stack([np.interp(ctx.breakpoints, a.t, a.p[:, c]) for c in range(3)])
+        assert rows[i].tobytes() == plain.tobytes()
+        assert np.array_equal(ctx.at_breakpoints(u), plain.T)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from itertools import chain
+from itertools import accumulate, chain
 from operator import attrgetter
 from typing import Any
 
@@ -99,7 +99,7 @@ class Context:
         every UAV's waypoint times."""
         arrays = PlanArrays.of([plan.uavs[u] for u in sorted(plan.uavs) if plan.uavs[u].waypoints])
         tracks = {a.uav: a for a in arrays.track_arrays()}
-        bps = np.unique(arrays.t) if len(arrays.t) else np.zeros(0)
+        bps = sorted_unique(arrays.t)
         ctx = cls(plan, rules, scene, kb, mapped, tracks, bps, now_s)
         ctx.__dict__["plan_arrays"] = arrays  # the cached_property, filled at once
         return ctx
@@ -124,18 +124,19 @@ class Context:
         """Union of two UAVs' waypoint times and both positions there: both move linearly
         between consecutive times, so pair distances are exact quadratics per interval."""
         ta, tb = self.tracks[a], self.tracks[b]
-        if len(self.breakpoints) > 2 * (len(ta.t) + len(tb.t)):  # many UAVs: the pair's own
-            t = np.union1d(ta.t, tb.t)  # union is far shorter than the merged timeline
+        if self.own_pair_union(a, b):
+            t = np.union1d(ta.t, tb.t)
             return t, ta.at(t), tb.at(t)
         m = self.pair_mask(a, b)
         return self.breakpoints[m], self.at_breakpoints(a)[m], self.at_breakpoints(b)[m]
 
+    def own_pair_union(self, a: str, b: str) -> bool:
+        """Many UAVs: the pair's own union of times is far shorter than the merged timeline."""
+        return len(self.breakpoints) > 2 * (len(self.tracks[a].t) + len(self.tracks[b].t))
+
     def pair_mask(self, a: str, b: str) -> np.ndarray:
         """Which merged breakpoints are waypoint times of a or b (their union's members)."""
-        m = np.zeros(len(self.breakpoints), dtype=bool)
-        m[self.breakpoint_index(a)] = True
-        m[self.breakpoint_index(b)] = True
-        return m
+        return self.members[self._uav_index[a]] | self.members[self._uav_index[b]]
 
     @cached_property
     def members(self) -> np.ndarray:
@@ -159,15 +160,31 @@ class Context:
         return self.position_rows(uav).T
 
     def position_rows(self, uav: str) -> np.ndarray:
-        """at_breakpoints as (3, N): each coordinate's np.interp in a contiguous row."""
+        """at_breakpoints as (3, N): each coordinate's np.interp in a contiguous row (a view
+        of all_position_rows, filled UAV by UAV as asked)."""
         key = ("at", uav)
         if key not in self._memo:
             a = self.tracks[uav]
-            rows = np.empty((3, len(self.breakpoints)))
+            rows = self._rows_buffer[self._uav_index[uav]]
             for i in range(3):
                 rows[i] = np.interp(self.breakpoints, a.t, a.p[:, i])
             self._memo[key] = rows
         return self._memo[key]
+
+    def all_position_rows(self) -> np.ndarray:
+        """(U, 3, N) in tracks order: position_rows of every UAV, one array."""
+        for u in self.tracks:
+            self.position_rows(u)
+        return self._rows_buffer
+
+    @cached_property
+    def _rows_buffer(self) -> np.ndarray:
+        # np.empty leaves the pages of UAVs never asked for untouched
+        return np.empty((len(self.tracks), 3, len(self.breakpoints)))
+
+    @cached_property
+    def _uav_index(self) -> dict[str, int]:
+        return {u: i for i, u in enumerate(self.tracks)}
 
     @cached_property
     def _memo(self) -> dict:
@@ -195,13 +212,15 @@ class PlanArrays:
     def of(cls, tracks: list[UavTrack]) -> PlanArrays:
         """One conversion of the whole plan (the same floats as TrackArrays.of), so that
         numpy is called twice, not twice per UAV."""
-        wps = list(chain.from_iterable(tr.waypoints for tr in tracks))
-        n = len(wps)
-        t = np.fromiter(map(_T_S, wps), float, n)
-        p = np.fromiter(chain.from_iterable(map(_P, wps)), float, 3 * n)
-        starts = np.cumsum([0, *(len(tr.waypoints) for tr in tracks)])[:-1]
-        names = tuple(tr.uav for tr in tracks)
-        return cls(names, tuple(tracks), tuple(int(k) for k in starts), t, p.reshape(n, 3))
+        sizes = [len(tr.waypoints) for tr in tracks]
+        n = sum(sizes)
+        # streamed, not listed first: when the plan is not in the caches, a list of every
+        # waypoint costs as much again
+        t = np.fromiter(map(_T_S, chain.from_iterable(tr.waypoints for tr in tracks)), float, n)
+        points = chain.from_iterable(map(_P, chain.from_iterable(tr.waypoints for tr in tracks)))
+        p = np.fromiter(points, float, 3 * n).reshape(n, 3)
+        starts = tuple(accumulate(sizes[:-1], initial=0))
+        return cls(tuple(tr.uav for tr in tracks), tuple(tracks), starts, t, p)
 
     @classmethod
     def stack(cls, arrays: list[TrackArrays]) -> PlanArrays:
@@ -247,6 +266,18 @@ class PlanArrays:
         joins = [s - 1 for s in self.starts[1:]]
         lo[:, joins], hi[:, joins] = np.inf, -np.inf
         return lo, hi
+
+
+def sorted_unique(x: np.ndarray) -> np.ndarray:
+    """np.unique of a float array, without its wrapper: the same sort, the first of each run
+    of equal values (np.unique's own steps); with NaNs, np.unique itself (it keeps one)."""
+    s = np.sort(x)
+    if len(s) == 0 or s[-1] != s[-1]:
+        return np.unique(x) if len(s) else np.zeros(0)
+    keep = np.empty(len(s), dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
 
 
 def airborne_on(z0: np.ndarray, z1: np.ndarray) -> np.ndarray:

@@ -48,29 +48,26 @@ def _rule_hits(ctx: Context, i: int, rule) -> tuple[list[Hit], list[Hit]]:
     at once; only those where A may be out of the base area are walked one by one."""
     base = rule.b == "base"
     limit = rule.max_m - ctx.rules.tracking_margin_m * (1 if base else 2)
-    if base:
-        t = ctx.tracks[rule.a].t
-        pa = ctx.at_breakpoints(rule.a)[ctx.breakpoint_index(rule.a)]  # = at(t), interpolated once
-        pb = np.tile(ctx.base_xyz, (len(t), 1))
-    else:
-        t, pa, pb = ctx.pair_timeline(rule.a, rule.b)
+    t, pa, pb = _rule_rows(ctx, rule)  # (M,), (3, M), (3, M)
     # Distance is convex on each interval: below the limit at both ends means below it on
     # every piece; with B airborne at both ends (z linear) B is airborne throughout.
-    d = np.linalg.norm(pa - pb, axis=1)
+    sq = pa - pb
+    sq *= sq
+    d = np.sqrt(sq[0] + sq[1] + sq[2])  # np.linalg.norm of the rows, the same sum in order
     may_far = np.maximum(d[:-1], d[1:]) > limit
-    zb = pb[:, 2]
+    zb = pb[2]
     may_ground = (
         np.zeros(len(t) - 1, dtype=bool)
         if base
         else (np.minimum(zb[:-1], zb[1:]) <= AIRBORNE_EPS_M)
     )
-    a_up = np.maximum(pa[:-1, 2], pa[1:, 2]) > AIRBORNE_EPS_M
-    ks = np.nonzero((may_far | may_ground) & a_up)[0]
-    ks = ks[~_inside_base(ctx, pa[ks], pa[ks + 1])]
+    a_up = np.maximum(pa[2, :-1], pa[2, 1:]) > AIRBORNE_EPS_M
+    ks = np.flatnonzero((may_far | may_ground) & a_up)
+    ks = ks[~_inside_base(ctx, pa[:, ks], pa[:, ks + 1])]
     far, grounded = [], []
     for k in ks:
-        seg = (t[k], t[k + 1], pa[k], pa[k + 1], pb[k], pb[k + 1])
-        for w in out_pieces(ctx, pa[k], pa[k + 1]):
+        seg = (t[k], t[k + 1], pa[:, k], pa[:, k + 1], pb[:, k], pb[:, k + 1])
+        for w in out_pieces(ctx, pa[:, k], pa[:, k + 1]):
             far.extend(_far_hits((i, "far"), rule, seg, w, limit))
             if not base:
                 g = _grounded_hit((i, "ground"), rule, seg, w)
@@ -79,18 +76,35 @@ def _rule_hits(ctx: Context, i: int, rule) -> tuple[list[Hit], list[Hit]]:
     return far, grounded
 
 
+def _rule_rows(ctx: Context, rule) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, A's positions, B's) on the rule's timeline, positions as rows (3, M): the base's
+    (broadcast), A's own times for a base rule, else the pair's (Context.pair_timeline)."""
+    if rule.b == "base":
+        t = ctx.tracks[rule.a].t
+        pa = ctx.position_rows(rule.a)[
+            :, ctx.breakpoint_index(rule.a)
+        ]  # = at(t), interpolated once
+        return t, pa, np.broadcast_to(ctx.base_xyz[:, None], pa.shape)
+    ta, tb = ctx.tracks[rule.a], ctx.tracks[rule.b]
+    if ctx.own_pair_union(rule.a, rule.b):
+        t, pa, pb = ctx.pair_timeline(rule.a, rule.b)
+        return t, pa.T, pb.T
+    m = ctx.pair_mask(rule.a, rule.b)
+    return ctx.breakpoints[m], ctx.position_rows(ta.uav)[:, m], ctx.position_rows(tb.uav)[:, m]
+
+
 _INSIDE_M = 1e-3  # both ends this far inside the base area: no out piece, by far more than rounding
 
 
 def _inside_base(ctx: Context, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
-    """Intervals wholly inside the shrunk base area (a disc is convex), where out_pieces finds
+    """Intervals (their ends as rows (3, K)) wholly inside the shrunk base area (a disc is convex), where out_pieces finds
     nothing: the root below 0 is at least _INSIDE_M / (2 r) away."""
     radius = max(0.0, ctx.rules.base_area_radius_m - ctx.rules.tracking_margin_m) - _INSIDE_M
     if radius <= 0.0:
         return np.zeros(len(p0), dtype=bool)
     c = ctx.base_xy
-    d0 = np.hypot(p0[:, 0] - c[0], p0[:, 1] - c[1])
-    d1 = np.hypot(p1[:, 0] - c[0], p1[:, 1] - c[1])
+    d0 = np.hypot(p0[0] - c[0], p0[1] - c[1])
+    d1 = np.hypot(p1[0] - c[0], p1[1] - c[1])
     return (d0 <= radius) & (d1 <= radius)
 
 

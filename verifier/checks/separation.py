@@ -144,7 +144,7 @@ def few_pairs_hits(ctx: Context, pairs: list, limit: float) -> list[Hit]:
     names = list(ctx.tracks)
     if len(pairs) == 0 or len(ctx.breakpoints) < 2:
         return []
-    rows = np.stack([ctx.position_rows(u) for u in names])  # (U, 3, N)
+    rows = ctx.all_position_rows()  # (U, 3, N)
     ia = np.array([names.index(a) for a, _ in pairs])
     ib = np.array([names.index(b) for _, b in pairs])
     near = near_blocks(rows, ia, ib, limit + _PRUNE_SLACK_M)  # (pairs, blocks)
@@ -199,9 +199,11 @@ def block_pair_intervals(member: np.ndarray, near: np.ndarray):
     if not ok.any():
         return empty, empty, empty
     j0, runs = j0[ok], runs[ok]
-    # every j of the runs j0..j1, each once (neighbouring blocks of a pair may share one)
+    # every j of the runs j0..j1, each once: the runs follow one another in pair and time
+    # order, and neighbouring blocks of a pair may share one j, so the js never go back
     first = np.repeat(j0 - np.cumsum(runs) + runs, runs)
-    js = np.unique(first + np.arange(int(runs.sum())))
+    js = first + np.arange(int(runs.sum()))
+    js = js[np.concatenate(([True], js[1:] != js[:-1]))]
     owner = flat[js] // n
     return owner, flat[js] - owner * n, flat[js + 1] - owner * n
 
