@@ -26,6 +26,9 @@ ROW_SLACK_M = 3.0  # rows a little under two spacings: the pattern lays ceil(hei
 END_INSET_M = 25.0  # the mapper waits and the searcher holds this far inside the zone's edge
 HOLD_ABOVE_TRANSIT_M = 10.0  # the searcher's wait over unmapped ground keeps clear of the bound
 ARC_VERTICES = 72
+# The mapper flies back once the searcher has covered this share of its first lane's part of
+# the row (a little early: it is the faster of the two and keeps its lead through the turn).
+FIRST_LANE_SHARE = 0.9
 
 
 def _disc(center: Point, radius_m: float) -> list[Point]:
@@ -92,6 +95,19 @@ def lawnmower_altitude(kb: Any, duty: str) -> float | None:
     return None
 
 
+def first_lane_share(edges: list[float], k: int, spacing_m: float, zone: Any) -> float:
+    """The share of row k's area in its first lane's band (the lane next to row k - 1, where
+    the searcher starts): its chord over the sum of the row's lane chords, the lanes centred
+    in the row as the lawnmower lays them."""
+    cx, cy = zone.center
+    r = zone.radius_m
+    a, b = edges[k], edges[k + 1]
+    lanes = max(1, math.ceil(abs(b - a) / spacing_m))
+    ys = [a + (b - a) * (i + 0.5) / lanes for i in range(lanes)]
+    chords = [math.sqrt(max(0.0, r * r - (y - cy) ** 2)) for y in ys]
+    return chords[0] / sum(chords) if sum(chords) > 0 else 1.0 / lanes
+
+
 def coordinated_rows(scene: Any, kb: Any) -> tuple[RowStep, ...]:
     """The rows in the order flown, each with what the mapper does after mapping it and what
     the searcher does before searching it (see the module doc); () when the zone has fewer
@@ -112,11 +128,14 @@ def coordinated_rows(scene: Any, kb: Any) -> tuple[RowStep, ...]:
     for k in range(n):
         if k == 0:
             then: tuple[str, ...] = ()
-        elif k + 1 < n:  # back along the row with the searcher, to where row k + 2 starts
-            then = (f"goto {fmt_point(far_end(z.center, z.radius_m, base, edges[k + 1]))} {at}",)
-        else:  # the last row mapped: wait over its middle while the searcher finishes
-            middle = (round(z.center[0]), round((edges[k] + edges[k + 1]) / 2.0))
-            then = (f"goto {fmt_point(middle)} {at}",)
+        else:  # wait for the searcher's first lane of row k - 1 to end, then fly back with it
+            pct = math.floor(100.0 * FIRST_LANE_SHARE * first_lane_share(edges, k - 1, spacing, z))
+            wait = f"hold until searching_{k}.covered({polys[k - 1]}, {pct}%)"
+            if k + 1 < n:  # back along the row with the searcher, to where row k + 2 starts
+                goal = far_end(z.center, z.radius_m, base, edges[k + 1])
+            else:  # the last row mapped: wait over its middle while the searcher finishes
+                goal = (round(z.center[0]), round((edges[k] + edges[k + 1]) / 2.0))
+            then = (wait, f"goto {fmt_point(goal)} {at}")
         lead: tuple[str, ...] = ()
         if k == 0:
             first_lane = edges[0] + math.copysign(spacing / 2.0, edges[1] - edges[0])
