@@ -157,7 +157,7 @@ def segments_near_solids(p, lo, hi, solids, limit: float, slack: float):
     is above its tangents there; tight on short segments); the separating-axis test of segment
     and box (long segments); for a cylinder its axis within radius + reach in the plane."""
     params = [solid_params(s) for s in solids]
-    boxes = np.array([solid_aabb(s, limit) for s in solids])  # (O, 2, 3)
+    boxes = np.array([_aabb_of(*prm, limit) for prm in params])  # (O, 2, 3)
     o, k = np.nonzero(
         ((hi[None] >= boxes[:, 0, :, None]) & (lo[None] <= boxes[:, 1, :, None])).all(axis=1)
     )
@@ -167,18 +167,15 @@ def segments_near_solids(p, lo, hi, solids, limit: float, slack: float):
     center = np.array([c for _, c, _, _ in params])[o]
     yaw = np.array([y for _, _, y, _ in params])[o]
     ext = np.array([h for _, _, _, h in params])[o]  # (P, 3) the solid's own box
-    rel = p[np.stack([k, k + 1], axis=1)] - center[:, None, :]  # (P, 2 ends, 3)
+    rel = p[k[:, None] + np.arange(2)] - center[:, None, :]  # (P, 2 ends, 3)
     cs, sn = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-    x = cs * rel[..., 0] + sn * rel[..., 1]
-    y = cs * rel[..., 1] - sn * rel[..., 0]
-    z = rel[..., 2]
-    hx, hy, hz = ext[:, 0:1], ext[:, 1:2], ext[:, 2:3]
-    ex = x - np.minimum(np.maximum(x, -hx), hx)  # each end's way from its nearest point
-    ey = y - np.minimum(np.maximum(y, -hy), hy)
-    ez = z - np.minimum(np.maximum(z, -hz), hz)
-    dist = np.sqrt(ex * ex + ey * ey + ez * ez)  # (P, 2)
-    dx, dy, dz = x[:, 1:] - x[:, :1], y[:, 1:] - y[:, :1], z[:, 1:] - z[:, :1]
-    rate = (ex * dx + ey * dy + ez * dz) / np.maximum(dist, 1e-300)  # 0 for an end inside
+    loc = rel.copy()  # in the solid's frame
+    loc[..., 0] = cs * rel[..., 0] + sn * rel[..., 1]
+    loc[..., 1] = cs * rel[..., 1] - sn * rel[..., 0]
+    e = loc - np.minimum(np.maximum(loc, -ext[:, None]), ext[:, None])  # from the nearest point
+    dist = np.sqrt(np.add.reduce(e * e, axis=2))  # (P, 2)
+    d = loc[:, 1] - loc[:, 0]
+    rate = np.add.reduce(e * d[:, None], axis=2) / np.maximum(dist, 1e-300)  # 0 for one inside
     b0, b1, g0, g1 = dist[:, 0], dist[:, 1], rate[:, 0], rate[:, 1]
     # plane 0: b0 + s g0; plane 1: b1 - (1 - s) g1; the bound is their maximum's minimum
     slope = g0 - g1
@@ -189,10 +186,9 @@ def segments_near_solids(p, lo, hi, solids, limit: float, slack: float):
     )
     keep = np.flatnonzero(bound <= reach)
     if len(keep):
-        lp = np.stack([x[keep, 0], y[keep, 0], z[keep, 0]], axis=1)
-        ld = np.stack([dx[keep, 0], dy[keep, 0], dz[keep, 0]], axis=1)
         cyl = np.array([kind == "cylinder" for kind, _, _, _ in params])[o[keep]]
-        keep = keep[_near_box(lp, ld, ext[keep] + reach, cyl, ext[keep, 0] + reach)]
+        ek = ext[keep]
+        keep = keep[_near_box(loc[keep, 0], d[keep], ek + reach, cyl, ek[:, 0] + reach)]
     return o[keep], k[keep]
 
 
@@ -231,7 +227,11 @@ def segment_clear(p, q, solid, clearance_m: float) -> bool:
 
 def solid_aabb(solid, grow_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned bounds (lo, hi) of `solid` grown by grow_m, for cheap pre-filtering."""
-    kind, center, yaw, half = solid_params(solid)
+    return _aabb_of(*solid_params(solid), grow_m)
+
+
+def _aabb_of(kind, center, yaw, half, grow_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """solid_aabb from solid_params."""
     if kind == "box":
         c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
         ext = np.array([c * half[0] + s * half[1], s * half[0] + c * half[1], half[2]])
