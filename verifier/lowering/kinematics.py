@@ -50,6 +50,14 @@ log = logging.getLogger(__name__)
 
 _EPS = 1e-9
 _MAX_REPAIR_ROUNDS = 12
+# A stretch of an edge between two corner plateaus shorter than this is a piece of a few ms,
+# which rounding to 1 ms can lift over the velocity-step bound (a refined detour's fillets
+# made one of 7 mm: dv 2.062 > 2.0, coordinated-rows seed 18 at 1,838 s); the second try.
+_MIN_MIDDLE_M = 1.0
+
+
+class _RoundingBreach(KinematicsError):
+    """A bound broken away from any corner: rounding, not the profile (tried again)."""
 
 
 # --- geometry of the path ------------------------------------------------------------------
@@ -129,8 +137,10 @@ def _corner_speeds(path: _Path, lim: FlightLimits, dv: float) -> tuple[np.ndarra
 # --- the speed profile ---------------------------------------------------------------------
 
 
-def _knots(path: _Path, corner: np.ndarray, turn: np.ndarray, lim: FlightLimits):
-    """Knot arc lengths and the speed cap of each knot interval (plateaus around corners)."""
+def _knots(path: _Path, corner: np.ndarray, turn: np.ndarray, lim: FlightLimits,
+           min_middle_m: float = _EPS):  # fmt: skip
+    """Knot arc lengths and the speed cap of each knot interval (plateaus around corners); an
+    edge's stretch between its two plateaus shorter than `min_middle_m` joins the second."""
     n_edges = len(path.lengths)
     before = np.zeros(n_edges + 1)  # plateau length before each vertex (on the edge ending there)
     after = np.zeros(n_edges + 1)  # and after it (on the edge starting there)
@@ -151,7 +161,7 @@ def _knots(path: _Path, corner: np.ndarray, turn: np.ndarray, lim: FlightLimits)
         if d0 > 0:
             s_list.append(base + d0)
             cap_list.append(min(cap, v_corner[e]))
-        if length - d1 > d0 + 1e-9:
+        if length - d1 > d0 + min_middle_m:
             s_list.append(base + length - d1 if d1 > 0 else base + length)
             cap_list.append(cap)
         if d1 > 0:
@@ -301,21 +311,32 @@ def time_polyline(
     path = _build_path(pts, src, lim, speed_mps)
     dv = lim.dv_max_mps * _DV_MARGIN
     tau = dv / (lim.accel_mps2 * _ACCEL_MARGIN)
-    corner, turn = _corner_speeds(path, lim, dv)
-    for _round in range(_MAX_REPAIR_ROUNDS):
-        out, edges, bad_vertices = _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau)
-        if not bad_vertices:
-            return (out, edges) if with_edges else out
-        for i in bad_vertices:
-            corner[i] *= 0.6
-        log.debug("time_polyline: slowing %d corners, round %d", len(bad_vertices), _round + 1)
+    for min_middle_m in (_EPS, _MIN_MIDDLE_M):
+        corner, turn = _corner_speeds(path, lim, dv)
+        try:
+            for _round in range(_MAX_REPAIR_ROUNDS):
+                out, edges, bad = _attempt(
+                    path, corner, turn, lim, t0_s, v_start, v_end, tau, min_middle_m
+                )
+                if not bad:
+                    return (out, edges) if with_edges else out
+                for i in bad:
+                    corner[i] *= 0.6
+                log.debug("time_polyline: slowing %d corners, round %d", len(bad), _round + 1)
+            break
+        except _RoundingBreach as exc:
+            if min_middle_m == _MIN_MIDDLE_M:
+                raise KinematicsError(str(exc)) from None
+            log.debug("time_polyline: %s; again without stretches under %g m", exc, _MIN_MIDDLE_M)
     problems = flyable_violations(out, lim, start_at_rest=v_start == 0, end_at_rest=v_end == 0)
     raise KinematicsError(f"time_polyline: could not make the path flyable: {problems[:3]}")
 
 
-def _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau):
-    """One profile; returns the rounded points, edge labels and corners that broke the bound."""
-    s, caps = _knots(path, corner, turn, lim)
+def _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau, min_middle_m=_EPS):
+    """One profile; returns the rounded points, edge labels and corners that broke the bound.
+    Raises _RoundingBreach when a bound breaks away from a corner (a piece so short that
+    rounding to 1 ms distorts its speed)."""
+    s, caps = _knots(path, corner, turn, lim, min_middle_m)
     accel = lim.accel_mps2 * _ACCEL_MARGIN
     v = _profile(s, caps, v_start, v_end, accel)
     bounds, durations = _pieces(s, caps, v, accel, tau)
@@ -332,7 +353,7 @@ def _attempt(path, corner, turn, lim, t0_s, v_start, v_end, tau):
         at = bounds[min(prob.index, len(bounds) - 1)]
         vtx = int(np.argmin(np.abs(path.cum - at)))
         if prob.kind != "dv" or abs(path.cum[vtx] - at) > 1e-6 or not 0 < vtx < len(path.cum) - 1:
-            raise KinematicsError(f"time_polyline: internal limit breach: {prob}")
+            raise _RoundingBreach(f"time_polyline: internal limit breach: {prob}")
         bad.add(vtx - 1)
     return out, seg_src, sorted(bad)
 
