@@ -148,13 +148,15 @@ def _ceiling(ctx: Context) -> list[Diagnostic]:
     margin = ctx.rules.tracking_margin_m
     planned = ceiling - margin
     hits = []
-    for uav in ctx.tracks:
-        t0s, t1s, p0s, p1s = ctx.segments(uav)
-        for k in np.nonzero(may_violate(p0s[:, 2], p1s[:, 2], "<=", planned))[0]:
-            t0, t1, p0, p1 = t0s[k], t1s[k], p0s[k], p1s[k]
-            win = linear_violation(p0[2], p1[2], "<=", planned)
-            if win is not None:
-                hits.append(_segment_hit(("ceiling", uav), uav, t0, t1, p0, p1, win, "<="))
+    arrays = ctx.plan_arrays  # every UAV's segments in one pass, in UAV then segment order
+    z, t, p = arrays.columns[2], arrays.t, arrays.p
+    for k in np.flatnonzero(may_violate(z[:-1], z[1:], "<=", planned) & arrays.real):
+        uav = arrays.names[arrays.owner[k]]
+        win = linear_violation(p[k][2], p[k + 1][2], "<=", planned)
+        if win is not None:
+            hits.append(
+                _segment_hit(("ceiling", uav), uav, t[k], t[k + 1], p[k], p[k + 1], win, "<=")
+            )
 
     def describe(h: Hit, w) -> str:
         return (

@@ -60,7 +60,7 @@ def _segments_box(p: np.ndarray, d: np.ndarray, half: np.ndarray) -> tuple[np.nd
     The squared distance is piecewise quadratic in s with breakpoints where a coordinate
     crosses a face plane; its minimum is at a breakpoint, an end or a piece's stationary point."""
     n = p.shape[0]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # tiny d: inf, dropped
         bps = np.concatenate([(half - p) / d, (-half - p) / d], axis=1)  # (N, 6)
     bps = np.where(np.isfinite(bps), np.clip(bps, 0.0, 1.0), 0.0)
     cand = np.sort(np.concatenate([np.zeros((n, 1)), np.ones((n, 1)), bps], axis=1), axis=1)
