@@ -150,7 +150,7 @@ def _ceiling(ctx: Context) -> list[Diagnostic]:
     hits = []
     arrays = ctx.plan_arrays  # every UAV's segments in one pass, in UAV then segment order
     z, t, p = arrays.columns[2], arrays.t, arrays.p
-    for k in np.flatnonzero(may_violate(z[:-1], z[1:], "<=", planned) & arrays.real):
+    for k in (may_violate(z[:-1], z[1:], "<=", planned) & arrays.real).nonzero()[0]:
         uav = arrays.names[arrays.owner[k]]
         win = linear_violation(p[k][2], p[k + 1][2], "<=", planned)
         if win is not None:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from dsl.diagnostics import Diagnostic
 from verifier.checks.common import Hit, diagnostics_from_hits, fmt_m, pos
 from verifier.checks.context import Context
@@ -86,12 +84,12 @@ def _near_segments(arrays, obstacles, limit: float):
     p = arrays.p
     solids = [ob.solid() for ob in obstacles]
     which, ks = segments_near_solids(p, lo, hi, solids, limit, _SLACK_M)
-    for i in np.unique(which):
+    for i in sorted(set(which.tolist())):
         kind, center, yaw, half = solid_params(solids[i])
         near = ks[which == i]
         lp, ld = local_segments(p[near], p[near + 1], center, yaw)
         dist, s = local_segments_distance(lp, ld, half, kind == "box")
-        bad = np.nonzero(dist < limit)[0]
+        bad = (dist < limit).nonzero()[0]
         if len(bad) == 0:
             continue
         a, b = p[near[bad]], p[near[bad] + 1]

@@ -150,7 +150,7 @@ class Context:
         """Where the UAV's waypoint times sit in the merged breakpoints (each is one of them)."""
         key = ("index", uav)
         if key not in self._memo:
-            self._memo[key] = np.searchsorted(self.breakpoints, self.tracks[uav].t)
+            self._memo[key] = self.breakpoints.searchsorted(self.tracks[uav].t)
         return self._memo[key]
 
     def at_breakpoints(self, uav: str) -> np.ndarray:
@@ -271,7 +271,8 @@ class PlanArrays:
 def sorted_unique(x: np.ndarray) -> np.ndarray:
     """np.unique of a float array, without its wrapper: the same sort, the first of each run
     of equal values (np.unique's own steps); with NaNs, np.unique itself (it keeps one)."""
-    s = np.sort(x)
+    s = x.copy()  # np.sort's own steps, without its wrapper
+    s.sort()
     if len(s) == 0 or s[-1] != s[-1]:
         return np.unique(x) if len(s) else np.zeros(0)
     keep = np.empty(len(s), dtype=bool)

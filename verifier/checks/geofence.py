@@ -42,9 +42,9 @@ def check(ctx: Context) -> list[Diagnostic]:
         todo = np.zeros(0, dtype=np.intp)
     elif concave:  # depth is concave along a segment: both ends deep enough -> all of it
         d = _depths(fence, depth_fn, p, margin)  # every UAV's waypoints in one pass
-        todo = np.flatnonzero(~((d[:-1] >= margin) & (d[1:] >= margin)) & arrays.real)
+        todo = (~((d[:-1] >= margin) & (d[1:] >= margin)) & arrays.real).nonzero()[0]
     else:
-        todo = np.flatnonzero(arrays.real)
+        todo = arrays.real.nonzero()[0]
     for k in todo:  # in UAV then segment order, as one UAV after the other
         uav = arrays.names[arrays.owner[k]]
         t0, t1, p0, p1 = t[k], t[k + 1], p[k], p[k + 1]
@@ -84,7 +84,8 @@ def _box_is_deep(columns: np.ndarray, depth_fn, margin: float) -> bool:
     waypoint's depth, vectorised or one by one, is at least the margin, and no segment is
     examined (the plan well inside its fence, the usual case, costs four depths)."""
     xs, ys = columns[0], columns[1]
-    x0, x1, y0, y1 = xs.min(), xs.max(), ys.min(), ys.max()
+    lo, hi = np.minimum.reduce, np.maximum.reduce  # what .min() and .max() call
+    x0, x1, y0, y1 = lo(xs), hi(xs), lo(ys), hi(ys)
     corners = ((x0, y0), (x1, y0), (x0, y1), (x1, y1))
     return bool(min(depth_fn(c) for c in corners) >= margin + _BORDER_M)
 

@@ -62,7 +62,7 @@ def _rule_hits(ctx: Context, i: int, rule) -> tuple[list[Hit], list[Hit]]:
         else (np.minimum(zb[:-1], zb[1:]) <= AIRBORNE_EPS_M)
     )
     a_up = np.maximum(pa[2, :-1], pa[2, 1:]) > AIRBORNE_EPS_M
-    ks = np.flatnonzero((may_far | may_ground) & a_up)
+    ks = ((may_far | may_ground) & a_up).nonzero()[0]
     ks = ks[~_inside_base(ctx, pa[:, ks], pa[:, ks + 1])]
     far, grounded = [], []
     for k in ks:

@@ -169,8 +169,8 @@ def _closest(pa0, pa1, pb0, pb1, limit: float):
     d0 = (pa0 - pb0)[both]
     dd = (pa1 - pb1)[both] - d0
     dist, s = closest_approach(d0, dd)
-    bad = np.nonzero(dist < limit)[0]
-    return d0, dd, dist, s, bad, np.nonzero(both)[0][bad]
+    bad = (dist < limit).nonzero()[0]
+    return d0, dd, dist, s, bad, both.nonzero()[0][bad]
 
 
 def block_pair_intervals(member: np.ndarray, near: np.ndarray):
@@ -181,28 +181,28 @@ def block_pair_intervals(member: np.ndarray, near: np.ndarray):
     intervals from the last member at or before m0 (or the pair's first, if none) to the last
     at or before m1 (less one where no member of the pair follows it)."""
     n = member.shape[1]
-    flat = np.flatnonzero(member)  # k n + breakpoint index, pair-major
-    q, b = np.nonzero(near)
+    flat = member.ravel().nonzero()[0]  # k n + breakpoint index, pair-major
+    q, b = near.nonzero()
     empty = np.zeros(0, dtype=np.intp)
     if len(q) == 0 or len(flat) < 2:
         return empty, empty, empty
     base = q * n
     m0 = b * _FEW_BLOCK
     m1 = np.minimum(m0 + _FEW_BLOCK, n - 1) - 1
-    j0 = np.searchsorted(flat, base + m0, side="right") - 1
+    j0 = flat.searchsorted(base + m0, side="right") - 1
     j0 += (j0 < 0) | (flat[np.maximum(j0, 0)] < base)  # none of the pair's at or before m0
-    j1 = np.searchsorted(flat, base + m1, side="right") - 1
+    j1 = flat.searchsorted(base + m1, side="right") - 1
     nxt = np.minimum(j1 + 1, len(flat) - 1)
     j1 -= (j1 + 1 >= len(flat)) | (flat[nxt] >= base + n)  # no member of the pair after j1
     runs = j1 - j0 + 1
     ok = runs > 0
-    if not ok.any():
+    if not np.logical_or.reduce(ok):
         return empty, empty, empty
     j0, runs = j0[ok], runs[ok]
     # every j of the runs j0..j1, each once: the runs follow one another in pair and time
     # order, and neighbouring blocks of a pair may share one j, so the js never go back
-    first = np.repeat(j0 - np.cumsum(runs) + runs, runs)
-    js = first + np.arange(int(runs.sum()))
+    first = (j0 - runs.cumsum() + runs).repeat(runs)
+    js = first + np.arange(len(first))
     js = js[np.concatenate(([True], js[1:] != js[:-1]))]
     owner = flat[js] // n
     return owner, flat[js] - owner * n, flat[js + 1] - owner * n

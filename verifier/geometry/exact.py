@@ -158,9 +158,8 @@ def segments_near_solids(p, lo, hi, solids, limit: float, slack: float):
     and box (long segments); for a cylinder its axis within radius + reach in the plane."""
     params = [solid_params(s) for s in solids]
     boxes = np.array([_aabb_of(*prm, limit) for prm in params])  # (O, 2, 3)
-    o, k = np.nonzero(
-        ((hi[None] >= boxes[:, 0, :, None]) & (lo[None] <= boxes[:, 1, :, None])).all(axis=1)
-    )
+    overlap = (hi[None] >= boxes[:, 0, :, None]) & (lo[None] <= boxes[:, 1, :, None])
+    o, k = np.logical_and.reduce(overlap, axis=1).nonzero()
     if len(o) == 0:
         return o, k
     reach = limit + slack
@@ -184,7 +183,7 @@ def segments_near_solids(p, lo, hi, solids, limit: float, slack: float):
         np.minimum(np.maximum(b0, b1 - g1), np.maximum(b0 + g0, b1)),
         np.maximum(b0 + cross * g0, b1 - (1.0 - cross) * g1),
     )
-    keep = np.flatnonzero(bound <= reach)
+    keep = (bound <= reach).nonzero()[0]
     if len(keep):
         cyl = np.array([kind == "cylinder" for kind, _, _, _ in params])[o[keep]]
         ek = ext[keep]
@@ -200,12 +199,12 @@ def _near_box(lp, d, ext, cylinder, radius) -> np.ndarray:
     h = 0.5 * d  # the segment: centre m, half motion h
     m = lp + h
     ah = np.abs(h)
-    near = (np.abs(m) <= ext + ah).all(axis=1)
+    near = np.logical_and.reduce(np.abs(m) <= ext + ah, axis=1)
     (m0, m1, m2), (h0, h1, h2), (a0, a1, a2), (e0, e1, e2) = m.T, h.T, ah.T, ext.T
     near &= np.abs(m1 * h2 - m2 * h1) <= e1 * a2 + e2 * a1
     near &= np.abs(m2 * h0 - m0 * h2) <= e0 * a2 + e2 * a0
     near &= np.abs(m0 * h1 - m1 * h0) <= e0 * a1 + e1 * a0
-    if cylinder.any():
+    if np.logical_or.reduce(cylinder):
         x, y, dx, dy = lp[:, 0], lp[:, 1], d[:, 0], d[:, 1]
         a, b = dx * dx + dy * dy, x * dx + y * dy
         s = np.minimum(np.maximum(-b / np.maximum(a, 1e-300), 0.0), 1.0)  # a = 0: s = 0
