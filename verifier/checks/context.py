@@ -14,6 +14,11 @@ from dsl.span import Span
 from verifier.plan import Plan, UavTrack, Waypoint
 from verifier.resolution.rules import Rules
 
+try:  # np.interp on real floats is this call (its wrapper only checks for complex values)
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # another numpy layout: the wrapper itself
+    _interp = np.interp
+
 AIRBORNE_EPS_M = 1e-6  # z above this is airborne (plans are rounded to 1 mm)
 _T_S, _P = attrgetter("t_s"), attrgetter("p")
 
@@ -167,7 +172,7 @@ class Context:
             a = self.tracks[uav]
             rows = self._rows_buffer[self._uav_index[uav]]
             for i in range(3):
-                rows[i] = np.interp(self.breakpoints, a.t, a.p[:, i])
+                rows[i] = _interp(self.breakpoints, a.t, a.p[:, i], None, None)
             self._memo[key] = rows
         return self._memo[key]
 
