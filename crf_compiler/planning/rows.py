@@ -26,9 +26,14 @@ ROW_SLACK_M = 3.0  # rows a little under two spacings: the pattern lays ceil(hei
 END_INSET_M = 25.0  # the mapper waits and the searcher holds this far inside the zone's edge
 HOLD_ABOVE_TRANSIT_M = 10.0  # the searcher's wait over unmapped ground keeps clear of the bound
 ARC_VERTICES = 72
-# The mapper flies back once the searcher has covered this share of its first lane's part of
-# the row (a little early: it is the faster of the two and keeps its lead through the turn).
-FIRST_LANE_SHARE = 0.9
+# Where the searcher's first lane of a row ends, a small box it covers as it gets there: the
+# mapper flies back once half of it is covered. A place, not a share of the row: a share is
+# reached early when an announced wind zone leaves less of the row to cover or a detour makes
+# the lane longer (seed 14 at 1,326 s: the mapper went back while the searcher was 800 m away).
+MARK_LENGTH_M = 50.0
+MARK_HALF_WIDTH_M = 15.0
+MARK_INSET_M = 5.0
+MARK_COVERED_PCT = 50
 
 
 def _disc(center: Point, radius_m: float) -> list[Point]:
@@ -95,17 +100,21 @@ def lawnmower_altitude(kb: Any, duty: str) -> float | None:
     return None
 
 
-def first_lane_share(edges: list[float], k: int, spacing_m: float, zone: Any) -> float:
-    """The share of row k's area in its first lane's band (the lane next to row k - 1, where
-    the searcher starts): its chord over the sum of the row's lane chords, the lanes centred
-    in the row as the lawnmower lays them."""
+def lane_end_mark(edges: list[float], k: int, spacing_m: float, zone: Any, base_xy: Point):
+    """The box at the base-side end of row k's first lane (the lane next to row k - 1, the
+    lanes centred in the row as the lawnmower lays them), inside the zone."""
     cx, cy = zone.center
     r = zone.radius_m
     a, b = edges[k], edges[k + 1]
     lanes = max(1, math.ceil(abs(b - a) / spacing_m))
-    ys = [a + (b - a) * (i + 0.5) / lanes for i in range(lanes)]
-    chords = [math.sqrt(max(0.0, r * r - (y - cy) ** 2)) for y in ys]
-    return chords[0] / sum(chords) if sum(chords) > 0 else 1.0 / lanes
+    y = a + (b - a) * 0.5 / lanes
+    half = math.sqrt(max(0.0, r * r - (y - cy) ** 2))
+    toward = -1.0 if base_xy[0] <= cx else 1.0  # the base's side in x
+    outer = cx + toward * max(0.0, half - MARK_INSET_M)
+    inner = outer - toward * min(MARK_LENGTH_M, max(half, 1.0))
+    lo, hi = y - MARK_HALF_WIDTH_M, y + MARK_HALF_WIDTH_M
+    x0, x1 = min(outer, inner), max(outer, inner)
+    return [(x0, lo), (x1, lo), (x1, hi), (x0, hi)]
 
 
 def coordinated_rows(scene: Any, kb: Any) -> tuple[RowStep, ...]:
@@ -128,9 +137,10 @@ def coordinated_rows(scene: Any, kb: Any) -> tuple[RowStep, ...]:
     for k in range(n):
         if k == 0:
             then: tuple[str, ...] = ()
-        else:  # wait for the searcher's first lane of row k - 1 to end, then fly back with it
-            pct = math.floor(100.0 * FIRST_LANE_SHARE * first_lane_share(edges, k - 1, spacing, z))
-            wait = f"hold until searching_{k}.covered({polys[k - 1]}, {pct}%)"
+        else:  # wait at the row's near end for the searcher's first lane of row k - 1 to get
+            # there, then fly back with it
+            mark = polygon_text(lane_end_mark(edges, k - 1, spacing, z, base))
+            wait = f"hold until searching_{k}.covered({mark}, {MARK_COVERED_PCT}%)"
             if k + 1 < n:  # back along the row with the searcher, to where row k + 2 starts
                 goal = far_end(z.center, z.radius_m, base, edges[k + 1])
             else:  # the last row mapped: wait over its middle while the searcher finishes
