@@ -56,13 +56,11 @@ def _rule_hits(ctx: Context, i: int, rule) -> tuple[list[Hit], list[Hit]]:
     d = np.sqrt(sq[0] + sq[1] + sq[2])  # np.linalg.norm of the rows, the same sum in order
     may_far = np.maximum(d[:-1], d[1:]) > limit
     zb = pb[2]
-    may_ground = (
-        np.zeros(len(t) - 1, dtype=bool)
-        if base
-        else (np.minimum(zb[:-1], zb[1:]) <= AIRBORNE_EPS_M)
-    )
+    flagged = may_far if base else may_far | (np.minimum(zb[:-1], zb[1:]) <= AIRBORNE_EPS_M)
     a_up = np.maximum(pa[2, :-1], pa[2, 1:]) > AIRBORNE_EPS_M
-    ks = ((may_far | may_ground) & a_up).nonzero()[0]
+    ks = (flagged & a_up).nonzero()[0]
+    if len(ks) == 0:  # the usual case: nothing to walk
+        return [], []
     ks = ks[~_inside_base(ctx, pa[:, ks], pa[:, ks + 1])]
     far, grounded = [], []
     for k in ks:

@@ -149,6 +149,8 @@ def few_pairs_hits(ctx: Context, pairs: list, limit: float) -> list[Hit]:
     ib = np.array([names.index(b) for _, b in pairs])
     near = near_blocks(rows, ia, ib, limit + _PRUNE_SLACK_M)  # (pairs, blocks)
     owner, i0, i1 = block_pair_intervals(ctx.members[ia] | ctx.members[ib], near)
+    if len(owner) == 0:
+        return []
     at = rows.transpose(0, 2, 1)  # (U, N, 3), a view
     ua, ub = ia[owner], ib[owner]
     pa0, pa1, pb0, pb1 = at[ua, i0], at[ua, i1], at[ub, i0], at[ub, i1]
