@@ -20,20 +20,28 @@ def solid_params(solid) -> tuple[str, np.ndarray, float, np.ndarray]:
     """(kind, centre (x, y, z_mid), yaw_rad, half sizes) of a `knowledge_base` Solid.
 
     Half sizes are (hx, hy, hz) for a box and (radius, radius, half_height) for a cylinder."""
+    kind, center, yaw, half = solid_floats(solid)
+    return kind, np.array(center), yaw, np.array(half)
+
+
+def solid_floats(solid) -> tuple[str, tuple[float, ...], float, tuple[float, ...]]:
+    """solid_params as plain floats (for tables of many solids, built without numpy calls)."""
     kind = str(solid.kind)
-    center = np.asarray(solid.center, dtype=float).reshape(3)
+    center = tuple(float(c) for c in solid.center)
     yaw = float(getattr(solid, "yaw_rad", 0.0) or 0.0)
     if kind == "box":
-        half = np.asarray(solid.half_extents, dtype=float).reshape(3)
+        half = tuple(float(h) for h in solid.half_extents)
     elif kind == "cylinder":
         radius = getattr(solid, "radius", None)
         half_height = getattr(solid, "half_height", None)
         if radius is None or half_height is None:
             he = tuple(solid.half_extents)
             radius, half_height = he[0], he[-1]
-        half = np.array([float(radius), float(radius), float(half_height)])
+        half = (float(radius), float(radius), float(half_height))
     else:
         raise ValueError(f"solid kind: expected 'box' or 'cylinder', got {kind!r}")
+    if len(center) != 3 or len(half) != 3:
+        raise ValueError(f"solid: expected 3 coordinates, got centre {center}, sizes {half}")
     return kind, center, yaw, half
 
 
@@ -156,21 +164,27 @@ def segments_near_solids(p, lo, hi, solids, limit: float, slack: float):
     it), from the supporting planes at the ends (the distance is convex along a segment, so it
     is above its tangents there; tight on short segments); the separating-axis test of segment
     and box (long segments); for a cylinder its axis within radius + reach in the plane."""
-    params = [solid_params(s) for s in solids]
-    boxes = np.array([_aabb_of(*prm, limit) for prm in params])  # (O, 2, 3)
+    table = [solid_floats(s) for s in solids]
+    boxes = np.array([_aabb_floats(*row, limit) for row in table])  # (O, 2, 3)
     overlap = (hi[None] >= boxes[:, 0, :, None]) & (lo[None] <= boxes[:, 1, :, None])
     o, k = np.logical_and.reduce(overlap, axis=1).nonzero()
     if len(o) == 0:
         return o, k
     reach = limit + slack
-    center = np.array([c for _, c, _, _ in params])[o]
-    yaw = np.array([y for _, _, y, _ in params])[o]
-    ext = np.array([h for _, _, _, h in params])[o]  # (P, 3) the solid's own box
-    rel = p[k[:, None] + np.arange(2)] - center[:, None, :]  # (P, 2 ends, 3)
-    cs, sn = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-    loc = rel.copy()  # in the solid's frame
-    loc[..., 0] = cs * rel[..., 0] + sn * rel[..., 1]
-    loc[..., 1] = cs * rel[..., 1] - sn * rel[..., 0]
+    # per solid: centre, the rotation into its frame (transposed, for row vectors), its box
+    center, turn, half = (
+        np.array(col)
+        for col in zip(
+            *(
+                (c, ((math.cos(y), -math.sin(y), 0.0), (math.sin(y), math.cos(y), 0.0),
+                     (0.0, 0.0, 1.0)), h)
+                for _, c, y, h in table
+            ),
+            strict=True,
+        )
+    )  # fmt: skip
+    ext = half[o]  # (P, 3) the solid's own box
+    loc = np.matmul(p[k[:, None] + np.arange(2)] - center[o][:, None, :], turn[o])  # (P, 2, 3)
     e = loc - np.minimum(np.maximum(loc, -ext[:, None]), ext[:, None])  # from the nearest point
     dist = np.sqrt(np.add.reduce(e * e, axis=2))  # (P, 2)
     d = loc[:, 1] - loc[:, 0]
@@ -185,7 +199,7 @@ def segments_near_solids(p, lo, hi, solids, limit: float, slack: float):
     )
     keep = (bound <= reach).nonzero()[0]
     if len(keep):
-        cyl = np.array([kind == "cylinder" for kind, _, _, _ in params])[o[keep]]
+        cyl = np.array([kind == "cylinder" for kind, _, _, _ in table])[o[keep]]
         ek = ext[keep]
         keep = keep[_near_box(loc[keep, 0], d[keep], ek + reach, cyl, ek[:, 0] + reach)]
     return o[keep], k[keep]
@@ -227,6 +241,17 @@ def segment_clear(p, q, solid, clearance_m: float) -> bool:
 def solid_aabb(solid, grow_m: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned bounds (lo, hi) of `solid` grown by grow_m, for cheap pre-filtering."""
     return _aabb_of(*solid_params(solid), grow_m)
+
+
+def _aabb_floats(kind, center, yaw, half, grow_m: float) -> tuple[tuple, tuple]:
+    """_aabb_of on plain floats: the same operations in the same order, so the same floats."""
+    if kind == "box":
+        c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+        ext = (c * half[0] + s * half[1], s * half[0] + c * half[1], half[2])
+    else:
+        ext = half
+    lo = tuple(a - e - grow_m for a, e in zip(center, ext, strict=True))
+    return lo, tuple(a + e + grow_m for a, e in zip(center, ext, strict=True))
 
 
 def _aabb_of(kind, center, yaw, half, grow_m: float) -> tuple[np.ndarray, np.ndarray]:
