@@ -14,8 +14,12 @@ from knowledge_base.scene import BoxObstacle, CylinderObstacle
 from verifier.checks import clearance
 from verifier.checks.context import Context, PlanArrays, TrackArrays
 from verifier.geometry.exact import (
+    _aabb_floats,
     segments_near_solids,
     segments_solid_distance,
+    solid_aabb,
+    solid_floats,
+    solid_params,
     solid_point_distance,
     sublevel_intervals,
 )
@@ -172,3 +176,16 @@ def test_plan_arrays_are_each_tracks_plain_arrays(case):
         u = arrays.names[arrays.owner[k]]
         first = arrays.starts[arrays.owner[k]]
         assert arrays.real[k] == (k + 1 - first < len(plan.uavs[u].waypoints))
+
+
+@SETTINGS
+@given(obs=obstacles(), grow=st.floats(0.0, 50.0))
+def test_solid_tables_from_floats_are_solid_params_and_solid_aabb(obs, grow):
+    for ob in obs:
+        kind, center, yaw, half = solid_params(ob.solid())
+        fk, fc, fy, fh = solid_floats(ob.solid())
+        assert (fk, fy) == (kind, yaw) and np.array(fc).tobytes() == center.tobytes()
+        assert np.array(fh).tobytes() == half.tobytes()
+        lo, hi = solid_aabb(ob.solid(), grow)
+        flo, fhi = _aabb_floats(fk, fc, fy, fh, grow)
+        assert np.array(flo).tobytes() == lo.tobytes() and np.array(fhi).tobytes() == hi.tobytes()
