@@ -286,9 +286,8 @@ def closest_approach(d0: np.ndarray, dd: np.ndarray) -> tuple[np.ndarray, np.nda
     # np.add.reduce is what np.sum and np.linalg.norm compute, without their wrappers
     a = np.add.reduce(dd * dd, axis=-1)
     b = np.add.reduce(d0 * dd, axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(a > 0, -b / a, 0.0)
-    s = np.clip(s, 0.0, 1.0)
+    s = np.divide(-b, a, out=np.zeros(a.shape), where=a > 0)  # 0 where a = 0, no warning
+    s = s.clip(0.0, 1.0)
     x = d0 + s[..., None] * dd
     return np.sqrt(np.add.reduce(x * x, axis=-1)), s
 
