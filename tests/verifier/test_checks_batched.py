@@ -216,3 +216,18 @@ def test_position_rows_are_each_uavs_interpolation_at_the_breakpoints(plan):
         plain = np.stack([np.interp(ctx.breakpoints, a.t, a.p[:, c]) for c in range(3)])
         assert rows[i].tobytes() == plain.tobytes()
         assert np.array_equal(ctx.at_breakpoints(u), plain.T)
+
+
+def test_a_pass_a_hair_inside_the_limit_is_found_and_one_outside_is_not():
+    """UAV1 crosses UAV2's path once, mid-interval (UAV2's waypoints cut the merged timeline
+    into many blocks); at LIMIT - 1 mm the pass is the one finding, at LIMIT + 1 mm none."""
+    for miss, found in ((LIMIT - 1e-3, True), (LIMIT + 1e-3, False)):
+        one = UavTrack(
+            "UAV1", "searcher", (Waypoint(0.0, (0.0, miss, 10.0)), Waypoint(1e3, (1e3, miss, 10)))
+        )
+        wps = tuple(Waypoint(float(t), (1e3 - t, 0.0, 10.0)) for t in range(0, 1001, 7))
+        plan = Plan("crafted", "none", {"UAV1": one, "UAV2": UavTrack("UAV2", "searcher", wps)})
+        ctx = Context.build(plan, RULES, None)
+        got = separation.few_pairs_hits(ctx, [("UAV1", "UAV2")], LIMIT)
+        assert _full(got) == _full(_plain_separation(ctx))
+        assert bool(got) == found

@@ -247,7 +247,8 @@ class PlanArrays:
     @cached_property
     def real(self) -> np.ndarray:
         real = np.ones(max(len(self.t) - 1, 0), dtype=bool)
-        real[[s - 1 for s in self.starts[1:]]] = False  # a UAV's last waypoint to the next's first
+        for s in self.starts[1:]:  # a UAV's last waypoint to the next's first
+            real[s - 1] = False
         return real
 
     @cached_property
@@ -268,8 +269,9 @@ class PlanArrays:
         -inf) where k joins two UAVs, so that no box test takes it."""
         c = self.columns
         lo, hi = np.minimum(c[:, :-1], c[:, 1:]), np.maximum(c[:, :-1], c[:, 1:])
-        joins = [s - 1 for s in self.starts[1:]]
-        lo[:, joins], hi[:, joins] = np.inf, -np.inf
+        for s in self.starts[1:]:  # a few UAVs: plain slices cost less than an index array
+            lo[:, s - 1] = np.inf
+            hi[:, s - 1] = -np.inf
         return lo, hi
 
 

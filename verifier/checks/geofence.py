@@ -83,9 +83,10 @@ def _box_is_deep(columns: np.ndarray, depth_fn, margin: float) -> bool:
     than _BORDER_M: the depth is concave, so its least over the box is at a corner. Then every
     waypoint's depth, vectorised or one by one, is at least the margin, and no segment is
     examined (the plan well inside its fence, the usual case, costs four depths)."""
-    xs, ys = columns[0], columns[1]
-    lo, hi = np.minimum.reduce, np.maximum.reduce  # what .min() and .max() call
-    x0, x1, y0, y1 = lo(xs), hi(xs), lo(ys), hi(ys)
+    (x0, y0), (x1, y1) = (
+        np.minimum.reduce(columns[:2], axis=1),
+        np.maximum.reduce(columns[:2], axis=1),
+    )
     corners = ((x0, y0), (x1, y0), (x0, y1), (x1, y1))
     return bool(min(depth_fn(c) for c in corners) >= margin + _BORDER_M)
 

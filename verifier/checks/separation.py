@@ -148,6 +148,8 @@ def few_pairs_hits(ctx: Context, pairs: list, limit: float) -> list[Hit]:
     ia = np.array([names.index(a) for a, _ in pairs])
     ib = np.array([names.index(b) for _, b in pairs])
     near = near_blocks(rows, ia, ib, limit + _PRUNE_SLACK_M)  # (pairs, blocks)
+    if not _near_blocks_approach(rows, ia, ib, near, limit + _PRUNE_SLACK_M):
+        return []
     owner, i0, i1 = block_pair_intervals(ctx.members[ia] | ctx.members[ib], near)
     if len(owner) == 0:
         return []
@@ -161,6 +163,28 @@ def few_pairs_hits(ctx: Context, pairs: list, limit: float) -> list[Hit]:
              dist[j], s[j], limit)
         for j, k in zip(bad, idx, strict=True)
     ]  # fmt: skip
+
+
+def _near_blocks_approach(rows: np.ndarray, ia, ib, near: np.ndarray, reach: float) -> bool:
+    """Whether the two UAVs of a pair come within `reach` on some merged interval of its near
+    blocks (airborne or not). A pair interval's closest approach is the least of its merged
+    intervals' (both UAVs move linearly across them; their positions there are interpolated,
+    exact to rounding far below _PRUNE_SLACK_M), and lies in a near block (there the two
+    boxes are within the limit); so when this is False no pair interval is below the limit,
+    and the pair intervals are not built (the usual case of a plan that keeps separation)."""
+    q, b = near.nonzero()
+    if len(q) == 0:
+        return False
+    n = rows.shape[2]
+    m = (b[:, None] * _FEW_BLOCK + np.arange(_FEW_BLOCK)).ravel()
+    pair = q.repeat(_FEW_BLOCK)
+    inside = m < n - 1
+    m, pair = m[inside], pair[inside]
+    at = rows.transpose(0, 2, 1)  # (U, N, 3)
+    ua, ub = ia[pair], ib[pair]
+    d0 = at[ua, m] - at[ub, m]
+    dist, _ = closest_approach(d0, at[ua, m + 1] - at[ub, m + 1] - d0)
+    return bool(np.logical_or.reduce(dist <= reach))
 
 
 def _closest(pa0, pa1, pb0, pb1, limit: float):
