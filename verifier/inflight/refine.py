@@ -20,6 +20,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, replace
+from types import SimpleNamespace
 
 from dsl import parse
 from dsl.diagnostics import has_errors
@@ -50,6 +51,7 @@ from verifier.inflight.reroute import (
 )
 from verifier.inflight.retime import retime, retime_local
 from verifier.inflight.schedule import Future, Scheduler
+from verifier.inflight.waits import restore_zero_waits
 from verifier.lowering.context import FlightContext
 from verifier.lowering.flight import Flight, landed_s
 from verifier.lowering.margins import inside_margins
@@ -206,9 +208,10 @@ class _Refiner:
             if uav in special:
                 continue
             futures[uav] = self._future(ctx, router, uav, track, t_now, changes)
+            restore_zero_waits(futures[uav].pieces, self.resolved.tasks, uav, t_now)
             held = insert_holds(futures[uav].pieces, (holds or {}).get(uav, {}), t_now)
             changes += [f"{uav} {h}" for h in held]
-        scheduler = Scheduler(self.resolved, plan, t_now, futures)
+        scheduler = Scheduler(self.resolved, plan, t_now, futures, _coverage(ctx))
         tracks = scheduler.run()
         self.placed = scheduler.placed
         for uav in sorted(special):
@@ -356,6 +359,16 @@ def _carry(pieces: list, i: int, old, end, flight, speeds: dict) -> None:
         p.notes.append("starts where the leg before it now ends")
         pieces[i] = retime(p, pts, list(p.wps), p.old_t0, 0.0, flight.flimits,
                            speeds.get(p.head.span))  # fmt: skip
+
+
+def _coverage(ctx):
+    """The lowering's coverage time of a task, asked of its refined waypoints."""
+
+    def covered(wps, window, task: str, region, frac: float):
+        return ctx.covered_time({window.uav: SimpleNamespace(waypoints=wps)}, window, task,
+                                region, frac)  # fmt: skip
+
+    return covered
 
 
 def diverge_s(old: UavTrack, new: list[Waypoint], t_now: float) -> float:

@@ -1,7 +1,9 @@
 """In-flight refinement, timing: place every UAV's future pieces again after some were re-timed.
 Motion pieces keep their durations; a hover that waits for a condition (a task's `after`,
 `hold until`, `station`) ends when the condition now holds, so a delay propagates to the tasks
-that wait on the delayed ones (the waiting UAV simply waits longer)."""
+that wait on the delayed ones (the waiting UAV simply waits longer). A `covered` condition is
+evaluated again on the refined track of the task it names (`covered`, the lowering's own
+coverage time) when it can be; else its old time moves by that task's delay."""
 
 from __future__ import annotations
 
@@ -34,8 +36,11 @@ class Future:
 class Scheduler:
     """Places the pieces of every UAV in `futures`, in dependency order, from t_now."""
 
-    def __init__(self, resolved: Resolved, plan: Plan, t_now: float, futures: dict) -> None:
+    def __init__(
+        self, resolved: Resolved, plan: Plan, t_now: float, futures: dict, covered=None
+    ) -> None:
         self.plan, self.t_now, self.futures = plan, t_now, futures
+        self.covered = covered  # (waypoints, window, task, region, fraction) -> time or None
         self.tasks = {t.name: t for t in resolved.tasks}
         self.actions = {a.span: a for t in resolved.tasks for a in t.actions}
         self.new_end: dict[str, float] = {}
@@ -122,10 +127,24 @@ class Scheduler:
                 return None
             if atom[0] == "done":
                 t = max(t, end)
-            else:  # covered: the old time it held, moved by the task's delay
-                old = self.plan.tasks[atom[1]].end_s if atom[1] in self.plan.tasks else end
-                t = max(t, piece.old_t1 + end - old)
+            else:
+                t = max(t, self._covered_s(atom, piece, end))
         return max(t0, t)
+
+    def _covered_s(self, atom: tuple, piece: Piece, end: float) -> float:
+        """When a `covered` atom holds now: on the refined track of its task when that covers
+        it, else the old time it held moved by the task's delay."""
+        name, region, frac = atom[1], atom[2], atom[3]
+        win = self.plan.tasks.get(name)
+        f = self.futures.get(win.uav) if win is not None else None
+        if self.covered is not None and f is not None and f.out and f.index > 0:
+            # the task's last segment ends where its UAV is now: close it
+            wps = [*f.out, replace(f.out[-1], t_s=f.t_s, p=f.pieces[f.index - 1].end_p)]
+            t = self.covered(wps, win, name, region, frac)
+            if t is not None:
+                return t
+        old = win.end_s if win is not None else end
+        return piece.old_t1 + end - old
 
     def _task_end(self, name: str) -> float | None:
         if name in self.new_end:
