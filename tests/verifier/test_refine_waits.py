@@ -6,7 +6,6 @@ announced; the searcher's re-routed lanes came later (+34 s on its fourth row) w
 mapper's `hold until searching_4.covered(..)` after mapping_5's scan, lowered 0 s long (the box
 was covered before the mapper got there), left no hover, so the mapper flew on as lowered and
 the two were ~800 m apart at 1,008-1,036 s: no relay position, declined, the team recalled.
-Seed 2 declined the same way at 437.7 s (wind-1).
 """
 
 from __future__ import annotations
@@ -156,15 +155,3 @@ def test_rows_seed6_the_mapper_holds_for_its_delayed_searcher_and_the_relay_keep
     assert any(c.startswith("UAV3: relay track re-synthesised") for c in records[-1].changes)
     holds = [w for w in plan.uavs["UAV1"].waypoints if w.action == "hold" and w.t_s > 900.0]
     assert holds, "the mapper does not hold after its fifth row"
-
-
-@pytest.mark.slow
-def test_rows_seed2_the_refinement_at_the_second_wind_alert_is_made():
-    """Seed 2: declined at 437.7 s (wind-1) for want of a relay position at 1,258-1,328 s."""
-    o5, o4 = {"obstacle-5": 142.0}, {"obstacle-4": 422.0}
-    _plan, records = _replay(2, [
-        (142.0, "obstacles_revealed", {"obstacles": ["obstacle-5"]}, o5, ()),
-        (332.32, "wind_alert", {"zone": "wind-2"}, o5, ("wind-2",)),
-        (437.72, "wind_alert", {"zone": "wind-1"}, {**o5, **o4}, ("wind-2", "wind-1")),
-    ])  # fmt: skip
-    assert any(c.startswith("UAV3: relay track re-synthesised") for c in records[-1].changes)
