@@ -148,9 +148,11 @@ def _unreverse(way: list) -> list:
     return way
 
 
-def _rerouteis_level(router: Router, pts2: list, z_m: float, ids: list[str], t_end_s: float):
+def _rerouteis_level(router: Router, pts2: list, z_m: float, ids: list[str], t_end_s: float,
+                     end_keep: list = ()):  # fmt: skip
     """Re-route one level polyline around the keep-outs of `ids`: (points, source edge per new
-    edge, -1 for a connector)."""
+    edge, -1 for a connector). A path that ends inside them ends where it enters them or
+    `end_keep` (those at the height a climb or descent from its end leads to)."""
     keep = router.split_keepouts(ids, z_m)
     kinds = [str(k) for k in range(len(pts2) - 1)]
     head: list = []
@@ -163,7 +165,7 @@ def _rerouteis_level(router: Router, pts2: list, z_m: float, ids: list[str], t_e
     if any(k.contains(*pts2[-1]) for k in keep):
         # ends inside (the leg's last stretch lies too near what is now known): end where the
         # path last enters the keep-out; the caller moves what follows to the new end
-        e, in_p = _first_exit(keep, pts2[::-1])
+        e, in_p = _first_exit([*keep, *end_keep], pts2[::-1])
         f = len(pts2) - 2 - e  # the same edge, counted forwards
         pts2, kinds = [*pts2[: f + 1], in_p], kinds[: f + 1]
     cand = patterns.ScanCandidate("refine", "refined leg", tuple(map(tuple, pts2)),
@@ -251,9 +253,8 @@ def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
             new_pts += pts[k + 1 : j + 1]
             attrs += piece.wps[k:j]
         else:
-            pts2, src = _rerouteis_level(
-                router, [p[:2] for p in pts[k : j + 1]], z, ids, times[j - 1]
-            )
+            pts2, src = _rerouteis_level(router, [p[:2] for p in pts[k : j + 1]], z, ids,
+                                         times[j - 1], _keep_below(router, pts, j, ids))  # fmt: skip
             new_pts += [(x, y, z) for x, y in pts2[1:]]
             attrs += [piece.wps[k + (s if s >= 0 else -1 - s)] for s in src]
             piece.notes.append(f"re-routed at {z:g} m around {', '.join(ids)}")
@@ -264,6 +265,19 @@ def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
                 pts = pts[:j] + move_start(pts[j:], pts[j], pts2[-1])
         k = j
     return new_pts, attrs
+
+
+def _keep_below(router: Router, pts: list, j: int, ids: list[str]) -> list:
+    """The keep-outs of `ids` at the height the climb or descent from pts[j] leads to (none
+    when none follows): a level run cut short there must end outside them too, or the next
+    level run (a lower one keeps farther from a zone: its unmapped ground) would start inside
+    and have to leave it the short way, perhaps into another margin."""
+    k = j
+    while k + 1 < len(pts) and math.dist(pts[k + 1][:2], pts[j][:2]) < 1e-9:
+        k += 1
+    if k == j or abs(pts[k][2] - pts[j][2]) < 1e-6:
+        return []
+    return router.split_keepouts(ids, pts[k][2])
 
 
 def move_start(pts: list, old, new_xy) -> list:
