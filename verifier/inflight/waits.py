@@ -21,9 +21,9 @@ def restore_zero_waits(pieces: list[Piece], tasks, uav: str, t_now: float) -> in
     it (never before the piece in progress now). How many were inserted."""
     added = 0
     for task in (t for t in tasks if t.uav == uav):
-        if task.after is not None:
-            added += _insert_before(pieces, _first_of(pieces, task.name, None), t_now,
-                                    task=None, action="wait", span=None)  # fmt: skip
+        if task.after is not None:  # before the task's first piece (none: it began already)
+            first = next((k for k, p in enumerate(pieces) if p.head.task == task.name), None)
+            added += _insert_before(pieces, first, t_now, task=None, action="wait", span=None)
         for i, action in enumerate(task.actions):
             if action.kind != "hold" or action.until is None:
                 continue
@@ -39,9 +39,9 @@ def restore_zero_waits(pieces: list[Piece], tasks, uav: str, t_now: float) -> in
 
 
 def _first_of(pieces: list[Piece], task: str, spans) -> int | None:
-    """The first motion piece of `task` (of one of `spans`, when given)."""
+    """The first motion piece of `task` of one of `spans`."""
     for k, p in enumerate(pieces):
-        if not p.hover and p.head.task == task and (spans is None or p.head.span in spans):
+        if not p.hover and p.head.task == task and p.head.span in spans:
             return k
     return None
 
