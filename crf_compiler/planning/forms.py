@@ -75,7 +75,8 @@ def candidate_forms(
 ) -> list[tuple[str, Decomposition, str]]:
     """(name, decomposition, relay tactic) per form, primary first (the fixed order the
     pipeline tries). The coordinated forms are offered when `policy.coordinated_search` is
-    set or the operator asks for a pipelined schedule."""
+    set (the default) or the operator asks for a pipelined schedule, not when the operator
+    asks for everything to be mapped first."""
     region = intent.spatial_context.region
     if intent.target.kind == "point" and intent.task_type in ("search", "map_and_search", "map"):
         region = (
@@ -114,7 +115,10 @@ def candidate_forms(
             ("overlapped", follow, "moving_relay"),
             ("pipelined", piped, "moving_relay"),
         ]
-    coordinated = policy.coordinated_search or "pipelined" in schedule
+    # the operator's "map everything first" rules the team forms out
+    coordinated = (policy.coordinated_search or "pipelined" in schedule) and (
+        "sequential" not in schedule
+    )
     if mapped_search and region == "zone" and not sectors_split and coordinated:
         z = scene.zone
         rows = coordinated_rows(scene, kb)

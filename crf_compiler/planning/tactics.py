@@ -41,11 +41,10 @@ class Policy:
     orbit_separation_m: float = 20.0  # a second orbiter flies this much wider ...
     orbit_altitude_step_m: float = 15.0  # ... and the camera this much higher
     cell_rows: int = 4  # coordinated map-and-search: the zone in rows x 2 columns of cells
-    # The coordinated form plans 10 % faster and verifies on every scene tried, but flown with
-    # refinement it succeeded on 22 of 30 scenes against 30 of 30 for the default forms
-    # (docs/decisions.md): it is offered when the operator asks the search to follow the
-    # mapping, or set here.
-    coordinated_search: bool = False
+    # The coordinated forms (coordinated-rows, the cells) are offered with the others: flown
+    # with refinement on 30 scenes coordinated-rows succeeded on 30 at a median 2,496 s against
+    # 30 of 30 at 3,057 s for the overlapped and sequential forms (docs/decisions.md).
+    coordinated_search: bool = True
 
 
 def _param(tactic: Any, name: str) -> str | None:

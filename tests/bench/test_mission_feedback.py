@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from crf_compiler.bench import mission
 from crf_compiler.cli import cli
 from crf_compiler.planning.factory import BackendError, BackendOptions, build_backend, check_options
+from crf_compiler.planning.tactics import Policy
 
 AVOID_NW = "avoid the north-west quadrant"
 
@@ -59,7 +60,10 @@ def test_coordinated_option_sets_the_tactics_policy_and_is_refused_for_llm_backe
     assert build_backend(
         BackendOptions(coordinated_search=True), kb
     ).planner.policy.coordinated_search
-    assert not build_backend(BackendOptions(), kb).planner.policy.coordinated_search
+    off = BackendOptions(coordinated_search=False)
+    assert not build_backend(off, kb).planner.policy.coordinated_search
+    default = build_backend(BackendOptions(), kb).planner.policy
+    assert default.coordinated_search == Policy().coordinated_search
     try:
         check_options(BackendOptions("openai", replay="r.jsonl", coordinated_search=True))
     except BackendError as exc:

@@ -19,7 +19,7 @@ UNIFIED = "map the zone, then search it for survivors with thermal, keep a relay
 
 def forms(scene, kb) -> dict:
     ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
-    team = TacticsPlanner(kb, Policy(coordinated_search=True))  # offered on request only
+    team = TacticsPlanner(kb, Policy(coordinated_search=True))
     pkg = plan_mission(ctx, kb, backend=team, verify=None, use_embeddings=False)
     return {a.name: a.program_text for a in pkg.attempts}
 
@@ -70,9 +70,12 @@ def test_far_zone_sequential_exceeds_endurance_coordinated_verifies(kb):
     assert coord.verdict == "valid", [d.code for d in coord.errors]
 
 
-def test_coordinated_is_offered_only_when_asked(kb):
+def test_coordinated_forms_are_offered_by_default_and_can_be_left_out(kb):
     scene = generate_scene(7)
     ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
     default = plan_mission(ctx, kb, verify=None, use_embeddings=False)
-    assert "coordinated" not in [a.name for a in default.attempts]
-    assert "coordinated" in forms(scene, kb)
+    names = [a.name for a in default.attempts]
+    assert "coordinated-rows" in names and "coordinated" in names
+    plain = TacticsPlanner(kb, Policy(coordinated_search=False))
+    without = plan_mission(ctx, kb, backend=plain, verify=None, use_embeddings=False)
+    assert not {"coordinated", "coordinated-rows"} & {a.name for a in without.attempts}

@@ -166,6 +166,8 @@ def test_overlapped_candidate_searches_once_the_first_sector_is_mapped(scene, kb
         "sequential",
         "overlapped",
         "pipelined",
+        "coordinated-rows",
+        "coordinated",
     ]
     sequential_only = plan(UNIFIED + ", map everything first", scene, kb)
     assert [a.name for a in sequential_only.attempts] == ["sequential"]
