@@ -6,7 +6,9 @@ Seed 8 with the operator's "avoid the north-west quadrant" (`crf bench mission -
 transit (63 m) was cut where it entered the zone's keep-out at 63 m, the descent moved there;
 at 30 m the keep-out reaches farther (the unmapped ground round the zone), so the scan began
 inside it, left it the short way out, radially, and that point lay 0.03 m inside the avoided
-sector's margin: "no route at 30 m around wind-1", declined, the team recalled.
+sector's margin: "no route at 30 m around wind-1", declined, the team recalled. When the
+legs cannot be re-routed as cut, the refiner tries again with the cut run ending outside the
+keep-outs at both heights (as cut first: that way coordinated-rows seed 2 stays valid).
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ def test_the_descent_of_a_cut_transit_lies_outside_the_lower_keep_out():
     low = router.split_keepouts(["wind-1"], 30.0)
     high = router.split_keepouts(["wind-1"], 63.0)
     assert low[0].radius > high[0].radius  # the lower keep-out reaches farther
-    (t_pts, _t_attrs), (s_pts, _s_attrs) = repair_joined(router, [transit, scan])
+    (t_pts, _t_attrs), (s_pts, _s_attrs) = repair_joined(router, [transit, scan], below=True)
     down = t_pts[-1]
     assert down[2] == 30.0 and math.dist(t_pts[-2][:2], down[:2]) < 1e-9  # a descent there
     assert not any(k.contains(down[0], down[1]) for k in low + high)

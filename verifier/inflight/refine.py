@@ -283,11 +283,17 @@ class _Refiner:
             while ends_blocked(router.hz, pieces[j]) and j + 1 < len(pieces) \
                     and not pieces[j + 1].hover:  # fmt: skip
                 j += 1
-            try:
-                parts = repair_joined(router, pieces[i : j + 1]) if j > i else \
-                    [unless_collapsed(piece, repair_points(router, piece))]  # fmt: skip
-            except RefineError as exc:
-                raise RefineError(f"{uav} at t={piece.old_t0:.1f} s: {exc}") from None
+            notes = [list(p.notes) for p in pieces[i : j + 1]]
+            for below in (False, True):  # as cut; else come down outside the lower keep-outs
+                try:
+                    parts = repair_joined(router, pieces[i : j + 1], below) if j > i else \
+                        [unless_collapsed(piece, repair_points(router, piece, below))]  # fmt: skip
+                    break
+                except RefineError as exc:
+                    for p, n in zip(pieces[i : j + 1], notes, strict=True):
+                        p.notes[:] = n
+                    if below:
+                        raise RefineError(f"{uav} at t={piece.old_t0:.1f} s: {exc}") from None
             start0 = piece.head.p
             new = []
             for k, part in enumerate(parts, start=i):

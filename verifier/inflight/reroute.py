@@ -222,9 +222,11 @@ def _nearest_on(a, b, p) -> tuple[float, float]:
     return closest_point(p, a, b)
 
 
-def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
+def repair_points(router: Router, piece: Piece, below: bool = False) -> tuple[list, list[Waypoint]]:
     """New 3-D points of a conflicting motion piece and, per new edge, the waypoint whose
-    attributes it carries (a connector carries those of the edge it leaves)."""
+    attributes it carries (a connector carries those of the edge it leaves). With `below`, a
+    level run cut short where a climb or descent follows ends outside the keep-outs at the
+    height that leads to as well (`_keep_below`)."""
     pts = [w.p for w in piece.wps] + [piece.end_p]
     times = [w.t_s for w in piece.wps[1:]] + [piece.old_t1]
     new_pts: list = [pts[0]]
@@ -254,7 +256,7 @@ def repair_points(router: Router, piece: Piece) -> tuple[list, list[Waypoint]]:
             attrs += piece.wps[k:j]
         else:
             pts2, src = _rerouteis_level(router, [p[:2] for p in pts[k : j + 1]], z, ids,
-                                         times[j - 1], _keep_below(router, pts, j, ids))  # fmt: skip
+                                         times[j - 1], _keep_below(router, pts, j, ids) if below else [])  # fmt: skip
             new_pts += [(x, y, z) for x, y in pts2[1:]]
             attrs += [piece.wps[k + (s if s >= 0 else -1 - s)] for s in src]
             piece.notes.append(f"re-routed at {z:g} m around {', '.join(ids)}")
@@ -295,13 +297,14 @@ def ends_blocked(hz: Hazards, piece: Piece) -> bool:
     return bool(conflicts(hz, piece.end_p, piece.end_p, piece.old_t1))
 
 
-def repair_joined(router: Router, pieces: list[Piece]) -> list[tuple[list, list[Waypoint]] | None]:
+def repair_joined(router: Router, pieces: list[Piece],
+                  below: bool = False) -> list[tuple[list, list[Waypoint]] | None]:  # fmt: skip
     """Consecutive motion pieces whose joints lie inside keep-outs re-routed as one polyline,
     then cut again where the edges' attributes pass from one piece to the next: the joint moves
     to where the path leaves the keep-out. (points, attributes) per piece; None for a transit
     the way round the keep-out replaced whole (only a transit may go: it does no task's work)."""
     joined = Piece([w for p in pieces for w in p.wps], pieces[-1].end_p, pieces[-1].old_t1, False)
-    pts, attrs = repair_points(router, joined)
+    pts, attrs = repair_points(router, joined, below)
     owner = {id(w): m for m, p in enumerate(pieces) for w in p.wps}
     which = [owner[id(a)] for a in attrs]
     gone = [p for m, p in enumerate(pieces) if m not in which]
