@@ -115,9 +115,9 @@ def test_the_scheduler_grows_a_restored_hold_by_what_it_waits_on():
     assert out[-1].t_s == pytest.approx(150.0 + 50.0)  # held until the search ended at 150 s
 
 
-def _rows_program(scene, kb) -> str:
+def _rows_program(scene, kb, coordinated: bool = True) -> str:
     ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
-    team = TacticsPlanner(kb, Policy(coordinated_search=True))
+    team = TacticsPlanner(kb, Policy(coordinated_search=coordinated))
     pkg = plan_mission(ctx, kb, backend=team, use_embeddings=False)
     return pkg.program
 
@@ -127,11 +127,11 @@ class _Ground:
         cell = 2.0
 
 
-def _replay(seed: int, events: list):
+def _replay(seed: int, events: list, coordinated: bool = True):
     kb = load_kb()
     scene = generate_scene(seed)
-    text = _rows_program(scene, kb)
-    assert "searching_1.covered" in text  # the coordinated-rows form
+    text = _rows_program(scene, kb, coordinated)
+    assert ("searching_1.covered" in text) == coordinated  # the coordinated-rows form
     res = verify(text, "mission.crf", scene, kb)
     assert res.verdict == "valid"
     refine = make_refiner(text, "mission.crf", scene, kb)
@@ -155,3 +155,13 @@ def test_rows_seed6_the_mapper_holds_for_its_delayed_searcher_and_the_relay_keep
     assert any(c.startswith("UAV3: relay track re-synthesised") for c in records[-1].changes)
     holds = [w for w in plan.uavs["UAV1"].waypoints if w.action == "hold" and w.t_s > 900.0]
     assert holds, "the mapper does not hold after its fifth row"
+
+
+def test_overlapped_seed12_the_refinement_as_lowered_is_tried_before_waits_reopened():
+    """Overlapped form, seed 12 (75.5 s, wind-1): with the waits re-opened the relay had no
+    track and the refinement was declined (the team recalled); as lowered it is proved. The
+    re-opened waits are the second try, so what refined before them still does."""
+    plan, records = _replay(12, [(75.52, "wind_alert", {"zone": "wind-1"}, {}, ("wind-1",))],
+                            coordinated=False)  # fmt: skip
+    assert any(c.startswith("UAV3: relay track re-synthesised") for c in records[-1].changes)
+    assert any("re-routed at 30 m around wind-1" in c for c in records[-1].changes)

@@ -19,8 +19,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, replace
-from types import SimpleNamespace
+from dataclasses import replace
 
 from dsl import parse
 from dsl.diagnostics import has_errors
@@ -41,6 +40,7 @@ from verifier.inflight.path import (
     velocity_at,
 )
 from verifier.inflight.plan_parts import mapping_altitudes, relay_end, scene_as_known, task_windows
+from verifier.inflight.record import RefineRecord
 from verifier.inflight.reroute import (
     Router,
     ends_blocked,
@@ -51,7 +51,7 @@ from verifier.inflight.reroute import (
 )
 from verifier.inflight.retime import retime, retime_local
 from verifier.inflight.schedule import Future, Scheduler
-from verifier.inflight.waits import restore_zero_waits
+from verifier.inflight.waits import covered_on, restore_zero_waits
 from verifier.lowering.context import FlightContext
 from verifier.lowering.flight import Flight, landed_s
 from verifier.lowering.margins import inside_margins
@@ -64,34 +64,6 @@ log = logging.getLogger(__name__)
 REFINE_ROUNDS = 10  # refinements tried: low legs off a zone's unmapped gaps, or UAVs held in step
 RELAY_KNOTS_S = (2.5, 5.0)  # knot periods tried, in order, for a relay track re-made in flight
 RELAY_LEADS_S = (60.0, 180.0)  # a relay track is re-made this long before what it serves changes
-
-
-@dataclass(frozen=True)
-class RefineRecord:
-    """What the runtime logs for a refinement: the verdict, the refined plan's hash, what
-    changed, and how long it took. The runtime's gate reads `verdict` and `plan_digest`."""
-
-    verdict: str
-    plan_digest: str
-    parent_digest: str
-    event: str
-    t_s: float
-    changes: tuple[str, ...]
-    timings_ms: dict
-    rules: object = None
-    report: object = None
-    plan: object = None  # the refined plan itself (verifier.plan.Plan)
-
-    def to_json(self) -> dict:
-        return {
-            "verdict": self.verdict,
-            "plan_digest": self.plan_digest,
-            "parent_digest": self.parent_digest,
-            "event": self.event,
-            "t_s": round(self.t_s, 3),
-            "changes": list(self.changes),
-            "timings_ms": {k: round(v, 1) for k, v in self.timings_ms.items()},
-        }
 
 
 def make_refiner(program_text: str, filename: str, scene, kb, *, wind_alerts: bool = True):
@@ -129,40 +101,17 @@ class _Refiner:
     def refine(self, event, knowledge):
         t_start = time.perf_counter()
         t_now = float(knowledge.t_s)
-        gaps = Gaps()  # ground left unmapped that low legs keep from
-        holds: dict[str, dict[float, float]] = {}  # uav -> {old start of a leg: seconds held}
-        check_ms, report = 0.0, None
-        for _round in range(REFINE_ROUNDS):
-            try:
-                plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, gaps,
-                                                              holds)  # fmt: skip
-            except RelayGapError as exc:  # the UAVs the relay serves drifted apart: hold
-                if hold_in_step(exc.served, exc.window_s[0], self.placed, holds, t_now):
-                    continue
-                log.warning("refine at t=%.1f s (%s) declined: %s", t_now, event.kind, exc)
-                return None
-            except RefineError as exc:
-                log.warning("refine at t=%.1f s (%s) declined: %s", t_now, event.kind, exc)
-                return None
-            t_check = time.perf_counter()
-            report = check(plan, self.resolved.rules, scene_now, self.kb, now_s=t_now)
-            report, past = future_report(report, t_now)
-            check_ms += 1000 * (time.perf_counter() - t_check)
-            if report.verdict == "valid" or not (
-                self._widen(report, knowledge, gaps) or self._in_step(report, holds, t_now)
-            ):
+        # Waits re-opened (verifier.inflight.waits) only when the refinement as lowered fails:
+        # they change when waiting UAVs go on, which as a rule keeps teams in step but can
+        # also break a relay track that the plain shift kept.
+        for waits in (False, True):
+            made = self._attempt(event, knowledge, t_now, waits)
+            if made is not None:
                 break
+        else:
+            return None
+        plan, changes, report, past, check_ms = made
         timings = {"refine": 1000 * (time.perf_counter() - t_start) - check_ms, "check": check_ms}
-        if report is None:
-            log.warning("refine at t=%.1f s (%s) declined: no relay track after %d rounds of "
-                        "holds", t_now, event.kind, REFINE_ROUNDS)  # fmt: skip
-            return None
-        if report.verdict != "valid":
-            errs = [f"{d.code} {d.message}" for d in report.diagnostics if d.is_error][:3]
-            log.warning("refine at t=%.1f s (%s): the refined plan is %s: %s (changes: %s)",
-                        t_now, event.kind, report.verdict, "; ".join(errs) or "unknown",
-                        "; ".join(changes))  # fmt: skip
-            return None
         if past:  # flown already: logged, not undone
             log.warning("refine at t=%.1f s (%s): violations before now kept: %s", t_now,
                         event.kind, "; ".join(past))  # fmt: skip
@@ -173,6 +122,47 @@ class _Refiner:
         log.info("refined plan %s at t=%.1f s (%s): %s", record.plan_digest, t_now, event.kind,
                  "; ".join(changes))  # fmt: skip
         return plan, record
+
+    def _attempt(self, event, knowledge, t_now: float, waits: bool):
+        """(plan, changes, report, past, check_ms) for a refined plan proved valid from now,
+        else None with the reason logged; `waits`: zero-length waits re-opened."""
+        gaps = Gaps()  # ground left unmapped that low legs keep from
+        holds: dict[str, dict[float, float]] = {}  # uav -> {old start of a leg: seconds held}
+        check_ms, report = 0.0, None
+        how = "with waits re-opened" if waits else "as lowered"
+        for _round in range(REFINE_ROUNDS):
+            try:
+                plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, gaps,
+                                                              holds, waits)  # fmt: skip
+            except RelayGapError as exc:  # the UAVs the relay serves drifted apart: hold
+                if hold_in_step(exc.served, exc.window_s[0], self.placed, holds, t_now):
+                    continue
+                log.warning("refine at t=%.1f s (%s, %s) declined: %s", t_now, event.kind,
+                            how, exc)  # fmt: skip
+                return None
+            except RefineError as exc:
+                log.warning("refine at t=%.1f s (%s, %s) declined: %s", t_now, event.kind,
+                            how, exc)  # fmt: skip
+                return None
+            t_check = time.perf_counter()
+            report = check(plan, self.resolved.rules, scene_now, self.kb, now_s=t_now)
+            report, past = future_report(report, t_now)
+            check_ms += 1000 * (time.perf_counter() - t_check)
+            if report.verdict == "valid" or not (
+                self._widen(report, knowledge, gaps) or self._in_step(report, holds, t_now)
+            ):
+                break
+        if report is None:
+            log.warning("refine at t=%.1f s (%s, %s) declined: no relay track after %d rounds "
+                        "of holds", t_now, event.kind, how, REFINE_ROUNDS)  # fmt: skip
+            return None
+        if report.verdict != "valid":
+            errs = [f"{d.code} {d.message}" for d in report.diagnostics if d.is_error][:3]
+            log.warning("refine at t=%.1f s (%s, %s): the refined plan is %s: %s (changes: %s)",
+                        t_now, event.kind, how, report.verdict, "; ".join(errs) or "unknown",
+                        "; ".join(changes))  # fmt: skip
+            return None
+        return plan, changes, report, past, check_ms
 
     def _widen(self, report, knowledge, gaps: Gaps) -> bool:
         """Low legs over ground a mapping scan round a wind zone left unmapped (gaps.widen)."""
@@ -191,7 +181,7 @@ class _Refiner:
 
     # -- building the refined plan ----------------------------------------------------------------
     def _refined_plan(self, event, knowledge, t_now: float, gaps: Gaps | None = None,
-                      holds: dict | None = None):  # fmt: skip
+                      holds: dict | None = None, waits: bool = True):  # fmt: skip
         plan = knowledge.plan
         discovered = dict(knowledge.discovered_obstacles)
         scene_now = scene_as_known(self.scene, discovered)
@@ -208,10 +198,13 @@ class _Refiner:
             if uav in special:
                 continue
             futures[uav] = self._future(ctx, router, uav, track, t_now, changes)
-            restore_zero_waits(futures[uav].pieces, self.resolved.tasks, uav, t_now)
+            if waits:
+                restore_zero_waits(futures[uav].pieces, self.resolved.tasks, uav, t_now)
             held = insert_holds(futures[uav].pieces, (holds or {}).get(uav, {}), t_now)
             changes += [f"{uav} {h}" for h in held]
-        scheduler = Scheduler(self.resolved, plan, t_now, futures, _coverage(ctx))
+        scheduler = Scheduler(
+            self.resolved, plan, t_now, futures, covered_on(ctx) if waits else None
+        )
         tracks = scheduler.run()
         self.placed = scheduler.placed
         for uav in sorted(special):
@@ -365,16 +358,6 @@ def _carry(pieces: list, i: int, old, end, flight, speeds: dict) -> None:
         p.notes.append("starts where the leg before it now ends")
         pieces[i] = retime(p, pts, list(p.wps), p.old_t0, 0.0, flight.flimits,
                            speeds.get(p.head.span))  # fmt: skip
-
-
-def _coverage(ctx):
-    """The lowering's coverage time of a task, asked of its refined waypoints."""
-
-    def covered(wps, window, task: str, region, frac: float):
-        return ctx.covered_time({window.uav: SimpleNamespace(waypoints=wps)}, window, task,
-                                region, frac)  # fmt: skip
-
-    return covered
 
 
 def diverge_s(old: UavTrack, new: list[Waypoint], t_now: float) -> float:

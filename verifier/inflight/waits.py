@@ -11,6 +11,7 @@ plan is checked whole as ever."""
 from __future__ import annotations
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 from verifier.inflight.path import Piece
 
@@ -67,3 +68,13 @@ def _insert_before(pieces: list[Piece], k: int | None, t_now: float, **head) -> 
     wp = replace(nxt.head, t_s=nxt.old_t0, p=at, **head)
     pieces.insert(k, Piece([wp], at, nxt.old_t0, True, False, ["a wait lowered 0 s long"]))
     return 1
+
+
+def covered_on(ctx):
+    """The lowering's coverage time of a task, asked of its refined waypoints."""
+
+    def covered(wps, window, task: str, region, frac: float):
+        return ctx.covered_time({window.uav: SimpleNamespace(waypoints=wps)}, window, task,
+                                region, frac)  # fmt: skip
+
+    return covered
