@@ -19,6 +19,7 @@ from typing import Any
 
 from crf_compiler.grounding.context import fmt_num, fmt_point
 from crf_compiler.planning.cells import Point, clip, polygon_text
+from crf_compiler.planning.teams import disc_polygon
 from crf_compiler.planning.tree import RowStep
 
 LANES_PER_ROW = 2  # one mapping lane (180 m of footprint, less 2 x 30 m margin) maps two
@@ -36,19 +37,6 @@ MARK_INSET_M = 5.0
 MARK_COVERED_PCT = 50
 
 
-def _disc(center: Point, radius_m: float) -> list[Point]:
-    """A polygon circumscribing the disc (whole-metre vertices stay outside it)."""
-    cx, cy = center
-    r_out = radius_m / math.cos(math.pi / ARC_VERTICES) + 1.0
-    return [
-        (
-            cx + r_out * math.cos(2 * math.pi * k / ARC_VERTICES),
-            cy + r_out * math.sin(2 * math.pi * k / ARC_VERTICES),
-        )
-        for k in range(ARC_VERTICES)
-    ]
-
-
 def row_edges(center: Point, radius_m: float, base_xy: Point, height_m: float) -> list[float]:
     """The rows' edges in y, from the zone's edge away from the base to the one nearest it:
     rows `height_m` high, the last one what remains (more than half a row's lanes)."""
@@ -64,7 +52,7 @@ def row_edges(center: Point, radius_m: float, base_xy: Point, height_m: float) -
 def row_polygons(center: Point, radius_m: float, edges: list[float]) -> list[list[Point]]:
     """The zone between consecutive edges, as polygons covering the disc."""
     cy, r = center[1], radius_m
-    disc = _disc(center, radius_m)
+    disc = disc_polygon(center, radius_m, ARC_VERTICES)
     out = []
     for a, b in zip(edges, edges[1:], strict=False):
         lo, hi = min(a, b), max(a, b)
