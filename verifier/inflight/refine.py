@@ -130,6 +130,7 @@ class _Refiner:
         holds: dict[str, dict[float, float]] = {}  # uav -> {old start of a leg: seconds held}
         check_ms, report = 0.0, None
         how = "with waits re-opened" if waits else "as lowered"
+        level = logging.WARNING if waits else logging.INFO  # as lowered: the waits come next
         for _round in range(REFINE_ROUNDS):
             try:
                 plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, gaps,
@@ -137,12 +138,12 @@ class _Refiner:
             except RelayGapError as exc:  # the UAVs the relay serves drifted apart: hold
                 if hold_in_step(exc.served, exc.window_s[0], self.placed, holds, t_now):
                     continue
-                log.warning("refine at t=%.1f s (%s, %s) declined: %s", t_now, event.kind,
-                            how, exc)  # fmt: skip
+                log.log(level, "refine at t=%.1f s (%s, %s) declined: %s", t_now, event.kind,
+                        how, exc)  # fmt: skip
                 return None
             except RefineError as exc:
-                log.warning("refine at t=%.1f s (%s, %s) declined: %s", t_now, event.kind,
-                            how, exc)  # fmt: skip
+                log.log(level, "refine at t=%.1f s (%s, %s) declined: %s", t_now, event.kind,
+                        how, exc)  # fmt: skip
                 return None
             t_check = time.perf_counter()
             report = check(plan, self.resolved.rules, scene_now, self.kb, now_s=t_now)
@@ -153,14 +154,14 @@ class _Refiner:
             ):
                 break
         if report is None:
-            log.warning("refine at t=%.1f s (%s, %s) declined: no relay track after %d rounds "
-                        "of holds", t_now, event.kind, how, REFINE_ROUNDS)  # fmt: skip
+            log.log(level, "refine at t=%.1f s (%s, %s) declined: no relay track after %d "
+                    "rounds of holds", t_now, event.kind, how, REFINE_ROUNDS)  # fmt: skip
             return None
         if report.verdict != "valid":
             errs = [f"{d.code} {d.message}" for d in report.diagnostics if d.is_error][:3]
-            log.warning("refine at t=%.1f s (%s, %s): the refined plan is %s: %s (changes: %s)",
-                        t_now, event.kind, how, report.verdict, "; ".join(errs) or "unknown",
-                        "; ".join(changes))  # fmt: skip
+            log.log(level, "refine at t=%.1f s (%s, %s): the refined plan is %s: %s "
+                    "(changes: %s)", t_now, event.kind, how, report.verdict,
+                    "; ".join(errs) or "unknown", "; ".join(changes))  # fmt: skip
             return None
         return plan, changes, report, past, check_ms
 
