@@ -13,47 +13,21 @@ from __future__ import annotations
 
 import math
 
-from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
-from crf_compiler.pipeline import plan_mission
-from crf_compiler.planning.tactics import TacticsPlanner
 from dsl.diagnostics import Counterexample, Diagnostic
 from knowledge_base.generator import generate_scene
 from knowledge_base.kb import load_kb
-from runtime.replan import RefineEvent, WorldKnowledge
-from verifier import verify
+from tests.support.refine_replay import program_of, replay
 from verifier.inflight.past import future_report
-from verifier.inflight.refine import make_refiner
 from verifier.inflight.reroute import move_start
 from verifier.report import Report
 
-UNIFIED = "map the zone, then search it for survivors with thermal, keep a relay link"
-
-
-class _Ground:
-    class raster:  # noqa: N801 - stands in for the runtime's GroundMap.raster
-        cell = 2.0
-
 
 def _replay(fleet: str, seed: int, events: list):
-    """Refine the teams plan of `fleet` on scene `seed` at each (t_s, kind, details,
-    discovered, alerted) in turn, each on the plan the one before made: scene, plans, records."""
+    """Refine the teams plan of `fleet` on scene `seed` at each event in turn: scene, plans,
+    records."""
     kb = load_kb(fleet=fleet)
     scene = generate_scene(seed, kb.fleet_ids())
-    ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
-    pkg = plan_mission(ctx, kb, backend=TacticsPlanner(kb), verify=None, use_embeddings=False)
-    text = next(a.program_text for a in pkg.attempts if a.name == "teams")
-    res = verify(text, "mission.crf", scene, kb)
-    assert res.verdict == "valid"
-    refine = make_refiner(text, "mission.crf", scene, kb)
-    plans, records = [res.plan], []
-    for t_s, kind, details, found, alerted in events:
-        ev = RefineEvent(kind, t_s, (), details)
-        out = refine(ev, WorldKnowledge(t_s, plans[-1], {}, {}, found, alerted, _Ground()))
-        assert out is not None, f"the refinement at t={t_s} s ({kind}) was declined"
-        plan, record = out
-        assert record.verdict == "valid" and record.plan_digest == plan.digest()
-        plans.append(plan)
-        records.append(record)
+    plans, records = replay(program_of(scene, kb, form="teams"), scene, kb, events)
     return scene, plans, records
 
 

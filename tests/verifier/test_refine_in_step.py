@@ -20,26 +20,14 @@ from __future__ import annotations
 
 import pytest
 
-from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
-from crf_compiler.pipeline import plan_mission
-from crf_compiler.planning.tactics import TacticsPlanner
 from knowledge_base.generator import generate_scene
 from knowledge_base.kb import load_kb
-from runtime.replan import RefineEvent, WorldKnowledge
-from verifier import verify
+from tests.support.refine_replay import program_of, replay
 from verifier.inflight.in_step import HOLD_NOTE, Placed, hold_in_step, insert_holds
 from verifier.inflight.path import Piece
-from verifier.inflight.refine import make_refiner
 from verifier.inflight.reroute import unless_collapsed
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.plan import Waypoint
-
-UNIFIED = "map the zone, then search it for survivors with thermal, keep a relay link"
-
-
-class _Ground:
-    class raster:  # noqa: N801 - stands in for the runtime's GroundMap.raster
-        cell = 2.0
 
 
 def _piece(t0: float, t1: float, a, b, action="scan", hover=False) -> Piece:
@@ -92,25 +80,10 @@ def test_a_transit_whose_way_round_collapsed_is_dropped_other_legs_are_not():
 
 
 def _replay(seed: int, events: list):
-    """Refine the nine-UAV teams plan of scene `seed` at each (t_s, kind, details, discovered,
-    alerted) in turn, each on the plan the one before made: the records."""
+    """Refine the nine-UAV teams plan of scene `seed` at each event in turn: the records."""
     kb = load_kb(fleet="nine")
     scene = generate_scene(seed, kb.fleet_ids())
-    ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
-    pkg = plan_mission(ctx, kb, backend=TacticsPlanner(kb), verify=None, use_embeddings=False)
-    text = next(a.program_text for a in pkg.attempts if a.name == "teams")
-    res = verify(text, "mission.crf", scene, kb)
-    assert res.verdict == "valid"
-    refine = make_refiner(text, "mission.crf", scene, kb)
-    plan, records = res.plan, []
-    for t_s, kind, details, found, alerted in events:
-        out = refine(RefineEvent(kind, t_s, (), details),
-                     WorldKnowledge(t_s, plan, {}, {}, found, alerted, _Ground()))  # fmt: skip
-        assert out is not None, f"the refinement at t={t_s} s ({kind}) was declined"
-        plan, record = out
-        assert record.verdict == "valid" and record.plan_digest == plan.digest()
-        records.append(record)
-    return records
+    return replay(program_of(scene, kb, form="teams"), scene, kb, events)[1]
 
 
 @pytest.mark.slow

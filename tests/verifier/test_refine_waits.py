@@ -12,22 +12,16 @@ from __future__ import annotations
 
 import pytest
 
-from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
-from crf_compiler.pipeline import plan_mission
-from crf_compiler.planning.tactics import Policy, TacticsPlanner
+from crf_compiler.planning.tactics import Policy
 from dsl.diagnostics import Span
 from knowledge_base.generator import generate_scene
 from knowledge_base.kb import load_kb
-from runtime.replan import RefineEvent, WorldKnowledge
-from verifier import verify
+from tests.support.refine_replay import program_of, replay
 from verifier.inflight.path import Piece
-from verifier.inflight.refine import make_refiner
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.inflight.waits import restore_zero_waits
 from verifier.plan import Waypoint
 from verifier.resolution.resolved import RAction, RCondition, RTask
-
-UNIFIED = "map the zone, then search it for survivors with thermal, keep a relay link"
 
 
 def _span(line: int) -> Span:
@@ -115,35 +109,15 @@ def test_the_scheduler_grows_a_restored_hold_by_what_it_waits_on():
     assert out[-1].t_s == pytest.approx(150.0 + 50.0)  # held until the search ended at 150 s
 
 
-def _rows_program(scene, kb, coordinated: bool = True) -> str:
-    ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
-    team = TacticsPlanner(kb, Policy(coordinated_search=coordinated))
-    pkg = plan_mission(ctx, kb, backend=team, use_embeddings=False)
-    return pkg.program
-
-
-class _Ground:
-    class raster:  # noqa: N801 - stands in for the runtime's GroundMap.raster
-        cell = 2.0
-
-
 def _replay(seed: int, events: list, coordinated: bool = True):
+    """Refine the unified intent's chosen plan of scene `seed` (coordinated-rows when the team
+    forms are offered) at each event in turn: the last plan and the records."""
     kb = load_kb()
     scene = generate_scene(seed)
-    text = _rows_program(scene, kb, coordinated)
+    text = program_of(scene, kb, policy=Policy(coordinated_search=coordinated))
     assert ("searching_1.covered" in text) == coordinated  # the coordinated-rows form
-    res = verify(text, "mission.crf", scene, kb)
-    assert res.verdict == "valid"
-    refine = make_refiner(text, "mission.crf", scene, kb)
-    plan, records = res.plan, []
-    for t_s, kind, details, found, alerted in events:
-        out = refine(RefineEvent(kind, t_s, tuple(plan.uavs), details),
-                     WorldKnowledge(t_s, plan, {}, {}, found, alerted, _Ground()))  # fmt: skip
-        assert out is not None, f"the refinement at t={t_s} s ({kind}) was declined"
-        plan, record = out
-        assert record.verdict == "valid" and record.plan_digest == plan.digest()
-        records.append(record)
-    return plan, records
+    plans, records = replay(text, scene, kb, events)
+    return plans[-1], records
 
 
 @pytest.mark.slow
