@@ -174,3 +174,40 @@ def test_ompl_is_the_fallback_and_is_certified(monkeypatch):
     r = route((0, 0), (800, 0), 30, OBSTACLES, AVOID, CLEAR, BOUNDS, seed=1)
     assert r.points is not None and r.attempts >= 1
     assert_certified(r.points, 30, OBSTACLES, AVOID, CLEAR, BOUNDS)
+
+
+def _ompl_paths_script(first_seed: int | None) -> str:
+    """Python source: (optionally) one OMPL solve, then the one under test; prints its raw path
+    (before any shortcut, which could hide a different solve)."""
+    warm = (
+        ""
+        if first_seed is None
+        else f"router._ompl_paths(prob, (-90, 10), (90, -5), {first_seed})\n"
+    )
+    return (
+        "from tests.verifier.test_routing_route import Disc\n"
+        "from verifier.routing import router\n"
+        "prob = router._Problem(50.0, (), ((Disc((0, 0), 50), 5.0, '#0'),), 3.0, (-200, -200, 200, 200))\n"
+        f"{warm}"
+        "print(router._ompl_paths(prob, (-100, 0), (100, 0), 0)[-1])\n"
+    )
+
+
+def test_ompl_solve_is_the_same_in_fresh_processes_and_after_other_solves():
+    """OMPL seeds every object from one process-wide stream when it is built: the first solve of a
+    process was seeded by the clock, and later ones by whatever was solved before. Both made the
+    same in-flight refinement give different plans in different runs."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+
+    def raw_path(first_seed):
+        out = subprocess.run([sys.executable, "-c", _ompl_paths_script(first_seed)], cwd=root,
+                             capture_output=True, text=True, check=True)  # fmt: skip
+        return out.stdout.strip().splitlines()[-1]
+
+    fresh = {raw_path(None) for _ in range(2)}
+    warmed = {raw_path(s) for s in (5, 11)}
+    assert len(fresh) == 1 and fresh == warmed and "(100.0, 0.0)" in fresh.pop()

@@ -152,6 +152,9 @@ def _ompl_paths(prob: _Problem, start: Point2, goal: Point2, seed: int) -> list[
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_NONE)
+    # Before any OMPL object exists: each one draws its random seed from this stream when it is
+    # built, so seeding later would leave the solve depending on earlier solves in the process.
+    ou.RNG.setSeed(int(seed) + 1)  # OMPL maps seed 0 to 1
     space = ob.RealVectorStateSpace(2)
     bounds = ob.RealVectorBounds(2)
     xmin, ymin, xmax, ymax = prob.bounds
@@ -177,7 +180,6 @@ def _ompl_paths(prob: _Problem, start: Point2, goal: Point2, seed: int) -> list[
     s[0], s[1], g[0], g[1] = start[0], start[1], goal[0], goal[1]
     setup.setStartAndGoalStates(s, g)
     setup.setPlanner(og.RRTConnect(si))
-    ou.RNG.setSeed(int(seed))
     if not setup.solve(_counting_ptc(ob, PLANNER_BUDGET)) or not setup.haveExactSolutionPath():
         return []
     path = setup.getSolutionPath()
