@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import re
 
-from crf_compiler.grounding.context import fmt_num
+from crf_compiler.grounding.context import fmt_num, fmt_point
 from crf_compiler.planning import teams as T
 from crf_compiler.planning.cells import polygon_text
-from crf_compiler.planning.emit import Draft, TaskBlock, emit_program, fill_template
+from crf_compiler.planning.emit import Draft, TaskBlock, around, emit_program, fill_template
 from crf_compiler.planning.tree import (
     COORDINATED_RELEASE_PCT,
     COORDINATED_START_PCT,
@@ -28,7 +28,14 @@ NOTES = {
     "teams": "the zone split among teams (inspector, searchers, relay), each mapping and "
     "searching its band row by row",
     "teams-sequential": "the zone split among teams, each mapping its band, then searching it",
+    "teams-rows": "the zone split among teams, each searcher flown out to hold over its first "
+    "cell while its mapper maps it, then following the mapper row by row",
 }
+LEAD_SPACING_M = 54.0  # the infrared lanes' spacing at 30 m (1.8 x altitude): where lanes lie
+# A searcher's hold altitude by its place in its team: the first 3 m over its 63 m transit,
+# clear of the safe transit bound; the second 2 m over its 70 m transit and 8 m under the
+# second team's 80 m relay.
+LEAD_HOLD_M = {0: 66.0, 1: 72.0}
 HOLD_ROWS = (1,)  # two searchers: the rows (0-based) whose mapping waits for them
 ARRIVED_PCT = 5  # a searcher has reached its cell and begun its lanes
 _ALT = re.compile(r"(takeoff|altitude) (\d+(?:\.\d+)?) m")
@@ -78,11 +85,13 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
     n_cols = sum(len(t.searchers) for t in teams)
     lay = T.layout(z.center, z.radius_m, scene.base[:2], n_cols, planner.policy.cell_rows)
     schedule = [c.value for c in intent.of_kind("schedule")]
-    names = ["teams-sequential"] if "sequential" in schedule else ["teams", "teams-sequential"]
+    names = ["teams-rows", "teams", "teams-sequential"]
+    if "sequential" in schedule:
+        names = ["teams-sequential"]
     out = []
     for name in names:
-        form = _pipelined if name == "teams" else _sequential
-        leaves = form(teams, lay, scene, groups)
+        form = _sequential if name == "teams-sequential" else _pipelined
+        leaves = form(teams, lay, scene, groups, lead=name == "teams-rows")
         relays = {f"relaying_{i}": g for i, g in enumerate(groups, start=1)}
         blocks = [
             _block(planner, intent, scene, tactics, leaf, team, relays.get(leaf.name))
@@ -136,9 +145,14 @@ def _regions(team: T.Team, lay: T.Layout, scene) -> tuple[list[str], list[list[s
     return maps, searches
 
 
-def _pipelined(teams: list[T.Team], lay: T.Layout, scene, groups) -> list[tuple[TaskNode, T.Team]]:
+def _pipelined(
+    teams: list[T.Team], lay: T.Layout, scene, groups, lead: bool = False
+) -> list[tuple[TaskNode, T.Team]]:
+    """Rows mapped and searched in order; `lead`: each searcher flies out at once and holds
+    over its first cell (over the safe transit altitude) until its mapper has mapped it."""
     out: list[tuple[TaskNode, T.Team]] = []
     rows = len(lay.row_order)
+    north = lay.row_order[0] < lay.row_order[-1]
     for k, team in enumerate(teams, start=1):
         maps, searches = _regions(team, lay, scene)
         cols = list(zip(team.searchers, team.columns, searches, strict=True))
@@ -147,7 +161,7 @@ def _pipelined(teams: list[T.Team], lay: T.Layout, scene, groups) -> list[tuple[
         pct = COORDINATED_START_PCT if len(team.searchers) == 1 else ARRIVED_PCT
         for r in range(rows):
             after, why = "", ""
-            if r >= 1 and (len(team.searchers) == 1 or r in HOLD_ROWS):
+            if r >= 1 and (len(team.searchers) == 1 or (r in HOLD_ROWS and not lead)):
                 after = " and ".join(
                     f"search_{c + 1}_{r}.covered({cs[r - 1]}, {pct}%)" for _, c, cs in cols
                 )
@@ -160,16 +174,46 @@ def _pipelined(teams: list[T.Team], lay: T.Layout, scene, groups) -> list[tuple[
         )
         out.append((_leaf(f"{team.inspector} home with its searchers", "return", "",
                           team.inspector, "inspector", f"homing_{k}", release), team))  # fmt: skip
-        for uav, c, cs in cols:
+        for i, (uav, c, cs) in enumerate(cols):
             for r in range(rows):
-                out.append((_leaf(f"search row {r + 1} of column {c + 1}", "search", cs[r], uav,
-                                  "searcher", f"search_{c + 1}_{r + 1}", f"mapping_{k}_{r + 1}.done",
-                                  "low-flyable once mapped (rule 2)"), team))  # fmt: skip
+                mapped = f"mapping_{k}_{r + 1}.done"
+                leaf = _leaf(f"search row {r + 1} of column {c + 1}", "search", cs[r], uav,
+                             "searcher", f"search_{c + 1}_{r + 1}", "" if lead and r == 0 else mapped,
+                             "low-flyable once mapped (rule 2)")  # fmt: skip
+                if lead and r == 0:
+                    leaf.lead = _hold_lead(scene, uav, cs[0], mapped, LEAD_HOLD_M[min(i, 1)], north)
+                    leaf.depends_on = [f"mapping_{k}_1"]
+                out.append((leaf, team))
         out += _relay_leaves(k, team, groups)
     return out
 
 
-def _sequential(teams: list[T.Team], lay: T.Layout, scene, groups) -> list[tuple[TaskNode, T.Team]]:
+def _hold_lead(scene, uav: str, region: str, cond: str, altitude_m: float, north: bool):
+    """Fly to the end nearest the UAV's pad of the cell's outer east-west lane (its lowest when
+    the rows go north, its highest when they go south: the lawnmower started there ends next
+    to the next row) and hold there until `cond`."""
+    pts = [(float(x), float(y)) for x, y in _POINT.findall(region)]
+    pad = scene.uav_start(uav).position
+    ys = [p[1] for p in pts]
+    y = min(ys) + LEAD_SPACING_M / 2.0 if north else max(ys) - LEAD_SPACING_M / 2.0
+    ends = [(x, y) for x in _chord(pts, y)]
+    end = min(ends, key=lambda q: (q[0] - pad[0]) ** 2 + (q[1] - pad[1]) ** 2)
+    at = fmt_point((round(end[0]), round(end[1])))
+    return (f"goto {at} altitude {fmt_num(altitude_m)} m", f"hold until {cond}")
+
+
+def _chord(pts: list[tuple[float, float]], y: float) -> tuple[float, ...]:
+    """The west and east ends of a convex polygon's chord at height y (none when it misses)."""
+    xs = []
+    for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1], strict=True):
+        if (y0 - y) * (y1 - y) <= 0.0 and y0 != y1:
+            xs.append(x0 + (x1 - x0) * (y - y0) / (y1 - y0))
+    return (min(xs), max(xs)) if xs else ()
+
+
+def _sequential(
+    teams: list[T.Team], lay: T.Layout, scene, groups, lead: bool = False
+) -> list[tuple[TaskNode, T.Team]]:
     out: list[tuple[TaskNode, T.Team]] = []
     for k, team in enumerate(teams, start=1):
         first, last = team.columns[0], team.columns[-1]
@@ -227,7 +271,7 @@ def _block(planner, intent, scene, tactics, leaf: TaskNode, team: T.Team, group)
     elif leaf.duty == "return":
         actions = [f"goto center of {leaf.region}", "return"] if leaf.region else ["return"]
     else:
-        actions = planner._actions(leaf, intent, scene, tactics, [], {})
+        actions = around(planner._actions(leaf, intent, scene, tactics, [], {}), leaf.lead, ())
         if leaf.duty == "mapping" and team.level:  # the second team maps 10 m lower
             drop = T.LEVEL_STEP_M * team.level
             actions = [_ALT.sub(lambda m: _lower(m, drop), a) for a in actions]
