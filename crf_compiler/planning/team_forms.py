@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import re
 
-from crf_compiler.grounding.context import fmt_num, fmt_point
+from crf_compiler.grounding.context import fmt_num
+from crf_compiler.planning import team_leads
 from crf_compiler.planning import teams as T
 from crf_compiler.planning.cells import polygon_text
-from crf_compiler.planning.emit import Draft, TaskBlock, around, emit_program, fill_template
+from crf_compiler.planning.emit import Draft, TaskBlock, emit_program, fill_template
 from crf_compiler.planning.tree import (
     COORDINATED_RELEASE_PCT,
     COORDINATED_START_PCT,
@@ -32,10 +33,6 @@ NOTES = {
     "cell while its mapper maps it, then following the mapper row by row",
 }
 LEAD_SPACING_M = 54.0  # the infrared lanes' spacing at 30 m (1.8 x altitude): where lanes lie
-# A searcher's hold altitude by its place in its team: the first 3 m over its 63 m transit,
-# clear of the safe transit bound; the second 2 m over its 70 m transit and 8 m under the
-# second team's 80 m relay.
-LEAD_HOLD_M = {0: 66.0, 1: 72.0}
 HOLD_ROWS = (1,)  # two searchers: the rows (0-based) whose mapping waits for them
 ARRIVED_PCT = 5  # a searcher has reached its cell and begun its lanes
 _ALT = re.compile(r"(takeoff|altitude) (\d+(?:\.\d+)?) m")
@@ -91,10 +88,11 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
     out = []
     for name in names:
         form = _sequential if name == "teams-sequential" else _pipelined
-        leaves = form(teams, lay, scene, groups, lead=name == "teams-rows")
+        lead = name == "teams-rows"
+        leaves = form(teams, lay, scene, groups, lead=lead)
         relays = {f"relaying_{i}": g for i, g in enumerate(groups, start=1)}
         blocks = [
-            _block(planner, intent, scene, tactics, leaf, team, relays.get(leaf.name))
+            _block(planner, intent, scene, tactics, leaf, team, relays.get(leaf.name), lead)
             for leaf, team in leaves
         ]
         planner._fix_takeoffs_and_returns(blocks)
@@ -102,6 +100,8 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
         planner._apply_altitude_bounds(blocks, intent)
         nodes = [leaf for leaf, _ in leaves]
         planner._apply_patterns(blocks, nodes, intent)
+        if name == "teams-rows":
+            _lead_searchers(blocks, teams, scene, planner.kb.limits, lay)
         fleet = sorted({(b.uav, leaf.role) for b, leaf in zip(blocks, nodes, strict=True)})
         links = _links(groups, planner.kb.limits)
         rest = planner._constraints(intent, scene, base, nodes, fleet, blocks)
@@ -152,7 +152,6 @@ def _pipelined(
     over its first cell (over the safe transit altitude) until its mapper has mapped it."""
     out: list[tuple[TaskNode, T.Team]] = []
     rows = len(lay.row_order)
-    north = lay.row_order[0] < lay.row_order[-1]
     for k, team in enumerate(teams, start=1):
         maps, searches = _regions(team, lay, scene)
         cols = list(zip(team.searchers, team.columns, searches, strict=True))
@@ -174,41 +173,14 @@ def _pipelined(
         )
         out.append((_leaf(f"{team.inspector} home with its searchers", "return", "",
                           team.inspector, "inspector", f"homing_{k}", release), team))  # fmt: skip
-        for i, (uav, c, cs) in enumerate(cols):
+        for uav, c, cs in cols:
             for r in range(rows):
-                mapped = f"mapping_{k}_{r + 1}.done"
                 leaf = _leaf(f"search row {r + 1} of column {c + 1}", "search", cs[r], uav,
-                             "searcher", f"search_{c + 1}_{r + 1}", "" if lead and r == 0 else mapped,
+                             "searcher", f"search_{c + 1}_{r + 1}", f"mapping_{k}_{r + 1}.done",
                              "low-flyable once mapped (rule 2)")  # fmt: skip
-                if lead and r == 0:
-                    leaf.lead = _hold_lead(scene, uav, cs[0], mapped, LEAD_HOLD_M[min(i, 1)], north)
-                    leaf.depends_on = [f"mapping_{k}_1"]
                 out.append((leaf, team))
         out += _relay_leaves(k, team, groups)
     return out
-
-
-def _hold_lead(scene, uav: str, region: str, cond: str, altitude_m: float, north: bool):
-    """Fly to the end nearest the UAV's pad of the cell's outer east-west lane (its lowest when
-    the rows go north, its highest when they go south: the lawnmower started there ends next
-    to the next row) and hold there until `cond`."""
-    pts = [(float(x), float(y)) for x, y in _POINT.findall(region)]
-    pad = scene.uav_start(uav).position
-    ys = [p[1] for p in pts]
-    y = min(ys) + LEAD_SPACING_M / 2.0 if north else max(ys) - LEAD_SPACING_M / 2.0
-    ends = [(x, y) for x in _chord(pts, y)]
-    end = min(ends, key=lambda q: (q[0] - pad[0]) ** 2 + (q[1] - pad[1]) ** 2)
-    at = fmt_point((round(end[0]), round(end[1])))
-    return (f"goto {at} altitude {fmt_num(altitude_m)} m", f"hold until {cond}")
-
-
-def _chord(pts: list[tuple[float, float]], y: float) -> tuple[float, ...]:
-    """The west and east ends of a convex polygon's chord at height y (none when it misses)."""
-    xs = []
-    for (x0, y0), (x1, y1) in zip(pts, pts[1:] + pts[:1], strict=True):
-        if (y0 - y) * (y1 - y) <= 0.0 and y0 != y1:
-            xs.append(x0 + (x1 - x0) * (y - y0) / (y1 - y0))
-    return (min(xs), max(xs)) if xs else ()
 
 
 def _sequential(
@@ -261,7 +233,10 @@ def _relay_leaves(k: int, team: T.Team, groups: list[T.RelayGroup]) -> list:
     ]
 
 
-def _block(planner, intent, scene, tactics, leaf: TaskNode, team: T.Team, group) -> TaskBlock:
+def _block(planner, intent, scene, tactics, leaf: TaskNode, team, group, lead=False) -> TaskBlock:
+    # `teams-rows`: a first row's lanes spread evenly, so that its first lane maps the searchers'
+    # first two lanes (planning.team_leads)
+    first_row = lead and leaf.name.startswith("mapping_") and leaf.name.endswith("_1")
     if leaf.duty == "relay":
         served = ", ".join(group.served)
         high = [c.amount for c in intent.of_kind("relay_altitude")]
@@ -271,11 +246,11 @@ def _block(planner, intent, scene, tactics, leaf: TaskNode, team: T.Team, group)
     elif leaf.duty == "return":
         actions = [f"goto center of {leaf.region}", "return"] if leaf.region else ["return"]
     else:
-        actions = around(planner._actions(leaf, intent, scene, tactics, [], {}), leaf.lead, ())
+        actions = planner._actions(leaf, intent, scene, tactics, [], {})
         if leaf.duty == "mapping" and team.level:  # the second team maps 10 m lower
             drop = T.LEVEL_STEP_M * team.level
             actions = [_ALT.sub(lambda m: _lower(m, drop), a) for a in actions]
-        if leaf.duty == "mapping" and len(team.searchers) == EVEN_LANES_TEAM:
+        if leaf.duty == "mapping" and (len(team.searchers) == EVEN_LANES_TEAM or first_row):
             actions = [_spaced(a, leaf.region, planner.kb.limits) for a in actions]
     return TaskBlock(leaf.name, leaf.uav, actions, leaf.condition)
 
@@ -294,6 +269,17 @@ def _spaced(action: str, region: str, lim) -> str:
     if spacing >= default:
         return action
     return f"{action} spacing {fmt_num(spacing)} m"
+
+
+def _lead_searchers(blocks: list[TaskBlock], teams: list[T.Team], scene, lim, lay) -> None:
+    """`teams-rows`: each searcher's first search flown out to a hold (planning.team_leads)."""
+    north = lay.row_order[0] < lay.row_order[-1]
+    by_name = {b.name: b for b in blocks}
+    for k, team in enumerate(teams, start=1):
+        for rank, (uav, c) in enumerate(zip(team.searchers, team.columns, strict=True)):
+            pad = scene.uav_start(uav).position[:2]
+            search, mapping = by_name[f"search_{c + 1}_1"], by_name[f"mapping_{k}_1"]
+            team_leads.lead(search, mapping, pad, rank, lim, north)
 
 
 def _lift_second_searchers(blocks: list[TaskBlock], teams: list[T.Team]) -> None:

@@ -10,7 +10,8 @@ import pytest
 
 from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
 from crf_compiler.pipeline import plan_mission
-from crf_compiler.planning import team_forms as F
+from crf_compiler.planning import team_leads as L
+from crf_compiler.planning.emit import TaskBlock
 from crf_compiler.planning.tactics import TacticsPlanner
 from knowledge_base.generator import generate_scene
 from knowledge_base.kb import load_kb
@@ -45,7 +46,7 @@ def test_searchers_fly_out_and_hold_over_their_first_cell(fleet):
         assert actions[0].startswith("takeoff")
         goto = re.match(r"goto \((-?\d+), (-?\d+)\) altitude (\d+) m", actions[1])
         assert goto and float(goto.group(3)) >= 63.0  # over the safe transit bound
-        assert re.match(r"hold until mapping_\d_1\.done$", actions[2])
+        assert re.match(r"hold until mapping_\d_1\.(done|covered\(polygon .+, 100%\))$", actions[2])
         assert actions[3].startswith("scan ")
     v = verify(text, "teams-rows.crf", scene, kb)
     assert v.verdict == "valid", [(d.code, d.message) for d in v.diagnostics if d.is_error]
@@ -55,13 +56,34 @@ def test_searchers_fly_out_and_hold_over_their_first_cell(fleet):
 
 def test_the_hold_is_at_the_outer_lane_end_nearest_the_pad():
     cell = "polygon (0, 0) (400, 0) (400, 250) (0, 250)"
+    assert L.hold_point(cell, (450.0, -100.0), True) == (400.0, 27.0)
+    assert L.hold_point(cell, (-50.0, 300.0), False) == (0.0, 223.0)
 
-    class Scene:
-        @staticmethod
-        def uav_start(_):
-            return type("S", (), {"position": (450.0, -100.0, 0.0)})
 
-    north = F._hold_lead(Scene, "UAV2", cell, "mapping_1_1.done", 66.0, True)
-    assert north == ("goto (400, 27) altitude 66 m", "hold until mapping_1_1.done")
-    south = F._hold_lead(Scene, "UAV2", cell, "mapping_1_1.done", 66.0, False)
-    assert south[0] == "goto (400, 223) altitude 66 m"
+def test_the_searcher_waits_for_the_strip_the_mappers_first_lane_maps():
+    kb = load_kb(fleet="six")
+    lim = kb.limits
+    row = "polygon (0, 0) (400, 0) (400, 250) (0, 250)"
+    # 310 m of grown cell (250 + 2 x 30): two lanes 157 m apart, the first at -30 + 76.5
+    reach = L.first_lane_reach(f"scan {row} with scene pattern lawnmower altitude 100 m "
+                               "spacing 157 m", lim, True)  # fmt: skip
+    assert reach == pytest.approx(-30.0 + 76.5 + 90.0)
+    south = L.first_lane_reach(f"scan {row} with scene pattern lawnmower altitude 100 m "
+                               "spacing 157 m", lim, False)  # fmt: skip
+    assert south == pytest.approx(250.0 - (reach - 0.0))
+    search = TaskBlock("search_1_1", "UAV5", ["takeoff 60 m", f"scan {row} with infrared "
+                       "pattern lawnmower altitude 30 m"], "mapping_1_1.done")  # fmt: skip
+    mapping = TaskBlock("mapping_1_1", "UAV4", [f"scan {row} with scene pattern lawnmower "
+                        "altitude 100 m spacing 157 m"])  # fmt: skip
+    assert L.lead(search, mapping, (-20.0, 0.0), 0, lim, True)
+    assert search.after == ""
+    assert search.actions[1] == "goto (0, 27) altitude 66 m"
+    assert search.actions[2] == (
+        "hold until mapping_1_1.covered(polygon (0, 0) (400, 0) (400, 136) (0, 136), 100%)"
+    )
+    # a first lane 180 m apart maps less than the searcher's first two lanes: the whole row
+    wide = TaskBlock("mapping_1_1", "UAV4", [f"scan {row} with scene pattern lawnmower "
+                     "altitude 100 m spacing 180 m"])  # fmt: skip
+    search.actions, search.after = search.actions[:1] + search.actions[3:], "x"
+    assert L.lead(search, wide, (-20.0, 0.0), 1, lim, True)
+    assert search.actions[1:3] == ["goto (0, 27) altitude 72 m", "hold until mapping_1_1.done"]
