@@ -81,9 +81,12 @@ def test_the_searcher_waits_for_the_strip_the_mappers_first_lane_maps():
     assert search.actions[2] == (
         "hold until mapping_1_1.covered(polygon (0, 0) (400, 0) (400, 136) (0, 136), 100%)"
     )
-    # a first lane 180 m apart maps less than the searcher's first two lanes: the whole row
+    # lanes 180 m apart (the first at y = 35 maps to 125) and a cell starting 40 m inside the
+    # row: the first lane maps less than its first two lanes, so it waits for the whole row
     wide = TaskBlock("mapping_1_1", "UAV4", [f"scan {row} with scene pattern lawnmower "
                      "altitude 100 m spacing 180 m"])  # fmt: skip
-    search.actions, search.after = search.actions[:1] + search.actions[3:], "x"
-    assert L.lead(search, wide, (-20.0, 0.0), 1, lim, True)
-    assert search.actions[1:3] == ["goto (0, 27) altitude 72 m", "hold until mapping_1_1.done"]
+    inner = "polygon (0, 40) (400, 40) (400, 250) (0, 250)"
+    late = TaskBlock("search_2_1", "UAV7", ["takeoff 70 m", f"scan {inner} with infrared "
+                     "pattern lawnmower altitude 30 m"], "mapping_1_1.done")  # fmt: skip
+    assert L.lead(late, wide, (-20.0, 0.0), 1, lim, True)
+    assert late.actions[1:3] == ["goto (0, 67) altitude 72 m", "hold until mapping_1_1.done"]
