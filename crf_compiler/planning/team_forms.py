@@ -279,7 +279,8 @@ def _lead_searchers(blocks: list[TaskBlock], teams: list[T.Team], scene, lim, la
         for rank, (uav, c) in enumerate(zip(team.searchers, team.columns, strict=True)):
             pad = scene.uav_start(uav).position[:2]
             search, mapping = by_name[f"search_{c + 1}_1"], by_name[f"mapping_{k}_1"]
-            team_leads.lead(search, mapping, pad, rank, lim, north)
+            alt = team_leads.HOLD_M[min(rank, len(team_leads.HOLD_M) - 1)]
+            team_leads.lead(search, mapping, pad, alt, lim, north)
 
 
 def _lift_second_searchers(blocks: list[TaskBlock], teams: list[T.Team]) -> None:

@@ -78,7 +78,7 @@ def hold_point(region: str, pad: Point, north: bool) -> Point:
     return min(ends, key=lambda q: (q[0] - pad[0]) ** 2 + (q[1] - pad[1]) ** 2)
 
 
-def lead(search_block, map_block, pad: Point, rank: int, lim, north: bool) -> bool:
+def lead(search_block, map_block, pad: Point, altitude_m: float, lim, north: bool) -> bool:
     """Put the fly-out and hold into a searcher's first search block (after its takeoff):
     False, block unchanged, when the mapping block has no scene scan to couple to."""
     scan = next((a for a in search_block.actions if a.startswith("scan ")), None)
@@ -97,7 +97,7 @@ def lead(search_block, map_block, pad: Point, rank: int, lim, north: bool) -> bo
     else:  # the mapper's first lane does not map the searcher's first two: its whole row
         cond = f"{map_block.name}.done"
     at = fmt_point(tuple(round(c) for c in hold_point(region, pad, north)))
-    alt = fmt_num(HOLD_M[min(rank, len(HOLD_M) - 1)])
+    alt = fmt_num(altitude_m)
     k = 1 if search_block.actions and search_block.actions[0].startswith("takeoff") else 0
     search_block.actions[k:k] = [f"goto {at} altitude {alt} m", f"hold until {cond}"]
     search_block.after = ""

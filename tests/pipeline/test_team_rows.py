@@ -75,7 +75,7 @@ def test_the_searcher_waits_for_the_strip_the_mappers_first_lane_maps():
                        "pattern lawnmower altitude 30 m"], "mapping_1_1.done")  # fmt: skip
     mapping = TaskBlock("mapping_1_1", "UAV4", [f"scan {row} with scene pattern lawnmower "
                         "altitude 100 m spacing 157 m"])  # fmt: skip
-    assert L.lead(search, mapping, (-20.0, 0.0), 0, lim, True)
+    assert L.lead(search, mapping, (-20.0, 0.0), 66.0, lim, True)
     assert search.after == ""
     assert search.actions[1] == "goto (0, 27) altitude 66 m"
     assert search.actions[2] == (
@@ -88,5 +88,5 @@ def test_the_searcher_waits_for_the_strip_the_mappers_first_lane_maps():
     inner = "polygon (0, 40) (400, 40) (400, 250) (0, 250)"
     late = TaskBlock("search_2_1", "UAV7", ["takeoff 70 m", f"scan {inner} with infrared "
                      "pattern lawnmower altitude 30 m"], "mapping_1_1.done")  # fmt: skip
-    assert L.lead(late, wide, (-20.0, 0.0), 1, lim, True)
+    assert L.lead(late, wide, (-20.0, 0.0), 72.0, lim, True)
     assert late.actions[1:3] == ["goto (0, 67) altitude 72 m", "hold until mapping_1_1.done"]
