@@ -33,6 +33,11 @@ NOTES = {
     "cell while its mapper maps it, then following the mapper row by row",
 }
 LEAD_SPACING_M = 54.0  # the infrared lanes' spacing at 30 m (1.8 x altitude): where lanes lie
+# `teams-rows`: rows of whole search lanes (teams.lane_layout), the outer columns of four a
+# little smaller; the second team maps 8 m lower (7 m apart at least), where two mapping lanes
+# still map a row of five search lanes and its margins.
+OUTER_WEIGHT = 0.93
+LEAD_LEVEL_STEP_M = 8.0
 HOLD_ROWS = (1,)  # two searchers: the rows (0-based) whose mapping waits for them
 ARRIVED_PCT = 5  # a searcher has reached its cell and begun its lanes
 _ALT = re.compile(r"(takeoff|altitude) (\d+(?:\.\d+)?) m")
@@ -81,6 +86,8 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
     z = scene.zone
     n_cols = sum(len(t.searchers) for t in teams)
     lay = T.layout(z.center, z.radius_m, scene.base[:2], n_cols, planner.policy.cell_rows)
+    lanes = T.lane_layout(z.center, z.radius_m, scene.base[:2], n_cols, planner.policy.cell_rows,
+                          team_leads.SEARCH_SPACING_M, OUTER_WEIGHT)  # fmt: skip
     schedule = [c.value for c in intent.of_kind("schedule")]
     names = ["teams-rows", "teams", "teams-sequential"]
     if "sequential" in schedule:
@@ -89,7 +96,7 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
     for name in names:
         form = _sequential if name == "teams-sequential" else _pipelined
         lead = name == "teams-rows"
-        leaves = form(teams, lay, scene, groups, lead=lead)
+        leaves = form(teams, lanes if lead else lay, scene, groups, lead=lead)
         relays = {f"relaying_{i}": g for i, g in enumerate(groups, start=1)}
         blocks = [
             _block(planner, intent, scene, tactics, leaf, team, relays.get(leaf.name), lead)
@@ -101,7 +108,7 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
         nodes = [leaf for leaf, _ in leaves]
         planner._apply_patterns(blocks, nodes, intent)
         if name == "teams-rows":
-            _lead_searchers(blocks, teams, scene, planner.kb.limits, lay)
+            _lead_searchers(blocks, teams, scene, planner.kb.limits, lanes)
         fleet = sorted({(b.uav, leaf.role) for b, leaf in zip(blocks, nodes, strict=True)})
         links = _links(groups, planner.kb.limits)
         rest = planner._constraints(intent, scene, base, nodes, fleet, blocks)
@@ -247,8 +254,8 @@ def _block(planner, intent, scene, tactics, leaf: TaskNode, team, group, lead=Fa
         actions = [f"goto center of {leaf.region}", "return"] if leaf.region else ["return"]
     else:
         actions = planner._actions(leaf, intent, scene, tactics, [], {})
-        if leaf.duty == "mapping" and team.level:  # the second team maps 10 m lower
-            drop = T.LEVEL_STEP_M * team.level
+        if leaf.duty == "mapping" and team.level:  # the second team maps lower
+            drop = (LEAD_LEVEL_STEP_M if lead else T.LEVEL_STEP_M) * team.level
             actions = [_ALT.sub(lambda m: _lower(m, drop), a) for a in actions]
         if leaf.duty == "mapping" and (len(team.searchers) == EVEN_LANES_TEAM or first_row):
             actions = [_spaced(a, leaf.region, planner.kb.limits) for a in actions]

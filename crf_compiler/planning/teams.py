@@ -51,19 +51,22 @@ class Layout:
     row_order: tuple[int, ...]  # row indices (south to north) from the base side
 
 
-def chord_offsets(n: int) -> list[float]:
+def chord_offsets(n: int, weights: tuple[float, ...] | None = None) -> list[float]:
     """Offsets, in radii from the centre, of the n - 1 parallel chords that cut a disc into n
-    parts of equal area (bisection on the segment area, a fixed number of steps)."""
+    parts of equal area, or of areas in proportion to `weights` (bisection on the segment
+    area, a fixed number of steps)."""
 
     def area(d: float) -> float:  # the unit disc's area left of the chord at offset d
         return math.pi - math.acos(d) + d * math.sqrt(1.0 - d * d)
 
+    w = weights or (1.0,) * n
     out = []
     for i in range(1, n):
+        target = math.pi * sum(w[:i]) / sum(w)
         lo, hi = -1.0, 1.0
         for _ in range(60):
             mid = (lo + hi) / 2.0
-            lo, hi = (mid, hi) if area(mid) < i * math.pi / n else (lo, mid)
+            lo, hi = (mid, hi) if area(mid) < target else (lo, mid)
         out.append((lo + hi) / 2.0)
     return out
 
@@ -100,6 +103,38 @@ def layout(center: Point, radius_m: float, base_xy: Point, columns: int, rows: i
     if abs(cy + radius_m - base_xy[1]) < abs(cy - radius_m - base_xy[1]):
         order.reverse()
     return Layout(center, radius_m, x_cuts, y_cuts, tuple(order))
+
+
+def lane_layout(
+    center: Point,
+    radius_m: float,
+    base_xy: Point,
+    columns: int,
+    rows: int,
+    lane_m: float,
+    outer_weight: float = 1.0,
+) -> Layout:
+    """As `layout`, with rows whole numbers of search lanes high: the fewest lanes `lane_m`
+    apart over the zone's height, shared among the rows (the rows flown first take one more
+    where they do not divide), each row as high as its lanes' share of the height, so that a
+    lawnmower lays no lane more than it must. With three or more columns the two outer ones
+    get `outer_weight` times an inner one's area (their lanes reach the disc's slanted edge
+    on one side, where lanes and turns are longer)."""
+    cx, cy = center
+    weights = None
+    if columns >= 3:
+        weights = (outer_weight,) + (1.0,) * (columns - 2) + (outer_weight,)
+    x_cuts = tuple(cx + d * radius_m for d in chord_offsets(columns, weights))
+    lanes = max(rows, math.ceil(2.0 * radius_m / lane_m - 1e-9))
+    flown = [lanes // rows + (1 if k < lanes % rows else 0) for k in range(rows)]
+    base_south = abs(cy - radius_m - base_xy[1]) <= abs(cy + radius_m - base_xy[1])
+    south_north = flown if base_south else flown[::-1]
+    y, cuts = cy - radius_m, []
+    for n in south_north[:-1]:
+        y += 2.0 * radius_m * n / lanes
+        cuts.append(y)
+    order = tuple(range(rows)) if base_south else tuple(reversed(range(rows)))
+    return Layout(center, radius_m, x_cuts, tuple(cuts), order)
 
 
 def _cut(cuts: tuple[float, ...], i: int) -> tuple[float | None, float | None]:

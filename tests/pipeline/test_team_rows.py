@@ -4,6 +4,7 @@ the form verifies and is faster than `teams`, which waits for that mapping on th
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
 from crf_compiler.pipeline import plan_mission
 from crf_compiler.planning import team_leads as L
+from crf_compiler.planning import teams as T
 from crf_compiler.planning.emit import TaskBlock
 from crf_compiler.planning.tactics import TacticsPlanner
 from knowledge_base.generator import generate_scene
@@ -90,3 +92,17 @@ def test_the_searcher_waits_for_the_strip_the_mappers_first_lane_maps():
                      "pattern lawnmower altitude 30 m"], "mapping_1_1.done")  # fmt: skip
     assert L.lead(late, wide, (-20.0, 0.0), 72.0, lim, True)
     assert late.actions[1:3] == ["goto (0, 67) altitude 72 m", "hold until mapping_1_1.done"]
+
+
+def test_lane_rows_lay_the_fewest_lanes_and_outer_columns_are_smaller():
+    center, r, spacing = (400.0, 500.0), 500.0, 54.0
+    lay = T.lane_layout(center, r, (0.0, 0.0), 4, 4, spacing, 0.93)
+    edges = [center[1] - r, *lay.y_cuts, center[1] + r]
+    lanes = [math.ceil((b - a) / spacing - 1e-9) for a, b in zip(edges, edges[1:], strict=False)]
+    assert sum(lanes) == math.ceil(2.0 * r / spacing) == 19  # equal rows (250 m) lay 20
+    assert lanes == [5, 5, 5, 4] and lay.row_order == (0, 1, 2, 3)  # the base is south
+    north = T.lane_layout(center, r, (0.0, 2000.0), 4, 4, spacing)
+    assert north.row_order == (3, 2, 1, 0) and north.y_cuts[0] - (center[1] - r) < 215.0
+    equal = T.layout(center, r, (0.0, 0.0), 4, 4)  # the outer columns' cuts move outwards
+    assert lay.x_cuts[0] < equal.x_cuts[0] and lay.x_cuts[2] > equal.x_cuts[2]
+    assert lay.x_cuts[1] == pytest.approx(center[0])
