@@ -4,6 +4,8 @@ tactics planner, one form's program verified, then refined at each event in turn
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
 from crf_compiler.pipeline import plan_mission
 from crf_compiler.planning.tactics import Policy, TacticsPlanner
@@ -27,6 +29,12 @@ def program_of(scene, kb, form: str | None = None, policy: Policy | None = None)
         return plan_mission(ctx, kb, backend=team, use_embeddings=False).program
     pkg = plan_mission(ctx, kb, backend=team, verify=None, use_embeddings=False)
     return next(a.program_text for a in pkg.attempts if a.name == form)
+
+
+def stored_program(name: str) -> str:
+    """A program as planned for a flight whose refinements are replayed, kept with the tests
+    (tests/support/programs): the planner may change, the refiner's answer on it must not."""
+    return (Path(__file__).parent / "programs" / f"{name}.crf").read_text(encoding="utf-8")
 
 
 def replay(text: str, scene, kb, events: list) -> tuple[list, list]:

@@ -58,8 +58,8 @@ def test_a_hold_is_a_hover_before_the_leg_and_the_scheduler_keeps_its_length():
 
 def test_the_less_delayed_uav_holds_by_the_difference_around_that_time():
     placed = {
-        # a re-routed leg (its own times are re-timed ones): late at the next leg's start
-        "UAV2": [Placed(100.0, 300.0, 100.0, 300.0), Placed(340.0, 400.0, 300.0, 360.0)],
+        # a re-routed leg (its own times are re-timed ones, 40 s longer): late at its end
+        "UAV2": [Placed(100.0, 300.0, 100.0, 300.0, 40.0), Placed(340.0, 400.0, 300.0, 360.0)],
         "UAV7": [Placed(100.0, 250.0, 100.0, 250.0), Placed(250.0, 380.0, 250.0, 380.0)],
     }
     holds: dict = {}

@@ -16,6 +16,7 @@ UNMAPPED_REACH_M = 60.0  # a gap farther than this past a zone's mapping disc is
 UNMAPPED_CELL_M = 5.0  # two raster cell diagonals (the check's conservative cells), and slack
 GAP_DISCS = 3  # gap discs per zone before its whole ring is widened instead
 GAP_SPARE_M = 12.0  # a gap disc reaches this far past a cell's own margin (gaps span cells)
+GAP_CHAIN_M = 25.0  # a cell this near a zone's gap disc is the same gap, however far out
 
 
 @dataclass
@@ -48,7 +49,8 @@ def widen(report, zones, map_alts, wind_margin_m: float, tracking_m: float, gaps
             discs = [wind_disc(w, a, wind_margin_m) for a in map_alts]
             r_map = max((c.radius for c in discs if c is not None), default=0.0)
             past = math.dist(cell, w.center[:2]) - r_map
-            if r_map == 0.0 or past > UNMAPPED_REACH_M:
+            if r_map == 0.0 or (past > UNMAPPED_REACH_M
+                                and not _beside(cell, gaps.discs.get(w.id, ()))):  # fmt: skip
                 continue  # not the gap this zone left
             mine = gaps.discs.setdefault(w.id, [])
             if len(mine) < GAP_DISCS:
@@ -59,3 +61,10 @@ def widen(report, zones, map_alts, wind_margin_m: float, tracking_m: float, gaps
             if need > gaps.ring_m.get(w.id, UNMAPPED_M) + 1e-6:
                 gaps.ring_m[w.id], grew = need, True
     return grew
+
+
+def _beside(cell, discs) -> bool:
+    """Does the cell lie within GAP_CHAIN_M of one of the zone's gap discs? A strip the
+    zone's cut rows left unmapped can reach farther out than the zone's own reach; the detours
+    round its gap discs then meet it cell by cell, farther out each time."""
+    return any(math.dist(cell, c) - r <= GAP_CHAIN_M for c, r in discs)

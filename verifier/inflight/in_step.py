@@ -38,10 +38,16 @@ class Placed:
     new_t1: float
     old_t0: float
     old_t1: float
+    grown_s: float = 0.0  # how much longer it flies than in the confirmed plan (re-routed)
 
     @property
     def delay_s(self) -> float:
         return self.new_t0 - self.old_t0
+
+    @property
+    def end_delay_s(self) -> float:
+        """How late it ends against the confirmed plan."""
+        return self.delay_s + self.grown_s
 
 
 def insert_holds(pieces: list[Piece], holds: dict[float, float], t_now: float) -> list[str]:
@@ -69,13 +75,18 @@ def _latest(placed: list[Placed], t_s: float, t_now: float) -> Placed | None:
 
 
 def _delay(placed: list[Placed], t_s: float, t_now: float) -> float | None:
-    """How late the UAV is around t_s: at the start of the piece it flies then, or at the start
-    of the next (a re-routed piece is longer, and its own times are re-timed ones)."""
+    """How late the UAV is around t_s: flying a piece then, the later of its start and its end
+    (a re-routed piece is longer); hovering after it, also at the start of the next piece. A
+    hover the scheduler lengthened delays only what follows it: a mapper that flies its row on
+    time and then waits longer for its detoured searcher is not late while it flies that row."""
     p = _latest(placed, t_s, t_now)
     if p is None:
         return None
     k = placed.index(p)
-    return max(q.delay_s for q in placed[k : k + 2])
+    late = max(p.delay_s, p.end_delay_s)
+    if p.new_t1 >= t_s or k + 1 == len(placed):
+        return late
+    return max(late, placed[k + 1].delay_s)
 
 
 def hold_in_step(

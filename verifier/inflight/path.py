@@ -34,6 +34,7 @@ class Piece:
     hover: bool
     changed: bool = False
     notes: list[str] = field(default_factory=list)
+    grown_s: float = 0.0  # how much longer than in the confirmed plan (re-routed, re-timed)
 
     @property
     def old_t0(self) -> float:

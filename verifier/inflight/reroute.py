@@ -10,6 +10,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from knowledge_base.distance import closest_point
+from knowledge_base.geometry import Polygon
 from verifier.geometry.exact import segment_clear
 from verifier.geometry.keepout import grow, out_of_disc
 from verifier.inflight.path import (
@@ -56,8 +57,7 @@ class Router:
         hit = [k for k in keep if k.segment_distance(p, q) <= 0.0]
         ways = []
         if hit:
-            ring = grow(_Cloud([v for k in hit for v in k.boundary()]), _SLACK_M).boundary()
-            ring = [tuple(v) for v in ring]
+            ring = hull_ring(keep, hit)
             if len(ring) > 1 and ring[0] == ring[-1]:
                 ring = ring[:-1]
             n = len(ring)
@@ -123,6 +123,29 @@ class Router:
                 avoid.append((d, 0.0))
             avoid += [(g, 0.0) for g in hz.gap_discs(w, z_m)]
         return avoid
+
+
+def hull_ring(keep: list, hit: list) -> list:
+    """The hull round the keep-outs `hit`, grown by the slack, with every other keep-out it
+    overlaps taken in too (until none does): a hull edge through one would leave no way
+    along it, and the router's own way round is often far longer (a detour round a wind
+    zone and the gap discs beside it once crossed ground mapped only later)."""
+    hit = list(hit)
+    while True:
+        ring = grow(_Cloud([v for k in hit for v in k.boundary()]), _SLACK_M).boundary()
+        ring = [tuple(v) for v in ring]
+        more = [k for k in keep if k not in hit and _overlaps(k, ring)]
+        if not more:
+            return ring
+        hit += more
+
+
+def _overlaps(region, ring: list) -> bool:
+    """Does the region cross the closed convex ring, or lie inside it?"""
+    closed = ring if ring[0] == ring[-1] else [*ring, ring[0]]
+    if any(region.segment_distance(a, b) <= 0.0 for a, b in zip(closed, closed[1:], strict=False)):
+        return True
+    return Polygon(tuple(closed[:-1])).contains(*region.boundary()[0])
 
 
 class _Cloud:

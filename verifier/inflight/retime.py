@@ -116,7 +116,7 @@ def retime_local(piece: Piece, pts: list, attrs: list[Waypoint], v0: float, flim
         wps.append(replace(attrs[k], t_s=round(old_t[tags[k]] + shift, 3), p=pts[k]))
     wps[0] = replace(piece.head, t_s=wps[0].t_s, p=wps[0].p)
     end_t = round(piece.old_t1 + shift, 3)
-    return Piece(wps, piece.end_p, end_t, False, True, piece.notes)
+    return _grown(piece, Piece(wps, piece.end_p, end_t, False, True, piece.notes))
 
 
 def retime(piece: Piece, pts: list, attrs: list[Waypoint], t0_s: float, v0: float,
@@ -132,4 +132,10 @@ def retime(piece: Piece, pts: list, attrs: list[Waypoint], t0_s: float, v0: floa
         raise RefineError("the refined leg has no length")
     wps = [replace(attrs[e], t_s=t, p=p) for (t, p), e in zip(timed[:-1], edges, strict=True)]
     wps[0] = replace(piece.head, t_s=timed[0][0], p=timed[0][1])
-    return Piece(wps, timed[-1][1], timed[-1][0], False, True, piece.notes)
+    return _grown(piece, Piece(wps, timed[-1][1], timed[-1][0], False, True, piece.notes))
+
+
+def _grown(old: Piece, new: Piece) -> Piece:
+    """`new`, knowing how much longer than the confirmed plan it flies (in_step's delays)."""
+    new.grown_s = old.grown_s + new.duration_s - old.duration_s
+    return new

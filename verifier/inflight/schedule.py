@@ -87,7 +87,7 @@ class Scheduler:
             off = t0 - piece.old_t0
             f.out += [replace(w, t_s=round(w.t_s + off, 3)) for w in piece.wps]
             f.t_s = round(piece.old_t1 + off, 3)
-            self.placed[f.uav].append(Placed(t0, f.t_s, piece.old_t0, piece.old_t1))
+            self.placed[f.uav].append(Placed(t0, f.t_s, piece.old_t0, piece.old_t1, piece.grown_s))
         task = piece.head.task
         if task is not None and self.last_piece.get(task) == (f.uav, f.index):
             self.new_end[task] = f.t_s
