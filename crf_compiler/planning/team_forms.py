@@ -29,6 +29,8 @@ NOTES = {
     "teams": "the zone split among teams (inspector, searchers, relay), each mapping and "
     "searching its band row by row",
     "teams-sequential": "the zone split among teams, each mapping its band, then searching it",
+    "teams-rows-west": "as teams-rows, the western team's columns a little smaller",
+    "teams-rows-east": "as teams-rows, the eastern team's columns a little smaller",
     "teams-rows": "the zone split among teams, each searcher flown out to hold over its first "
     "cell while its mapper maps it, then following the mapper row by row",
 }
@@ -38,6 +40,7 @@ LEAD_SPACING_M = 54.0  # the infrared lanes' spacing at 30 m (1.8 x altitude): w
 # still map a row of five search lanes and its margins.
 OUTER_WEIGHT = 0.93
 LEAD_LEVEL_STEP_M = 8.0
+SHIFT = 0.06  # the variants' share of area moved from one team to the other
 TAIL_FROM_M = 100.0  # relays this high serve their last rows lower (`_relay_tails`)
 TAIL_M = 74.0
 HOLD_ROWS = (1,)  # two searchers: the rows (0-based) whose mapping waits for them
@@ -88,17 +91,28 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
     z = scene.zone
     n_cols = sum(len(t.searchers) for t in teams)
     lay = T.layout(z.center, z.radius_m, scene.base[:2], n_cols, planner.policy.cell_rows)
-    lanes = T.lane_layout(z.center, z.radius_m, scene.base[:2], n_cols, planner.policy.cell_rows,
-                          team_leads.SEARCH_SPACING_M, OUTER_WEIGHT)  # fmt: skip
+    lane_lays = {
+        name: T.lane_layout(
+            z.center,
+            z.radius_m,
+            scene.base[:2],
+            n_cols,
+            planner.policy.cell_rows,
+            team_leads.SEARCH_SPACING_M,
+            w,
+        )  # fmt: skip
+        for name, w in _weights(n_cols).items()
+    }
     schedule = [c.value for c in intent.of_kind("schedule")]
-    names = ["teams-rows", "teams", "teams-sequential"]
+    names = [*lane_lays, "teams", "teams-sequential"]
     if "sequential" in schedule:
         names = ["teams-sequential"]
     out = []
     for name in names:
         form = _sequential if name == "teams-sequential" else _pipelined
-        lead = name == "teams-rows"
-        leaves = form(teams, lanes if lead else lay, scene, groups, lead=lead)
+        lead = name in lane_lays
+        lanes = lane_lays.get(name, lay)
+        leaves = form(teams, lanes, scene, groups, lead=lead)
         relays = {f"relaying_{i}": g for i, g in enumerate(groups, start=1)}
         blocks = [
             _block(planner, intent, scene, tactics, leaf, team, relays.get(leaf.name), lead)
@@ -109,7 +123,7 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
         planner._apply_altitude_bounds(blocks, intent)
         nodes = [leaf for leaf, _ in leaves]
         planner._apply_patterns(blocks, nodes, intent)
-        if name == "teams-rows":
+        if lead:
             _lead_searchers(blocks, teams, scene, planner.kb.limits, lanes)
             _relay_tails(blocks, groups)
         fleet = sorted({(b.uav, leaf.role) for b, leaf in zip(blocks, nodes, strict=True)})
@@ -120,6 +134,26 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
         tree = _tree(intent, teams, leaves)
         used = sorted({tactics[k].name for k in ("mapping", "search", "moving_relay")})
         out.append((name, emit_program(draft), base, tree, used))
+    return out
+
+
+def _weights(columns: int) -> dict[str, tuple[float, ...]]:
+    """`teams-rows` and its variants: the columns' areas (west to east). Four columns: the
+    outer ones at OUTER_WEIGHT of an inner one's (their lanes reach the disc's slanted edge on
+    one side, where lanes and turns are longer). The variants move area between the two teams
+    by SHIFT (the pads' side of the zone, wind zones and lane ends make them unequal), and the
+    planner keeps the fastest that verifies."""
+    if columns == 4:
+        w = [OUTER_WEIGHT, 1.0, 1.0, OUTER_WEIGHT]
+    else:
+        w = [1.0] * columns
+    half = columns // 2
+    out = {"teams-rows": tuple(w)}
+    for side, sign in (("west", -1.0), ("east", 1.0)):
+        shifted = [
+            x * (1.0 + sign * SHIFT if i < half else 1.0 - sign * SHIFT) for i, x in enumerate(w)
+        ]
+        out[f"teams-rows-{side}"] = tuple(shifted)
     return out
 
 

@@ -112,18 +112,14 @@ def lane_layout(
     columns: int,
     rows: int,
     lane_m: float,
-    outer_weight: float = 1.0,
+    weights: tuple[float, ...] | None = None,
 ) -> Layout:
     """As `layout`, with rows whole numbers of search lanes high: the fewest lanes `lane_m`
     apart over the zone's height, shared among the rows (the rows flown first take one more
     where they do not divide), each row as high as its lanes' share of the height, so that a
-    lawnmower lays no lane more than it must. With three or more columns the two outer ones
-    get `outer_weight` times an inner one's area (their lanes reach the disc's slanted edge
-    on one side, where lanes and turns are longer)."""
+    lawnmower lays no lane more than it must; columns of areas in proportion to `weights`
+    (west to east; None: equal)."""
     cx, cy = center
-    weights = None
-    if columns >= 3:
-        weights = (outer_weight,) + (1.0,) * (columns - 2) + (outer_weight,)
     x_cuts = tuple(cx + d * radius_m for d in chord_offsets(columns, weights))
     lanes = max(rows, math.ceil(2.0 * radius_m / lane_m - 1e-9))
     flown = [lanes // rows + (1 if k < lanes % rows else 0) for k in range(rows)]

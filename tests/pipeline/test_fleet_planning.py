@@ -73,7 +73,13 @@ def _clipped_area(poly: Polygon, zone) -> float:
 @pytest.mark.parametrize("fleet", ["six", "nine"])
 def test_team_forms_come_first_use_every_searcher_and_are_deterministic(fleet):
     forms, _, kb = _attempts(fleet, 4)
-    assert list(forms)[:3] == ["teams-rows", "teams", "teams-sequential"]
+    assert list(forms)[:5] == [
+        "teams-rows",
+        "teams-rows-west",
+        "teams-rows-east",
+        "teams",
+        "teams-sequential",
+    ]
     text = forms["teams"]
     for uav, spec in kb.fleet.items():
         if spec.role != "relay":

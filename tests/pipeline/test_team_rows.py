@@ -50,6 +50,15 @@ def test_searchers_fly_out_and_hold_over_their_first_cell(fleet):
         assert goto and float(goto.group(3)) >= 63.0  # over the safe transit bound
         assert re.match(r"hold until mapping_\d_1\.(done|covered\(polygon .+, 100%\))$", actions[2])
         assert actions[3].startswith("scan ")
+    # the 110 m relay serves the last rows at 74 m, once its searchers' rows before are done
+    assert re.search(r"^  relay (UAV\d+, UAV\d+) altitude 110 m until search_\d_3\.done\n"
+                     r"  relay \1 altitude 74 m$", text, re.M)  # fmt: skip
+    # the variants move area between the teams: the first cut lies west, then east
+    first = [re.search(r"^task search_1_1 by \w+ \{\n(?:.*\n)*?  scan polygon (.*?) with",
+                       forms[f], re.M).group(1) for f in ("teams-rows-west", "teams-rows",
+                                                          "teams-rows-east")]  # fmt: skip
+    east = [max(float(x) for x, _ in re.findall(r"\((-?\d+), (-?\d+)\)", p)) for p in first]
+    assert east[0] < east[1] < east[2]
     v = verify(text, "teams-rows.crf", scene, kb)
     assert v.verdict == "valid", [(d.code, d.message) for d in v.diagnostics if d.is_error]
     teams = verify(forms["teams"], "teams.crf", scene, kb)
@@ -96,7 +105,7 @@ def test_the_searcher_waits_for_the_strip_the_mappers_first_lane_maps():
 
 def test_lane_rows_lay_the_fewest_lanes_and_outer_columns_are_smaller():
     center, r, spacing = (400.0, 500.0), 500.0, 54.0
-    lay = T.lane_layout(center, r, (0.0, 0.0), 4, 4, spacing, 0.93)
+    lay = T.lane_layout(center, r, (0.0, 0.0), 4, 4, spacing, (0.93, 1.0, 1.0, 0.93))
     edges = [center[1] - r, *lay.y_cuts, center[1] + r]
     lanes = [math.ceil((b - a) / spacing - 1e-9) for a, b in zip(edges, edges[1:], strict=False)]
     assert sum(lanes) == math.ceil(2.0 * r / spacing) == 19  # equal rows (250 m) lay 20
