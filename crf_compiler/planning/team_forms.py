@@ -41,8 +41,6 @@ LEAD_SPACING_M = 54.0  # the infrared lanes' spacing at 30 m (1.8 x altitude): w
 OUTER_WEIGHT = 0.93
 LEAD_LEVEL_STEP_M = 8.0
 SHIFT = 0.06  # the variants' share of area moved from one team to the other
-TAIL_FROM_M = 100.0  # relays this high serve their last rows lower (`_relay_tails`)
-TAIL_M = 74.0
 HOLD_ROWS = (1,)  # two searchers: the rows (0-based) whose mapping waits for them
 ARRIVED_PCT = 5  # a searcher has reached its cell and begun its lanes
 _ALT = re.compile(r"(takeoff|altitude) (\d+(?:\.\d+)?) m")
@@ -125,7 +123,6 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
         planner._apply_patterns(blocks, nodes, intent)
         if lead:
             _lead_searchers(blocks, teams, scene, planner.kb.limits, lanes)
-            _relay_tails(blocks, groups)
         fleet = sorted({(b.uav, leaf.role) for b, leaf in zip(blocks, nodes, strict=True)})
         links = _links(groups, planner.kb.limits)
         rest = planner._constraints(intent, scene, base, nodes, fleet, blocks)
@@ -325,31 +322,6 @@ def _lead_searchers(blocks: list[TaskBlock], teams: list[T.Team], scene, lim, la
             search, mapping = by_name[f"search_{c + 1}_1"], by_name[f"mapping_{k}_1"]
             alt = team_leads.HOLD_M[min(rank, len(team_leads.HOLD_M) - 1)]
             team_leads.lead(search, mapping, pad, alt, lim, north)
-
-
-def _relay_tails(blocks: list[TaskBlock], groups: list[T.RelayGroup]) -> None:
-    """`teams-rows`: a relay over TAIL_FROM_M serves its UAVs lower once their searchers have
-    searched all but their last row, so that it lands sooner after them (from 74 m, 37 s,
-    not 55 s from 110 m): over the searchers' 63 m way home, under every mapper's level."""
-    last: dict[str, TaskBlock] = {}
-    for b in blocks:
-        if b.name.startswith("search_"):
-            last[b.uav] = b  # blocks in row order: the UAV's last row wins
-    for g in groups:
-        if g.altitude_m < TAIL_FROM_M:
-            continue
-        before = []
-        for u in g.served:
-            if u in last:
-                col, row = last[u].name.removeprefix("search_").split("_")
-                before.append(f"search_{col}_{int(row) - 1}.done")
-        relay = next(b for b in blocks if b.uav == g.relay)
-        line = f"relay {', '.join(g.served)} altitude {fmt_num(g.altitude_m)} m"
-        if not before or line not in relay.actions:
-            continue
-        i = relay.actions.index(line)
-        tail = f"relay {', '.join(g.served)} altitude {fmt_num(TAIL_M)} m"
-        relay.actions[i : i + 1] = [f"{line} until {' and '.join(before)}", tail]
 
 
 def _lift_second_searchers(blocks: list[TaskBlock], teams: list[T.Team]) -> None:

@@ -50,9 +50,6 @@ def test_searchers_fly_out_and_hold_over_their_first_cell(fleet):
         assert goto and float(goto.group(3)) >= 63.0  # over the safe transit bound
         assert re.match(r"hold until mapping_\d_1\.(done|covered\(polygon .+, 100%\))$", actions[2])
         assert actions[3].startswith("scan ")
-    # the 110 m relay serves the last rows at 74 m, once its searchers' rows before are done
-    assert re.search(r"^  relay (UAV\d+, UAV\d+) altitude 110 m until search_\d_3\.done\n"
-                     r"  relay \1 altitude 74 m$", text, re.M)  # fmt: skip
     # the variants move area between the teams: the first cut lies west, then east
     first = [re.search(r"^task search_1_1 by \w+ \{\n(?:.*\n)*?  scan polygon (.*?) with",
                        forms[f], re.M).group(1) for f in ("teams-rows-west", "teams-rows",
