@@ -17,6 +17,14 @@ from crf_compiler.planning.rows import coordinated_rows
 from crf_compiler.planning.tree import Decomposition
 
 CIRCULAR = ("NE", "NW", "SW", "SE")
+# The coordinated-rows forms, by when the relay heads home (planning.rows.relay_tail): as the
+# searcher begins its last lane, once it has searched what the relay's pad does not reach,
+# or after everyone has landed (the mapper then waits over the last row)
+ROW_FORMS = (
+    ("coordinated-rows", "begun"),
+    ("coordinated-rows-late", "far"),
+    ("coordinated-rows-escort", ""),
+)
 SIGNS = {"NE": (1, 1), "NW": (-1, 1), "SW": (-1, -1), "SE": (1, -1)}
 
 NOTES = {
@@ -25,7 +33,12 @@ NOTES = {
     "coordinated": "mapper and searcher cell by cell as a team: the mapper maps the "
     "next cell while the searcher searches the one before, one relay serving both",
     "coordinated-rows": "mapper and searcher row by row across the zone, in step: the mapper "
-    "maps the next row alongside the searcher's lanes, one relay serving both",
+    "maps the next row alongside the searcher's lanes, one relay serving both; the mapper goes "
+    "home after its last row and the relay lands with the searcher",
+    "coordinated-rows-late": "coordinated-rows with the relay going home once the searcher "
+    "has searched the part of the last row out of reach from the relay's pad",
+    "coordinated-rows-escort": "coordinated-rows with the mapper waiting over the last row "
+    "and the relay serving both until they have landed",
     "fixed-relay": "a fixed relay station instead of a moving relay",
     "whole-zone": "scans of the whole zone, lanes routed around the avoided sector",
     "sequential": "map everything, then search",
@@ -121,9 +134,10 @@ def candidate_forms(
     )
     if mapped_search and region == "zone" and not sectors_split and coordinated:
         z = scene.zone
-        rows = coordinated_rows(scene, kb)
-        if rows:
-            out.append(("coordinated-rows", replace(base, rows=rows), "moving_relay"))
+        for name, leaves in ROW_FORMS:
+            rows = coordinated_rows(scene, kb, relay_leaves=leaves)
+            if rows:
+                out.append((name, replace(base, rows=rows), "moving_relay"))
         cells = zone_cells(z.center, z.radius_m, scene.base[:2], rows=policy.cell_rows)
         cells_text = tuple(polygon_text(c) for c in cells)
         out.append(("coordinated", replace(base, cells=cells_text), "moving_relay"))

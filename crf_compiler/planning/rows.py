@@ -1,29 +1,37 @@
 """Rows of a zone for the coordinated map-and-search form `coordinated-rows` (issue 15).
 
-The zone is cut into rows across its whole width, stacked in y, each two search lanes high, so
-that one mapping lane maps a row and its margin. Rows run from the side away from the base to
-the side of the base: the searcher ends its work next to the base instead of flying home from
-the far side (both UAVs fly out once; the searcher's first row is mapped while it flies there).
-The two UAVs keep in step: the mapper maps row k + 1 alongside the searcher's first lane of row
-k, flies back along the row with its second lane, and waits at the row's far end for the
-searcher to finish row k, so the two stay one row apart and a single relay keeps both; the
-searcher waits once, near its first lane, for the first row's mapping. Every row's lanes run
-along x (the lowering's first lane direction) and start at the far end from the base.
+The zone is cut into rows across its whole width, stacked in y, two search lanes high (the
+fewest lanes that cover the zone, so with an odd count the last row is a single lane), so that
+one mapping lane maps a row and its margin. Rows run from the side away from the base to the
+side of the base: the searcher ends its work next to the base instead of flying home from
+the far side. Both UAVs fly out to row 1's far end; the mapper maps row 1 on its way back
+towards the base and row 2 on its way out again, and the searcher follows it along row 1 as
+soon as the start of its first lane is mapped. From then on the two keep in step: the mapper
+maps row k + 1 alongside the searcher's first lane of row k, flies back along the row with
+its second lane, and waits at the row's far end for the searcher to finish row k, so the two
+stay one row apart and a single relay keeps both. Every row's lanes run along x (the
+lowering's first lane direction). After its last row the mapper goes home mapping the
+searcher's way home (a strip to the base), so that the searcher flies home low; the relay
+then lands with the searcher (`relay_tail`), or, in the escort variant, the mapper waits over
+the last row and the relay serves both until they have landed.
 """
 
 from __future__ import annotations
 
 import math
 import re
+from dataclasses import replace
 from typing import Any
 
 from crf_compiler.grounding.context import fmt_num, fmt_point
 from crf_compiler.planning.cells import Point, clip, polygon_text
 from crf_compiler.planning.teams import disc_polygon
-from crf_compiler.planning.tree import RowStep
+from crf_compiler.planning.tree import COORDINATED_RELEASE_PCT, RowStep
 
 LANES_PER_ROW = 2  # one mapping lane (180 m of footprint, less 2 x 30 m margin) maps two
-ROW_SLACK_M = 3.0  # rows a little under two spacings: the pattern lays ceil(height / spacing)
+# Lanes at least this much under the spacing, so that whole-metre vertices keep a row's lane
+# count: the pattern lays ceil(height / spacing)
+LANE_SLACK_M = 1.0
 END_INSET_M = 25.0  # the mapper waits and the searcher holds this far inside the zone's edge
 HOLD_ABOVE_TRANSIT_M = 10.0  # the searcher's wait over unmapped ground keeps clear of the bound
 ARC_VERTICES = 72
@@ -35,6 +43,29 @@ MARK_LENGTH_M = 50.0
 MARK_HALF_WIDTH_M = 15.0
 MARK_INSET_M = 5.0
 MARK_COVERED_PCT = 50
+# The searcher begins row 1 behind the mapper, once this much of the box at the start of its
+# first lane (this long) is mapped
+START_BOX_LENGTH_M = 40.0
+START_COVERED_PCT = 90
+END_CAP_M = 100.0  # a single-lane last row: its last scan (`end_cap`)
+# The relay's landing with the searcher (`relay_tail`): the searcher's lanes and turns reach
+# this far past its row; the searcher has begun its last lane once it has covered this share
+# of it (past its other lanes); a margin on the searcher's way home (the relay lands a little
+# after it rather than before).
+LANE_OVERSHOOT_M = 40.0
+LAST_LANE_BEGUN_PCT = 5
+FAR_COVERED_PCT = 90
+MIN_PIECE_M2 = 2000.0
+HOME_MARGIN_S = 5.0
+WAY_HALF_WIDTH_M = 15.0  # the searcher's way home, mapped 30 m wider each side (the margin)
+
+
+def row_height(radius_m: float, spacing_m: float) -> float:
+    """Rows' height: the zone's height in the fewest lanes a spacing apart (less the slack),
+    two lanes a row, so that with an odd count the last row is a single lane (issue 15: rows
+    of two full spacings left a last row a few metres over one spacing, two lanes)."""
+    lanes = math.ceil(2.0 * radius_m / (spacing_m - LANE_SLACK_M))
+    return LANES_PER_ROW * 2.0 * radius_m / lanes
 
 
 def row_edges(center: Point, radius_m: float, base_xy: Point, height_m: float) -> list[float]:
@@ -105,43 +136,237 @@ def lane_end_mark(edges: list[float], k: int, spacing_m: float, zone: Any, base_
     return [(x0, lo), (x1, lo), (x1, hi), (x0, hi)]
 
 
-def coordinated_rows(scene: Any, kb: Any) -> tuple[RowStep, ...]:
-    """The rows in the order flown, each with what the mapper does after mapping it and what
-    the searcher does before searching it (see the module doc); () when the zone has fewer
-    than three rows or the knowledge base has no lawnmower mapping and search tactics."""
-    lim = kb.limits
+def _layout(scene: Any, kb: Any):
+    """(row edges, row polygons, search lane spacing, mapping and search altitudes), or None
+    without the knowledge base's lawnmower mapping and search tactics."""
     map_alt_m, search_alt_m = lawnmower_altitude(kb, "mapping"), lawnmower_altitude(kb, "search")
     if map_alt_m is None or search_alt_m is None:
-        return ()
-    spacing = lim.lane_spacing_m("infrared", search_alt_m)
+        return None
+    spacing = kb.limits.lane_spacing_m("infrared", search_alt_m)
     z, base = scene.zone, scene.base[:2]
-    edges = row_edges(z.center, z.radius_m, base, LANES_PER_ROW * spacing - ROW_SLACK_M)
-    polys = [polygon_text(p) for p in row_polygons(z.center, z.radius_m, edges)]
+    edges = row_edges(z.center, z.radius_m, base, row_height(z.radius_m, spacing))
+    return edges, row_polygons(z.center, z.radius_m, edges), spacing, map_alt_m, search_alt_m
+
+
+def end_cap(row: list[Point], edges: list[float], spacing_m: float, zone_x: float, base_xy):
+    """A single-lane last row as two regions, the rest and its END_CAP_M nearest the base in x:
+    the lowering lays a UAV's last scan (served by a relay) ending nearest the base, and for a
+    whole single-lane row that is often many short lanes across it, ending at a corner, not
+    one lane (seed 5: 118 s instead of about 50); the rest, not the last scan, keeps the
+    pattern's order (one lane along x, from the end nearest the searcher). None for a row of
+    more lanes, whose lanes end at the far side."""
+    if math.ceil(abs(edges[-1] - edges[-2]) / spacing_m - 1e-9) > 1:
+        return None
+    u = -1.0 if base_xy[0] <= zone_x else 1.0  # towards the base in x
+    near = max(u * p[0] for p in row)
+    cut = near - END_CAP_M
+    rest, cap = clip(row, u, 0.0, cut), clip(row, -u, 0.0, -cut)
+    if len(rest) < 3 or len(cap) < 3:
+        return None
+    return [rest, cap]
+
+
+def lane_start(zone: Any, base_xy: Point, y: float, half_band_m: float, footprint_m: float):
+    """Where a lane at `y` starts at the zone's far end from the base: as far out as its
+    footprint must reach to cover the zone's edge across its band (as the lawnmower lays it)."""
+    cx, cy = zone.center
+    out = 0.0
+    for i in range(21):
+        dy = -half_band_m + 2.0 * half_band_m * i / 20.0
+        half = math.sqrt(max(0.0, zone.radius_m**2 - (y + dy - cy) ** 2))
+        out = max(out, half - math.sqrt(max(0.0, footprint_m**2 - dy * dy)))
+    away = 1.0 if base_xy[0] <= cx else -1.0
+    return (round(cx + away * out), round(y))
+
+
+def start_box(hold: Point, zone_x: float, base_xy: Point) -> list[Point]:
+    """The start of the searcher's first lane: START_BOX_LENGTH_M from `hold` towards the base
+    in x, MARK_HALF_WIDTH_M each side of it."""
+    toward = -1.0 if base_xy[0] <= zone_x else 1.0
+    x0, x1 = sorted((hold[0], hold[0] + toward * START_BOX_LENGTH_M))
+    lo, hi = hold[1] - MARK_HALF_WIDTH_M, hold[1] + MARK_HALF_WIDTH_M
+    return [(x0, lo), (x1, lo), (x1, hi), (x0, hi)]
+
+
+def last_lane_y(edges: list[float], spacing_m: float) -> float:
+    """The y of the last row's lane nearest the base (the lanes centred in the row)."""
+    a, b = edges[-2], edges[-1]
+    return b - (b - a) * 0.5 / max(1, math.ceil(abs(b - a) / spacing_m))
+
+
+def way_home(edges: list[float], spacing_m: float, zone: Any, base_xy: Point) -> list[Point]:
+    """A strip from the base-side end of the last row's last lane (the lane nearest the base,
+    where the searcher's last scan ends) to the base, WAY_HALF_WIDTH_M each side."""
+    cx, cy = zone.center
+    y = last_lane_y(edges, spacing_m)
+    half = math.sqrt(max(0.0, zone.radius_m**2 - (y - cy) ** 2))
+    start = (cx + (-1.0 if base_xy[0] <= cx else 1.0) * half, y)
+    dx, dy = base_xy[0] - start[0], base_xy[1] - start[1]
+    n = math.hypot(dx, dy) or 1.0
+    ox, oy = -dy / n * WAY_HALF_WIDTH_M, dx / n * WAY_HALF_WIDTH_M
+    return [
+        (start[0] + ox, start[1] + oy),
+        (base_xy[0] + ox, base_xy[1] + oy),
+        (base_xy[0] - ox, base_xy[1] - oy),
+        (start[0] - ox, start[1] - oy),
+    ]
+
+
+def coordinated_rows(scene: Any, kb: Any, relay_leaves: str = "") -> tuple[RowStep, ...]:
+    """The rows in the order flown, each with what the mapper does after mapping it and what
+    the searcher does before searching it (see the module doc); () when the zone has fewer
+    than three rows or the knowledge base has no lawnmower mapping and search tactics.
+    `relay_leaves` "" (escort): after the last row the mapper waits over it until the searcher
+    has nearly covered it, and the relay serves both until they have landed; else the mapper
+    goes home
+    once the searcher's first lane of the row before is done, mapping the searcher's way home
+    (over unmapped ground it would climb to the transit altitude and land from there), and
+    `relay_tail` lands the relay with the searcher (`relay_leaves`: when it heads home)."""
+    escort = not relay_leaves
+    layout = _layout(scene, kb)
+    if layout is None:
+        return ()
+    edges, points, spacing, map_alt_m, search_alt_m = layout
+    lim, z, base = kb.limits, scene.zone, scene.base[:2]
+    search_fp_m = search_alt_m * math.tan(lim.sensors["infrared"].field_of_view_rad / 2.0)
+    polys = [polygon_text(p) for p in points]
     n = len(polys)
     if n < 3:
         return ()
     at = f"altitude {fmt_num(map_alt_m)} m"
     steps = []
     for k in range(n):
-        if k == 0:
+        if k <= 1:  # rows 1 and 2 mapped in one go, out along row 1 and back along row 2
             then: tuple[str, ...] = ()
         else:  # wait at the row's near end for the searcher's first lane of row k - 1 to get
             # there, then fly back with it
             mark = polygon_text(lane_end_mark(edges, k - 1, spacing, z, base))
-            wait = f"hold until searching_{k}.covered({mark}, {MARK_COVERED_PCT}%)"
+            then = (f"hold until searching_{k}.covered({mark}, {MARK_COVERED_PCT}%)",)
             if k + 1 < n:  # back along the row with the searcher, to where row k + 2 starts
                 goal = far_end(z.center, z.radius_m, base, edges[k + 1])
-            else:  # the last row mapped: wait over its middle while the searcher finishes
+                then += (f"goto {fmt_point(goal)} {at}",)
+            elif escort:  # the last row mapped: wait over its middle while the searcher ends
                 goal = (round(z.center[0]), round((edges[k] + edges[k + 1]) / 2.0))
-            then = (wait, f"goto {fmt_point(goal)} {at}")
+                then += (f"goto {fmt_point(goal)} {at}",)
+            else:  # home over the searcher's way home, mapping it: it flies home low
+                way = polygon_text(way_home(edges, spacing, z, scene.base[:2]))
+                then += (f"scan {way} with scene pattern lawnmower {at}",)
         lead: tuple[str, ...] = ()
-        if k == 0:
-            first_lane = edges[0] + math.copysign(spacing / 2.0, edges[1] - edges[0])
-            hold = far_end(z.center, z.radius_m, base, first_lane)
+        mapper_lead: tuple[str, ...] = ()
+        if k == 0:  # both fly out to row 1's far end; the searcher follows the mapper's lane
+            first_lane = edges[0] + (edges[1] - edges[0]) * 0.5 / LANES_PER_ROW
+            hold = lane_start(z, base, first_lane, spacing / 2.0, search_fp_m)
             hold_alt = lim.safe_transit_altitude_m + HOLD_ABOVE_TRANSIT_M
+            start = polygon_text(start_box(hold, z.center[0], base))
             lead = (
                 f"goto {fmt_point(hold)} altitude {fmt_num(hold_alt)} m",
-                "hold until mapping_1.done",
+                f"hold until mapping_1.covered({start}, {START_COVERED_PCT}%)",
             )
-        steps.append(RowStep(polys[k], then, lead))
+            mid = far_end(z.center, z.radius_m, base, (edges[0] + edges[1]) / 2.0)
+            mapper_lead = (f"goto {fmt_point(mid)} {at}",)
+        steps.append(RowStep(polys[k], then, lead, mapper_lead=mapper_lead))
+    cap = end_cap(points[-1], edges, spacing, z.center[0], base)
+    if cap:  # the last lane in two scans: see end_cap
+        steps[-1] = replace(steps[-1], search_region=";".join(polygon_text(p) for p in cap))
+    if escort:
+        release = f"searching_{n}.covered({polys[-1]}, {COORDINATED_RELEASE_PCT}%)"
+        steps[-1] = replace(steps[-1], mapper_release=release)
+    else:
+        steps[-1] = replace(steps[-1], relay_leaves=relay_leaves)
     return tuple(steps)
+
+
+def _to_segment_m(p: Point, a: Point, b: Point) -> float:
+    ax, ay, bx, by = a[0], a[1], b[0], b[1]
+    dx, dy = bx - ax, by - ay
+    s = ((p[0] - ax) * dx + (p[1] - ay) * dy) / max(dx * dx + dy * dy, 1e-9)
+    s = min(1.0, max(0.0, s))
+    return math.hypot(p[0] - ax - s * dx, p[1] - ay - s * dy)
+
+
+def _area_m2(poly: list[Point]) -> float:
+    pairs = zip(poly, poly[1:] + poly[:1], strict=True)
+    return 0.5 * abs(sum(p[0] * q[1] - q[0] * p[1] for p, q in pairs))
+
+
+def far_pieces(row: list[Point], pad: Point, reach_m: float) -> list[list[Point]] | None:
+    """The parts of the (convex) row beyond `reach_m` of `pad` in x, cut square to the rows so
+    that what is left is all within reach; None when no part of the row is."""
+    dy = max(abs(p[1] - pad[1]) for p in row)
+    if dy >= reach_m:
+        return None
+    w = math.sqrt(reach_m * reach_m - dy * dy)
+    pieces = [clip(row, -1.0, 0.0, -(pad[0] + w)), clip(row, 1.0, 0.0, pad[0] - w)]
+    return [p for p in pieces if len(p) >= 3 and _area_m2(p) >= MIN_PIECE_M2]
+
+
+def wait_point(rows: list[list[Point]], y: float, zone_x: float, base_xy: Point, reach_m: float):
+    """The point on the line `y` nearest the base in x from which the vertices of `rows` (the
+    last two) are within `reach_m`: all of the last row, of the one before those on the far
+    side of the point (the searcher's lane towards them; its lane from them heads for the
+    base, as the relay does), or None."""
+    u = 1.0 if base_xy[0] <= zone_x else -1.0  # away from the base in x
+    lo, hi = -math.inf, math.inf  # bounds on u * x
+    for k, row in enumerate(rows):
+        for p in row:
+            dy = abs(p[1] - y)
+            if dy >= reach_m:
+                return None
+            w = math.sqrt(reach_m * reach_m - dy * dy)
+            lo = max(lo, u * p[0] - w)
+            hi = min(hi, u * p[0] + w) if k == len(rows) - 1 else hi
+    if lo > hi:
+        return None
+    return (u * max(lo, min(hi, u * base_xy[0])), y)
+
+
+def relay_tail(
+    scene: Any, kb: Any, names: dict[str, str], served: str, relay_alt_m: float, leaves: str
+):
+    """The relay's actions after its takeoff when the mapper goes home once its last row is
+    mapped (issue 15): it serves both until the mapper's last scan is done (it ends at the
+    base), then waits at a point from which it reaches all of the searcher's last two rows
+    until the searcher has begun its last lane (heading for the base; `leaves` "begun") or
+    has searched the parts of the last row out of reach from the relay's pad ("far"), flies
+    to its pad, waits there until the searcher's last scan is done (task `names["last_search"]`,
+    which must end with that scan) and lands from a height it takes as long to come down from
+    as the searcher takes to fly home and land, so that the two land together. `names`: the
+    searcher, the relay, the searcher's last task and the mapper's last task. None when no
+    such point exists (the relay then serves until both have landed)."""
+    layout = _layout(scene, kb)
+    pad_of, home_of = scene.uav_start(names["relay"]), scene.uav_start(names["searcher"])
+    if layout is None or pad_of is None or home_of is None:
+        return None
+    edges, points, spacing, _, search_alt_m = layout
+    lim, z, row = kb.limits, scene.zone, points[-1]
+    pad, home = pad_of.position[:2], home_of.position[:2]
+    # the searcher's way home from its last row and its landing, in seconds
+    near_m = min(_to_segment_m(home, a, b) for a, b in zip(row, row[1:] + row[:1], strict=True))
+    home_s = near_m / lim.cruise_speed_mps + search_alt_m / lim.descent_rate_mps + HOME_MARGIN_S
+    low = lim.descent_rate_mps * home_s
+    low_m = min(relay_alt_m, max(lim.safe_transit_altitude_m, 5.0 * math.ceil(low / 5.0)))
+    link_m = lim.relay_link_m - 2.0 * lim.tracking_margin_m
+    reach = math.sqrt(link_m * link_m - (low_m - search_alt_m) ** 2) - LANE_OVERSHOOT_M
+    q = wait_point(points[-2:], last_lane_y(edges, spacing), z.center[0], scene.base[:2], reach)
+    if q is None:
+        return None
+    last, low_alt = names["last_search"], f"altitude {fmt_num(low_m)} m"
+    if leaves == "far":
+        pieces = far_pieces(row, pad, reach)
+        if not pieces:
+            return None
+        left = " and ".join(
+            f"{last}.covered({polygon_text(p)}, {FAR_COVERED_PCT}%)" for p in pieces
+        )
+    else:
+        lanes = max(1, math.ceil(abs(edges[-1] - edges[-2]) / spacing))
+        begun = round(100.0 * (lanes - 1) / lanes) + LAST_LANE_BEGUN_PCT
+        left = f"{last}.covered({polygon_text(row)}, {begun}%)"
+    return [
+        f"relay {served} altitude {fmt_num(relay_alt_m)} m until {names['mapper_last']}.done",
+        f"goto {fmt_point((round(q[0]), round(q[1])))} {low_alt}",
+        f"hold until {left}",
+        f"goto {fmt_point((round(pad[0]), round(pad[1])))} {low_alt}",
+        f"hold until {last}.done",
+        "return",
+    ]

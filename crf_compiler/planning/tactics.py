@@ -10,7 +10,7 @@ from typing import Any
 
 from crf_compiler.grounding.context import ContextPackage, fmt_num, fmt_point
 from crf_compiler.grounding.intent import Intent
-from crf_compiler.planning import forms, reasoning, team_forms
+from crf_compiler.planning import forms, reasoning, rows, team_forms
 from crf_compiler.planning.backend import Alternative, PlanAttempt
 from crf_compiler.planning.emit import (
     Draft,
@@ -27,6 +27,8 @@ from crf_compiler.planning.tree import Decomposition, PlanningError, decompose_a
 
 log = logging.getLogger(__name__)
 sector_tour = forms.sector_tour  # where the tests and callers have always found it
+ROW_ROLES = ("inspector", "searcher", "relay")
+RELAY_LINE = re.compile(r"relay (.+) altitude (\d+(?:\.\d+)?) m$")
 
 
 @dataclass(frozen=True)
@@ -163,10 +165,49 @@ class TacticsPlanner:
             after = leaf.condition or " and ".join(f"{dep}.done" for dep in leaf.depends_on)
             blocks.append(TaskBlock(leaf.name, leaf.uav, actions, after))
         self._fix_takeoffs_and_returns(blocks)
+        if d.rows and d.rows[-1].relay_leaves:  # coordinated-rows: the relay lands early
+            self._land_relay_with_searcher(blocks, fleet, scene, d.rows[-1].relay_leaves)
         self._apply_altitude_bounds(blocks, intent)
         self._apply_patterns(blocks, leaves, intent)
         constraints = self._constraints(intent, scene, d, leaves, fleet, blocks)
         return Draft(self._mission_name(intent, variant), fleet, constraints, blocks)
+
+    def _land_relay_with_searcher(self, blocks: list[TaskBlock], fleet, scene, leaves: str) -> None:
+        """The relay's actions after its takeoff from planning.rows.relay_tail, when it gives
+        them (issue 15: the relay lands with the searcher, not after everyone has landed); the
+        searcher's return then gets a task of its own, so that its last task ends with its
+        last scan."""
+        role = dict(fleet)
+        last = {r: [b for b in blocks if role.get(b.uav) == r] for r in ROW_ROLES}
+        if not all(last.values()):
+            return
+        relay = last["relay"][-1]
+        k = next((i for i, a in enumerate(relay.actions) if a.startswith("relay ")), None)
+        m = RELAY_LINE.match(relay.actions[k]) if k is not None else None
+        if m is None:
+            return
+        search = last["searcher"][-1]
+        home = f"homing_{search.uav}"
+        if search.actions[-1:] != ["return"] or home in {b.name for b in blocks}:
+            return
+        names = {
+            "searcher": search.uav,
+            "relay": relay.uav,
+            "last_search": search.name,
+            "mapper_last": next(
+                b.name
+                for b in reversed(last["inspector"])
+                if any(a.startswith("scan ") for a in b.actions)
+            ),
+        }
+        tail = rows.relay_tail(scene, self.kb, names, m.group(1), float(m.group(2)), leaves)
+        if tail:
+            relay.actions[k:] = tail
+            search.actions.pop()
+            blocks.insert(
+                blocks.index(search) + 1,
+                TaskBlock(home, search.uav, ["return"], f"{search.name}.done"),
+            )
 
     def _mission_name(self, intent: Intent, variant: str) -> str:
         region = intent.spatial_context.region

@@ -63,6 +63,10 @@ class RowStep:
     region: str
     mapper_then: tuple[str, ...] = ()
     searcher_lead: tuple[str, ...] = ()
+    mapper_release: str = ""  # last row: what the mapper's homing waits for ("" its end)
+    relay_leaves: str = ""  # last row: when the relay heads home (planning.rows.relay_tail)
+    mapper_lead: tuple[str, ...] = ()  # what the mapper does before mapping the row
+    search_region: str = ""  # the searcher's scans of the row (`;`-separated), if not `region`
 
 
 @dataclass(frozen=True)
@@ -244,8 +248,8 @@ def _coordinated(node: TaskNode, d: Decomposition) -> list[TaskNode]:
 def _coordinated_rows(node: TaskNode, d: Decomposition) -> list[TaskNode]:
     """Map and search row by row, in step (planning.rows): the mapper maps rows 1 and 2 at
     once, then row k + 1 once the searcher has finished row k - 1; the searcher searches row k
-    once it is mapped, its first after a hold near it; the mapper goes home once the searcher
-    has nearly covered the last row."""
+    once it is mapped, its first after a hold near it; the mapper goes home when the last row's
+    step says (its `mapper_release`)."""
     rows = d.rows
     maps, searches = [], []
     for k, row in enumerate(rows, start=1):
@@ -262,22 +266,21 @@ def _coordinated_rows(node: TaskNode, d: Decomposition) -> list[TaskNode]:
                 if k >= 2
                 else "the searcher's first row, mapped while it flies there",
                 then=row.mapper_then,
+                lead=row.mapper_lead,
             )
         )
         searches.append(
             TaskNode(
                 f"search row {k} of {len(rows)}",
                 "search",
-                row.region,
+                row.search_region or row.region,
                 name=f"searching_{k}",
                 depends_on=[f"mapping_{k}"] if k >= 2 else [],
                 reason=f"row {k} is low-flyable once mapping_{k} is done (rule 2)",
                 lead=row.searcher_lead,
             )
         )
-    maps[
-        -1
-    ].release = f"searching_{len(rows)}.covered({rows[-1].region}, {COORDINATED_RELEASE_PCT}%)"
+    maps[-1].release = rows[-1].mapper_release
     return [
         TaskNode("map the rows in order", "sectors", node.region, subtasks=maps),
         TaskNode("search each row once mapped", "sectors", node.region, subtasks=searches),
