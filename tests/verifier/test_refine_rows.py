@@ -1,13 +1,14 @@
 """Issue 15, coordinated rows, seed 2 (`crf bench mission --seed 2`, 3f9c915): at 437.7 s wind-1
 was announced over the searcher's row. The detours round it met ground the mapper's cut rows
 left unmapped, so gap discs were added beside the zone; the searcher's next detour went round
-the wind disc's hull, whose edge ran through a gap disc it did not hit, no way along the hull
-was certified, and the router's own way (down to y = 199 m) crossed ground mapped only at
-1,479 s (CRF-E304) while the mapper ran ahead of the relay's reach: declined, the team
-recalled. Now the hull takes in every keep-out it overlaps (reroute.hull_ring); a strip of gap
-cells leading away from a zone stays its gap (gaps._beside); and a UAV flying on time is not
-counted late for a hover the scheduler lengthened after it (in_step._delay).
-"""
+the hull of the keep-outs its straight line hit, whose edge ran through a gap disc it did not
+hit, so no way along the hull was certified, and the router's own way (out to y = 199 m)
+crossed ground mapped only at 1,479 s (CRF-E304) while the mapper ran ahead of the relay's
+reach: declined, the team recalled. Now, before the router's own way, the connector tries the
+hull that takes in every keep-out it overlaps (reroute.hull_ring): the replay below. Found on
+the way, each with its own test: a strip of gap cells leading away from a zone stays its gap
+(gaps._beside), and a UAV flying on time is not counted late for a hover the scheduler
+lengthened after it (in_step._delay: seed 2's first try held no one for the relay)."""
 
 from __future__ import annotations
 

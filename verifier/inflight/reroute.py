@@ -53,30 +53,32 @@ class Router:
     def connector(self, keep: list, p, q, z_m: float, t_end_s: float):
         """A short way from p to q around the keep-outs: along the hull of those the straight
         line crosses (each edge certified by the router, which detours where it must), the
-        shorter way round first; the router's own route when neither works."""
+        shorter way round first; then along the hull that also takes in every keep-out that
+        hull overlaps (hull_ring); the router's own route when none works."""
         hit = [k for k in keep if k.segment_distance(p, q) <= 0.0]
-        ways = []
+        rings = []
         if hit:
-            ring = hull_ring(keep, hit)
-            if len(ring) > 1 and ring[0] == ring[-1]:
-                ring = ring[:-1]
-            n = len(ring)
-            i = min(range(n), key=lambda k: math.dist(ring[k], p))
-            j = min(range(n), key=lambda k: math.dist(ring[k], q))
-            fwd = [ring[(i + k) % n] for k in range((j - i) % n + 1)]
-            back = [ring[(i - k) % n] for k in range((i - j) % n + 1)]
-            ways = sorted((_unreverse([p, *w, q]) for w in (fwd, back)), key=path_length)
-        for way in ways:
-            way = self._shortcut(way, z_m, t_end_s)
-            out = [tuple(p)]
-            for a, b in zip(way, way[1:], strict=False):
-                leg = self.route(a, b, z_m, t_end_s)
-                if leg is None:
-                    break
-                out += [tuple(v) for v in leg[1:]]
-            else:
-                return out
+            rings.append(_grown_ring(hit))
+            wide = hull_ring(keep, hit)
+            if wide != rings[0]:
+                rings.append(wide)
+        for ring in rings:
+            for way in _ways_round(ring, p, q):
+                out = self._along(way, z_m, t_end_s)
+                if out is not None:
+                    return out
         return self.route(p, q, z_m, t_end_s)
+
+    def _along(self, way: list, z_m: float, t_end_s: float):
+        """The way, shortcut, each edge routed; None when the router certifies no edge."""
+        way = self._shortcut(way, z_m, t_end_s)
+        out = [tuple(way[0])]
+        for a, b in zip(way, way[1:], strict=False):
+            leg = self.route(a, b, z_m, t_end_s)
+            if leg is None:
+                return None
+            out += [tuple(v) for v in leg[1:]]
+        return out
 
     def _shortcut(self, way: list, z_m: float, t_end_s: float) -> list:
         """Greedy: from each kept point, straight to the farthest later point the router
@@ -125,19 +127,36 @@ class Router:
         return avoid
 
 
+def _grown_ring(regions: list) -> list:
+    """The hull of the regions' boundaries, grown by the slack, as a ring of points."""
+    return [tuple(v) for v in grow(_Cloud([v for k in regions for v in k.boundary()]),
+                                   _SLACK_M).boundary()]  # fmt: skip
+
+
 def hull_ring(keep: list, hit: list) -> list:
     """The hull round the keep-outs `hit`, grown by the slack, with every other keep-out it
-    overlaps taken in too (until none does): a hull edge through one would leave no way
-    along it, and the router's own way round is often far longer (a detour round a wind
-    zone and the gap discs beside it once crossed ground mapped only later)."""
+    overlaps taken in too (until none does): a hull edge through one leaves no way along it,
+    and the router's own way round can be far longer (round a wind zone and the gap discs
+    beside it, seed 2's searcher once flew 200 m out over ground mapped only later)."""
     hit = list(hit)
     while True:
-        ring = grow(_Cloud([v for k in hit for v in k.boundary()]), _SLACK_M).boundary()
-        ring = [tuple(v) for v in ring]
+        ring = _grown_ring(hit)
         more = [k for k in keep if k not in hit and _overlaps(k, ring)]
         if not more:
             return ring
         hit += more
+
+
+def _ways_round(ring: list, p, q) -> list:
+    """The two ways from p to q along the ring (nearest vertices), the shorter first."""
+    if len(ring) > 1 and ring[0] == ring[-1]:
+        ring = ring[:-1]
+    n = len(ring)
+    i = min(range(n), key=lambda k: math.dist(ring[k], p))
+    j = min(range(n), key=lambda k: math.dist(ring[k], q))
+    fwd = [ring[(i + k) % n] for k in range((j - i) % n + 1)]
+    back = [ring[(i - k) % n] for k in range((i - j) % n + 1)]
+    return sorted((_unreverse([p, *w, q]) for w in (fwd, back)), key=path_length)
 
 
 def _overlaps(region, ring: list) -> bool:
