@@ -145,12 +145,12 @@ def test_teams_form_verifies_uses_every_uav_balanced_and_fast(fleet, ratio, thre
 
 @pytest.mark.slow
 @pytest.mark.parametrize("fleet,seed", [("six", 0), ("six", 7), ("nine", 5), ("nine", 9)])
-def test_pipeline_chooses_the_teams_plan(fleet, seed):
+def test_pipeline_chooses_a_teams_rows_plan(fleet, seed):
     kb = load_kb(fleet=fleet)
     scene = generate_scene(seed, kb.fleet)
     ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
     pkg = plan_mission(ctx, kb, use_embeddings=False)
-    assert pkg.status == "ok" and pkg.candidate == "teams"
+    assert pkg.status == "ok" and pkg.candidate.startswith("teams-rows")
     assert pkg.verdict == "valid"
 
 
