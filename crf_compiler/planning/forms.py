@@ -21,10 +21,15 @@ CIRCULAR = ("NE", "NW", "SW", "SE")
 # searcher begins its last lane, once it has searched what the relay's pad does not reach,
 # or after everyone has landed (the mapper then waits over the last row)
 ROW_FORMS = (
-    ("coordinated-rows", "begun"),
+    ("coordinated-rows-lands", "begun"),
     ("coordinated-rows-late", "far"),
+    ("coordinated-rows", "home"),
     ("coordinated-rows-escort", ""),
 )
+# The relay's tail (`planning.rows.relay_tail`) waits on other tasks after its `relay`, which
+# the in-flight refiner does not lower yet (verifier.inflight.known: a refinement that re-makes
+# the relay's track is declined), so those forms are offered only when the policy asks
+TAIL_LEAVES = ("begun", "far")
 SIGNS = {"NE": (1, 1), "NW": (-1, 1), "SW": (-1, -1), "SE": (1, -1)}
 
 NOTES = {
@@ -34,9 +39,11 @@ NOTES = {
     "next cell while the searcher searches the one before, one relay serving both",
     "coordinated-rows": "mapper and searcher row by row across the zone, in step: the mapper "
     "maps the next row alongside the searcher's lanes, one relay serving both; the mapper goes "
-    "home after its last row and the relay lands with the searcher",
-    "coordinated-rows-late": "coordinated-rows with the relay going home once the searcher "
-    "has searched the part of the last row out of reach from the relay's pad",
+    "home after its last row, mapping the searcher's way home",
+    "coordinated-rows-lands": "coordinated-rows with the relay landing with the searcher: home "
+    "as the searcher begins its last lane",
+    "coordinated-rows-late": "coordinated-rows with the relay landing with the searcher: home "
+    "once the part of the last row out of reach from its pad is searched",
     "coordinated-rows-escort": "coordinated-rows with the mapper waiting over the last row "
     "and the relay serving both until they have landed",
     "fixed-relay": "a fixed relay station instead of a moving relay",
@@ -135,6 +142,8 @@ def candidate_forms(
     if mapped_search and region == "zone" and not sectors_split and coordinated:
         z = scene.zone
         for name, leaves in ROW_FORMS:
+            if leaves in TAIL_LEAVES and not policy.relay_lands_early:
+                continue
             rows = coordinated_rows(scene, kb, relay_leaves=leaves)
             if rows:
                 out.append((name, replace(base, rows=rows), "moving_relay"))

@@ -57,6 +57,7 @@ LAST_LANE_BEGUN_PCT = 5
 FAR_COVERED_PCT = 90
 MIN_PIECE_M2 = 2000.0
 HOME_MARGIN_S = 5.0
+RELAY_ABOVE_TRANSIT_M = 20.0  # coordinated-rows: the relay's height (tactics._lower_relay)
 WAY_HALF_WIDTH_M = 15.0  # the searcher's way home, mapped 30 m wider each side (the margin)
 
 

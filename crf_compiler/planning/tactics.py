@@ -47,6 +47,9 @@ class Policy:
     # with refinement on 30 scenes coordinated-rows succeeded on 30 at a median 2,496 s against
     # 30 of 30 at 3,057 s for the overlapped and sequential forms (docs/decisions.md).
     coordinated_search: bool = True
+    # coordinated-rows: also the forms whose relay lands with the searcher (planning.forms
+    # TAIL_LEAVES), once the in-flight refiner lowers a relay's waits on other tasks
+    relay_lands_early: bool = False
 
 
 def _param(tactic: Any, name: str) -> str | None:
@@ -165,8 +168,10 @@ class TacticsPlanner:
             after = leaf.condition or " and ".join(f"{dep}.done" for dep in leaf.depends_on)
             blocks.append(TaskBlock(leaf.name, leaf.uav, actions, after))
         self._fix_takeoffs_and_returns(blocks)
-        if d.rows and d.rows[-1].relay_leaves:  # coordinated-rows: the relay lands early
+        if d.rows and d.rows[-1].relay_leaves in forms.TAIL_LEAVES:  # the relay lands early
             self._land_relay_with_searcher(blocks, fleet, scene, d.rows[-1].relay_leaves)
+        if d.rows and d.rows[-1].relay_leaves == "home" and not intent.of_kind("relay_altitude"):
+            self._lower_relay(blocks, fleet)
         self._apply_altitude_bounds(blocks, intent)
         self._apply_patterns(blocks, leaves, intent)
         constraints = self._constraints(intent, scene, d, leaves, fleet, blocks)
@@ -208,6 +213,19 @@ class TacticsPlanner:
                 blocks.index(search) + 1,
                 TaskBlock(home, search.uav, ["return"], f"{search.name}.done"),
             )
+
+    def _lower_relay(self, blocks: list[TaskBlock], fleet) -> None:
+        """coordinated-rows: the relay flies rows.RELAY_ABOVE_TRANSIT_M over the transit
+        altitude, not at its tactic's height: the mission ends with its descent after the
+        searcher has landed (from 110 m 56 s, from 80 m 40 s)."""
+        alt = fmt_num(self.kb.limits.safe_transit_altitude_m + rows.RELAY_ABOVE_TRANSIT_M)
+        relays = {u for u, role in fleet if role == "relay"}
+        for b in blocks:
+            if b.uav in relays:
+                b.actions = [
+                    re.sub(r"^(takeoff|relay .* altitude) \d+(?:\.\d+)? m", rf"\1 {alt} m", a)
+                    for a in b.actions
+                ]
 
     def _mission_name(self, intent: Intent, variant: str) -> str:
         region = intent.spatial_context.region

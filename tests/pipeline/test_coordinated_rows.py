@@ -27,9 +27,10 @@ from verifier import verify
 UNIFIED = "map the zone, then search it for survivors with thermal, keep a relay link"
 
 
-def _rows_program(scene, kb, name: str = "coordinated-rows") -> str:
+def _rows_program(scene, kb, name: str = "coordinated-rows-lands") -> str:
+    """The program of form `name`, the relay's landing with the searcher offered too."""
     ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
-    team = TacticsPlanner(kb, Policy(coordinated_search=True))
+    team = TacticsPlanner(kb, Policy(coordinated_search=True, relay_lands_early=True))
     pkg = plan_mission(ctx, kb, backend=team, verify=None, use_embeddings=False)
     return next(a.program_text for a in pkg.attempts if a.name == name)
 
@@ -83,6 +84,9 @@ def test_rows_program_holds_the_searcher_and_keeps_the_mapper_in_step(kb):
     assert f"task homing by UAV1 after mapping_{rows}.done {{" in text
     assert f"task homing_UAV2 by UAV2 after searching_{rows}.done {{" in text
     assert _task(text, "homing_UAV2") == ["return"]
+    home = _rows_program(scene, kb, "coordinated-rows")  # the default: refined in flight
+    assert f"task homing by UAV1 after mapping_{rows}.done {{" in home
+    assert _task(home, "relaying") == ["takeoff 80 m", "relay UAV1, UAV2 altitude 80 m", "return"]
     escort = _rows_program(scene, kb, "coordinated-rows-escort")
     assert f"task homing by UAV1 after searching_{rows}.covered(" in escort
     assert "until" not in " ".join(_task(escort, "relaying"))
@@ -143,7 +147,7 @@ def test_rows_program_verifies_faster_than_the_cells(seed, kb):
     """The first of the rows forms that verifies (seed 13: the relay heading home as the
     searcher begins its last lane loses it, CRF-E401, the late variant keeps it)."""
     scene = generate_scene(seed)
-    for name in ("coordinated-rows", "coordinated-rows-late"):
+    for name in ("coordinated-rows-lands", "coordinated-rows-late", "coordinated-rows"):
         v = verify(_rows_program(scene, kb, name), "rows.crf", scene, kb)
         if v.verdict == "valid":
             break

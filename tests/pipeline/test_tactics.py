@@ -167,7 +167,6 @@ def test_overlapped_candidate_searches_once_the_first_sector_is_mapped(scene, kb
         "overlapped",
         "pipelined",
         "coordinated-rows",
-        "coordinated-rows-late",
         "coordinated-rows-escort",
         "coordinated",
     ]
