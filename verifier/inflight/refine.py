@@ -6,10 +6,12 @@ make_refiner(program, file, scene, kb) -> refine(event, knowledge), the runtime'
 1. the world as known now: discovered obstacles marked known, wind zones alerted by now;
 2. the flown past kept exactly (the segment in progress split at t_now);
 3. the future cut into pieces (verifier.inflight.path); conflicting runs re-routed
-   (verifier.inflight.reroute) and re-timed (verifier.inflight.retime), later pieces shifted
-   and waiting tasks of other UAVs delayed (verifier.inflight.schedule);
+   (verifier.inflight.reroute) and re-timed (verifier.inflight.retime), hovers a hazard now
+   covers moved out of it (verifier.inflight.hover_move), later pieces shifted and waiting
+   tasks of other UAVs delayed (verifier.inflight.schedule);
 4. the relay track re-synthesised for the remaining window from the lowering's own request
-   (Flight.relay_request; its later actions asked of an InFlightScheduler), then
+   (Flight.relay_request; its later actions asked of an InFlightScheduler), out of the columns
+   where other UAVs cross its altitude (verifier.inflight.relay_columns), then
    verifier.checks.run.check.
 It returns (plan, RefineRecord) when the refined plan is valid, else None with the reason logged.
 """
@@ -26,6 +28,7 @@ from dsl.diagnostics import has_errors
 from verifier.checks.run import check
 from verifier.inflight.gaps import Gaps
 from verifier.inflight.gaps import widen as widen_gaps
+from verifier.inflight.hover_move import move_hover
 from verifier.inflight.in_step import RelayGapError, hold_in_step, insert_holds, separation_pairs
 from verifier.inflight.known import InFlightScheduler
 from verifier.inflight.past import future_report
@@ -41,6 +44,7 @@ from verifier.inflight.path import (
 )
 from verifier.inflight.plan_parts import mapping_altitudes, relay_end, scene_as_known, task_windows
 from verifier.inflight.record import RefineRecord
+from verifier.inflight.relay_columns import crossing_columns
 from verifier.inflight.reroute import (
     Router,
     ends_blocked,
@@ -213,7 +217,10 @@ class _Refiner:
             keep = min([diverge_s(plan.uavs[u], tracks[u], t_now) for u in served if u in tracks]
                        + [self._own_conflict_s(hz, plan.uavs[uav], t_now)])  # fmt: skip
             if keep < math.inf:
-                tracks[uav], t0 = self._relay(ctx, uav, plan.uavs[uav], t_now, keep, tracks)
+                # the other relays as they fly now (re-made already, else as planned): kept apart
+                others = {u: list(plan.uavs[u].waypoints) for u in special if u != uav}
+                tracks[uav], t0 = self._relay(ctx, uav, plan.uavs[uav], t_now, keep, tracks,
+                                              {**others, **tracks})  # fmt: skip
                 changes.append(f"{uav}: relay track re-synthesised from t={t0:.1f} s")
             else:
                 tracks[uav] = list(plan.uavs[uav].waypoints)
@@ -266,9 +273,19 @@ class _Refiner:
             piece = pieces[i]
             if piece.hover:
                 bad = conflicts(router.hz, piece.end_p, piece.end_p, piece.old_t1)
-                if bad:
-                    raise RefineError(f"{uav} hovers in conflict with {', '.join(bad)}")
-                i += 1
+                if not bad:
+                    i += 1
+                    continue
+                try:  # taken to the nearest clear point, what follows from there
+                    pieces[i : i + 1] = move_hover(router, piece, bad, flight.flimits,
+                                                   speeds.get(piece.head.span))  # fmt: skip
+                except RefineError as exc:
+                    raise RefineError(f"{uav} hovers in conflict with {', '.join(bad)}: "
+                                      f"{exc}") from None  # fmt: skip
+                changes.append(f"{uav} {piece.head.action} from t={piece.old_t0:.1f} s: "
+                               f"{pieces[i].notes[-1]}")  # fmt: skip
+                _carry(pieces, i + 2, piece.end_p, pieces[i + 1].end_p, flight, speeds)
+                i += 2
                 continue
             if not piece_conflicts(router.hz, piece):
                 i += 1
@@ -319,7 +336,7 @@ class _Refiner:
         return min(bad, default=math.inf)
 
     def _relay(self, ctx, uav: str, track: UavTrack, t_now: float, keep_s: float,
-               tracks: dict) -> tuple[list, float]:  # fmt: skip
+               tracks: dict, others: dict | None = None) -> tuple[list, float]:  # fmt: skip
         """The relay's track re-made for the refined `tracks`, and when the new part starts: its
         old track is kept up to a little before `keep_s` (until then what it serves is
         unchanged, so a short window is asked of the solver), else re-made from now."""
@@ -338,7 +355,8 @@ class _Refiner:
                 past, _f, _s = split_at(track, t0)
                 v_xy = velocity_at(track, t0)[:2]
             try:
-                return relay_from(ctx, self.scene, track, past, v_xy, task, action, tracks), t0
+                return relay_from(ctx, self.scene, track, past, v_xy, task, action, tracks,
+                                  others), t0  # fmt: skip
             except RefineError as exc:
                 error = exc
                 log.info("relay %s re-made from t=%.1f s: %s", uav, t0, exc)
@@ -373,9 +391,11 @@ def diverge_s(old: UavTrack, new: list[Waypoint], t_now: float) -> float:
     return math.inf if len(a) == len(b) else a[min(len(a), len(b)) - 1].t_s
 
 
-def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, tracks: dict) -> list:
+def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, tracks: dict,
+               others: dict | None = None) -> list:  # fmt: skip
     """The relay's waypoints: `past`, then a track synthesised from there (velocity v_xy) that
-    serves the UAVs in `tracks` until they land, then the task's actions after `relay`."""
+    serves the UAVs in `tracks` until they land, then the task's actions after `relay`; it keeps
+    out of the columns where a UAV of `others` (default: `tracks`) crosses its altitude."""
     flight = flight_for(ctx, scene, track.uav, track.role, past)
     rest = task.actions[task.actions.index(action) + 1 :]
     # as lowered: an altitude at a bound is planned the tracking margin inside it
@@ -383,7 +403,12 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
     served = [(u, UavTrack(u, "", tuple(tracks[u]))) for u in action.served if u in tracks]
     end = max((landed_s(tr.waypoints) for _u, tr in served), default=flight.t)
     if end > flight.t + 1e-6:
-        res = _synthesise(flight.relay_request(action, served, end, v_xy))
+        req = flight.relay_request(action, served, end, v_xy)
+        cols = crossing_columns(tracks if others is None else others, track.uav,
+                                action.altitude_m, flight.t, end, ctx.resolved.rules)  # fmt: skip
+        here = flight.pos[:2]  # a column over where the relay is now cannot be kept out of
+        cols = [(c, m) for c, m in cols if math.dist(c.center, here) > c.radius + m]
+        res = _synthesise(replace(req, avoid=(*req.avoid, *cols)))
         if res.status != "ok":
             msg = f"{track.uav}: no relay track from t={flight.t:.1f} s: {res.message}"
             where = res.window_s or [res.stats.get("follow_failed_s")] * 2

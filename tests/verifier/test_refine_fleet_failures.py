@@ -1,0 +1,114 @@
+"""In-flight refinement of the six- and nine-UAV teams-rows form (issue 18), replaying the events
+of two flights that failed on every run (times and discoveries as the simulator reported them;
+the programs as planned for them are kept in tests/support/programs):
+
+- six, scene 2: wind-1, announced at 437.7 s, covers the point where mapper UAV4 hovers; the
+  refiner declined ("hovers in conflict with wind-1") and a failsafe return followed. The hover
+  is now taken to the nearest point outside the keep-out (verifier.inflight.hover_move).
+- nine, scene 6: at 264 s relay UAV3's re-made track crossed relay UAV9's pad at 80 m while
+  UAV9 came down through 80 m (0.4 m apart, CRF-E302); every later refinement failed the same
+  way. Columns where others cross the relay's altitude are now kept out of
+  (verifier.inflight.relay_columns).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from knowledge_base.generator import generate_scene
+from knowledge_base.geometry import Circle
+from knowledge_base.kb import load_kb
+from tests.support.refine_replay import replay, stored_program
+from verifier.checks.separation import separation_limit_m
+from verifier.geometry.keepout import wind_disc
+from verifier.inflight.hover_move import SLACK_M, move_hover
+from verifier.inflight.path import Piece, RefineError
+from verifier.inflight.relay_columns import crossing_columns
+from verifier.lowering.flyability import FlightLimits
+from verifier.plan import Waypoint
+from verifier.resolution.rules import Rules
+
+
+def _wp(t, p, action="hold"):
+    return Waypoint(t, p, "off", "t1", action=action)
+
+
+class _DiscRouter:
+    """A router over one keep-out disc: what move_hover asks of verifier.inflight.reroute."""
+
+    def __init__(self, disc: Circle) -> None:
+        self.disc = disc
+
+    def split_keepouts(self, ids, z_m):
+        return [self.disc]
+
+    def straight_ok(self, p, q, z_m, t_end_s):
+        return self.disc.segment_distance(q, q) > 0.0
+
+
+def test_a_covered_hover_flies_straight_out_and_keeps_its_end():
+    hover = Piece([_wp(100.0, (5.0, 0.0, 50.0))], (5.0, 0.0, 50.0), 160.0, True)
+    leg, held = move_hover(_DiscRouter(Circle((0.0, 0.0), 20.0)), hover, ["wind-1"],
+                           FlightLimits(), None)  # fmt: skip
+    assert not leg.hover and leg.head.action == "transit" and leg.old_t0 == 100.0
+    assert leg.end_p == pytest.approx((20.0 + SLACK_M, 0.0, 50.0))
+    assert held.hover and held.end_p == leg.end_p and held.head.t_s == leg.old_t1
+    assert held.old_t1 == 160.0  # the hold still ends when it did
+    assert held.head.action == "hold" and "wind-1" in leg.notes[-1]
+
+
+def test_no_clear_point_near_a_hover_declines():
+    hover = Piece([_wp(100.0, (5.0, 0.0, 50.0))], (5.0, 0.0, 50.0), 160.0, True)
+    with pytest.raises(RefineError, match="no clear point"):
+        move_hover(_DiscRouter(Circle((0.0, 0.0), 1000.0)), hover, ["wind-1"], FlightLimits(),
+                   None)  # fmt: skip
+
+
+def test_columns_are_the_climbs_and_descents_through_the_relay_altitude_in_its_window():
+    down = [_wp(0.0, (20.0, 25.0, 117.0)), _wp(20.0, (20.0, 25.0, 80.0)),
+            _wp(40.0, (20.0, 25.0, 0.0), "land")]  # fmt: skip
+    high = [_wp(0.0, (50.0, 0.0, 117.0)), _wp(20.0, (50.0, 0.0, 100.0))]  # stays above 80 m
+    level = [_wp(0.0, (0.0, 0.0, 80.0), "transit"), _wp(20.0, (60.0, 0.0, 80.0), "transit")]
+    rules = Rules()
+    others = {"UAV9": down, "UAV2": high, "UAV4": level, "UAV3": down}
+    cols = crossing_columns(others, "UAV3", 80.0, 10.0, 100.0, rules)
+    assert {c.center for c, _m in cols} == {(20.0, 25.0)}  # UAV9's, twice, kept once
+    assert len(cols) == 1 and cols[0][1] > separation_limit_m(rules)
+    assert crossing_columns(others, "UAV3", 80.0, 50.0, 100.0, rules) == []  # landed by then
+
+
+@pytest.mark.slow
+def test_six_scene2_hover_under_an_announced_zone_is_moved_out_of_it():
+    kb = load_kb(fleet="six")
+    scene = generate_scene(2, kb.fleet_ids())
+    o1, o3, o2 = {"obstacle-1": 64.0}, {"obstacle-3": 298.0}, {"obstacle-2": 318.0}
+    seen = {**o1, **o3, **o2}
+    plans, records = replay(stored_program("teams_rows_six2"), scene, kb, [
+        (298.0, "obstacles_revealed", {"obstacles": ["obstacle-3"]}, {**o1, **o3}, ()),
+        (318.0, "obstacles_revealed", {"obstacles": ["obstacle-2"]}, seen, ()),
+        (332.32, "wind_alert", {"zone": "wind-2"}, seen, ("wind-2",)),
+        (437.72, "wind_alert", {"zone": "wind-1"}, seen, ("wind-2", "wind-1")),
+    ])  # fmt: skip
+    assert any(c.startswith("UAV4") and "hover moved out of wind-1" in c
+               for c in records[-1].changes)  # fmt: skip
+    zone = next(w for w in scene.wind_zones if w.id == "wind-1")
+    wps = plans[-1].uavs["UAV4"].waypoints
+    for a, b in zip(wps, wps[1:], strict=False):  # no hover inside the zone once it is live
+        if b.t_s > max(437.72, zone.active_s) and math.dist(a.p, b.p) < 1e-9 and a.p[2] > 0:
+            disc = wind_disc(zone, a.p[2], 0.0)
+            assert disc is None or not disc.contains(*a.p[:2])
+
+
+@pytest.mark.slow
+def test_nine_scene6_relay_remade_in_flight_keeps_apart_from_the_other_relay():
+    kb = load_kb(fleet="nine")
+    scene = generate_scene(6, kb.fleet_ids())
+    seen = {"obstacle-4": 146.0, "obstacle-1": 264.0}
+    plans, records = replay(stored_program("teams_rows_nine6"), scene, kb, [
+        (138.32, "wind_alert", {"zone": "wind-1"}, {}, ("wind-1",)),
+        (264.0, "obstacles_revealed", {"obstacles": ["obstacle-1"]}, seen, ("wind-1",)),
+    ])  # fmt: skip
+    assert "UAV3: relay track re-synthesised from t=355.1 s" in records[-1].changes
+    assert not [d for d in records[-1].report.diagnostics if d.code == "CRF-E302"]
