@@ -112,3 +112,24 @@ def test_nine_scene6_relay_remade_in_flight_keeps_apart_from_the_other_relay():
     ])  # fmt: skip
     assert "UAV3: relay track re-synthesised from t=355.1 s" in records[-1].changes
     assert not [d for d in records[-1].report.diagnostics if d.code == "CRF-E302"]
+
+
+@pytest.mark.slow
+def test_six_scene2_relay_handing_over_to_a_lower_relay_action_is_re_made():
+    """The teams-rows relay tail (ff84886 dropped it from the planner): `relay ... 110 m until
+    search_1_3.done` then `relay ... 74 m`. Re-made from inside the first action, the refiner
+    asked for the second one from 110 m ('the relay must be at its altitude 74 m')."""
+    kb = load_kb(fleet="six")
+    scene = generate_scene(2, kb.fleet_ids())
+    o1, o3, o2 = {"obstacle-1": 64.0}, {"obstacle-3": 298.0}, {"obstacle-2": 318.0}
+    plans, records = replay(stored_program("teams_rows_six2_tail"), scene, kb, [
+        (298.0, "obstacles_revealed", {"obstacles": ["obstacle-3"]}, {**o1, **o3}, ()),
+        (318.0, "obstacles_revealed", {"obstacles": ["obstacle-2"]}, {**o1, **o3, **o2}, ()),
+    ])  # fmt: skip
+    assert any(c.startswith("UAV6: relay track re-synthesised") for c in records[-1].changes)
+    wps = plans[-1].uavs["UAV6"].waypoints
+    relayed = [w for w in wps if w.action == "relay" and w.t_s > 318.0]
+    heights = sorted({round(w.p[2]) for w in relayed})
+    assert heights == [74, 110]  # both actions still flown, each at its own altitude
+    done = plans[-1].tasks["search_1_3"].end_s  # the first hands over once its condition holds
+    assert all(w.p[2] > 100 for w in relayed if w.t_s < done - 1e-6)

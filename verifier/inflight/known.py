@@ -21,14 +21,28 @@ class InFlightScheduler:
         self.tracks, self.uavs = tracks, tuple(uavs)
 
     def condition_time(self, cond: RCondition | None) -> float | None:
-        """A condition on the mission time only; one on another task raises RefineError."""
+        """A condition on the mission time, or on a task being done whose track is known (its
+        last segment's end); any other condition raises RefineError."""
         if cond is None:
             return 0.0
+        t = 0.0
         for atom in cond.atoms:
-            if atom[0] != "time":
+            if atom[0] == "time":
+                t = max(t, float(atom[1]))
+            elif atom[0] == "done" and (end := self._task_end(atom[1])) is not None:
+                t = max(t, end)
+            else:
                 raise RefineError(f"an action waits until task `{atom[1]}` is {atom[0]}; "
                                   "conditions on other tasks are not lowered in flight")  # fmt: skip
-        return max([0.0] + [float(atom[1]) for atom in cond.atoms])
+        return t
+
+    def _task_end(self, name: str) -> float | None:
+        """When the task's last segment ends in the tracks known (None: no track flies it)."""
+        for wps in self.tracks.values():
+            ks = [k for k in range(len(wps) - 1) if wps[k].task == name]
+            if ks:
+                return wps[ks[-1] + 1].t_s
+        return None
 
     def served_end_s(self, served: tuple[str, ...]) -> float:
         return max((landed_s(self._known(u, "a relay serves")) for u in served

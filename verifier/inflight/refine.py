@@ -98,8 +98,12 @@ class _Refiner:
         self.resolved, self.scene, self.kb = resolved, scene, kb
         self.records: list[RefineRecord] = []
         self.placed: dict = {}  # uav -> the motion pieces the last refined plan placed (in_step)
+        # uav -> (its relay task, the task's relay actions in order: one may hand over to the
+        # next at another altitude, `relay ... until X` then `relay ...`)
         self.relays = {
-            t.uav: (t, a) for t in resolved.tasks for a in t.actions if a.kind == "relay"
+            t.uav: (t, tuple(a for a in t.actions if a.kind == "relay"))
+            for t in resolved.tasks
+            if any(a.kind == "relay" for a in t.actions)
         }
 
     def refine(self, event, knowledge):
@@ -197,7 +201,7 @@ class _Refiner:
         router = Router(ctx, hz)
         changes: list[str] = []
         futures = {}
-        special = {u for u, (t, a) in self.relays.items() if u in plan.uavs
+        special = {u for u, (t, _acts) in self.relays.items() if u in plan.uavs
                    and relay_end(plan.uavs[u], t.name) > t_now}  # fmt: skip
         for uav, track in plan.uavs.items():
             if uav in special:
@@ -213,7 +217,7 @@ class _Refiner:
         tracks = scheduler.run()
         self.placed = scheduler.placed
         for uav in sorted(special):
-            served = self.relays[uav][1].served
+            served = {u for a in self.relays[uav][1] for u in a.served}
             keep = min([diverge_s(plan.uavs[u], tracks[u], t_now) for u in served if u in tracks]
                        + [self._own_conflict_s(hz, plan.uavs[uav], t_now)])  # fmt: skip
             if keep < math.inf:
@@ -340,7 +344,7 @@ class _Refiner:
         """The relay's track re-made for the refined `tracks`, and when the new part starts: its
         old track is kept up to a little before `keep_s` (until then what it serves is
         unchanged, so a short window is asked of the solver), else re-made from now."""
-        task, action = self.relays[uav]
+        task, acts = self.relays[uav]
         later = [t for t in self.resolved.tasks if t.uav == uav]
         if later.index(task) != len(later) - 1:
             raise RefineError(f"{uav} has tasks after `{task.name}`; its relay cannot be re-made")
@@ -355,6 +359,7 @@ class _Refiner:
                 past, _f, _s = split_at(track, t0)
                 v_xy = velocity_at(track, t0)[:2]
             try:
+                action = acts[0] if t0 <= wps[k0].t_s else _relaying(uav, acts, past[-1])
                 return relay_from(ctx, self.scene, track, past, v_xy, task, action, tracks,
                                   others), t0  # fmt: skip
             except RefineError as exc:
@@ -402,6 +407,9 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
     action = inside_margins(action, task, track.uav, ctx.resolved.rules, [])
     served = [(u, UavTrack(u, "", tuple(tracks[u]))) for u in action.served if u in tracks]
     end = max((landed_s(tr.waypoints) for _u, tr in served), default=flight.t)
+    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs])
+    if action.until is not None:  # it hands over to the task's next action then
+        end = sched.condition_time(action.until)
     if end > flight.t + 1e-6:
         req = flight.relay_request(action, served, end, v_xy)
         cols = crossing_columns(tracks if others is None else others, track.uav,
@@ -416,12 +424,23 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
                 raise RelayGapError(msg, track.uav, tuple(u for u, _ in served), where)
             raise RefineError(msg)
         flight._append(list(res.waypoints), "off", "relay", task, action.span)
-    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs])
     for a in rest:
         diags = flight.fly(a, task, sched)
         if has_errors(diags):
             raise RefineError(f"{track.uav}: {diags[0].message}")
     return flight.waypoints
+
+
+def _relaying(uav: str, acts: tuple, here: Waypoint):
+    """The relay action the waypoint `here` flies (a relay re-made from there restarts it at its
+    altitude); RefineError between two of them (on its way to the next one's altitude)."""
+    if len(acts) == 1:
+        return acts[0]
+    at = (here.span.line, here.span.column) if here.span is not None else None
+    for a in acts:  # by position: the plan may have been lowered under another file name
+        if here.action == "relay" and a.span is not None and (a.span.line, a.span.column) == at:
+            return a
+    raise RefineError(f"{uav} is on its way between relay actions at t={here.t_s:.1f} s")
 
 
 def flight_for(ctx, scene, uav: str, role: str, waypoints=None) -> Flight:
