@@ -115,7 +115,7 @@ def _replay(seed: int, events: list, coordinated: bool = True):
     kb = load_kb()
     scene = generate_scene(seed)
     text = program_of(scene, kb, policy=Policy(coordinated_search=coordinated))
-    assert ("searching_1.covered" in text) == coordinated  # the coordinated-rows form
+    assert ("searching_2.covered" in text) == coordinated  # the coordinated-rows form
     plans, records = replay(text, scene, kb, events)
     return plans[-1], records
 
