@@ -407,7 +407,8 @@ def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, trac
     action = inside_margins(action, task, track.uav, ctx.resolved.rules, [])
     served = [(u, UavTrack(u, "", tuple(tracks[u]))) for u in action.served if u in tracks]
     end = max((landed_s(tr.waypoints) for _u, tr in served), default=flight.t)
-    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs])
+    # `covered` conditions answered as the lowering does, on the refined tracks
+    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs], ctx)
     if action.until is not None:  # it hands over to the task's next action then
         end = sched.condition_time(action.until)
     if end > flight.t + 1e-6:
