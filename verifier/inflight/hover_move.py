@@ -13,9 +13,8 @@ from verifier.geometry.keepout import out_of_disc
 from verifier.inflight.path import Piece, RefineError
 from verifier.inflight.retime import retime
 
-SLACK_M = (
-    2.0  # the new hover point lies this far outside the keep-out (the router's slack and more)
-)
+# the new hover point lies this far outside the keep-out (the router's slack and more)
+SLACK_M = 2.0
 _RING_STEP_M = 5.0  # farther points tried on rings this far apart ...
 _RING_MAX_M = 300.0  # ... out to this far from the hover
 _DIRECTIONS = 72

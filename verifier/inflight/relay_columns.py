@@ -12,9 +12,8 @@ from knowledge_base.geometry import Circle
 from verifier.checks.separation import separation_limit_m
 
 COLUMN_R_M = 0.5  # the disc standing for a vertical column (the margin does the keeping out)
-SLACK_M = (
-    1.0  # kept beyond the separation limit (the relay's track is checked, not solved, exactly)
-)
+# kept beyond the separation limit (the relay's track is checked, not solved, exactly)
+SLACK_M = 1.0
 
 
 def crossing_columns(others: dict, uav: str, altitude_m: float, t0_s: float, t1_s: float,
