@@ -26,9 +26,9 @@ ROW_FORMS = (
     ("coordinated-rows", "home"),
     ("coordinated-rows-escort", ""),
 )
-# The relay's tail (`planning.rows.relay_tail`) waits on other tasks after its `relay`, which
-# the in-flight refiner does not lower yet (verifier.inflight.known: a refinement that re-makes
-# the relay's track is declined), so those forms are offered only when the policy asks
+# The forms whose relay has a tail (`planning.rows.relay_tail`: waits on other tasks after its
+# `relay`, lowered in flight by verifier.inflight.known since 237cfb5); `Policy.relay_lands_early`
+# (on by default) offers them
 TAIL_LEAVES = ("begun", "far")
 SIGNS = {"NE": (1, 1), "NW": (-1, 1), "SW": (-1, -1), "SE": (1, -1)}
 

@@ -48,8 +48,9 @@ class Policy:
     # 30 of 30 at 3,057 s for the overlapped and sequential forms (docs/decisions.md).
     coordinated_search: bool = True
     # coordinated-rows: also the forms whose relay lands with the searcher (planning.forms
-    # TAIL_LEAVES), once the in-flight refiner lowers a relay's waits on other tasks
-    relay_lands_early: bool = False
+    # TAIL_LEAVES). Flown with refinement on 30 scenes (a41653d): 30 of 30, median 2,282 s
+    # against 2,331 s without them (docs/decisions.md).
+    relay_lands_early: bool = True
 
 
 def _param(tactic: Any, name: str) -> str | None:
@@ -343,9 +344,12 @@ class TacticsPlanner:
 
     @staticmethod
     def _apply_patterns(blocks, leaves, intent: Intent) -> None:
+        duties = {
+            leaf.name: leaf.duty for leaf in leaves
+        }  # blocks added after (a return) scan nothing
         for c in intent.of_kind("pattern"):
-            for b, leaf in zip(blocks, leaves, strict=True):
-                scope = {"mapping": "map", "search": "search"}.get(leaf.duty, "")
+            for b in blocks:
+                scope = {"mapping": "map", "search": "search"}.get(duties.get(b.name, ""), "")
                 if c.applies_to in (scope, "all") and scope:
                     b.actions = [
                         re.sub(r"pattern \w+", f"pattern {c.value}", a)

@@ -166,6 +166,8 @@ def test_overlapped_candidate_searches_once_the_first_sector_is_mapped(scene, kb
         "sequential",
         "overlapped",
         "pipelined",
+        "coordinated-rows-lands",
+        "coordinated-rows-late",
         "coordinated-rows",
         "coordinated-rows-escort",
         "coordinated",
