@@ -9,6 +9,12 @@ the programs as planned for them are kept in tests/support/programs):
   UAV9 came down through 80 m (0.4 m apart, CRF-E302); every later refinement failed the same
   way. Columns where others cross the relay's altitude are now kept out of
   (verifier.inflight.relay_columns).
+- six, scene 14: wind-1, announced at 96 s, covers searcher UAV2's row 3 beside a known
+  obstacle; the short way round the zone passed too near the obstacle, so the connector took
+  the long way (700 m) round the zone's far side, over row 4, mapped only later (CRF-E304);
+  the gap discs and ring that kept it off that ground then cost the search its coverage
+  (93.6 %) and the refinement was declined. The connector now also tries the hull with the
+  known obstacles in it and keeps the shortest way (verifier.inflight.reroute).
 """
 
 from __future__ import annotations
@@ -133,3 +139,17 @@ def test_six_scene2_relay_handing_over_to_a_lower_relay_action_is_re_made():
     assert heights == [74, 110]  # both actions still flown, each at its own altitude
     done = plans[-1].tasks["search_1_3"].end_s  # the first hands over once its condition holds
     assert all(w.p[2] > 100 for w in relayed if w.t_s < done - 1e-6)
+
+
+@pytest.mark.slow
+def test_six_scene14_searcher_goes_the_short_way_round_a_zone_beside_an_obstacle():
+    kb = load_kb(fleet="six")
+    scene = generate_scene(14, kb.fleet_ids())
+    plans, records = replay(stored_program("teams_rows_six14"), scene, kb, [
+        (96.0, "wind_alert", {"zone": "wind-1"}, {}, ("wind-1",)),
+    ])  # fmt: skip
+    cover = [c for c in records[-1].report.coverage if c.sensor == "infrared"]
+    assert cover and cover[0].achieved >= 0.95
+    # the searcher's row 3 stays on the row's side of the zone, over ground mapped by then
+    row3 = [w for w in plans[-1].uavs["UAV2"].waypoints if w.task == "search_2_3"]
+    assert row3 and min(w.p[1] for w in row3) > -760.0

@@ -28,6 +28,9 @@ from verifier.routing import router as routing
 
 _SLACK_M = 1.0  # split keep-outs lie this far outside what the router certifies
 _RING_STEP_M = 5.0  # hull points of a connector at least this far apart
+# a way round longer than this times the straight line (more than half round a disc): the
+# wider rings are tried too, and the shortest way kept
+SHORT_WAY_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
@@ -56,18 +59,35 @@ class Router:
         shorter way round first; then along the hull that also takes in every keep-out that
         hull overlaps (hull_ring); the router's own route when none works."""
         hit = [k for k in keep if k.segment_distance(p, q) <= 0.0]
-        rings = []
+        rings, found = [], []
         if hit:
             rings.append(_grown_ring(hit))
             wide = hull_ring(keep, hit)
             if wide != rings[0]:
                 rings.append(wide)
+            # the known obstacles beside them too: a short way round a zone that passes too
+            # near one is refused, and the long way round can cross ground mapped only later
+            # (seed 14's searcher went 700 m round wind-1 instead of 70 m past an obstacle)
+            solids = hull_ring([*keep, *self._solid_keepouts(z_m)], hit)
+            if solids not in rings:
+                rings.append(solids)
         for ring in rings:
             for way in _ways_round(ring, p, q):
                 out = self._along(way, z_m, t_end_s)
                 if out is not None:
-                    return out
+                    found.append(out)
+                    break
+            if found and path_length(found[0]) <= SHORT_WAY_FACTOR * math.dist(p, q):
+                break  # short enough: the wider rings cannot do much better
+        if found:
+            return min(found, key=path_length)
         return self.route(p, q, z_m, t_end_s)
+
+    def _solid_keepouts(self, z_m: float) -> list:
+        """The known obstacles' footprints at z_m, grown by the clearance and the slack."""
+        ctx = self.ctx
+        return [grow(s.footprint(), ctx.clearance_m + _SLACK_M) for s in ctx.solids
+                if s.height_m + ctx.clearance_m > z_m]  # fmt: skip
 
     def _along(self, way: list, z_m: float, t_end_s: float):
         """The way, shortcut, each edge routed; None when the router certifies no edge."""
