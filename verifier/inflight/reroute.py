@@ -57,7 +57,9 @@ class Router:
         """A short way from p to q around the keep-outs: along the hull of those the straight
         line crosses (each edge certified by the router, which detours where it must), the
         shorter way round first; then along the hull that also takes in every keep-out that
-        hull overlaps (hull_ring); the router's own route when none works."""
+        hull overlaps (hull_ring), and the one that takes in the known obstacles too, while the
+        way found is over SHORT_WAY_FACTOR times the straight line (the shortest found kept);
+        the router's own route when none works."""
         hit = [k for k in keep if k.segment_distance(p, q) <= 0.0]
         rings, found = [], []
         if hit:
