@@ -48,7 +48,7 @@ class Policy:
     # 30 of 30 at 3,057 s for the overlapped and sequential forms (docs/decisions.md).
     coordinated_search: bool = True
     # coordinated-rows: also the forms whose relay lands with the searcher (planning.forms
-    # TAIL_LEAVES). Flown with refinement on 30 scenes (a41653d): 30 of 30, median 2,282 s
+    # TAIL_LEAVES). Flown with refinement on 30 scenes (237cfb5, on): 30 of 30, median 2,282 s
     # against 2,331 s without them (docs/decisions.md).
     relay_lands_early: bool = True
 
