@@ -15,6 +15,10 @@ the programs as planned for them are kept in tests/support/programs):
   the gap discs and ring that kept it off that ground then cost the search its coverage
   (93.6 %) and the refinement was declined. The connector now also tries the hull with the
   known obstacles in it and keeps the shortest way (verifier.inflight.reroute).
+- nine, scene 11: wind-1, announced at 227.9 s, covers searcher UAV8's whole search_4_4 scan
+  (and the transit to it); the legs joined round the zone left the scan out, so the refiner
+  declined ("leaves out a part of the legs it joins") and the search ended at 16 %. A piece
+  lying wholly inside the keep-out may now be left out: its ground counts as not flyable.
 """
 
 from __future__ import annotations
@@ -153,3 +157,20 @@ def test_six_scene14_searcher_goes_the_short_way_round_a_zone_beside_an_obstacle
     # the searcher's row 3 stays on the row's side of the zone, over ground mapped by then
     row3 = [w for w in plans[-1].uavs["UAV2"].waypoints if w.task == "search_2_3"]
     assert row3 and min(w.p[1] for w in row3) > -760.0
+
+
+@pytest.mark.slow
+def test_nine_scene11_scan_wholly_inside_a_new_wind_zone_is_left_out():
+    kb = load_kb(fleet="nine")
+    scene = generate_scene(11, kb.fleet_ids())
+    plans, records = replay(stored_program("teams_rows_nine11"), scene, kb, [
+        (227.9, "wind_alert", {"zone": "wind-1"}, {}, ("wind-1",)),
+    ])  # fmt: skip
+    assert "UAV8 scan from t=691.0 s: left out, inside the keep-out (re-routed at 30 m around wind-1)" \
+        in records[-1].changes  # fmt: skip
+    cover = [c for c in records[-1].report.coverage if c.sensor == "infrared"]
+    assert cover and cover[0].achieved >= 0.95
+    # no UAV8 waypoint after the alert searches inside the zone
+    zone = scene.wind_zones[0]
+    scans = [w for w in plans[-1].uavs["UAV8"].waypoints if w.t_s > 227.9 and w.action == "scan"]
+    assert scans and all(math.dist(w.p[:2], zone.center[:2]) > zone.radius_m for w in scans)

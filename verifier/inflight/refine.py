@@ -313,9 +313,11 @@ class _Refiner:
             new = []
             for k, part in enumerate(parts, start=i):
                 old = pieces[k]
-                if part is None:  # a transit the way round replaced
+                if part is None:  # a transit the way round replaced, or work wholly in a keep-out
+                    why = "replaced by the way round" if old.head.action == "transit" else \
+                        "left out, inside the keep-out"  # fmt: skip
                     changes.append(f"{uav} {old.head.action} from t={old.old_t0:.1f} s: "
-                                   f"replaced by the way round ({old.notes[0]})")  # fmt: skip
+                                   f"{why} ({old.notes[0]})")  # fmt: skip
                     continue
                 new.append(retime_local(old, *part, v0 if k == 0 else 0.0, flight.flimits,
                                         speeds.get(old.head.span)))  # fmt: skip

@@ -372,7 +372,9 @@ def repair_joined(router: Router, pieces: list[Piece],
     owner = {id(w): m for m, p in enumerate(pieces) for w in p.wps}
     which = [owner[id(a)] for a in attrs]
     gone = [p for m, p in enumerate(pieces) if m not in which]
-    if which != sorted(which) or any(p.head.action != "transit" for p in gone):
+    if which != sorted(which) or any(
+        p.head.action != "transit" and not _all_inside(router.hz, p) for p in gone
+    ):
         raise RefineError("the re-routed leg leaves out a part of the legs it joins")
     out, lo = [], 0
     for m, p in enumerate(pieces):
@@ -383,6 +385,15 @@ def repair_joined(router: Router, pieces: list[Piece],
         if m:
             p.notes.append("starts where the leg before it left the keep-out")
     return out
+
+
+def _all_inside(hz: Hazards, piece: Piece) -> bool:
+    """Does every point of the piece lie inside a keep-out when it gets there? Its work cannot
+    be done (a new zone covers the whole of it) and the coverage check counts that ground as
+    not flyable, so the way round may leave it out."""
+    pts = [w.p for w in piece.wps] + [piece.end_p]
+    times = [w.t_s for w in piece.wps] + [piece.old_t1]
+    return all(conflicts(hz, p, p, t) for p, t in zip(pts, times, strict=True))
 
 
 def unless_collapsed(piece: Piece, part: tuple[list, list]) -> tuple[list, list] | None:
