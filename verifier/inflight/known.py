@@ -10,8 +10,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from types import SimpleNamespace
 
 from verifier.inflight.path import RefineError
+from verifier.inflight.plan_parts import track_window
 from verifier.lowering.flight import landed_s
-from verifier.plan import TaskWindow, UavTrack, Waypoint
+from verifier.plan import UavTrack, Waypoint
 from verifier.resolution.resolved import RCondition
 
 
@@ -45,10 +46,9 @@ class InFlightScheduler:
 
     def _task_end(self, name: str) -> float | None:
         """When the task's last segment ends in the tracks known (None: no track flies it)."""
-        for wps in self.tracks.values():
-            ks = [k for k in range(len(wps) - 1) if wps[k].task == name]
-            if ks:
-                return wps[ks[-1] + 1].t_s
+        for uav, wps in self.tracks.items():
+            if (window := track_window(wps, name, uav)) is not None:
+                return window.end_s
         return None
 
     def _covered_s(self, atom: tuple) -> float:
@@ -61,10 +61,9 @@ class InFlightScheduler:
             raise RefineError(f"{what}, a task of no UAV")
         # the track of the task waited on is made first (a relay after the others): else named
         wps = self._known(uav, f"{what}, flown by")
-        ks = [k for k in range(len(wps) - 1) if wps[k].task == name]
-        if not ks:
+        window = track_window(wps, name, uav)
+        if window is None:
             raise RefineError(f"{what}, which {uav}'s track as made does not fly")
-        window = TaskWindow(name, uav, wps[ks[0]].t_s, wps[ks[-1] + 1].t_s)
         t = self.ctx.covered_time({uav: SimpleNamespace(waypoints=wps)}, window, name, region,
                                   frac)  # fmt: skip
         if t is None:

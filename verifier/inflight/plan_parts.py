@@ -28,14 +28,17 @@ def relay_end(track: UavTrack, task: str) -> float:
     return wps[ks[-1] + 1].t_s if ks else -math.inf
 
 
+def track_window(wps, name: str, uav: str) -> TaskWindow | None:
+    """The window of task `name` read off a track: its first segment's start to its last
+    segment's end (None: the track flies no segment of it)."""
+    ks = [k for k, w in enumerate(wps[:-1]) if w.task == name]
+    return TaskWindow(name, uav, wps[ks[0]].t_s, wps[ks[-1] + 1].t_s) if ks else None
+
+
 def task_windows(plan: Plan, tracks: dict[str, list[Waypoint]]) -> dict[str, TaskWindow]:
     """Task windows read off the refined tracks (first segment of the task to its end)."""
     out = {}
     for name, win in plan.tasks.items():
-        wps = tracks.get(win.uav, [])
-        ks = [k for k, w in enumerate(wps[:-1]) if w.task == name]
-        if ks:
-            out[name] = replace(win, start_s=wps[ks[0]].t_s, end_s=wps[ks[-1] + 1].t_s)
-        else:
-            out[name] = win
+        read = track_window(tracks.get(win.uav, []), name, win.uav)
+        out[name] = win if read is None else replace(win, start_s=read.start_s, end_s=read.end_s)
     return out
