@@ -127,3 +127,25 @@ def test_recall_flown_when_the_confirmed_program_cannot_be_refined(kb):
     assert m["replans"] == 1 and m["violations"] == [] and all(m["returned"].values())
     assert not m["success"]  # the objectives were given up, and the metrics say so
     assert "failsafe_return" not in decisions
+
+
+def test_continuation_answers_a_wait_on_coverage_by_a_task_continued_before(kb, seed7):
+    """A continuation's action may wait until a task continued before it (UAVs in name order)
+    covers a region: the scheduler answers from that task's new track, as the lowering does."""
+    sc, plan = seed7
+    knowledge = WorldKnowledge(400.0, plan, {}, {}, {}, (), _Ground())
+    text = recall_program(PROGRAM, {"UAV1", "UAV3"}).replace(
+        "task recall_uav1 by UAV1 {\n  return",
+        "task map_d by UAV1 {\n  scan sector D with scene pattern lawnmower altitude 100 m\n"
+        "  return\n}\n\ntask wait_d by UAV2 {\n  takeoff 60 m\n"
+        "  hold until map_d.covered(sector D, 50%)\n  return",
+    ).replace("relay UAV1 altitude", "relay UAV1, UAV2 altitude")
+    cont = lower_continuation(text, "r.crf", sc, kb, knowledge)
+    assert cont.report.verdict == "valid", [d.message for d in cont.report.errors][:3]
+    uav1, uav2 = (cont.plan.uavs[u].waypoints for u in ("UAV1", "UAV2"))
+    scan = [w for w in uav1 if w.task == "map_d" and w.sensor == "scene"]
+    assert scan and scan[0].t_s >= 400.0
+    k = max(i for i, w in enumerate(uav2) if w.task == "wait_d" and w.action == "hold")
+    # the hold lasts till the scan's track first covers half of sector D: inside its window
+    assert uav2[k].p == (0.0, 0.0, 60.0) and scan[0].t_s < uav2[k + 1].t_s < scan[-1].t_s
+    assert uav2[-1].t_s > uav2[k + 1].t_s and uav2[-1].p[2] == 0.0

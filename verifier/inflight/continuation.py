@@ -5,7 +5,8 @@ moving UAVs brake to rest, then each UAV flies its tasks of the new program from
 Only what can start now may be asked of a continuation: tasks without conditions, and actions
 that need no other task's time (`return`, `land`, `goto`, `hold` for a time or until a mission
 time, `relay` until its UAVs land; `station` until the others land only when every other UAV is
-continued before it: UAVs in name order, relays last). Its flights ask an InFlightScheduler
+continued before it: UAVs in name order, relays last; `hold until T.done` or
+`T.covered(REGION, P%)` of a task continued before it). Its flights ask an InFlightScheduler
 (verifier.inflight.known), which names what it cannot answer. The result is checked like any
 plan (`now_s` = the current time), and must still be confirmed (or auto-approved) before it
 flies.
@@ -94,7 +95,7 @@ def _fly_tasks(ctx, scene, track: UavTrack, tasks, t_now: float, tracks: dict) -
             raise RefineError(f"{track.uav} is airborne and the program gives it nothing to do")
         return past  # on its pad: it stays there
     flight = flight_for(ctx, scene, track.uav, track.role, past + _brake(track, t_now, past[-1]))
-    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs])
+    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs], ctx)
     for task in tasks:
         for a in task.actions:
             diags = flight.fly(a, task, sched)
