@@ -28,6 +28,7 @@ METRICS = (
     "mapping_coverage",
     "search_coverage",
     "survivors_found",
+    "survivors_in_reach",
     "mission_time_s",
     "floor_s",
     "time_over_floor",
@@ -68,11 +69,14 @@ def _stat(values: list[float]) -> dict:
 def run_values(run: dict) -> dict:
     """The metric values of one run (fractions in 0..1; times in s; None when not measured)."""
     total = run["survivors_total"]
+    in_reach = total - len(run.get("survivors_shadowed") or ())
     return {
         "msr": 1.0 if run["success"] else 0.0,
         "mapping_coverage": run["mapping_coverage"],
         "search_coverage": run["search_coverage"],
         "survivors_found": (run["survivors_found"] / total) if total else None,
+        "survivors_in_reach": (run.get("survivors_found_in_reach", 0) / in_reach)
+        if in_reach else None,
         "mission_time_s": run["mission_time_s"] if run["flown"] else None,
         "floor_s": run.get("floor_s"),
         "time_over_floor": run.get("time_over_floor") if run["flown"] else None,

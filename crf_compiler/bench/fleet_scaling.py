@@ -42,6 +42,8 @@ def fleet_row(fleet: str, uavs: int, runs: list[dict], reference: list[dict] | N
     n = len(runs)
     found = sum(r["survivors_found"] for r in runs)
     total = sum(r["survivors_total"] for r in runs)
+    in_reach = total - sum(len(r.get("survivors_shadowed") or ()) for r in runs)
+    found_in_reach = sum(r.get("survivors_found_in_reach", 0) for r in runs)
     times = _times(runs)
     row = {
         "fleet": fleet,
@@ -52,6 +54,7 @@ def fleet_row(fleet: str, uavs: int, runs: list[dict], reference: list[dict] | N
         "mapping_coverage": _mean([r["mapping_coverage"] for r in runs]),
         "search_coverage": _mean([r["search_coverage"] for r in runs]),
         "survivors_found": round(found / total, 4) if total else None,
+        "survivors_in_reach": round(found_in_reach / in_reach, 4) if in_reach else None,
         "median_mission_time_s": _median(list(times.values())),
         "median_planned_time_s": _median([_planned(r) for r in runs]),
         "time_ratio_of_medians": None,
@@ -83,14 +86,15 @@ def markdown(rows: list[dict], scenes: int, seed: int) -> str:
     head = (
         f"Unified mission, configuration `full`, generated scenes {seed}-{seed + scenes - 1}, "
         "flown with refinement.\n\n"
-        "| fleet | UAVs | success | mapping % | search % | survivors % | median time (s) "
-        "| time vs first fleet (ratio of medians) | median of per-scene ratios |\n"
-        "|---|---|---|---|---|---|---|---|---|\n"
+        "| fleet | UAVs | success | mapping % | search % | survivors % | in reach % "
+        "| median time (s) | time vs first fleet (ratio of medians) | median of per-scene ratios |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = [
         f"| {r['fleet']} | {r['uavs']} | {r['successes']}/{r['runs']} "
         f"| {_pct(r['mapping_coverage'])} | {_pct(r['search_coverage'])} "
-        f"| {_pct(r['survivors_found'])} | {_num(r['median_mission_time_s'])} "
+        f"| {_pct(r['survivors_found'])} | {_pct(r['survivors_in_reach'])} "
+        f"| {_num(r['median_mission_time_s'])} "
         f"| {_num(r['time_ratio_of_medians'], '{:.2f}x')} "
         f"| {_num(r['median_time_ratio'], '{:.2f}x')} |"
         for r in rows

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from crf_compiler.bench.floor import floor_s, plan_figures, survivor_times
+from crf_compiler.bench.reach import shadowed
 
 log = logging.getLogger(__name__)
 
@@ -179,6 +180,9 @@ def _empty_run(job: SceneJob, scene, config: str, plan_s: float) -> dict:
         "relay_endurance_frac": None,
         "first_survivor_s": None,
         "last_survivor_s": None,
+        # survivors no plan under the program's wind margin can see once the zones are active
+        "survivors_shadowed": [],
+        "survivors_found_in_reach": 0,
     }
 
 
@@ -196,6 +200,7 @@ def _fly(run: dict, text: str, scene, kb, job: SceneJob, *, replan: bool, unveri
         return None
     run["plan_digest"] = v.plan.digest()
     run["floor_s"] = round(floor_s(scene, kb), 1)
+    run["survivors_shadowed"] = shadowed(scene, kb, v.rules.wind.margin_m if v.rules else 0.0)
     run.update(plan_figures(v.plan, kb))
     if v.verdict != "valid" and not unverified:
         codes = sorted({d.code for d in v.errors})
@@ -220,6 +225,8 @@ def _fly(run: dict, text: str, scene, kb, job: SceneJob, *, replan: bool, unveri
     )
     run["sim_s"] = round(time.perf_counter() - t0, 3)
     _fill(run, sim)
+    found = {s["id"] for s in sim.metrics["survivors"]}
+    run["survivors_found_in_reach"] = len(found - set(run["survivors_shadowed"]))
     return sim
 
 

@@ -18,6 +18,7 @@ TABLE_ROWS = (
     ("mapping_coverage", "Mapping Coverage (%)", 100.0, 1),
     ("search_coverage", "Search Coverage (%)", 100.0, 1),
     ("survivors_found", "Survivors Found (%)", 100.0, 1),
+    ("survivors_in_reach", "Survivors found of those in reach (%)", 100.0, 1),
     ("mission_time_s", "Total Mission Time (s)", 1.0, 0),
     ("floor_s", "Physical floor (s)", 1.0, 0),
     ("time_over_floor", "Mission time / floor", 1.0, 2),

@@ -20,6 +20,8 @@ def _run(seed: int, time_s: float | None, success: bool = True, found: int = 3) 
         "search_coverage": 0.99 if success else 0.5,
         "survivors_found": found,
         "survivors_total": 4,
+        "survivors_shadowed": ["survivor-4"],  # behind a wind zone: not found
+        "survivors_found_in_reach": found,
         "chosen_form": "teams",
         "planned_forms": {"teams": time_s - 100.0 if time_s else None, "sequential": 3000.0},
     }
@@ -35,6 +37,7 @@ def test_ratio_is_taken_on_the_scenes_both_fleets_flew() -> None:
     assert row["median_time_ratio"] == pytest.approx((0.5 + 0.6) / 2, abs=1e-3)
     assert (row["successes"], row["flown"], row["runs"]) == (2, 2, 3)
     assert row["survivors_found"] == pytest.approx(6 / 12)
+    assert row["survivors_in_reach"] == 0.6667  # 6 of the 9 not shadowed
     assert row["median_mission_time_s"] == 1590.0
     assert row["median_planned_time_s"] == 1490.0
     assert row["chosen_forms"] == {"teams": 3}
@@ -45,8 +48,8 @@ def test_the_reference_fleet_has_no_ratio_and_the_table_says_so() -> None:
     rows = [fleet_row("three", 3, three, None), fleet_row("six", 6, [_run(0, 1650.0)], three)]
     assert rows[0]["time_ratio_of_medians"] is None
     table = markdown(rows, scenes=1, seed=0)
-    assert "| three | 3 | 1/1 | 100.0 | 99.0 | 75.0 | 3000 | - | - |" in table
-    assert "| six | 6 | 1/1 | 100.0 | 99.0 | 75.0 | 1650 | 0.55x | 0.55x |" in table
+    assert "| three | 3 | 1/1 | 100.0 | 99.0 | 75.0 | 100.0 | 3000 | - | - |" in table
+    assert "| six | 6 | 1/1 | 100.0 | 99.0 | 75.0 | 100.0 | 1650 | 0.55x | 0.55x |" in table
 
 
 def test_an_unknown_fleet_stops_before_anything_flies(tmp_path) -> None:

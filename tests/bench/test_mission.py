@@ -147,5 +147,9 @@ def test_two_scene_run_writes_results_table_and_plots(tmp_path):
     assert len(saved["runs"]) == 6 and all(r["runs"] == 2 for r in saved["rows"])
     assert not any(r.get("error") for r in saved["runs"]), [r.get("error") for r in saved["runs"]]
     assert all(r["flown"] or r["note"] for r in saved["runs"])
+    # scenes 0 and 1 hide no survivor behind a wind zone: every find is one in reach
+    flown = [r for r in saved["runs"] if r["flown"]]
+    assert flown and all(r["survivors_shadowed"] == [] for r in flown)
+    assert all(r["survivors_found_in_reach"] == r["survivors_found"] for r in flown)
     for name in ("msr.png", "runs.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
