@@ -76,7 +76,8 @@ def run_values(run: dict) -> dict:
         "search_coverage": run["search_coverage"],
         "survivors_found": (run["survivors_found"] / total) if total else None,
         "survivors_in_reach": (run.get("survivors_found_in_reach", 0) / in_reach)
-        if in_reach else None,
+        if in_reach
+        else None,
         "mission_time_s": run["mission_time_s"] if run["flown"] else None,
         "floor_s": run.get("floor_s"),
         "time_over_floor": run.get("time_over_floor") if run["flown"] else None,
