@@ -33,7 +33,9 @@ def shadowed(scene: Any, kb: Any, margin_m: float = 0.0) -> list[str]:
     out = []
     for sv in scene.survivors:
         cold = sv.thermal < lim.detection_threshold
-        if cold or not any(_seen_from(sv.position, h, scene.wind_zones, lim, margin_m) for h in altitudes):
+        if cold or not any(
+            _seen_from(sv.position, h, scene.wind_zones, lim, margin_m) for h in altitudes
+        ):
             out.append(sv.id)
     return out
 

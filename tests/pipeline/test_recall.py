@@ -134,12 +134,16 @@ def test_continuation_answers_a_wait_on_coverage_by_a_task_continued_before(kb, 
     covers a region: the scheduler answers from that task's new track, as the lowering does."""
     sc, plan = seed7
     knowledge = WorldKnowledge(400.0, plan, {}, {}, {}, (), _Ground())
-    text = recall_program(PROGRAM, {"UAV1", "UAV3"}).replace(
-        "task recall_uav1 by UAV1 {\n  return",
-        "task map_d by UAV1 {\n  scan sector D with scene pattern lawnmower altitude 100 m\n"
-        "  return\n}\n\ntask wait_d by UAV2 {\n  takeoff 60 m\n"
-        "  hold until map_d.covered(sector D, 50%)\n  return",
-    ).replace("relay UAV1 altitude", "relay UAV1, UAV2 altitude")
+    text = (
+        recall_program(PROGRAM, {"UAV1", "UAV3"})
+        .replace(
+            "task recall_uav1 by UAV1 {\n  return",
+            "task map_d by UAV1 {\n  scan sector D with scene pattern lawnmower altitude 100 m\n"
+            "  return\n}\n\ntask wait_d by UAV2 {\n  takeoff 60 m\n"
+            "  hold until map_d.covered(sector D, 50%)\n  return",
+        )
+        .replace("relay UAV1 altitude", "relay UAV1, UAV2 altitude")
+    )
     cont = lower_continuation(text, "r.crf", sc, kb, knowledge)
     assert cont.report.verdict == "valid", [d.message for d in cont.report.errors][:3]
     uav1, uav2 = (cont.plan.uavs[u].waypoints for u in ("UAV1", "UAV2"))
