@@ -14,6 +14,7 @@ from tests.support.paths import EXAMPLES
 from verifier import verify
 from verifier.checks.run import check
 from verifier.geometry.exact import segment_solid_distance
+from verifier.geometry.keepout import wind_disc
 from verifier.inflight.path import pieces_of, split_at
 from verifier.inflight.refine import make_refiner, scene_as_known
 from verifier.plan import UavTrack, Waypoint
@@ -154,13 +155,13 @@ def test_wind_zone_announced_around_the_mapper_is_left_before_it_is_live(kb):
                 assert math.dist(w.p, zone["center"]) >= reach - 1e-3, (uav, w)
 
 
-def test_low_legs_keep_out_of_the_gap_a_mapping_detour_left(kb):
-    """Scene 21: the mapper's lanes bend round wind-1 (announced at 65.6 s) and leave ground
-    unmapped a little past the zone's disc; the searcher's lanes must keep out of that gap too
-    (the first refinement found CRF-E304 there and kept them off it: a gap disc round the cell,
-    verifier.inflight.gaps; the valid verdict includes the check of low legs over unmapped
-    ground). Elsewhere they may come as near as the default keep-out (before: a ring 10 m
-    farther out all round the zone)."""
+def test_low_legs_hug_the_zones_own_disc_where_the_mapping_left_the_ground_mapped(kb):
+    """Scene 21: the mapper's lanes bend round wind-1 (announced at 65.6 s) at 100 m, 80.7 m
+    from its centre with the margin, but its 100 m footprint maps the ground far inside that
+    disc. The searcher's lanes at 30 m keep out of the ground the refined mapping leaves
+    unmapped (verifier.inflight.unmapped_ground; the valid verdict includes the check of low
+    legs over unmapped ground) and else come as near as the zone's own keep-out at 30 m
+    (57.5 m). Before, a ring round the mapping disc kept them 81.2 m off all round."""
     scene = generate_scene(21)
     plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
     t = 65.6
@@ -173,6 +174,9 @@ def test_low_legs_keep_out_of_the_gap_a_mapping_detour_left(kb):
     assert record.verdict == "valid"
     zone = scene.wind_zones[0]
     low = [w for w in new.uavs["UAV2"].waypoints if 0 < w.p[2] < 60 and w.action == "scan"]
+    assert {w.p[2] for w in low} == {30.0}
     closest = min(math.dist(w.p[:2], zone.center[:2]) for w in low)
-    assert closest > zone.radius_m + 20.0  # outside the zone's low keep-out
+    own = wind_disc(zone, 30.0, 20.0 + kb.limits.tracking_margin_m).radius
+    assert own == pytest.approx(57.46, abs=0.01)
+    assert own <= closest < own + 1.0
     assert not any(d.code == "CRF-E304" for d in record.report.diagnostics)

@@ -88,11 +88,12 @@ def test_follower_keeps_within_the_base_link_beside_wind_1(relay_calls):
 
 
 def test_z3_mends_the_follower_where_it_fails(relay_calls):
-    """With 5 s knots the follower clips wind-1 (the relay turns too slowly); z3 re-makes only
-    that stretch, joining the follower's track at both ends."""
+    """With 10 s knots the follower clips wind-1 (the relay turns too slowly); z3 re-makes only
+    that stretch, joining the follower's track at both ends. (With 5 s knots it did too while
+    the searcher's low legs kept a ring round the zone's mapping disc.)"""
     calls, _ = relay_calls
     req, _res = calls[-1]
-    res = synthesise_track(replace(req, knot_period_s=5.0))
+    res = synthesise_track(replace(req, knot_period_s=10.0))
     assert res.status == "ok", res.message
     assert res.stats["method"] == "follow+z3" and res.stats["repairs"] >= 1
     assert verify_track(relay_problem(req), res.waypoints)[1] == []

@@ -63,18 +63,28 @@ class Hazards:
     map_alts_m: tuple = ()  # ... and mapping at these altitudes skips the zones' discs there
     unmapped_m: dict = field(default_factory=dict)  # zone id -> how far past (UNMAPPED_M)
     gaps: dict = field(default_factory=dict)  # zone id -> ((x, y), r): unmapped ground (gaps.py)
+    # zone id -> the ground the refined mapping tracks leave unmapped beside it
+    # (unmapped_ground.UnmappedGround); None: not known, the mapping discs stand in for it
+    unmapped: dict | None = None
 
-    def gap_discs(self, zone, z_m: float, extra_m: float = 0.0) -> list:
-        """Below low_m, discs round the ground beside the zone that a cut scan left unmapped."""
+    def unmapped_keepouts(self, zone, z_m: float, extra_m: float = 0.0) -> list:
+        """Below low_m, what low legs keep off beside the zone: discs round the ground a cut
+        scan left unmapped (gap discs) and the patches the refined mapping leaves unmapped."""
         if z_m >= self.low_m:
             return []
-        return [Circle(c, r + extra_m) for c, r in self.gaps.get(zone.id, ())]
+        out = [Circle(c, r + extra_m) for c, r in self.gaps.get(zone.id, ())]
+        ground = (self.unmapped or {}).get(zone.id)
+        if ground is not None:
+            out += ground.keepouts(wind_disc(zone, z_m, self.wind_margin_m), extra_m)
+        return out
 
     def disc(self, zone, z_m: float, extra_m: float = 0.0):
-        """The zone's keep-out disc at z_m; below low_m also its disc at every mapping altitude
-        (the ground there was not mapped), the largest of them."""
+        """The zone's keep-out disc at z_m; below low_m, unless the unmapped ground beside it is
+        known, also its disc at every mapping altitude (the ground there was not mapped) grown
+        by its ring (as it is once widened: gaps.py), the largest of them."""
         discs = [wind_disc(zone, z_m, self.wind_margin_m + extra_m)]
-        if z_m < self.low_m:  # the unmapped ground reaches a little past the mapping disc
+        ring = self.unmapped is None or zone.id in self.unmapped_m
+        if z_m < self.low_m and ring:  # the unmapped ground reaches a little past the mapping disc
             past = self.unmapped_m.get(zone.id, UNMAPPED_M)
             discs += [wind_disc(zone, a, self.wind_margin_m + extra_m + past)
                       for a in self.map_alts_m]  # fmt: skip
@@ -159,7 +169,7 @@ def conflicts(hz: Hazards, a, b, t_end_s: float) -> list[str]:
             ):
                 out.append(oid)
         for w in live_winds(hz, t_end_s):
-            discs = [hz.disc(w, z), *hz.gap_discs(w, z)]
+            discs = [hz.disc(w, z), *hz.unmapped_keepouts(w, z)]
             if any(d is not None and d.segment_distance(a[:2], b[:2]) <= 1e-9 for d in discs):
                 out.append(w.id)
         return out

@@ -21,6 +21,12 @@ def mapping_altitudes(plan: Plan) -> tuple[float, ...]:
                          if w.sensor == "scene" and w.action == "scan"}))  # fmt: skip
 
 
+def mapping_uavs(plan: Plan) -> set[str]:
+    """The UAVs whose tracks map (scene-camera scans)."""
+    return {u for u, t in plan.uavs.items()
+            if any(w.sensor == "scene" and w.action == "scan" for w in t.waypoints[:-1])}  # fmt: skip
+
+
 def relay_end(track: UavTrack, task: str) -> float:
     """When the relay action of `task` ends in this track (-inf: it has none)."""
     wps = track.waypoints

@@ -42,7 +42,13 @@ from verifier.inflight.path import (
     split_at,
     velocity_at,
 )
-from verifier.inflight.plan_parts import mapping_altitudes, relay_end, scene_as_known, task_windows
+from verifier.inflight.plan_parts import (
+    mapping_altitudes,
+    mapping_uavs,
+    relay_end,
+    scene_as_known,
+    task_windows,
+)
 from verifier.inflight.record import RefineRecord
 from verifier.inflight.relay_columns import crossing_columns
 from verifier.inflight.reroute import (
@@ -55,6 +61,7 @@ from verifier.inflight.reroute import (
 )
 from verifier.inflight.retime import retime, retime_local
 from verifier.inflight.schedule import Future, Scheduler
+from verifier.inflight.unmapped_ground import unmapped_beside
 from verifier.inflight.waits import covered_on, restore_zero_waits
 from verifier.lowering.context import FlightContext
 from verifier.lowering.flight import Flight, landed_s
@@ -203,14 +210,18 @@ class _Refiner:
         futures = {}
         special = {u for u, (t, _acts) in self.relays.items() if u in plan.uavs
                    and relay_end(plan.uavs[u], t.name) > t_now}  # fmt: skip
-        for uav, track in plan.uavs.items():
+        maps = mapping_uavs(plan)  # refined first: the ground they leave unmapped is kept off
+        for uav, track in sorted(plan.uavs.items(), key=lambda kv: kv[0] not in maps):
             if uav in special:
                 continue
+            if uav not in maps and router.hz.unmapped is None:
+                router = Router(ctx, replace(hz, unmapped=self._unmapped(hz, plan, futures)))
             futures[uav] = self._future(ctx, router, uav, track, t_now, changes)
             if waits:
                 restore_zero_waits(futures[uav].pieces, self.resolved.tasks, uav, t_now)
             held = insert_holds(futures[uav].pieces, (holds or {}).get(uav, {}), t_now)
             changes += [f"{uav} {h}" for h in held]
+        futures = {u: futures[u] for u in plan.uavs if u in futures}
         scheduler = Scheduler(
             self.resolved, plan, t_now, futures, covered_on(ctx) if waits else None
         )
@@ -219,7 +230,7 @@ class _Refiner:
         for uav in sorted(special):
             served = {u for a in self.relays[uav][1] for u in a.served}
             keep = min([diverge_s(plan.uavs[u], tracks[u], t_now) for u in served if u in tracks]
-                       + [self._own_conflict_s(hz, plan.uavs[uav], t_now)])  # fmt: skip
+                       + [self._own_conflict_s(router.hz, plan.uavs[uav], t_now)])  # fmt: skip
             if keep < math.inf:
                 # the other relays as they fly now (re-made already, else as planned): kept apart
                 others = {u: list(plan.uavs[u].waypoints) for u in special if u != uav}
@@ -266,6 +277,20 @@ class _Refiner:
             ctx.limits.safe_transit_altitude_m + ctx.limits.tracking_margin_m,
             alts,
         )
+
+    def _unmapped(self, hz: Hazards, plan, futures: dict) -> dict:
+        """The ground beside each announced zone that the mapping, as flown and as refined
+        (`futures` of the mapping UAVs), leaves unmapped (unmapped_ground)."""
+        segs = [(a.t_s, b.t_s, a.p, b.p) for f in futures.values()
+                for a, b in zip(f.past, f.past[1:], strict=False) if a.sensor == "scene"]  # fmt: skip
+        for p in (p for f in futures.values() for p in f.pieces if p.head.sensor == "scene"):
+            ends = [(w.t_s, w.p) for w in p.wps[1:]] + [(p.old_t1, p.end_p)]
+            segs += [(a.t_s, t1, a.p, p1) for a, (t1, p1) in zip(p.wps, ends, strict=True)]
+        lim = self.kb.limits
+        return unmapped_beside(hz.winds, segs, mapping_altitudes(plan), hz.wind_margin_m,
+                               lim.tracking_margin_m, self.scene.base[:2],
+                               self.resolved.rules.base_area_radius_m,
+                               bool(self.scene.known.obstacles))  # fmt: skip
 
     def _future(self, ctx, router, uav, track, t_now: float, changes: list) -> Future:
         past, future, v0 = split_at(track, t_now)

@@ -50,7 +50,7 @@ class Router:
                 d = self.hz.disc(w, z_m, _SLACK_M)
                 if d is not None:
                     out.append(d)
-                out += self.hz.gap_discs(w, z_m, _SLACK_M)
+                out += self.hz.unmapped_keepouts(w, z_m, _SLACK_M)
         return out
 
     def connector(self, keep: list, p, q, z_m: float, t_end_s: float):
@@ -145,7 +145,7 @@ class Router:
             d = hz.disc(w, z_m)
             if d is not None:
                 avoid.append((d, 0.0))
-            avoid += [(g, 0.0) for g in hz.gap_discs(w, z_m)]
+            avoid += [(g, 0.0) for g in hz.unmapped_keepouts(w, z_m)]
         return avoid
 
 
