@@ -26,7 +26,8 @@ def _orbit(radius_m: float, z_m: float, a0: float, a1: float, n: int = 72) -> li
     """A mapping track on an arc round the zone (angles in degrees), as scene segments."""
     pts = [(radius_m * math.cos(math.radians(a)), radius_m * math.sin(math.radians(a)), z_m)
            for a in [a0 + (a1 - a0) * k / n for k in range(n + 1)]]  # fmt: skip
-    return [(float(k), float(k + 1), p, q) for k, (p, q) in enumerate(zip(pts, pts[1:]))]
+    pairs = zip(pts, pts[1:], strict=False)
+    return [(float(k), float(k + 1), p, q) for k, (p, q) in enumerate(pairs)]
 
 
 def _hazards(segments) -> Hazards:
@@ -39,7 +40,8 @@ def _hazards(segments) -> Hazards:
 def test_where_the_mapping_footprint_covers_the_zone_the_low_keep_out_is_its_own_disc():
     ring = _hazards(_orbit(72.0, 100.0, 0.0, 360.0))  # the detour at 100 m, 100 m footprint
     own = wind_disc(ZONE, 30.0, MARGIN_M)
-    assert ring.disc(ZONE, 30.0).radius == pytest.approx(own.radius) == pytest.approx(53.19, abs=0.01)
+    assert own.radius == pytest.approx(53.19, abs=0.01)
+    assert ring.disc(ZONE, 30.0).radius == pytest.approx(own.radius)
     assert ring.unmapped_keepouts(ZONE, 30.0) == []
     # before (nothing known of the ground): the disc at 100 m with 10 m more margin (80.6 m)
     old = Hazards([], [ZONE], 5.0, 5.0, MARGIN_M, 63.0, (100.0,))

@@ -61,7 +61,7 @@ from verifier.inflight.reroute import (
 )
 from verifier.inflight.retime import retime, retime_local
 from verifier.inflight.schedule import Future, Scheduler
-from verifier.inflight.unmapped_ground import unmapped_beside
+from verifier.inflight.unmapped_ground import left_unmapped
 from verifier.inflight.waits import covered_on, restore_zero_waits
 from verifier.lowering.context import FlightContext
 from verifier.lowering.flight import Flight, landed_s
@@ -215,7 +215,8 @@ class _Refiner:
             if uav in special:
                 continue
             if uav not in maps and router.hz.unmapped is None:
-                router = Router(ctx, replace(hz, unmapped=self._unmapped(hz, plan, futures)))
+                left = left_unmapped(hz, plan, futures, self.scene, self.resolved.rules)
+                router = Router(ctx, replace(hz, unmapped=left))
             futures[uav] = self._future(ctx, router, uav, track, t_now, changes)
             if waits:
                 restore_zero_waits(futures[uav].pieces, self.resolved.tasks, uav, t_now)
@@ -277,20 +278,6 @@ class _Refiner:
             ctx.limits.safe_transit_altitude_m + ctx.limits.tracking_margin_m,
             alts,
         )
-
-    def _unmapped(self, hz: Hazards, plan, futures: dict) -> dict:
-        """The ground beside each announced zone that the mapping, as flown and as refined
-        (`futures` of the mapping UAVs), leaves unmapped (unmapped_ground)."""
-        segs = [(a.t_s, b.t_s, a.p, b.p) for f in futures.values()
-                for a, b in zip(f.past, f.past[1:], strict=False) if a.sensor == "scene"]  # fmt: skip
-        for p in (p for f in futures.values() for p in f.pieces if p.head.sensor == "scene"):
-            ends = [(w.t_s, w.p) for w in p.wps[1:]] + [(p.old_t1, p.end_p)]
-            segs += [(a.t_s, t1, a.p, p1) for a, (t1, p1) in zip(p.wps, ends, strict=True)]
-        lim = self.kb.limits
-        return unmapped_beside(hz.winds, segs, mapping_altitudes(plan), hz.wind_margin_m,
-                               lim.tracking_margin_m, self.scene.base[:2],
-                               self.resolved.rules.base_area_radius_m,
-                               bool(self.scene.known.obstacles))  # fmt: skip
 
     def _future(self, ctx, router, uav, track, t_now: float, changes: list) -> Future:
         past, future, v0 = split_at(track, t_now)

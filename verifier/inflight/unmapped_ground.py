@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from verifier.geometry.keepout import grow, wind_disc
-from verifier.geometry.raster import MappedRaster
+from verifier.geometry.raster import CELL_M, MappedRaster
+from verifier.inflight.plan_parts import mapping_altitudes
 
 NEAR_M = 60.0  # unmapped ground this far past a zone's mapping disc is its doing (gaps.py)
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -52,6 +53,19 @@ class UnmappedGround:
         return out
 
 
+def left_unmapped(hz, plan, futures: dict, scene, rules) -> dict:
+    """unmapped_beside for the zones `hz` knows, mapped by the mapping UAVs' `futures`
+    (verifier.inflight.schedule.Future: the flown past, and the pieces as refined)."""
+    segs = [(a.t_s, b.t_s, a.p, b.p) for f in futures.values()
+            for a, b in zip(f.past, f.past[1:], strict=False) if a.sensor == "scene"]  # fmt: skip
+    for p in (p for f in futures.values() for p in f.pieces if p.head.sensor == "scene"):
+        ends = [(w.t_s, w.p) for w in p.wps[1:]] + [(p.old_t1, p.end_p)]
+        segs += [(a.t_s, t1, a.p, p1) for a, (t1, p1) in zip(p.wps, ends, strict=True)]
+    return unmapped_beside(hz.winds, segs, mapping_altitudes(plan), hz.wind_margin_m,
+                           rules.tracking_margin_m, scene.base[:2], rules.base_area_radius_m,
+                           bool(scene.known.obstacles))  # fmt: skip
+
+
 def unmapped_beside(zones, segments, map_alts, wind_margin_m: float, tracking_m: float,
                     base_xy, base_r_m: float, all_mapped: bool) -> dict:  # fmt: skip
     """zone id -> UnmappedGround: the cells within NEAR_M of each zone's largest mapping disc
@@ -63,7 +77,7 @@ def unmapped_beside(zones, segments, map_alts, wind_margin_m: float, tracking_m:
         r_map = max((d.radius for d in discs if d is not None), default=0.0)
         r_near = r_map + NEAR_M
         cx, cy = w.center[0], w.center[1]
-        n = int(math.ceil(2.0 * r_near / 2.0))
+        n = int(math.ceil(2.0 * r_near / CELL_M))
         raster = MappedRaster(cx - r_near, cy - r_near, n, n)
         if not all_mapped:
             raster.add_known_disc(base_xy, base_r_m, 0.0)
