@@ -73,10 +73,13 @@ def _clipped_area(poly: Polygon, zone) -> float:
 @pytest.mark.parametrize("fleet", ["six", "nine"])
 def test_team_forms_come_first_use_every_searcher_and_are_deterministic(fleet):
     forms, _, kb = _attempts(fleet, 4)
-    assert list(forms)[:5] == [
+    assert list(forms)[:8] == [
         "teams-rows",
         "teams-rows-west",
         "teams-rows-east",
+        "teams-rows-low",
+        "teams-rows-west-low",
+        "teams-rows-east-low",
         "teams",
         "teams-sequential",
     ]
