@@ -39,10 +39,12 @@ NOTES = {
 LOW_SUFFIX = "-low"
 for _name in ("teams-rows", "teams-rows-west", "teams-rows-east"):
     NOTES[_name + LOW_SUFFIX] = f"as {_name}, the relays lower for their searchers' last rows"
-# The lowered relays' heights: a team's relay 10 m over the 60 m the searchers fly home at over
-# unmapped ground; the spare (nine UAVs) 7 m over that, still 15 m under the lower mapper.
-LOW_TEAM_RELAY_M = 70.0
-LOW_SPARE_RELAY_M = 77.0
+# The lowered relays' height: 10 m over the 60 m the searchers fly home at over unmapped
+# ground. Not offered with a spare relay (nine UAVs): flown on scenes 0-9 two of ten failed
+# (scene 5: every refinement after obstacles were revealed put the team relay at 70 m and the
+# spare at 77 m 5 m apart near the base, CRF-E302, and the searchers' blocked legs ended in
+# failsafe returns).
+LOW_RELAY_M = 70.0
 LEAD_SPACING_M = 54.0  # the infrared lanes' spacing at 30 m (1.8 x altitude): where lanes lie
 # `teams-rows`: rows of whole search lanes (teams.lane_layout), the outer columns of four a
 # little smaller; the second team maps 8 m lower (7 m apart at least), where two mapping lanes
@@ -111,7 +113,8 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
         for name, w in _weights(n_cols).items()
     }
     schedule = [c.value for c in intent.of_kind("schedule")]
-    low = [] if intent.of_kind("relay_altitude") else [f"{n}{LOW_SUFFIX}" for n in lane_lays]
+    lowered_ok = not intent.of_kind("relay_altitude") and not spare
+    low = [f"{n}{LOW_SUFFIX}" for n in lane_lays] if lowered_ok else []
     names = [*lane_lays, *low, "teams", "teams-sequential"]
     if "sequential" in schedule:
         names = ["teams-sequential"]
@@ -137,7 +140,7 @@ def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) ->
             _lead_searchers(blocks, teams, scene, planner.kb.limits, lanes)
         fleet = sorted({(b.uav, leaf.role) for b, leaf in zip(blocks, nodes, strict=True)})
         if lowered:
-            _relays_descend_early(blocks, groups, teams)
+            _relays_descend_early(blocks, groups)
         links = _links(groups, planner.kb.limits)
         rest = planner._constraints(intent, scene, base, nodes, fleet, blocks)
         constraints = links + [c for c in rest if not c.startswith("link ")]
@@ -348,13 +351,11 @@ def _lift_second_searchers(blocks: list[TaskBlock], teams: list[T.Team]) -> None
             late.discard(b.uav)
 
 
-def _relays_descend_early(blocks: list[TaskBlock], groups: list[T.RelayGroup], teams) -> None:
-    """`-low` forms: each relay down to LOW_TEAM_RELAY_M (a spare to LOW_SPARE_RELAY_M), still
-    relaying, once the searchers it serves have begun their last rows (their last searches'
-    start conditions): it lands 35 s after the last UAV it serves instead of 55 s (from 110 m)
-    or 58 s (117 m). Lowered later, as the searchers fly home, a relay cannot descend and keep
-    up with them (CRF-E402, nine seed 0)."""
-    own = {t.relay for t in teams}
+def _relays_descend_early(blocks: list[TaskBlock], groups: list[T.RelayGroup]) -> None:
+    """`-low` forms: each relay down to LOW_RELAY_M, still relaying, once the searchers it
+    serves have begun their last rows (their last searches' start conditions): it lands 35 s
+    after the last UAV it serves instead of 55 s (from 110 m). Lowered later, as the searchers
+    fly home, a relay cannot descend and keep up with them (CRF-E402, nine seed 0)."""
     last = {}
     for b in blocks:
         if any(a.startswith("scan ") and " with infrared " in a for a in b.actions):
@@ -365,7 +366,7 @@ def _relays_descend_early(blocks: list[TaskBlock], groups: list[T.RelayGroup], t
         line = next((a for a in relay.actions if a.startswith("relay ")), None) if relay else None
         if not starts or "" in starts or line is None or " until " in line:
             continue
-        low = fmt_num(LOW_TEAM_RELAY_M if g.relay in own else LOW_SPARE_RELAY_M)
+        low = fmt_num(LOW_RELAY_M)
         k = relay.actions.index(line)
         lowered = re.sub(r"altitude \d+(?:\.\d+)? m$", f"altitude {low} m", line)
         relay.actions[k : k + 1] = [f"{line} until {' and '.join(starts)}", lowered]

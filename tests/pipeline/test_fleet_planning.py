@@ -73,16 +73,9 @@ def _clipped_area(poly: Polygon, zone) -> float:
 @pytest.mark.parametrize("fleet", ["six", "nine"])
 def test_team_forms_come_first_use_every_searcher_and_are_deterministic(fleet):
     forms, _, kb = _attempts(fleet, 4)
-    assert list(forms)[:8] == [
-        "teams-rows",
-        "teams-rows-west",
-        "teams-rows-east",
-        "teams-rows-low",
-        "teams-rows-west-low",
-        "teams-rows-east-low",
-        "teams",
-        "teams-sequential",
-    ]
+    rows = ["teams-rows", "teams-rows-west", "teams-rows-east"]
+    low = [f"{name}-low" for name in rows] if fleet == "six" else []  # no spare relay
+    assert list(forms)[: len(rows) + len(low) + 2] == [*rows, *low, "teams", "teams-sequential"]
     text = forms["teams"]
     for uav, spec in kb.fleet.items():
         if spec.role != "relay":

@@ -114,35 +114,29 @@ def test_lane_rows_lay_the_fewest_lanes_and_outer_columns_are_smaller():
     assert lay.x_cuts[1] == pytest.approx(center[0])
 
 
-@pytest.mark.parametrize(
-    ("fleet", "relays", "low_s", "rows_s"),
-    [
-        ("six", {"UAV6": ("110", "70"), "UAV3": ("80", "70")}, 1353.7, 1374.9),
-        (
-            "nine",
-            {"UAV6": ("110", "70"), "UAV9": ("117", "77"), "UAV3": ("80", "70")},
-            966.2,
-            986.1,
-        ),
-    ],
-)
-def test_low_forms_lower_the_relays_for_the_last_rows(fleet, relays, low_s, rows_s):
-    """`teams-rows-low`: each relay relays at its height until the searchers it serves have
-    begun their last rows, then lower (a team's at 70 m, the spare at 77 m); it lands sooner
-    after the last UAV it serves, and the plan (seed 0) is shorter than teams-rows'."""
-    forms, scene, kb = _forms(fleet, 0)
+def test_low_forms_lower_the_relays_for_the_last_rows():
+    """`teams-rows-low` (six UAVs): each relay relays at its height until the searchers it
+    serves have begun their last rows, then at 70 m; it lands sooner after the last UAV it
+    serves, and the plan (seed 0) is shorter than teams-rows'. Nine UAVs (a spare relay): not
+    offered."""
+    forms, scene, kb = _forms("six", 0)
     text = forms["teams-rows-low"]
-    for uav, (high, low) in relays.items():
+    for uav, high, start in (
+        ("UAV6", "110", "mapping_1_4.done"),
+        ("UAV3", "80", "mapping_2_4.done"),
+    ):
         name = re.search(rf"^task (relaying_\d+) by {uav} ", text, re.M).group(1)
         _, actions = _task(text, name)
         served = re.match(r"relay (.+) altitude", actions[1]).group(1)
-        starts = sorted(set(re.findall(r"^task search_\d+_\d+ by (?:\w+) after (mapping_\d_4\.done)",
-                                       text, re.M)))  # fmt: skip
-        assert actions[0] == f"takeoff {high} m"
-        until = re.match(rf"relay {served} altitude {high} m until (.+)$", actions[1]).group(1)
-        assert set(until.split(" and ")) <= set(starts)
-        assert actions[2:] == [f"relay {served} altitude {low} m", "return"]
+        assert actions == [
+            f"takeoff {high} m",
+            f"relay {served} altitude {high} m until {start}",
+            f"relay {served} altitude 70 m",
+            "return",
+        ]
     low = verify(text, "low.crf", scene, kb)
     assert low.verdict == "valid", [(d.code, d.message) for d in low.diagnostics if d.is_error]
     rows = verify(forms["teams-rows"], "rows.crf", scene, kb)
-    assert (round(low.plan.duration_s, 1), round(rows.plan.duration_s, 1)) == (low_s, rows_s)
+    assert (round(low.plan.duration_s, 1), round(rows.plan.duration_s, 1)) == (1353.7, 1374.9)
+    nine, _, _ = _forms("nine", 0)
+    assert not any(name.endswith("-low") for name in nine)
