@@ -112,3 +112,31 @@ def test_lane_rows_lay_the_fewest_lanes_and_outer_columns_are_smaller():
     equal = T.layout(center, r, (0.0, 0.0), 4, 4)  # the outer columns' cuts move outwards
     assert lay.x_cuts[0] < equal.x_cuts[0] and lay.x_cuts[2] > equal.x_cuts[2]
     assert lay.x_cuts[1] == pytest.approx(center[0])
+
+
+def test_low_forms_lower_the_relays_for_the_last_rows():
+    """`teams-rows-low` (six UAVs): each relay relays at its height until the searchers it
+    serves have begun their last rows, then at 70 m; it lands sooner after the last UAV it
+    serves, and the plan (seed 0) is shorter than teams-rows'. Nine UAVs (a spare relay): not
+    offered."""
+    forms, scene, kb = _forms("six", 0)
+    text = forms["teams-rows-low"]
+    for uav, high, start in (
+        ("UAV6", "110", "mapping_1_4.done"),
+        ("UAV3", "80", "mapping_2_4.done"),
+    ):
+        name = re.search(rf"^task (relaying_\d+) by {uav} ", text, re.M).group(1)
+        _, actions = _task(text, name)
+        served = re.match(r"relay (.+) altitude", actions[1]).group(1)
+        assert actions == [
+            f"takeoff {high} m",
+            f"relay {served} altitude {high} m until {start}",
+            f"relay {served} altitude 70 m",
+            "return",
+        ]
+    low = verify(text, "low.crf", scene, kb)
+    assert low.verdict == "valid", [(d.code, d.message) for d in low.diagnostics if d.is_error]
+    rows = verify(forms["teams-rows"], "rows.crf", scene, kb)
+    assert (round(low.plan.duration_s, 1), round(rows.plan.duration_s, 1)) == (1353.7, 1374.9)
+    nine, _, _ = _forms("nine", 0)
+    assert not any(name.endswith("-low") for name in nine)
