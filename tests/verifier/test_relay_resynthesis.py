@@ -35,7 +35,7 @@ def _knowledge(plan, t_s, discovered):
 @pytest.fixture(scope="module")
 def relay_calls():
     """Every relay synthesis of the two refinements flown on scene 6: (request, result)."""
-    import verifier.inflight.refine as refine_module
+    import verifier.inflight.relay_track as relay_track_module
 
     kb, scene = load_kb(), generate_scene(6)
     plan = verify(PROGRAM, "unified-sar.crf", scene, kb).plan
@@ -48,7 +48,7 @@ def relay_calls():
 
     refine = make_refiner(PROGRAM, "unified-sar.crf", scene, kb)
     mp = pytest.MonkeyPatch()
-    mp.setattr(refine_module, "synthesise_track", spy)
+    mp.setattr(relay_track_module, "synthesise_track", spy)
     try:
         first = refine(RefineEvent("wind_alert", 138.32, ("UAV1", "UAV2", "UAV3"),
                                    {"zone": "wind-1"}), _knowledge(plan, 138.32, {}))  # fmt: skip

@@ -22,7 +22,8 @@ from dsl.diagnostics import has_errors
 from verifier.checks.run import check
 from verifier.inflight.known import InFlightScheduler
 from verifier.inflight.path import RefineError, split_at, velocity_at
-from verifier.inflight.refine import flight_for, relay_from, scene_as_known, task_windows
+from verifier.inflight.plan_parts import scene_as_known, task_windows
+from verifier.inflight.relay_track import flight_for, relay_from
 from verifier.lowering.context import FlightContext
 from verifier.plan import AIRBORNE_M, Plan, UavTrack, Waypoint
 from verifier.resolution.resolve import resolve

@@ -10,8 +10,8 @@ make_refiner(program, file, scene, kb) -> refine(event, knowledge), the runtime'
    covers moved out of it (verifier.inflight.hover_move), later pieces shifted and waiting
    tasks of other UAVs delayed (verifier.inflight.schedule);
 4. the relay track re-synthesised for the remaining window from the lowering's own request
-   (Flight.relay_request; its later actions asked of an InFlightScheduler), out of the columns
-   where other UAVs cross its altitude (verifier.inflight.relay_columns), then
+   (verifier.inflight.relay_track: Flight.relay_request, its later actions asked of an
+   InFlightScheduler, out of the columns where other UAVs cross its altitude), then
    verifier.checks.run.check.
 It returns (plan, RefineRecord) when the refined plan is valid, else None with the reason logged.
 """
@@ -30,7 +30,6 @@ from verifier.inflight.gaps import Gaps
 from verifier.inflight.gaps import widen as widen_gaps
 from verifier.inflight.hover_move import move_hover
 from verifier.inflight.in_step import RelayGapError, hold_in_step, insert_holds, separation_pairs
-from verifier.inflight.known import InFlightScheduler
 from verifier.inflight.past import future_report
 from verifier.inflight.path import (
     Hazards,
@@ -50,7 +49,7 @@ from verifier.inflight.plan_parts import (
     task_windows,
 )
 from verifier.inflight.record import RefineRecord
-from verifier.inflight.relay_columns import crossing_columns
+from verifier.inflight.relay_track import flight_for, relay_from, relaying
 from verifier.inflight.reroute import (
     Router,
     ends_blocked,
@@ -64,16 +63,11 @@ from verifier.inflight.schedule import Future, Scheduler
 from verifier.inflight.unmapped_ground import left_unmapped
 from verifier.inflight.waits import covered_on, restore_zero_waits
 from verifier.lowering.context import FlightContext
-from verifier.lowering.flight import Flight, landed_s
-from verifier.lowering.margins import inside_margins
 from verifier.plan import Plan, UavTrack, Waypoint
-from verifier.relay.request import RelayRequest
-from verifier.relay.synthesis import RelayResult, synthesise_track
 from verifier.resolution.resolve import resolve
 
 log = logging.getLogger(__name__)
 REFINE_ROUNDS = 10  # refinements tried: low legs off a zone's unmapped gaps, or UAVs held in step
-RELAY_KNOTS_S = (2.5, 5.0)  # knot periods tried, in order, for a relay track re-made in flight
 RELAY_LEADS_S = (60.0, 180.0)  # a relay track is re-made this long before what it serves changes
 
 
@@ -373,7 +367,7 @@ class _Refiner:
                 past, _f, _s = split_at(track, t0)
                 v_xy = velocity_at(track, t0)[:2]
             try:
-                action = acts[0] if t0 <= wps[k0].t_s else _relaying(uav, acts, past[-1])
+                action = acts[0] if t0 <= wps[k0].t_s else relaying(uav, acts, past[-1])
                 return relay_from(ctx, self.scene, track, past, v_xy, task, action, tracks,
                                   others), t0  # fmt: skip
             except RefineError as exc:
@@ -408,77 +402,6 @@ def diverge_s(old: UavTrack, new: list[Waypoint], t_now: float) -> float:
                 return min(u.t_s, w.t_s)
             return a[k - 1].t_s if k else t_now
     return math.inf if len(a) == len(b) else a[min(len(a), len(b)) - 1].t_s
-
-
-def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, tracks: dict,
-               others: dict | None = None) -> list:  # fmt: skip
-    """The relay's waypoints: `past`, then a track synthesised from there (velocity v_xy) that
-    serves the UAVs in `tracks` until they land, then the task's actions after `relay`; it keeps
-    out of the columns where a UAV of `others` (default: `tracks`) crosses its altitude."""
-    flight = flight_for(ctx, scene, track.uav, track.role, past)
-    rest = task.actions[task.actions.index(action) + 1 :]
-    # as lowered: an altitude at a bound is planned the tracking margin inside it
-    action = inside_margins(action, task, track.uav, ctx.resolved.rules, [])
-    served = [(u, UavTrack(u, "", tuple(tracks[u]))) for u in action.served if u in tracks]
-    end = max((landed_s(tr.waypoints) for _u, tr in served), default=flight.t)
-    # `covered` conditions answered as the lowering does, on the refined tracks
-    sched = InFlightScheduler(tracks, [u.id for u in scene.uavs], ctx)
-    if action.until is not None:  # it hands over to the task's next action then
-        end = sched.condition_time(action.until)
-    if end > flight.t + 1e-6:
-        req = flight.relay_request(action, served, end, v_xy)
-        cols = crossing_columns(tracks if others is None else others, track.uav,
-                                action.altitude_m, flight.t, end, ctx.resolved.rules)  # fmt: skip
-        here = flight.pos[:2]  # a column over where the relay is now cannot be kept out of
-        cols = [(c, m) for c, m in cols if math.dist(c.center, here) > c.radius + m]
-        res = _synthesise(replace(req, avoid=(*req.avoid, *cols)))
-        if res.status != "ok":
-            msg = f"{track.uav}: no relay track from t={flight.t:.1f} s: {res.message}"
-            where = res.window_s or [res.stats.get("follow_failed_s")] * 2
-            if where[0] is not None:  # the served UAVs may be held in step there, then again
-                raise RelayGapError(msg, track.uav, tuple(u for u, _ in served), where)
-            raise RefineError(msg)
-        flight._append(list(res.waypoints), "off", "relay", task, action.span)
-    for a in rest:
-        diags = flight.fly(a, task, sched)
-        if has_errors(diags):
-            raise RefineError(f"{track.uav}: {diags[0].message}")
-    return flight.waypoints
-
-
-def _relaying(uav: str, acts: tuple, here: Waypoint):
-    """The relay action the waypoint `here` flies (a relay re-made from there restarts it at its
-    altitude); RefineError between two of them (on its way to the next one's altitude)."""
-    if len(acts) == 1:
-        return acts[0]
-    at = (here.span.line, here.span.column) if here.span is not None else None
-    for a in acts:  # by position: the plan may have been lowered under another file name
-        if here.action == "relay" and a.span is not None and (a.span.line, a.span.column) == at:
-            return a
-    raise RefineError(f"{uav} is on its way between relay actions at t={here.t_s:.1f} s")
-
-
-def flight_for(ctx, scene, uav: str, role: str, waypoints=None) -> Flight:
-    """A Flight of the lowering for `uav`, from its pad or carrying on from `waypoints`."""
-    pad = scene.uav_start(uav).position
-    f = Flight(uav, role, pad, ctx)
-    if waypoints is not None:
-        f.waypoints = list(waypoints)
-    return f
-
-
-def _synthesise(request: RelayRequest) -> RelayResult:
-    """The lowering's relay request (same limits and margins) from the relay's state now, with
-    a finer knot period first (its fast follower candidate succeeds more often in flight)."""
-    res = None
-    for knot_s in RELAY_KNOTS_S:
-        try:
-            res = synthesise_track(replace(request, knot_period_s=knot_s))
-        except ValueError as exc:  # the relay is not where its program puts it: decline
-            raise RefineError(f"relay track: {exc}") from None
-        if res.status == "ok":
-            break
-    return res
 
 
 __all__ = ["Piece", "RefineError", "RefineRecord", "make_refiner", "scene_as_known"]
