@@ -13,6 +13,7 @@ from knowledge_base.distance import closest_point
 from knowledge_base.geometry import Polygon
 from verifier.geometry.exact import segment_clear
 from verifier.geometry.keepout import grow, out_of_disc
+from verifier.inflight.fast_way import fastest_way
 from verifier.inflight.path import (
     Hazards,
     Piece,
@@ -242,6 +243,8 @@ def _rerouteis_level(router: Router, pts2: list, z_m: float, ids: list[str], t_e
         raise RefineError(f"cannot re-route the leg at {z_m:g} m: {exc}") from None
     if out is None:
         raise RefineError(f"no route at {z_m:g} m around {', '.join(ids)}")
+    if set(ids) <= {oid for oid, _s, _fp in router.hz.solids}:  # round new obstacles only
+        out = fastest_way(router, cand, keep, ids, z_m, t_end_s, out)
     if head:
         out = replace(out, points=(head[0], *out.points), kinds=("0", *out.kinds))
     src, last = [], 0

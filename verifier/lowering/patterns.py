@@ -273,8 +273,10 @@ def _sampled_hits(pts: np.ndarray, keepouts):
     return zip(xs_all, ys_all, np.split(hits, cuts), strict=True)
 
 
-def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | None:
-    """Split the path where it crosses keep-outs and join the pieces with the connector."""
+def avoid_keepouts(cand: ScanCandidate, keepouts, connector, fillet: bool = True
+                   ) -> ScanCandidate | None:  # fmt: skip
+    """Split the path where it crosses keep-outs and join the pieces with the connector (its
+    corners filleted unless `fillet` is False: the caller rounds them its own way)."""
     pts = np.asarray(cand.points, dtype=float)
     new_pts: list[Point] = [tuple(pts[0])]
     new_kinds: list[str] = []
@@ -308,7 +310,7 @@ def avoid_keepouts(cand: ScanCandidate, keepouts, connector) -> ScanCandidate | 
             new_kinds.append(cand.kinds[k])
     if exit_pt is not None:
         raise PatternError(f"{cand.label}: the scan ends inside a keep-out region")
-    if "connector" in new_kinds:
+    if fillet and "connector" in new_kinds:
 
         def blocked(xs, ys):
             return in_keepout(keepouts, np.asarray(xs), np.asarray(ys))

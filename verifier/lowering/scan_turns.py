@@ -319,9 +319,10 @@ def _swing(centre: np.ndarray, radial: np.ndarray, angs: np.ndarray) -> np.ndarr
     return centre + np.column_stack([c * radial[0] - s * radial[1], s * radial[0] + c * radial[1]])
 
 
-def _fillet(a: np.ndarray, p: np.ndarray, b: np.ndarray, trim_in: float, trim_out: float, blocked):
+def _fillet(a: np.ndarray, p: np.ndarray, b: np.ndarray, trim_in: float, trim_out: float, blocked,
+            radii=_FILLET_RADII_M):  # fmt: skip
     """Points [S, ..., E] of the widest circular fillet of the corner a-p-b (S on a-p, E on
-    p-b) whose samples are not `blocked`, or None."""
+    p-b) of `radii` whose samples are not `blocked`, or None."""
     d1, d2 = p - a, b - p
     l1, l2 = math.hypot(*d1), math.hypot(*d2)
     if l1 < 1e-6 or l2 < 1e-6:
@@ -332,7 +333,7 @@ def _fillet(a: np.ndarray, p: np.ndarray, b: np.ndarray, trim_in: float, trim_ou
         return None
     left = u1[0] * u2[1] - u1[1] * u2[0] > 0
     normal = np.array([-u1[1], u1[0]]) if left else np.array([u1[1], -u1[0]])
-    for rho in _FILLET_RADII_M:
+    for rho in radii:
         t = rho * math.tan(theta / 2)
         if t > trim_in or t > trim_out:
             continue
@@ -350,9 +351,9 @@ def _fillet(a: np.ndarray, p: np.ndarray, b: np.ndarray, trim_in: float, trim_ou
     return None
 
 
-def fillet_detours(points, kinds, blocked) -> tuple[list[Point], list[str]]:
+def fillet_detours(points, kinds, blocked, radii=_FILLET_RADII_M) -> tuple[list[Point], list[str]]:
     """Round the corners that touch a "connector" segment (keep-out detours and their joins
-    with the lanes) with the widest fillet from a fixed radius ladder that `blocked(xs, ys)`
+    with the lanes) with the widest fillet from a radius ladder (`radii`) that `blocked(xs, ys)`
     (a mask: inside a keep-out) rejects nowhere; corners that no fillet fits stay sharp. Each
     segment gives at most half its length to each end's fillet, so fillets never overlap."""
     pts = np.asarray(points, dtype=float)
@@ -367,7 +368,7 @@ def fillet_detours(points, kinds, blocked) -> tuple[list[Point], list[str]]:
                 float(np.linalg.norm(pts[i] - out_pts[-1])),
             )
             trim_out = _FILLET_MAX_TRIM * float(np.linalg.norm(pts[i + 1] - pts[i]))
-            arc = _fillet(pts[i - 1], pts[i], pts[i + 1], trim_in, trim_out, blocked)
+            arc = _fillet(pts[i - 1], pts[i], pts[i + 1], trim_in, trim_out, blocked, radii)
         if arc is None:
             out_pts.append(pts[i])
             out_kinds.append(k_in)
