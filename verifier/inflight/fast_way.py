@@ -5,13 +5,12 @@ The way round a keep-out as cut (reroute._rerouteis_level) leaves and rejoins th
 the lane meets the keep-out and hugs the keep-out's hull, so it turns 45-90 degrees within a
 metre or two of it; the fillets that fit there are 3-7 m in radius and flown at 2-4 m/s (the
 corner speed a 2 m/s velocity step allows), 10-30 s per obstacle for some 10-60 m more path.
-Here the way round is also tried a little farther out (the obstacles' clearance grown by
-OFFSETS_M: room for wide fillets at the hull's corners) and leaving and rejoining the lane
-earlier and later (LEADS_M: shallow corners there), its corners filleted up to 46 m (a 9.5 m/s
-turn at 2 m/s^2) where a fillet stays out of the keep-outs as cut. Every edge between where it
-leaves the lane and where it rejoins it is certified by the router's exact straight-edge test
-(the clearance as cut); of these and the way as cut, the one the lowering's timing flies
-fastest is kept. The refined plan is checked whole as ever."""
+Here the way round is also tried leaving and rejoining the lane a little earlier and later
+(LEADS_M: shallower corners there, the way between shortcut by the router), its corners
+filleted up to 46 m (a 9.5 m/s turn at 2 m/s^2) where a fillet stays out of the keep-outs.
+Every edge between where it leaves the lane and where it rejoins it is certified by the
+router's exact straight-edge test; of these and the way as cut, the one the lowering's timing
+flies fastest is kept. The refined plan is checked whole as ever."""
 
 from __future__ import annotations
 
@@ -23,14 +22,16 @@ import numpy as np
 from verifier.lowering import patterns, scan_turns
 from verifier.lowering.kinematics import FlightLimits, KinematicsError, time_polyline
 
-OFFSETS_M = (0.0, 4.0, 8.0)  # the obstacles' clearance grown by this for the way round
-LEADS_M = (0.0, 25.0, 50.0, 80.0)  # the way round leaves (rejoins) the lane this far before (after)
+# the way round leaves (rejoins) the lane this far before (after) the keep-out: 10 m makes the
+# corners there shallow enough to keep most of the speed; a longer lead is faster still but its
+# swath misses more of the ground beyond the obstacle (scene 0: 25-80 m cost 1.1 pp coverage)
+LEADS_M = (0.0, 10.0)
 FILLET_RADII_M = (46.0, 34.0, 24.0, 16.0, 11.0, 7.0, 4.5, 3.0)
 _CONNECTOR = "connector"
 
 
-def fastest_way(router, cand, keep: list, ids: list[str], z_m: float, t_end_s: float, base):
-    """`base` (cand's way round the keep-outs of `ids` as cut) or a way round them at z_m that
+def fastest_way(router, cand, keep: list, z_m: float, t_end_s: float, base):
+    """`base` (cand's way round the keep-outs `keep` as cut) or a way round them at z_m that
     the lowering's timing flies faster (a patterns.ScanCandidate either way)."""
     limits = _limits(router.ctx)
     best, best_s = base, _flight_s(base.points, z_m, limits)
@@ -38,26 +39,22 @@ def fastest_way(router, cand, keep: list, ids: list[str], z_m: float, t_end_s: f
     def blocked(xs, ys):
         return patterns.in_keepout(keep, np.asarray(xs), np.asarray(ys))
 
-    for off in OFFSETS_M:
-        wide = replace(router, hz=replace(router.hz, clear_2d_m=router.hz.clear_2d_m + off))
-        wkeep = wide.split_keepouts(ids, z_m)
-        try:
-            out = patterns.avoid_keepouts(
-                cand, wkeep, lambda p, q, w=wide, k=wkeep: w.connector(k, p, q, z_m, t_end_s),
-                fillet=False,
-            )
-        except patterns.PatternError:  # the lane starts or ends within the wider clearance
+    try:
+        out = patterns.avoid_keepouts(
+            cand, keep, lambda p, q: router.connector(keep, p, q, z_m, t_end_s), fillet=False
+        )
+    except patterns.PatternError:
+        return best
+    if out is None:
+        return best
+    for lead in LEADS_M:
+        pts, kinds = _led(router, list(out.points), list(out.kinds), lead, z_m, t_end_s)
+        pts, kinds = scan_turns.fillet_detours(pts, kinds, blocked, FILLET_RADII_M)
+        if not _certified(router, pts, kinds, z_m, t_end_s):
             continue
-        if out is None:
-            continue
-        for lead in LEADS_M:
-            pts, kinds = _led(wide, list(out.points), list(out.kinds), lead, z_m, t_end_s)
-            pts, kinds = scan_turns.fillet_detours(pts, kinds, blocked, FILLET_RADII_M)
-            if not _certified(router, pts, kinds, z_m, t_end_s):
-                continue
-            t = _flight_s(pts, z_m, limits)
-            if t < best_s - 1e-3:
-                best, best_s = replace(out, points=tuple(map(tuple, pts)), kinds=tuple(kinds)), t
+        t = _flight_s(pts, z_m, limits)
+        if t < best_s - 1e-3:
+            best, best_s = replace(out, points=tuple(map(tuple, pts)), kinds=tuple(kinds)), t
     return best
 
 

@@ -111,12 +111,18 @@ class _Refiner:
         t_now = float(knowledge.t_s)
         # Waits re-opened (verifier.inflight.waits) only when the refinement as lowered fails:
         # they change when waiting UAVs go on, which as a rule keeps teams in step but can
-        # also break a relay track that the plain shift kept.
-        for waits in (False, True):
-            made = self._attempt(event, knowledge, t_now, waits)
+        # also break a relay track that the plain shift kept. Ways round new obstacles flown
+        # at speed (fast_way) first; as cut when neither proves (the relay solver can dead-end
+        # on the one and not the other: seed 6 at 770 s)
+        made = None
+        for fast in (True, False):
+            for waits in (False, True):
+                made = self._attempt(event, knowledge, t_now, waits, fast)
+                if made is not None:
+                    break
             if made is not None:
                 break
-        else:
+        if made is None:
             return None
         plan, changes, report, past, check_ms = made
         timings = {"refine": 1000 * (time.perf_counter() - t_start) - check_ms, "check": check_ms}
@@ -131,18 +137,19 @@ class _Refiner:
                  "; ".join(changes))  # fmt: skip
         return plan, record
 
-    def _attempt(self, event, knowledge, t_now: float, waits: bool):
+    def _attempt(self, event, knowledge, t_now: float, waits: bool, fast: bool = True):
         """(plan, changes, report, past, check_ms) for a refined plan proved valid from now,
-        else None with the reason logged; `waits`: zero-length waits re-opened."""
+        else None with the reason logged; `waits`: zero-length waits re-opened; `fast`: ways
+        round new obstacles flown at speed (verifier.inflight.fast_way)."""
         gaps = Gaps()  # ground left unmapped that low legs keep from
         holds: dict[str, dict[float, float]] = {}  # uav -> {old start of a leg: seconds held}
         check_ms, report = 0.0, None
-        how = "with waits re-opened" if waits else "as lowered"
+        how = ("with waits re-opened" if waits else "as lowered") + ("" if fast else ", ways as cut")
         level = logging.WARNING if waits else logging.INFO  # as lowered: the waits come next
         for _round in range(REFINE_ROUNDS):
             try:
                 plan, changes, scene_now = self._refined_plan(event, knowledge, t_now, gaps,
-                                                              holds, waits)  # fmt: skip
+                                                              holds, waits, fast)  # fmt: skip
             except RelayGapError as exc:  # the UAVs the relay serves drifted apart: hold
                 if hold_in_step(exc.served, exc.window_s[0], self.placed, holds, t_now):
                     continue
@@ -190,7 +197,7 @@ class _Refiner:
 
     # -- building the refined plan ----------------------------------------------------------------
     def _refined_plan(self, event, knowledge, t_now: float, gaps: Gaps | None = None,
-                      holds: dict | None = None, waits: bool = True):  # fmt: skip
+                      holds: dict | None = None, waits: bool = True, fast: bool = True):  # fmt: skip
         plan = knowledge.plan
         discovered = dict(knowledge.discovered_obstacles)
         scene_now = scene_as_known(self.scene, discovered)
@@ -198,7 +205,7 @@ class _Refiner:
         hz = replace(self._hazards(ctx, scene_now, discovered, knowledge),
                      unmapped_m=dict(gaps.ring_m) if gaps else {},
                      gaps=gaps.frozen_discs() if gaps else {})  # fmt: skip
-        router = Router(ctx, hz)
+        router = Router(ctx, hz, fast)
         changes: list[str] = []
         futures = {}
         special = {u for u, (t, _acts) in self.relays.items() if u in plan.uavs

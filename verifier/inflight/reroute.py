@@ -41,6 +41,7 @@ class Router:
 
     ctx: object
     hz: Hazards
+    fast: bool = True  # ways round new obstacles flown at speed (fast_way); False: as cut
 
     def split_keepouts(self, ids: list[str], z_m: float) -> list:
         """Keep-outs (grown a little past the router's limits) of the hazards in `ids`."""
@@ -243,8 +244,8 @@ def _rerouteis_level(router: Router, pts2: list, z_m: float, ids: list[str], t_e
         raise RefineError(f"cannot re-route the leg at {z_m:g} m: {exc}") from None
     if out is None:
         raise RefineError(f"no route at {z_m:g} m around {', '.join(ids)}")
-    if set(ids) <= {oid for oid, _s, _fp in router.hz.solids}:  # round new obstacles only
-        out = fastest_way(router, cand, keep, ids, z_m, t_end_s, out)
+    if router.fast and set(ids) <= {oid for oid, _s, _fp in router.hz.solids}:  # obstacles only
+        out = fastest_way(router, cand, keep, z_m, t_end_s, out)
     if head:
         out = replace(out, points=(head[0], *out.points), kinds=("0", *out.kinds))
     src, last = [], 0
