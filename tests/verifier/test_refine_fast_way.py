@@ -33,8 +33,10 @@ def _router(fast: bool = True) -> Router:
 
 
 def _lane() -> Piece:
-    wps = [Waypoint(0.0, (400.0, 0.0, 30.0), "infrared", "searching_8", action="scan"),
-           Waypoint(84.2, (-400.0, 0.0, 30.0), "infrared", "searching_8", action="scan")]
+    wps = [
+        Waypoint(0.0, (400.0, 0.0, 30.0), "infrared", "searching_8", action="scan"),
+        Waypoint(84.2, (-400.0, 0.0, 30.0), "infrared", "searching_8", action="scan"),
+    ]
     return Piece(wps[:1], wps[1].p, 84.2, False)
 
 
@@ -46,7 +48,10 @@ def _flown_s(pts) -> float:
 def test_the_way_round_is_flown_near_cruise_and_keeps_clear():
     pts, _attrs = repair_points(_router(), _lane())
     fp = BUILDING.footprint()
-    assert min(fp.segment_distance(a[:2], b[:2]) for a, b in zip(pts, pts[1:], strict=False)) >= CLEAR_M
+    assert (
+        min(fp.segment_distance(a[:2], b[:2]) for a, b in zip(pts, pts[1:], strict=False))
+        >= CLEAR_M
+    )
     straight = _flown_s([(400.0, 0.0, 30.0), (-400.0, 0.0, 30.0)])
     # as cut (the refiner's second try): the hull-hugging way, fillets of a few metres
     cut, _ = repair_points(_router(fast=False), _lane())

@@ -145,7 +145,9 @@ class _Refiner:
         gaps = Gaps()  # ground left unmapped that low legs keep from
         holds: dict[str, dict[float, float]] = {}  # uav -> {old start of a leg: seconds held}
         check_ms, report = 0.0, None
-        how = ("with waits re-opened" if waits else "as lowered") + ("" if fast else ", ways as cut")
+        how = ("with waits re-opened" if waits else "as lowered") + (
+            "" if fast else ", ways as cut"
+        )
         level = logging.WARNING if waits else logging.INFO  # as lowered: the waits come next
         for _round in range(REFINE_ROUNDS):
             try:
