@@ -180,3 +180,25 @@ def test_low_legs_hug_the_zones_own_disc_where_the_mapping_left_the_ground_mappe
     assert own == pytest.approx(57.46, abs=0.01)
     assert own <= closest < own + 1.0
     assert not any(d.code == "CRF-E304" for d in record.report.diagnostics)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_the_retry_with_ways_as_cut_reaches_the_searchers_router_too(kb, seed0, monkeypatch, fast):
+    """`fast=False` (the refiner's retry) must reach every UAV's router, the searcher's too, whose
+    router is made again once the ground the mapping leaves unmapped is known."""
+    from dsl import parse
+    from verifier.inflight import reroute
+    from verifier.inflight.gaps import Gaps
+    from verifier.inflight.refine import _Refiner
+    from verifier.resolution.resolve import resolve
+
+    scene, plan = seed0
+    calls = []
+    monkeypatch.setattr(reroute, "fastest_way", lambda *a: calls.append(a[0].fast) or a[-1])
+    refiner = _Refiner(resolve(parse(PROGRAM, "unified-sar.crf").program, scene, kb), scene, kb)
+    event = RefineEvent("obstacles_revealed", 700.0, ("UAV2",), {})
+    _plan, changes, _scene = refiner._refined_plan(
+        event, _knowledge(plan, 700.0, _hidden(scene)), 700.0, Gaps(), {}, False, fast
+    )
+    assert any("UAV2" in c and "re-routed" in c for c in changes)
+    assert (len(calls) > 0) == fast and all(calls)

@@ -219,7 +219,7 @@ class _Refiner:
                 continue
             if uav not in maps and router.hz.unmapped is None:
                 left = left_unmapped(hz, plan, futures, self.scene, self.resolved.rules)
-                router = Router(ctx, replace(hz, unmapped=left))
+                router = replace(router, hz=replace(hz, unmapped=left))
             futures[uav] = self._future(ctx, router, uav, track, t_now, changes)
             if waits:
                 restore_zero_waits(futures[uav].pieces, self.resolved.tasks, uav, t_now)
