@@ -8,6 +8,12 @@ the margin the program states (`avoid wind_zones margin 20 m`). Such a survivor 
 only before its zone is active, by a plan made before the zone was known: by luck, not by
 planning. A survivor colder than the detection threshold is never found. With no program
 margin (0) what the referee calls shadowed is shadowed for every program.
+
+Exact for one zone at a time (the footprint's point farthest from each zone's centre is tried,
+and for one sphere reach is best at a band end, both tried); where zones overlap a point grid
+stands in, which may miss a sliver under SAMPLE_M wide (calling the survivor shadowed). Line of
+sight past obstacles is not modelled (a survivor a wall hides may be called in reach). Written
+apart from the verifier's keep-outs on purpose: a referee, not a second use of the same code.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ def shadowed(scene: Any, kb: Any, margin_m: float = 0.0) -> list[str]:
     grown by the tracking margin and margin_m (or too cold to be detected), in scene order."""
     lim = kb.limits
     bands = [s.duty_band_m for s in kb.fleet.values() if s.role == "searcher"]
-    if not bands:
+    if not bands or "infrared" not in lim.sensors:  # nothing can find them
         return [s.id for s in scene.survivors]
     low, high = min(b[0] for b in bands), max(b[1] for b in bands)
     altitudes = np.arange(low, high + 1e-9, ALTITUDE_STEP_M)
@@ -45,6 +51,10 @@ def _seen_from(survivor, h: float, zones, lim, margin_m: float) -> bool:
     outside every grown wind zone."""
     reach = lim.sensors["infrared"].footprint_radius_m(h)
     xs, ys = _disc_points(survivor[0], survivor[1], reach)
+    for z in zones:  # the footprint's point farthest from each zone's centre
+        away = math.atan2(survivor[1] - z.center[1], survivor[0] - z.center[0])
+        xs = np.append(xs, survivor[0] + reach * math.cos(away))
+        ys = np.append(ys, survivor[1] + reach * math.sin(away))
     outside = np.ones(xs.shape, dtype=bool)
     for z in zones:
         grown = z.radius_m + lim.tracking_margin_m + margin_m

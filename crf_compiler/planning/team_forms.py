@@ -366,9 +366,11 @@ def _relays_descend_early(blocks: list[TaskBlock], groups: list[T.RelayGroup]) -
         line = next((a for a in relay.actions if a.startswith("relay ")), None) if relay else None
         if not starts or "" in starts or line is None or " until " in line:
             continue
-        low = fmt_num(LOW_RELAY_M)
+        high = re.search(r"altitude (\d+(?:\.\d+)?) m$", line)
+        if high is None or float(high.group(1)) <= LOW_RELAY_M:  # lowering only
+            continue
         k = relay.actions.index(line)
-        lowered = re.sub(r"altitude \d+(?:\.\d+)? m$", f"altitude {low} m", line)
+        lowered = line[: high.start()] + f"altitude {fmt_num(LOW_RELAY_M)} m"
         relay.actions[k : k + 1] = [f"{line} until {' and '.join(starts)}", lowered]
 
 

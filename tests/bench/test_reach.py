@@ -44,7 +44,7 @@ def test_the_edge_of_reach_is_where_the_footprint_just_leaves_the_grown_zone(kb)
     # is seen from outside once it lies more than 82.40 - 30 = 52.40 m from the centre. Lower
     # altitudes do worse (h = 10: 77.39 - 10 = 67.39 m).
     edge = math.sqrt(83.0**2 - 10.0**2) - 30.0
-    inside, outside = _at(edge - 0.6, sid="in"), _at(edge + 0.6, sid="out")
+    inside, outside = _at(edge - 0.01, sid="in"), _at(edge + 0.01, sid="out")  # exact for one zone
     assert shadowed(_scene([inside, outside], [_zone()]), kb) == ["in"]
 
 
@@ -64,11 +64,9 @@ def test_a_wider_margin_never_brings_a_survivor_into_reach(kb, x, z, r, extra):
     sc = _scene([_at(x)], [_zone(z, r)])
     if shadowed(sc, kb):
         assert shadowed(sc, kb, extra) == ["s"]
-    if not shadowed(sc, kb, extra):
-        assert shadowed(sc, kb) == []
 
 
-@pytest.mark.parametrize("dx", [0.0, 250.0])
+@pytest.mark.parametrize("dx", [-130.0, 250.0])
 def test_moving_survivor_and_zone_together_keeps_the_verdict(kb, dx):
     base = shadowed(_scene([_at(40.0)], [_zone()]), kb)
     moved = _scene([_at(40.0 + dx, dx)], [replace(_zone(), center=(dx, dx, 40.0))])

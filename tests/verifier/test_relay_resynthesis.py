@@ -89,8 +89,10 @@ def test_follower_keeps_within_the_base_link_beside_wind_1(relay_calls):
 
 def test_z3_mends_the_follower_where_it_fails(relay_calls):
     """With 10 s knots the follower clips wind-1 (the relay turns too slowly); z3 re-makes only
-    that stretch, joining the follower's track at both ends. (With 5 s knots it did too while
-    the searcher's low legs kept a ring round the zone's mapping disc.)"""
+    that stretch, joining the follower's track at both ends. A test of the mending on a real
+    request: flight asks for 2.5 and 5 s knots (relay_track.RELAY_KNOTS_S), where the follower now
+    needs none (with 5 s it did while the searcher's low legs kept a ring round the zone's
+    mapping disc)."""
     calls, _ = relay_calls
     req, _res = calls[-1]
     res = synthesise_track(replace(req, knot_period_s=10.0))

@@ -34,7 +34,13 @@ def _grown_hull(region, d_m: float):
 
 
 def _grow_hull(region, d_m: float):
-    pts = np.asarray(region.boundary(), dtype=float)
+    return grow_points(region.boundary(), d_m)
+
+
+def grow_points(points, d_m: float) -> Polygon:
+    """The convex hull of `points` grown by d_m > 0 as grow() grows a region's boundary (not
+    remembered: a cloud of points is seldom grown twice)."""
+    pts = np.asarray(points, dtype=float)
     r = d_m / math.cos(math.pi / _SIDES)  # circumscribed polygon of the disc
     ang = np.linspace(0.0, 2 * math.pi, _SIDES, endpoint=False)
     ring = np.stack([np.cos(ang), np.sin(ang)], axis=1) * r

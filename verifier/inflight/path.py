@@ -79,9 +79,9 @@ class Hazards:
         return out
 
     def disc(self, zone, z_m: float, extra_m: float = 0.0):
-        """The zone's keep-out disc at z_m; below low_m, unless the unmapped ground beside it is
-        known, also its disc at every mapping altitude (the ground there was not mapped) grown
-        by its ring (as it is once widened: gaps.py), the largest of them."""
+        """The zone's keep-out disc at z_m; below low_m also its disc at every mapping altitude
+        (the ground there was not mapped) grown by its ring, where the unmapped ground beside it
+        is not known or where the gap rounds widened its ring (gaps.py): the largest of them."""
         discs = [wind_disc(zone, z_m, self.wind_margin_m + extra_m)]
         ring = self.unmapped is None or zone.id in self.unmapped_m
         if z_m < self.low_m and ring:  # the unmapped ground reaches a little past the mapping disc

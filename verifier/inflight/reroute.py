@@ -12,7 +12,7 @@ import numpy as np
 from knowledge_base.distance import closest_point
 from knowledge_base.geometry import Polygon
 from verifier.geometry.exact import segment_clear
-from verifier.geometry.keepout import grow, out_of_disc
+from verifier.geometry.keepout import grow, grow_points, out_of_disc
 from verifier.inflight.fast_way import fastest_way
 from verifier.inflight.path import (
     Hazards,
@@ -153,8 +153,8 @@ class Router:
 
 def _grown_ring(regions: list) -> list:
     """The hull of the regions' boundaries, grown by the slack, as a ring of points."""
-    return [tuple(v) for v in grow(_Cloud([v for k in regions for v in k.boundary()]),
-                                   _SLACK_M).boundary()]  # fmt: skip
+    return [tuple(v) for v in grow_points([v for k in regions for v in k.boundary()],
+                                          _SLACK_M).boundary()]  # fmt: skip
 
 
 def hull_ring(keep: list, hit: list) -> list:
@@ -189,16 +189,6 @@ def _overlaps(region, ring: list) -> bool:
     if any(region.segment_distance(a, b) <= 0.0 for a, b in zip(closed, closed[1:], strict=False)):
         return True
     return Polygon(tuple(closed[:-1])).contains(*region.boundary()[0])
-
-
-class _Cloud:
-    """Points standing in for a region, for keepout.grow (which reads only the boundary)."""
-
-    def __init__(self, points) -> None:
-        self.points = points
-
-    def boundary(self):
-        return self.points
 
 
 def _unreverse(way: list) -> list:

@@ -13,15 +13,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from verifier.geometry.keepout import grow, wind_disc
+from verifier.geometry.keepout import grow_points, wind_disc
 from verifier.geometry.raster import CELL_M, MappedRaster
+from verifier.inflight.gaps import UNMAPPED_REACH_M
 from verifier.inflight.plan_parts import mapping_altitudes
 
-NEAR_M = 60.0  # unmapped ground this far past a zone's mapping disc is its doing (gaps.py)
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 
 
-@dataclass
+@dataclass(eq=False)  # numpy fields: compared by identity
 class UnmappedGround:
     """The never-mapped cells beside one zone (centres) and how far from a centre a low leg
     must keep: the check's reach (tracking margin and half a cell's diagonal) plus a whole
@@ -49,7 +49,7 @@ class UnmappedGround:
             xs, ys = xs[d >= deep], ys[d >= deep]
         out = []
         for patch in _patches(xs, ys, self.cell_m):
-            out.append(grow(_Cloud(_row_ends(xs[patch], ys[patch])), self.reach_m + extra_m))
+            out.append(grow_points(_row_ends(xs[patch], ys[patch]), self.reach_m + extra_m))
         return out
 
 
@@ -68,14 +68,14 @@ def left_unmapped(hz, plan, futures: dict, scene, rules) -> dict:
 
 def unmapped_beside(zones, segments, map_alts, wind_margin_m: float, tracking_m: float,
                     base_xy, base_r_m: float, all_mapped: bool) -> dict:  # fmt: skip
-    """zone id -> UnmappedGround: the cells within NEAR_M of each zone's largest mapping disc
+    """zone id -> UnmappedGround: the cells within UNMAPPED_REACH_M of each zone's largest mapping disc
     that none of the `scene` segments (t0, t1, p0, p1: flown and refined) maps, nor the base
     area's known ground."""
     out = {}
     for w in zones:
         discs = [wind_disc(w, a, wind_margin_m) for a in map_alts]
         r_map = max((d.radius for d in discs if d is not None), default=0.0)
-        r_near = r_map + NEAR_M
+        r_near = r_map + UNMAPPED_REACH_M
         cx, cy = w.center[0], w.center[1]
         n = int(math.ceil(2.0 * r_near / CELL_M))
         raster = MappedRaster(cx - r_near, cy - r_near, n, n)
@@ -124,13 +124,3 @@ def _row_ends(xs: np.ndarray, ys: np.ndarray) -> list[tuple[float, float]]:
         row = xs[ys == y]
         pts += [(float(row.min()), float(y)), (float(row.max()), float(y))]
     return pts
-
-
-class _Cloud:
-    """Points standing in for a region, for keepout.grow (which reads only the boundary)."""
-
-    def __init__(self, points) -> None:
-        self.points = points
-
-    def boundary(self):
-        return self.points
