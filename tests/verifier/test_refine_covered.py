@@ -152,4 +152,6 @@ def test_rows_lands_seed0_every_refinement_re_makes_the_relay_up_to_its_covered_
         want = ctx.covered_time(plan.uavs, plan.tasks[task], task, region, frac)
         assert wps[k + 1].t_s == pytest.approx(max(wps[k].t_s, want), abs=1e-3)
         ends.append(wps[k + 1].t_s)
-    assert ends == sorted(ends) and ends[-1] > ends[0] + 100.0  # the searcher's detours add up
+    # the searcher's detours add up: 38.9 s with the ways round new obstacles flown at speed
+    # (fast_way; over 100 s with the ways as cut)
+    assert ends == sorted(ends) and ends[-1] == pytest.approx(ends[0] + 38.904, abs=0.01)

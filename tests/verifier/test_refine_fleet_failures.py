@@ -120,7 +120,8 @@ def test_nine_scene6_relay_remade_in_flight_keeps_apart_from_the_other_relay():
         (138.32, "wind_alert", {"zone": "wind-1"}, {}, ("wind-1",)),
         (264.0, "obstacles_revealed", {"obstacles": ["obstacle-1"]}, seen, ("wind-1",)),
     ])  # fmt: skip
-    assert "UAV3: relay track re-synthesised from t=355.1 s" in records[-1].changes
+    # from 352.8 s since the ways round new obstacles are flown at speed (355.1 s before)
+    assert "UAV3: relay track re-synthesised from t=352.8 s" in records[-1].changes
     assert not [d for d in records[-1].report.diagnostics if d.code == "CRF-E302"]
 
 
