@@ -14,6 +14,10 @@ sent the team home, replayed with the events the simulator reported:
 - seed 20, 446 s, obstacle-4: UAV7 and UAV8, the two searchers at the teams' shared edge,
   re-routed by different amounts, met on their way home (CRF-E302 at 1041 s). The one less
   delayed holds.
+
+The holds are replayed with the ways round new obstacles as cut (`ways_as_cut`): flown at speed
+(verifier.inflight.fast_way) these detours are short enough that seeds 1, 10 and 20 need no
+hold any more, and the test is of the holds.
 """
 
 from __future__ import annotations
@@ -28,6 +32,14 @@ from verifier.inflight.path import Piece
 from verifier.inflight.reroute import unless_collapsed
 from verifier.inflight.schedule import Future, Scheduler
 from verifier.plan import Waypoint
+
+
+@pytest.fixture
+def ways_as_cut(monkeypatch):
+    """The refiner's ways round new obstacles as cut (fast_way keeps the way it is given)."""
+    from verifier.inflight import reroute
+
+    monkeypatch.setattr(reroute, "fastest_way", lambda *args: args[-1])
 
 
 def _piece(t0: float, t1: float, a, b, action="scan", hover=False) -> Piece:
@@ -93,7 +105,7 @@ def test_nine_seed12_transit_into_the_new_keep_out_is_dropped():
 
 
 @pytest.mark.slow
-def test_nine_seed1_the_relay_partner_holds_so_the_relay_can_keep_both():
+def test_nine_seed1_the_relay_partner_holds_so_the_relay_can_keep_both(ways_as_cut):
     o3, o8 = {"obstacle-3": 150.0}, {"obstacle-8": 278.0}
     o2, o4 = {"obstacle-2": 396.0}, {"obstacle-4": 490.0}
     o1, o5 = {"obstacle-1": 568.0}, {"obstacle-5": 574.64}
@@ -112,7 +124,7 @@ def test_nine_seed1_the_relay_partner_holds_so_the_relay_can_keep_both():
 
 
 @pytest.mark.slow
-def test_nine_seed20_searchers_at_the_shared_edge_stay_in_step():
+def test_nine_seed20_searchers_at_the_shared_edge_stay_in_step(ways_as_cut):
     o5, o1 = {"obstacle-5": 276.08}, {"obstacle-1": 308.0}
     o2, o4 = {"obstacle-2": 440.0}, {"obstacle-4": 446.0}
     records = _replay(20, [
@@ -125,7 +137,7 @@ def test_nine_seed20_searchers_at_the_shared_edge_stay_in_step():
 
 
 @pytest.mark.slow
-def test_nine_seed10_the_relay_follows_once_its_searcher_holds():
+def test_nine_seed10_the_relay_follows_once_its_searcher_holds(ways_as_cut):
     known = {"obstacle-5": 128.0, "obstacle-4": 136.0, "obstacle-1": 174.0}
     o2 = {"obstacle-2": 282.0}
     records = _replay(10, [
