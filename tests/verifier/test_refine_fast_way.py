@@ -13,9 +13,9 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from knowledge_base.scene import BoxObstacle
-from verifier.inflight import fast_way
 from verifier.inflight.path import Hazards, Piece, path_length
 from verifier.inflight.reroute import Router, repair_points
+from verifier.lowering.flight import flight_limits
 from verifier.lowering.kinematics import time_polyline
 from verifier.plan import Waypoint
 
@@ -41,7 +41,7 @@ def _lane() -> Piece:
 
 
 def _flown_s(pts) -> float:
-    timed = time_polyline(pts, limits=fast_way._limits(_router().ctx))
+    timed = time_polyline(pts, limits=flight_limits(_router().ctx))
     return timed[-1][0] - timed[0][0]
 
 

@@ -20,6 +20,7 @@ from dataclasses import replace
 import numpy as np
 
 from verifier.lowering import patterns, scan_turns
+from verifier.lowering.flight import flight_limits
 from verifier.lowering.kinematics import FlightLimits, KinematicsError, time_polyline
 
 # the way round leaves (rejoins) the lane this far before (after) the keep-out: 10 m makes the
@@ -33,7 +34,7 @@ _CONNECTOR = "connector"
 def fastest_way(router, cand, keep: list, z_m: float, t_end_s: float, base):
     """`base` (cand's way round the keep-outs `keep` as cut) or a way round them at z_m that
     the lowering's timing flies faster (a patterns.ScanCandidate either way)."""
-    limits = _limits(router.ctx)
+    limits = flight_limits(router.ctx)
     best, best_s = base, _flight_s(base.points, z_m, limits)
 
     def blocked(xs, ys):
@@ -109,13 +110,6 @@ def _certified(router, pts: list, kinds: list, z_m: float, t_end_s: float) -> bo
         if near and not router.straight_ok(pts[e], pts[e + 1], z_m, t_end_s):
             return False
     return True
-
-
-def _limits(ctx) -> FlightLimits:
-    lim = ctx.limits
-    return FlightLimits(cruise_mps=lim.cruise_speed_mps, max_horizontal_mps=lim.max_speed_mps,
-                        climb_mps=lim.climb_rate_mps, descent_mps=lim.descent_rate_mps,
-                        accel_mps2=lim.accel_mps2, dv_max_mps=lim.accel_mps2)  # fmt: skip
 
 
 def _flight_s(pts, z_m: float, limits: FlightLimits) -> float:

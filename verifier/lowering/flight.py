@@ -24,6 +24,23 @@ from verifier.resolution.resolved import RAction, RTask
 JOIN_DWELL_S = 1.0  # at rest between two paths that would join moving (the KB's dv over 1 s)
 
 
+def flight_limits(ctx: FlightContext, uav: str | None = None) -> FlightLimits:
+    """The timing's limits for `uav` (its own speeds where the fleet gives them; None: the
+    knowledge base's for any UAV)."""
+    spec = ctx.kb.fleet.get(uav) if uav is not None else None
+    lim = ctx.limits
+    return FlightLimits(
+        cruise_mps=min(
+            lim.cruise_speed_mps, spec.cruise_speed_mps if spec else lim.cruise_speed_mps
+        ),
+        max_horizontal_mps=spec.max_speed_mps if spec else lim.max_speed_mps,
+        climb_mps=lim.climb_rate_mps,
+        descent_mps=lim.descent_rate_mps,
+        accel_mps2=lim.accel_mps2,
+        dv_max_mps=lim.accel_mps2 * 1.0,
+    )
+
+
 class Flight:
     """The waypoints of one UAV, built action by action."""
 
@@ -31,18 +48,7 @@ class Flight:
         self.uav, self.role, self.ctx = uav, role, ctx
         self.pad = (float(pad[0]), float(pad[1]), 0.0)
         self.waypoints: list[Waypoint] = [Waypoint(0.0, self.pad, "off", None, action="wait")]
-        spec = ctx.kb.fleet.get(uav)
-        lim = ctx.limits
-        self.flimits = FlightLimits(
-            cruise_mps=min(
-                lim.cruise_speed_mps, spec.cruise_speed_mps if spec else lim.cruise_speed_mps
-            ),
-            max_horizontal_mps=spec.max_speed_mps if spec else lim.max_speed_mps,
-            climb_mps=lim.climb_rate_mps,
-            descent_mps=lim.descent_rate_mps,
-            accel_mps2=lim.accel_mps2,
-            dv_max_mps=lim.accel_mps2 * 1.0,
-        )
+        self.flimits = flight_limits(ctx, uav)
 
     # -- state -----------------------------------------------------------------------------------
     @property
