@@ -158,7 +158,15 @@ def end_cap(row: list[Point], edges: list[float], spacing_m: float, zone_x: floa
     more lanes, whose lanes end at the far side."""
     if math.ceil(abs(edges[-1] - edges[-2]) / spacing_m - 1e-9) > 1:
         return None
-    u = -1.0 if base_xy[0] <= zone_x else 1.0  # towards the base in x
+    return capped(row, zone_x, base_xy)
+
+
+def capped(
+    row: list[Point], zone_x: float, base_xy: Point, far: bool = False
+) -> list[list[Point]] | None:
+    """A row as two regions, the rest and its END_CAP_M nearest the base in x (`far`: away
+    from it), or None when a piece would be empty."""
+    u = -1.0 if (base_xy[0] <= zone_x) != far else 1.0  # towards the cap in x
     near = max(u * p[0] for p in row)
     cut = near - END_CAP_M
     rest, cap = clip(row, u, 0.0, cut), clip(row, -u, 0.0, -cut)
@@ -213,7 +221,9 @@ def way_home(edges: list[float], spacing_m: float, zone: Any, base_xy: Point) ->
     ]
 
 
-def coordinated_rows(scene: Any, kb: Any, relay_leaves: str = "") -> tuple[RowStep, ...]:
+def coordinated_rows(
+    scene: Any, kb: Any, relay_leaves: str = "", part: tuple[int, int] | None = None
+) -> tuple[RowStep, ...]:
     """The rows in the order flown, each with what the mapper does after mapping it and what
     the searcher does before searching it (see the module doc); () when the zone has fewer
     than three rows or the knowledge base has no lawnmower mapping and search tactics.
@@ -222,7 +232,12 @@ def coordinated_rows(scene: Any, kb: Any, relay_leaves: str = "") -> tuple[RowSt
     goes home
     once the searcher's first lane of the row before is done, mapping the searcher's way home
     (over unmapped ground it would climb to the transit altitude and land from there), and
-    `relay_tail` lands the relay with the searcher (`relay_leaves`: when it heads home)."""
+    `relay_tail` lands the relay with the searcher (`relay_leaves`: when it heads home).
+    `part` (first, end): only rows first..end - 1 (0-based, in the order flown), for one team
+    of a fleet (planning.tiers), its tasks numbered from 1: its first row is flown out to as
+    row 1 is; a part short of the zone's last row ends with the mapper going home after its
+    last hold (the ground beyond is another team's) and the relay serving both until they
+    have landed."""
     escort = not relay_leaves
     layout = _layout(scene, kb)
     if layout is None:
@@ -232,21 +247,25 @@ def coordinated_rows(scene: Any, kb: Any, relay_leaves: str = "") -> tuple[RowSt
     search_fp_m = search_alt_m * math.tan(lim.sensors["infrared"].field_of_view_rad / 2.0)
     polys = [polygon_text(p) for p in points]
     n = len(polys)
-    if n < 3:
+    first, end = part or (0, n)
+    if n < 3 or end - first < 3 or not 0 <= first < end <= n:
         return ()
     at = f"altitude {fmt_num(map_alt_m)} m"
     steps = []
-    for k in range(n):
-        if k <= 1:  # rows 1 and 2 mapped in one go, out along row 1 and back along row 2
+    for k in range(first, end):
+        j = k - first  # the row's place in the part: its tasks are mapping_{j + 1}, ...
+        if j <= 1:  # rows 1 and 2 mapped in one go, out along row 1 and back along row 2
             then: tuple[str, ...] = ()
         else:  # wait at the row's near end for the searcher's first lane of row k - 1 to get
             # there, then fly back with it
             mark = polygon_text(lane_end_mark(edges, k - 1, spacing, z, base))
-            then = (f"hold until searching_{k}.covered({mark}, {MARK_COVERED_PCT}%)",)
-            if k + 1 < n:  # back along the row with the searcher, to where row k + 2 starts
+            then = (f"hold until searching_{j}.covered({mark}, {MARK_COVERED_PCT}%)",)
+            if k + 1 < end:  # back along the row with the searcher, to where row k + 2 starts
                 goal = far_end(z.center, z.radius_m, base, edges[k + 1])
                 then += (f"goto {fmt_point(goal)} {at}",)
-            elif escort:  # the last row mapped: wait over its middle while the searcher ends
+            elif escort or end < n:  # the last row mapped: wait over its middle while the
+                # searcher ends (a part short of the zone's last row: the mapper does not map
+                # the searcher's way home, another team maps that ground)
                 goal = (round(z.center[0]), round((edges[k] + edges[k + 1]) / 2.0))
                 then += (f"goto {fmt_point(goal)} {at}",)
             else:  # home over the searcher's way home, mapping it: it flies home low
@@ -254,8 +273,8 @@ def coordinated_rows(scene: Any, kb: Any, relay_leaves: str = "") -> tuple[RowSt
                 then += (f"scan {way} with scene pattern lawnmower {at}",)
         lead: tuple[str, ...] = ()
         mapper_lead: tuple[str, ...] = ()
-        if k == 0:  # both fly out to row 1's far end; the searcher follows the mapper's lane
-            first_lane = edges[0] + (edges[1] - edges[0]) * 0.5 / LANES_PER_ROW
+        if j == 0:  # both fly out to row 1's far end; the searcher follows the mapper's lane
+            first_lane = edges[k] + (edges[k + 1] - edges[k]) * 0.5 / LANES_PER_ROW
             hold = lane_start(z, base, first_lane, spacing / 2.0, search_fp_m)
             hold_alt = lim.safe_transit_altitude_m + HOLD_ABOVE_TRANSIT_M
             start = polygon_text(start_box(hold, z.center[0], base))
@@ -263,14 +282,27 @@ def coordinated_rows(scene: Any, kb: Any, relay_leaves: str = "") -> tuple[RowSt
                 f"goto {fmt_point(hold)} altitude {fmt_num(hold_alt)} m",
                 f"hold until mapping_1.covered({start}, {START_COVERED_PCT}%)",
             )
-            mid = far_end(z.center, z.radius_m, base, (edges[0] + edges[1]) / 2.0)
+            mid = far_end(z.center, z.radius_m, base, (edges[k] + edges[k + 1]) / 2.0)
             mapper_lead = (f"goto {fmt_point(mid)} {at}",)
         steps.append(RowStep(polys[k], then, lead, mapper_lead=mapper_lead))
+    if end < n:  # a part's last row: both scans end with a cap at its far end, where a row of
+        # two lanes ends (`capped`): as one scan, the last of UAVs a relay serves, it would be
+        # laid to end nearest the base, in lanes across the row (six seed 0: 523 s, not 230)
+        # The mapper goes home as the searcher ends the cap: the two fly home together (a
+        # mapper leaving earlier takes the relay out of the searcher's reach, CRF-E402)
+        cap = capped(points[end - 1], z.center[0], base, far=True)
+        last = polygon_text(cap[1]) if cap else polys[end - 1]
+        release = f"searching_{end - first}.covered({last}, {COORDINATED_RELEASE_PCT}%)"
+        steps[-1] = replace(steps[-1], mapper_release=release)
+        if cap:
+            pieces = ";".join(polygon_text(p) for p in cap)
+            steps[-1] = replace(steps[-1], search_region=pieces, map_region=pieces)
+        return tuple(steps)
     cap = end_cap(points[-1], edges, spacing, z.center[0], base)
     if cap:  # the last lane in two scans: see end_cap
         steps[-1] = replace(steps[-1], search_region=";".join(polygon_text(p) for p in cap))
     if escort:
-        release = f"searching_{n}.covered({polys[-1]}, {COORDINATED_RELEASE_PCT}%)"
+        release = f"searching_{end - first}.covered({polys[-1]}, {COORDINATED_RELEASE_PCT}%)"
         steps[-1] = replace(steps[-1], mapper_release=release)
     else:
         steps[-1] = replace(steps[-1], relay_leaves=relay_leaves)

@@ -10,7 +10,7 @@ from typing import Any
 
 from crf_compiler.grounding.context import ContextPackage, fmt_num, fmt_point
 from crf_compiler.grounding.intent import Intent
-from crf_compiler.planning import forms, reasoning, rows, team_forms
+from crf_compiler.planning import forms, reasoning, rows, team_forms, tiers
 from crf_compiler.planning.backend import Alternative, PlanAttempt
 from crf_compiler.planning.emit import (
     Draft,
@@ -152,7 +152,7 @@ class TacticsPlanner:
 
     @staticmethod
     def _variant_note(name: str) -> str:
-        return team_forms.NOTES.get(name) or forms.NOTES.get(name, name)
+        return tiers.NOTES.get(name) or team_forms.NOTES.get(name) or forms.NOTES.get(name, name)
 
     # --- drafting -----------------------------------------------------------------------
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 
 from crf_compiler.grounding.context import fmt_num
-from crf_compiler.planning import team_leads
+from crf_compiler.planning import team_leads, tiers
 from crf_compiler.planning import teams as T
 from crf_compiler.planning.cells import polygon_text
 from crf_compiler.planning.emit import Draft, TaskBlock, emit_program, fill_template
@@ -83,7 +83,8 @@ def put_first(planner, intent, scene, tactics: dict, variants: list, lists: tupl
     if not variants or not offered(intent, scene, variants):
         return
     programs, trees, used = lists
-    extra = team_programs(planner, intent, scene, tactics, variants[0][1])
+    extra = tiers.tier_programs(planner, intent, scene, tactics, variants[0][1])
+    extra += team_programs(planner, intent, scene, tactics, variants[0][1])
     programs[:0] = [(name, text, d) for name, text, d, _, _ in extra]
     trees[:0] = [tree for _, _, _, tree, _ in extra]
     used[:0] = [u for _, _, _, _, u in extra]

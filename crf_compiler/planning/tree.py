@@ -67,6 +67,7 @@ class RowStep:
     relay_leaves: str = ""  # last row: when the relay heads home (planning.rows.relay_tail)
     mapper_lead: tuple[str, ...] = ()  # what the mapper does before mapping the row
     search_region: str = ""  # the searcher's scans of the row (`;`-separated), if not `region`
+    map_region: str = ""  # the mapper's scans of the row (`;`-separated), if not `region`
 
 
 @dataclass(frozen=True)
@@ -258,7 +259,7 @@ def _coordinated_rows(node: TaskNode, d: Decomposition) -> list[TaskNode]:
             TaskNode(
                 f"map row {k} of {len(rows)}",
                 "mapping",
-                row.region,
+                row.map_region or row.region,
                 name=f"mapping_{k}",
                 depends_on=[f"searching_{k - 2}"] if k >= 3 else [],
                 condition=cond,

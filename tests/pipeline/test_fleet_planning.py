@@ -75,7 +75,9 @@ def test_team_forms_come_first_use_every_searcher_and_are_deterministic(fleet):
     forms, _, kb = _attempts(fleet, 4)
     rows = ["teams-rows", "teams-rows-west", "teams-rows-east"]
     low = [f"{name}-low" for name in rows] if fleet == "six" else []  # no spare relay
-    assert list(forms)[: len(rows) + len(low) + 2] == [*rows, *low, "teams", "teams-sequential"]
+    tiers = ["tiers", "tiers-lands"] if fleet == "six" else []  # one searcher a team
+    expected = [*tiers, *rows, *low, "teams", "teams-sequential"]
+    assert list(forms)[: len(expected)] == expected
     text = forms["teams"]
     for uav, spec in kb.fleet.items():
         if spec.role != "relay":
