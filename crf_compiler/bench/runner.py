@@ -100,6 +100,7 @@ def run_mission_bench(
         "configs": list(chosen),
         "feedback": list(feedback),
         "coordinated_search": _coordinated(opts),
+        "fleet_tiers": opts.fleet_tiers,
         "skipped": skipped,
         "workers": workers,
         "executor": describe(executor, max(1, workers), scheduler),
@@ -143,6 +144,8 @@ def _settings_line(doc: dict) -> str:
     if doc["coordinated_search"] is not None:
         offered = "offered" if doc["coordinated_search"] else "not offered"
         parts.append(f"coordinated form {offered}")
+    if doc.get("fleet_tiers"):
+        parts.append("tier forms offered")
     if doc["feedback"]:
         parts.append("operator feedback, in order: " + "; ".join(repr(f) for f in doc["feedback"]))
     else:

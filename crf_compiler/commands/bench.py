@@ -74,6 +74,12 @@ def _usage_error(message: str) -> None:
     "cell by cell as a team (Policy.coordinated_search); it is chosen when it verifies "
     "fastest. Default: the planner's policy.",
 )
+@click.option(
+    "--tiers",
+    is_flag=True,
+    help="tactics: also offer the tier forms to a fleet of one-searcher teams (six UAVs): the "
+    "zone's full-width rows shared among the teams (Policy.fleet_tiers, off by default).",
+)
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
 @click.option(
     "--executor",
@@ -94,6 +100,7 @@ def mission_cmd(
     configs,
     feedback,
     coordinated,
+    tiers,
     workers,
     executor,
     scheduler,
@@ -114,7 +121,7 @@ def mission_cmd(
     from knowledge_base.kb import fleet_names
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    opts = backend_options_from(backend_opts, coordinated_search=coordinated)
+    opts = backend_options_from(backend_opts, coordinated_search=coordinated, fleet_tiers=tiers)
     if any(not text.strip() for text in feedback):
         _usage_error("--feedback: an empty rejection; say what to change, e.g. 'avoid sector B'")
     kb = load_kb_or_exit(kb_dir)  # a bad --kb or --fleet stops here, not in every worker

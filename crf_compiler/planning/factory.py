@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +51,7 @@ class BackendOptions:
     # tactics: offer the coordinated map-and-search form (Policy.coordinated_search); None
     # keeps the Policy's default
     coordinated_search: bool | None = None
+    fleet_tiers: bool = False  # tactics: also the tier forms (Policy.fleet_tiers)
 
 
 @dataclass
@@ -108,9 +109,10 @@ def _check_tactics(opts: BackendOptions) -> None:
 
 
 def _check_no_tactics_options(opts: BackendOptions) -> None:
-    if opts.coordinated_search is not None:
+    if opts.coordinated_search is not None or opts.fleet_tiers:
+        flag = "--tiers" if opts.fleet_tiers else "--coordinated/--no-coordinated"
         raise BackendError(
-            "--coordinated/--no-coordinated choose the tactics planner's forms; "
+            f"{flag} choose the tactics planner's forms; "
             f"the {opts.name} backend writes its own program"
         )
 
@@ -168,9 +170,9 @@ def build_backend(opts: BackendOptions, kb: Any, progress: Progress | None = Non
     `progress(stage, detail)` hears each exchange with the model and each wait to retry."""
     check_options(opts)
     if opts.name == "tactics":
-        policy = Policy()
+        policy = Policy(fleet_tiers=opts.fleet_tiers)
         if opts.coordinated_search is not None:
-            policy = Policy(coordinated_search=opts.coordinated_search)
+            policy = replace(policy, coordinated_search=opts.coordinated_search)
         return Backend(TacticsPlanner(kb, policy), RulesGrounder(kb))
     client = make_client(opts, progress)
     name = opts.name if opts.use_kb else f"{opts.name}-direct"

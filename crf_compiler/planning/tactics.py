@@ -51,6 +51,12 @@ class Policy:
     # TAIL_LEAVES). Flown with refinement on 30 scenes (237cfb5, on): 30 of 30, median 2,282 s
     # against 2,331 s without them (docs/decisions.md).
     relay_lands_early: bool = True
+    # Fleets of one-searcher teams (six UAVs): also the tier forms (planning.tiers). Off: flown
+    # with refinement on 30 scenes (511d368) they were chosen on 18 and cut the median from
+    # 1,426 to 1,400 s, but 2 of the 18 failed (seed 4: the far relay's track after a wind alert
+    # not found, z3's resource limit; seed 15: the near relay's landing tail 1.2 m beyond its
+    # link once the lanes went round the zone), against 30 of 30 with the team-rows forms.
+    fleet_tiers: bool = False
 
 
 def _param(tactic: Any, name: str) -> str | None:

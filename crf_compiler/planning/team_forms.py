@@ -83,7 +83,9 @@ def put_first(planner, intent, scene, tactics: dict, variants: list, lists: tupl
     if not variants or not offered(intent, scene, variants):
         return
     programs, trees, used = lists
-    extra = tiers.tier_programs(planner, intent, scene, tactics, variants[0][1])
+    extra = []
+    if planner.policy.fleet_tiers:
+        extra = tiers.tier_programs(planner, intent, scene, tactics, variants[0][1])
     extra += team_programs(planner, intent, scene, tactics, variants[0][1])
     programs[:0] = [(name, text, d) for name, text, d, _, _ in extra]
     trees[:0] = [tree for _, _, _, tree, _ in extra]

@@ -12,7 +12,9 @@ ground. A tier short of the zone's last row ends with its mapper home after its 
 its relay serving both until they have landed; the last tier ends as the three-UAV forms do.
 Both mappers fly at the tactic's height: 8 m lower (as in `teams-rows`) one mapping lane no
 longer maps a row and its margins, and the searcher held about 400 s for a second lane (six seed
-0); the two mappers' ways out part from pads 20 m apart, and the verifier proves separation."""
+0); the two mappers' ways out part from pads 20 m apart, and the verifier proves separation.
+Offered only with `Policy.fleet_tiers` (`crf bench mission --tiers`; off by default, see the
+note there: faster, but 2 of 18 tier flights failed in flight where the team-rows forms fly)."""
 
 from __future__ import annotations
 

@@ -75,8 +75,7 @@ def test_team_forms_come_first_use_every_searcher_and_are_deterministic(fleet):
     forms, _, kb = _attempts(fleet, 4)
     rows = ["teams-rows", "teams-rows-west", "teams-rows-east"]
     low = [f"{name}-low" for name in rows] if fleet == "six" else []  # no spare relay
-    tiers = ["tiers", "tiers-lands"] if fleet == "six" else []  # one searcher a team
-    expected = [*tiers, *rows, *low, "teams", "teams-sequential"]
+    expected = [*rows, *low, "teams", "teams-sequential"]  # no tier forms: Policy.fleet_tiers
     assert list(forms)[: len(expected)] == expected
     text = forms["teams"]
     for uav, spec in kb.fleet.items():

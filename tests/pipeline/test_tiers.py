@@ -11,7 +11,7 @@ import pytest
 from crf_compiler.grounding.context import ContextPackage, world_state_from_scene
 from crf_compiler.pipeline import plan_mission
 from crf_compiler.planning import rows
-from crf_compiler.planning.tactics import TacticsPlanner
+from crf_compiler.planning.tactics import Policy, TacticsPlanner
 from knowledge_base.generator import generate_scene
 from knowledge_base.kb import load_kb
 from verifier import verify
@@ -68,7 +68,8 @@ def _forms(seed: int):
     kb = load_kb(fleet="six")
     scene = generate_scene(seed, kb.fleet)
     ctx = ContextPackage(UNIFIED, world_state_from_scene(scene, kb))
-    pkg = plan_mission(ctx, kb, backend=TacticsPlanner(kb), verify=None, use_embeddings=False)
+    planner = TacticsPlanner(kb, Policy(fleet_tiers=True))
+    pkg = plan_mission(ctx, kb, backend=planner, verify=None, use_embeddings=False)
     return {a.name: a.program_text for a in pkg.attempts}, scene, kb
 
 
@@ -110,3 +111,13 @@ def test_six_uav_tiers_split_the_rows_verify_and_fly_full_width_lanes():
     )
     assert widest > 1.9 * z.radius_m
     assert _end_s(text, scene, kb) < _end_s(forms["teams-rows-low"], scene, kb)
+
+
+def test_tier_forms_are_offered_only_when_asked_and_only_by_the_tactics_planner():
+    from crf_compiler.planning.factory import BackendError, BackendOptions, build_backend
+
+    kb = load_kb(fleet="six")
+    assert not build_backend(BackendOptions(), kb).planner.policy.fleet_tiers
+    assert build_backend(BackendOptions(fleet_tiers=True), kb).planner.policy.fleet_tiers
+    with pytest.raises(BackendError, match="--tiers"):
+        build_backend(BackendOptions(name="openai", model="m", fleet_tiers=True), kb)
