@@ -12,6 +12,7 @@ that input (the verifier must stop at its count bounds with CRF-U901 or CRF-E103
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import math
 import os
@@ -316,8 +317,9 @@ def mutated_plan(draw, doc) -> str:
             path = draw(st.sampled_from(numbers))
             parent, key = _at(doc, path[:-1]), path[-1]
             parent[key] = draw(st.sampled_from(_ODD_NUMBERS))
-        elif kind == "value":
-            parent[key] = draw(st.sampled_from(_ODD_VALUES))
+        elif kind == "value":  # a copy: a later step may mutate it (the shared list or dict
+            # changed between examples, and hypothesis saw a flaky strategy)
+            parent[key] = copy.deepcopy(draw(st.sampled_from(_ODD_VALUES)))
         elif kind == "delete":
             del parent[key]
         elif kind == "rename" and isinstance(parent, dict):
