@@ -18,7 +18,7 @@ from knowledge_base.generator import generate_scene
 from knowledge_base.kb import load_kb
 from tests.support.refine_replay import program_of, replay
 from verifier.inflight.past import future_report
-from verifier.inflight.reroute import move_start
+from verifier.inflight.path import move_start
 from verifier.report import Report
 
 

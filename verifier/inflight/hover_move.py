@@ -1,7 +1,9 @@
 """In-flight refinement, a hover whose point a hazard now covers (an announced wind zone that
 goes live over a UAV holding there, a footprint revealed under it): the hover is taken to the
 nearest point outside the keep-outs at its height, a short level leg flies it there at the
-hover's start, and the hover keeps its end (the leg's time comes out of it). The caller moves
+hover's start, and the hover keeps its end (the leg's time comes out of it). Where that leg
+cannot be flown (a zone live before it ends: the UAV would leave it too late), the leg that
+brings the UAV to the hover ends at the new point instead (`arrive_outside`). The caller moves
 what followed the hover to start from the new point and re-routes it like any other leg."""
 
 from __future__ import annotations
@@ -10,8 +12,9 @@ import math
 from dataclasses import replace
 
 from verifier.geometry.keepout import out_of_disc
-from verifier.inflight.path import Piece, RefineError
-from verifier.inflight.retime import retime
+from verifier.inflight.path import Piece, RefineError, conflicts, move_start
+from verifier.inflight.retime import retime, retime_local
+from verifier.plan import AIRBORNE_M
 
 # the new hover point lies this far outside the keep-out (the router's slack and more)
 SLACK_M = 2.0
@@ -33,20 +36,67 @@ def move_hover(router, piece: Piece, bad: list[str], flimits, speed_mps) -> tupl
         raise RefineError(f"the way from its hover at ({p[0]:.0f}, {p[1]:.0f}) to the nearest "
                           f"point outside {', '.join(bad)} is not clear")  # fmt: skip
     leg.notes.append(f"hover moved out of {', '.join(bad)} to ({q[0]:.0f}, {q[1]:.0f})")
-    end = (q[0], q[1], z)
-    t1 = leg.old_t1
+    return leg, _hover_at(piece, (q[0], q[1], z), leg.old_t1)
+
+
+def arrive_outside(router, before: Piece, piece: Piece, bad: list[str], flimits, speed_mps,
+                   v0: float = 0.0) -> tuple[Piece, Piece]:  # fmt: skip
+    """(the motion piece `before` that brings the UAV to the hover, now ending at the nearest
+    point outside the keep-outs; the hover there) for a hover conflicting with `bad` that
+    cannot be left in time. The UAV never stops where the zone will be; a climb or descent at
+    the old hover point moves with it. The caller checks the new leg like any other (re-routed
+    where it now conflicts). RefineError when no clear point is found."""
+    p = piece.end_p
+    q = _nearest_clear(router, p, bad, piece.old_t1)
+    pts = move_start(([w.p for w in before.wps] + [before.end_p])[::-1], p, q)[::-1]
+    leg = retime_local(before, pts, list(before.wps), v0, flimits, speed_mps)
+    leg.notes.append(f"ends at ({q[0]:.0f}, {q[1]:.0f}) outside {', '.join(bad)}, where the "
+                     "hover after it moved")  # fmt: skip
+    return leg, _hover_at(piece, (q[0], q[1], p[2]), leg.old_t1)
+
+
+def _hover_at(piece: Piece, end, t1: float) -> Piece:
+    """The hover moved to `end` from t1 on; it keeps its end, and a way there longer than the
+    hover leaves it no length (it is skipped)."""
     wps = [replace(piece.head, t_s=t1, p=end)]
     wps += [replace(w, p=end) for w in piece.wps[1:] if w.t_s > t1]
-    # the hover keeps its end; a leg longer than the hover leaves it no length (it is skipped)
-    hover = Piece(wps, end, max(piece.old_t1, t1), True, True, [*piece.notes])
-    return leg, hover
+    return Piece(wps, end, max(piece.old_t1, t1), True, True, [*piece.notes])
 
 
-def _nearest_clear(router, p, bad: list[str], t_end: float) -> tuple[float, float]:
-    """The nearest point to p where a hover at p's height until t_end keeps every limit the
-    router keeps: first straight out of the keep-outs holding it, then on rings round p."""
-    z = p[2]
-    keep = router.split_keepouts(bad, z)
+def move_column(router, pts: list, k: int, bad: list[str], t_end: float) -> list:
+    """`pts` with the climb or descent that starts at pts[k] (conflicting with `bad`) moved to
+    the nearest point where the whole column keeps every limit the router keeps until t_end,
+    a level leg at pts[k]'s height leading there. RefineError when the column reaches the
+    ground (a take-off or landing stays where it is) or no clear column is found."""
+    a = pts[k]
+    m = k
+    while m + 1 < len(pts) and math.dist(pts[m + 1][:2], a[:2]) < 1e-9:
+        m += 1
+    lo, hi = min(p[2] for p in pts[k : m + 1]), max(p[2] for p in pts[k : m + 1])
+    where = f"a climb or descent at ({a[0]:.0f}, {a[1]:.0f}) now conflicts with {', '.join(bad)}"
+    if m == k or lo < AIRBORNE_M:  # a sloped segment, or one at the ground: flown as it is
+        raise RefineError(where)
+    # every metre of the column, and where each zone's sphere is widest within it
+    heights = [*(lo + d for d in range(math.ceil(hi - lo))), hi]
+    heights += [min(hi, max(lo, w.center[2])) for w in router.hz.winds if w.id in bad]
+    try:
+        q = _nearest_clear(router, a, bad, t_end, heights)
+    except RefineError as exc:
+        raise RefineError(f"{where}: {exc}") from None
+    out = [*pts[: k + 1], (q[0], q[1], a[2]), *move_start(pts[k + 1 :], a, q)]
+    if any(conflicts(router.hz, u, v, t_end) for u, v in zip(out[k + 1 : m + 2],
+                                                            out[k + 2 : m + 2], strict=False)):
+        raise RefineError(f"{where}: the column at ({q[0]:.0f}, {q[1]:.0f}) is not clear")
+    return out
+
+
+def _nearest_clear(router, p, bad: list[str], t_end: float,
+                   heights: list[float] | None = None) -> tuple[float, float]:  # fmt: skip
+    """The nearest point to p where a hover until t_end at p's height (or at each of
+    `heights`) keeps every limit the router keeps: first straight out of the keep-outs holding
+    it, then on rings round p."""
+    zs = heights or [p[2]]
+    keep = [k for z in zs for k in router.split_keepouts(bad, z)]
     cands = []
     for k in keep:
         if not k.contains(*p[:2]):
@@ -63,7 +113,9 @@ def _nearest_clear(router, p, bad: list[str], t_end: float) -> tuple[float, floa
         cands += ring
         r += _RING_STEP_M
     for c in cands:
-        if not any(k.contains(*c) for k in keep) and router.straight_ok(c, c, z, t_end):
+        if not any(k.contains(*c) for k in keep) and all(
+            router.straight_ok(c, c, z, t_end) for z in zs
+        ):
             return c
     raise RefineError(f"no clear point within {_RING_MAX_M:g} m of the hover at "
                       f"({p[0]:.0f}, {p[1]:.0f}) outside {', '.join(bad)}")  # fmt: skip

@@ -195,5 +195,15 @@ def piece_conflicts(hz: Hazards, piece: Piece) -> list[str]:
     return found
 
 
+def move_start(pts: list, old, new_xy) -> list:
+    """`pts` with its leading points above `old` (its start, and a climb or descent there)
+    moved to new_xy at their own heights."""
+    out, k = list(pts), 0
+    while k < len(out) and math.dist(out[k][:2], old[:2]) < 1e-9:
+        out[k] = (float(new_xy[0]), float(new_xy[1]), out[k][2])
+        k += 1
+    return out
+
+
 def path_length(pts) -> float:
     return sum(math.dist(a, b) for a, b in zip(pts, pts[1:], strict=False))

@@ -28,7 +28,7 @@ from dsl.diagnostics import has_errors
 from verifier.checks.run import check
 from verifier.inflight.gaps import Gaps
 from verifier.inflight.gaps import widen as widen_gaps
-from verifier.inflight.hover_move import move_hover
+from verifier.inflight.hover_move import arrive_outside, move_hover
 from verifier.inflight.in_step import RelayGapError, hold_in_step, insert_holds, separation_pairs
 from verifier.inflight.past import future_report
 from verifier.inflight.path import (
@@ -36,6 +36,7 @@ from verifier.inflight.path import (
     Piece,
     RefineError,
     conflicts,
+    move_start,
     piece_conflicts,
     pieces_of,
     split_at,
@@ -53,7 +54,6 @@ from verifier.inflight.relay_track import flight_for, relay_from, relaying
 from verifier.inflight.reroute import (
     Router,
     ends_blocked,
-    move_start,
     repair_joined,
     repair_points,
     unless_collapsed,
@@ -299,8 +299,13 @@ class _Refiner:
                     pieces[i : i + 1] = move_hover(router, piece, bad, flight.flimits,
                                                    speeds.get(piece.head.span))  # fmt: skip
                 except RefineError as exc:
-                    raise RefineError(f"{uav} hovers in conflict with {', '.join(bad)}: "
-                                      f"{exc}") from None  # fmt: skip
+                    if not self._arrive_outside(router, pieces, i, bad, flight, speeds, v0):
+                        raise RefineError(f"{uav} hovers in conflict with {', '.join(bad)}: "
+                                          f"{exc}") from None  # fmt: skip
+                    changes.append(f"{uav} {pieces[i - 1].head.action} from "
+                                   f"t={pieces[i - 1].old_t0:.1f} s: {pieces[i - 1].notes[-1]}")
+                    i -= 1  # the leg there is checked again (re-routed where it conflicts)
+                    continue
                 changes.append(f"{uav} {piece.head.action} from t={piece.old_t0:.1f} s: "
                                f"{pieces[i].notes[-1]}")  # fmt: skip
                 _carry(pieces, i + 2, piece.end_p, pieces[i + 1].end_p, flight, speeds)
@@ -349,6 +354,24 @@ class _Refiner:
                                "where the "
                                "re-routed leg now ends")  # fmt: skip
         return Future(uav, past, pieces, track.waypoints[-1])
+
+    @staticmethod
+    def _arrive_outside(router, pieces: list, i: int, bad: list[str], flight, speeds: dict,
+                        v0: float) -> bool:  # fmt: skip
+        """The hover pieces[i] cannot be left in time: the motion piece before it ends at the
+        nearest clear point instead, the hover and what follows from there (hover_move's
+        arrive_outside). False when no motion piece leads to it or no clear point is found."""
+        before, piece = (pieces[i - 1], pieces[i]) if i else (None, None)
+        if before is None or before.hover or math.dist(before.end_p, piece.end_p) > 1e-9:
+            return False
+        try:
+            pieces[i - 1 : i + 1] = arrive_outside(router, before, piece, bad, flight.flimits,
+                                                   speeds.get(before.head.span),
+                                                   v0 if i == 1 else 0.0)  # fmt: skip
+        except RefineError:
+            return False
+        _carry(pieces, i + 1, piece.end_p, pieces[i].end_p, flight, speeds)
+        return True
 
     def _own_conflict_s(self, hz: Hazards, track: UavTrack, t_now: float) -> float:
         """When the track's first motion piece that now conflicts starts (inf: none does)."""

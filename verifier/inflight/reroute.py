@@ -14,6 +14,7 @@ from knowledge_base.geometry import Polygon
 from verifier.geometry.exact import segment_clear
 from verifier.geometry.keepout import grow, grow_points, out_of_disc
 from verifier.inflight.fast_way import fastest_way
+from verifier.inflight.hover_move import move_column
 from verifier.inflight.path import (
     Hazards,
     Piece,
@@ -21,6 +22,7 @@ from verifier.inflight.path import (
     conflicts,
     is_level,
     live_winds,
+    move_start,
     path_length,
 )
 from verifier.lowering import patterns
@@ -287,6 +289,7 @@ def repair_points(router: Router, piece: Piece, below: bool = False) -> tuple[li
     height that leads to as well (`_keep_below`)."""
     pts = [w.p for w in piece.wps] + [piece.end_p]
     times = [w.t_s for w in piece.wps[1:]] + [piece.old_t1]
+    wps = list(piece.wps)  # the attributes of each segment (a moved column's level leg: its own)
     new_pts: list = [pts[0]]
     attrs: list[Waypoint] = []
     k = 0
@@ -294,15 +297,17 @@ def repair_points(router: Router, piece: Piece, below: bool = False) -> tuple[li
         j = k
         while j < len(pts) - 1 and is_level(pts[j], pts[j + 1]) and pts[j][2] == pts[k][2]:
             j += 1
-        if j == k:  # a climb or descent: it must be clear as it is
+        if j == k:  # a climb or descent: clear as it is, else moved aside at its start height
             bad = conflicts(router.hz, pts[k], pts[k + 1], times[k])
             if bad:
-                raise RefineError(
-                    f"a climb or descent at ({pts[k][0]:.0f}, {pts[k][1]:.0f}) now conflicts "
-                    f"with {', '.join(bad)}"
-                )
+                pts = move_column(router, pts, k, bad, times[k])
+                wps.insert(k, wps[k])
+                times.insert(k, times[k])
+                piece.notes.append(f"climb or descent moved out of {', '.join(bad)} to "
+                                   f"({pts[k + 1][0]:.0f}, {pts[k + 1][1]:.0f})")  # fmt: skip
+                continue  # the level leg to it is checked next, like any other
             new_pts.append(pts[k + 1])
-            attrs.append(piece.wps[k])
+            attrs.append(wps[k])
             k += 1
             continue
         ids = []
@@ -311,12 +316,12 @@ def repair_points(router: Router, piece: Piece, below: bool = False) -> tuple[li
         z = pts[k][2]
         if not ids:
             new_pts += pts[k + 1 : j + 1]
-            attrs += piece.wps[k:j]
+            attrs += wps[k:j]
         else:
             pts2, src = _rerouteis_level(router, [p[:2] for p in pts[k : j + 1]], z, ids,
                                          times[j - 1], _keep_below(router, pts, j, ids) if below else [])  # fmt: skip
             new_pts += [(x, y, z) for x, y in pts2[1:]]
-            attrs += [piece.wps[k + (s if s >= 0 else -1 - s)] for s in src]
+            attrs += [wps[k + (s if s >= 0 else -1 - s)] for s in src]
             piece.notes.append(f"re-routed at {z:g} m around {', '.join(ids)}")
             if (
                 math.dist(pts2[-1], pts[j][:2]) > 1e-6
@@ -338,16 +343,6 @@ def _keep_below(router: Router, pts: list, j: int, ids: list[str]) -> list:
     if k == j or abs(pts[k][2] - pts[j][2]) < 1e-6:
         return []
     return router.split_keepouts(ids, pts[k][2])
-
-
-def move_start(pts: list, old, new_xy) -> list:
-    """`pts` with its leading points above `old` (its start, and a climb or descent there)
-    moved to new_xy at their own heights."""
-    out, k = list(pts), 0
-    while k < len(out) and math.dist(out[k][:2], old[:2]) < 1e-9:
-        out[k] = (float(new_xy[0]), float(new_xy[1]), out[k][2])
-        k += 1
-    return out
 
 
 def ends_blocked(hz: Hazards, piece: Piece) -> bool:
