@@ -19,6 +19,12 @@ the programs as planned for them are kept in tests/support/programs):
   (and the transit to it); the legs joined round the zone left the scan out, so the refiner
   declined ("leaves out a part of the legs it joins") and the search ended at 16 %. A piece
   lying wholly inside the keep-out may now be left out: its ground counts as not flyable.
+- nine, scene 15: wind-2, announced at 553.8 s and live from 602.3 s, covers the point where
+  searcher UAV7 waits from 599.5 s: the way out of it would end after the zone is live, so
+  the refiner declined ("is not clear"), failsafe returns followed and the search ended at
+  90.3 %. The scan before the wait now ends outside the zone (hover_move.arrive_outside); then
+  searcher UAV8's climb home at (710, -791) lay inside the zone's sphere ("a climb or descent
+  ... now conflicts"): it is now moved aside to a clear column (hover_move.move_column).
 """
 
 from __future__ import annotations
@@ -175,3 +181,38 @@ def test_nine_scene11_scan_wholly_inside_a_new_wind_zone_is_left_out():
     zone = scene.wind_zones[0]
     scans = [w for w in plans[-1].uavs["UAV8"].waypoints if w.t_s > 227.9 and w.action == "scan"]
     assert scans and all(math.dist(w.p[:2], zone.center[:2]) > zone.radius_m for w in scans)
+
+
+@pytest.mark.slow
+def test_nine_scene15_wait_reached_too_late_to_leave_is_reached_outside_the_zone():
+    kb = load_kb(fleet="nine")
+    scene = generate_scene(15, kb.fleet_ids())
+    seen = {"obstacle-8": 64.0, "obstacle-9": 76.0}
+    at122 = {**seen, "obstacle-3": 90.1, "obstacle-2": 122.0}
+    at177 = {**at122, "obstacle-4": 177.4}
+    at212 = {**at177, "obstacle-6": 212.0}
+    at276 = {**at212, "obstacle-10": 260.0, "obstacle-7": 276.0}
+    at553 = {**at276, "obstacle-5": 418.0}
+    w1, w12 = ("wind-1",), ("wind-1", "wind-2")
+    plans, records = replay(stored_program("teams_rows_nine15"), scene, kb, [
+        (64.0, "obstacles_revealed", {"obstacles": ["obstacle-8"]}, {"obstacle-8": 64.0}, ()),
+        (76.0, "obstacles_revealed", {"obstacles": ["obstacle-9"]}, seen, ()),
+        (122.0, "obstacles_revealed", {"obstacles": ["obstacle-2"]}, at122, ()),
+        (177.36, "obstacles_revealed", {"obstacles": ["obstacle-4"]}, at177, ()),
+        (212.0, "obstacles_revealed", {"obstacles": ["obstacle-6"]}, at212, ()),
+        (223.32, "wind_alert", {"zone": "wind-1"}, at212, w1),
+        (276.0, "obstacles_revealed", {"obstacles": ["obstacle-7"]}, at276, w1),
+        (553.8, "wind_alert", {"zone": "wind-2"}, at553, w12),
+    ])  # fmt: skip
+    changes = records[-1].changes
+    # UAV7's scan ends 19 m from where it waited, outside the zone, and waits there
+    assert "UAV7 scan from t=553.8 s: ends at (641, -767) outside wind-2, where the hover " \
+        "after it moved" in changes  # fmt: skip
+    assert "UAV8 return from t=773.2 s: climb or descent moved out of wind-2 to (712, -795); " \
+        "re-routed at 63 m around wind-2 (+19.7 s)" in changes  # fmt: skip
+    zone = next(w for w in scene.wind_zones if w.id == "wind-2")
+    for uav in ("UAV7", "UAV8"):  # neither is inside the zone's sphere once it is live
+        wps = [w for w in plans[-1].uavs[uav].waypoints if w.t_s >= zone.active_s]
+        assert all(math.dist(w.p, zone.center) > zone.radius_m for w in wps)
+    cover = [c for c in records[-1].report.coverage if c.sensor == "infrared"]
+    assert cover and cover[0].achieved >= 0.95

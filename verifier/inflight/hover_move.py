@@ -11,9 +11,10 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+from knowledge_base.geometry import Circle
 from verifier.geometry.keepout import out_of_disc
 from verifier.inflight.path import Piece, RefineError, conflicts, move_start
-from verifier.inflight.retime import retime, retime_local
+from verifier.inflight.retime import drop_collinear, retime
 from verifier.plan import AIRBORNE_M
 
 # the new hover point lies this far outside the keep-out (the router's slack and more)
@@ -48,11 +49,14 @@ def arrive_outside(router, before: Piece, piece: Piece, bad: list[str], flimits,
     where it now conflicts). RefineError when no clear point is found."""
     p = piece.end_p
     q = _nearest_clear(router, p, bad, piece.old_t1)
-    pts = move_start(([w.p for w in before.wps] + [before.end_p])[::-1], p, q)[::-1]
-    leg = retime_local(before, pts, list(before.wps), v0, flimits, speed_mps)
+    # the old timing's ramp breaks dropped first: the last straight run then ends at q, never
+    # past it and back
+    pts, attrs = drop_collinear([w.p for w in before.wps] + [before.end_p], list(before.wps))
+    pts = move_start(pts[::-1], p, q)[::-1]
+    leg = retime(before, pts, attrs, before.old_t0, v0, flimits, speed_mps)
     leg.notes.append(f"ends at ({q[0]:.0f}, {q[1]:.0f}) outside {', '.join(bad)}, where the "
                      "hover after it moved")  # fmt: skip
-    return leg, _hover_at(piece, (q[0], q[1], p[2]), leg.old_t1)
+    return leg, _hover_at(piece, leg.end_p, leg.old_t1)  # where the timed leg ends (to the mm)
 
 
 def _hover_at(piece: Piece, end, t1: float) -> Piece:
@@ -96,7 +100,7 @@ def _nearest_clear(router, p, bad: list[str], t_end: float,
     `heights`) keeps every limit the router keeps: first straight out of the keep-outs holding
     it, then on rings round p."""
     zs = heights or [p[2]]
-    keep = [k for z in zs for k in router.split_keepouts(bad, z)]
+    keep = _widest([k for z in zs for k in router.split_keepouts(bad, z)])
     cands = []
     for k in keep:
         if not k.contains(*p[:2]):
@@ -119,3 +123,18 @@ def _nearest_clear(router, p, bad: list[str], t_end: float,
             return c
     raise RefineError(f"no clear point within {_RING_MAX_M:g} m of the hover at "
                       f"({p[0]:.0f}, {p[1]:.0f}) outside {', '.join(bad)}")  # fmt: skip
+
+
+def _widest(keep: list) -> list:
+    """The keep-outs with each set of concentric discs (a zone's at several heights) as its
+    widest: the same union, and a point straight out of it clears the widest by SLACK_M."""
+    widest: dict = {}
+    rest = []
+    for k in keep:
+        if isinstance(k, Circle):
+            c = tuple(k.center)
+            if c not in widest or k.radius > widest[c].radius:
+                widest[c] = k
+        else:
+            rest.append(k)
+    return [*widest.values(), *rest]
