@@ -208,8 +208,10 @@ def test_nine_scene15_wait_reached_too_late_to_leave_is_reached_outside_the_zone
     # UAV7's scan ends 19 m from where it waited, outside the zone, and waits there
     assert "UAV7 scan from t=553.8 s: ends at (641, -767) outside wind-2, where the hover " \
         "after it moved" in changes  # fmt: skip
-    assert "UAV8 return from t=773.2 s: climb or descent moved out of wind-2 to (712, -795); " \
-        "re-routed at 63 m around wind-2 (+19.7 s)" in changes  # fmt: skip
+    assert not [c for c in changes if c.startswith("UAV7 scan") and "re-routed" in c]
+    assert "UAV7: ends +6.3 s later" in changes
+    assert "UAV8 return from t=773.2 s: climb or descent moved out of wind-2 to (713, -797); " \
+        "re-routed at 63 m around wind-2 (+20.8 s)" in changes  # fmt: skip
     zone = next(w for w in scene.wind_zones if w.id == "wind-2")
     for uav in ("UAV7", "UAV8"):  # neither is inside the zone's sphere once it is live
         wps = [w for w in plans[-1].uavs[uav].waypoints if w.t_s >= zone.active_s]
