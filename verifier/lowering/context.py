@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from verifier.geometry.keepout import grow, wind_disc
+from verifier.geometry.keepout import grow, out_of_disc, wind_disc
 from verifier.geometry.raster import MappedRaster
 from verifier.plan import Plan
 from verifier.resolution.resolved import Resolved
@@ -104,14 +104,31 @@ class FlightContext:
         """The avoided regions as keep-outs (grown): a scan lays its lanes in the cells left."""
         return [grow(r, m + _KEEPOUT_SLACK_M) for r, m in self.avoids]
 
-    def route(self, a, b, altitude_m: float):
-        avoid = list(self.avoids) + [
-            (d, 0.0)
-            for d in (wind_disc(w, altitude_m, self.wind_margin_m) for w in self.winds)
-            if d
-        ]
-        res = routing.route(a, b, altitude_m, self.solids, avoid, self.clearance_m, self.bounds)
-        return res
+    def route(self, a, b, altitude_m: float, t_s: float | None = None):
+        """The router's way from a to b at altitude_m round the obstacles, the avoided regions
+        and the known wind zones. With t_s (when the leg starts), from inside the disc of a zone
+        not active by then: the shortest way out first (radially, certified with the zones it
+        starts in not avoided: the rule holds from active_s on, and the check confirms the UAV
+        is out by then), then routed from there as usual."""
+        discs = [(w, wind_disc(w, altitude_m, self.wind_margin_m)) for w in self.winds]
+        discs = [(w, d) for w, d in discs if d]
+        avoid = list(self.avoids) + [(d, 0.0) for _w, d in discs]
+        holding = [d for w, d in discs if t_s is not None and t_s < w.active_s
+                   and d.segment_distance(a, a) <= 0.0]  # fmt: skip
+        out = _way_out(holding, a)
+        if out is None:
+            return routing.route(a, b, altitude_m, self.solids, avoid, self.clearance_m,
+                                 self.bounds)  # fmt: skip
+        rest = [r for r in avoid if r[0] not in holding]
+        first = routing.route(a, out, altitude_m, self.solids, rest, self.clearance_m, self.bounds)
+        if first.points is None:
+            return first
+        then = routing.route(out, b, altitude_m, self.solids, avoid, self.clearance_m, self.bounds)
+        if then.points is None:
+            return then
+        return routing.RouteResult((*first.points, *then.points[1:]),
+                                   f"out of a wind zone not yet active, then {then.reason}",
+                                   attempts=first.attempts + then.attempts)  # fmt: skip
 
     def unmapped_on(self, pts_xy: list, t_s: float) -> bool:
         """True when some ground under the polyline (within the tracking margin) is not mapped by
@@ -200,6 +217,14 @@ def _outside_disc(xs: np.ndarray, ys: np.ndarray, centre, r: float) -> np.ndarra
     for i in np.flatnonzero(np.abs(d - r) <= 1e-6):
         out[i] = math.hypot(float(xs[i]) - cx, float(ys[i]) - cy) > r
     return out
+
+
+def _way_out(holding: list, p) -> tuple[float, float] | None:
+    """The nearest point _KEEPOUT_SLACK_M outside the discs holding p, straight out of one of
+    them (None: p in none, or no such point outside them all)."""
+    cands = sorted((out_of_disc(d, p, _KEEPOUT_SLACK_M) for d in holding),
+                   key=lambda q: math.dist(q, p[:2]))  # fmt: skip
+    return next((q for q in cands if all(d.segment_distance(q, q) > 0.0 for d in holding)), None)
 
 
 def _empty_plan():

@@ -163,13 +163,13 @@ class Flight:
         if math.hypot(goal_xy[0] - x, goal_xy[1] - y) < 1e-3:
             route_pts = [(x, y), goal_xy]
         else:
-            res = ctx.route((x, y), goal_xy, h)
+            res = ctx.route((x, y), goal_xy, h, self.t)
             if res.points is None and h < safe:
                 h = safe
-                res = ctx.route((x, y), goal_xy, h)
+                res = ctx.route((x, y), goal_xy, h, self.t)
             if res.points is not None and h < safe and ctx.unmapped_on(list(res.points), self.t):
                 h = safe
-                res = ctx.route((x, y), goal_xy, h)
+                res = ctx.route((x, y), goal_xy, h, self.t)
             if res.points is None:
                 diags.append(
                     Diagnostic(
