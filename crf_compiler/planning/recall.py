@@ -44,14 +44,25 @@ def recall_program(program_text: str, airborne: set[str], filename: str = "missi
                 if isinstance(a, A.Relay)}  # fmt: skip
     for u in field:
         out += [f"task recall_{u.lower()} by {u} {{", "  return", "}", ""]
+    links = [(c.a.text, c.b.text) for item in prog.items if isinstance(item, A.ConstraintsBlock)
+             for c in item.constraints if isinstance(c, A.LinkConstraint)]  # fmt: skip
     for r in sorted(relays & airborne):
         out += [f"task recall_{r.lower()} by {r} {{"]
-        if field:
+        served = _linked(field, r, links)
+        if served:
             alt = altitude.get(r)
             alt_text = f"{alt.value:g} {alt.unit}" if alt is not None else "110 m"
-            out += [f"  relay {', '.join(field)} altitude {alt_text}"]
+            out += [f"  relay {', '.join(served)} altitude {alt_text}"]
         out += ["  return", "}", ""]
     return "\n".join(out)
+
+
+def _linked(field: list[str], relay: str, links: list[tuple[str, str]]) -> list[str]:
+    """The field UAVs the relay serves: those the program links to it (with several relays,
+    each keeps its own team: nine scene 15's UAV3 cannot also reach UAV5, 565 m away, whose link
+    is to UAV6); every one when no link names the relay."""
+    mine = {a if b == relay else b for a, b in links if relay in (a, b)}
+    return [u for u in field if u in mine] if mine else list(field)
 
 
 def make_program_replanner(program_text: str, scene, kb, filename: str = "mission.crf"):

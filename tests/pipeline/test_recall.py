@@ -17,6 +17,7 @@ from crf_compiler.planning.recall import (
 from dsl import parse
 from knowledge_base.generator import generate_scene
 from runtime import ProgramChange, Verification, WorldKnowledge, simulate
+from tests.support.refine_replay import stored_program
 from tests.support.runtime_plans import plan_of, scene, track, verified
 from tests.verifier.test_refine_plan import PROGRAM, _Ground, wind_scene
 from verifier import verify
@@ -38,6 +39,15 @@ def test_recall_program_keeps_the_rules_and_gives_up_the_objectives():
     tasks = {t.name.text: t for t in prog.tasks}
     assert set(tasks) == {"recall_uav1", "recall_uav3"}
     assert "relay UAV1 altitude 110 m" in text  # UAV2 is on its pad: nothing to relay for it
+
+
+def test_each_relay_of_a_recall_serves_the_uavs_linked_to_it():
+    """Nine UAVs in three teams: a relay serving all six field UAVs would have to reach UAV5
+    (565 m from UAV3 at nine scene 15's wind-2 alert); each keeps its own team."""
+    text = recall_program(stored_program("teams_rows_nine15"), {f"UAV{k}" for k in range(1, 10)})
+    relays = [ln.strip() for ln in text.splitlines() if ln.strip().startswith("relay ")]
+    assert relays == ["relay UAV1, UAV8 altitude 80 m", "relay UAV4, UAV5 altitude 110 m",
+                      "relay UAV2, UAV7 altitude 117 m"]  # fmt: skip
 
 
 def test_continuation_brings_everyone_home_from_where_they_are(kb, seed7):

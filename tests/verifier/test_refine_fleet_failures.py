@@ -36,14 +36,17 @@ import pytest
 from knowledge_base.generator import generate_scene
 from knowledge_base.geometry import Circle
 from knowledge_base.kb import load_kb
-from tests.support.refine_replay import replay, stored_program
+from crf_compiler.planning.recall import recall_program
+from runtime.replan import WorldKnowledge
+from tests.support.refine_replay import _Ground, replay, stored_program
 from verifier.checks.separation import separation_limit_m
 from verifier.geometry.keepout import wind_disc
 from verifier.inflight.hover_move import SLACK_M, move_hover
-from verifier.inflight.path import Piece, RefineError
+from verifier.inflight.continuation import lower_continuation
+from verifier.inflight.path import Piece, RefineError, split_at
 from verifier.inflight.relay_columns import crossing_columns
 from verifier.lowering.flyability import FlightLimits
-from verifier.plan import Waypoint
+from verifier.plan import AIRBORNE_M, Waypoint
 from verifier.resolution.rules import Rules
 
 
@@ -183,27 +186,31 @@ def test_nine_scene11_scan_wholly_inside_a_new_wind_zone_is_left_out():
     assert scans and all(math.dist(w.p[:2], zone.center[:2]) > zone.radius_m for w in scans)
 
 
+_SEEN15 = {"obstacle-8": 64.0, "obstacle-9": 76.0}
+_AT122 = {**_SEEN15, "obstacle-3": 90.1, "obstacle-2": 122.0}
+_AT177 = {**_AT122, "obstacle-4": 177.4}
+_AT212 = {**_AT177, "obstacle-6": 212.0}
+_AT276 = {**_AT212, "obstacle-10": 260.0, "obstacle-7": 276.0}
+_AT553 = {**_AT276, "obstacle-5": 418.0}
+# nine scene 15's refinements as the flight asked for them (all proved valid)
+_NINE15_BEFORE_WIND2 = [
+    (64.0, "obstacles_revealed", {"obstacles": ["obstacle-8"]}, {"obstacle-8": 64.0}, ()),
+    (76.0, "obstacles_revealed", {"obstacles": ["obstacle-9"]}, _SEEN15, ()),
+    (122.0, "obstacles_revealed", {"obstacles": ["obstacle-2"]}, _AT122, ()),
+    (177.36, "obstacles_revealed", {"obstacles": ["obstacle-4"]}, _AT177, ()),
+    (212.0, "obstacles_revealed", {"obstacles": ["obstacle-6"]}, _AT212, ()),
+    (223.32, "wind_alert", {"zone": "wind-1"}, _AT212, ("wind-1",)),
+    (276.0, "obstacles_revealed", {"obstacles": ["obstacle-7"]}, _AT276, ("wind-1",)),
+]
+_NINE15_WIND2 = (553.8, "wind_alert", {"zone": "wind-2"}, _AT553, ("wind-1", "wind-2"))
+
+
 @pytest.mark.slow
 def test_nine_scene15_wait_reached_too_late_to_leave_is_reached_outside_the_zone():
     kb = load_kb(fleet="nine")
     scene = generate_scene(15, kb.fleet_ids())
-    seen = {"obstacle-8": 64.0, "obstacle-9": 76.0}
-    at122 = {**seen, "obstacle-3": 90.1, "obstacle-2": 122.0}
-    at177 = {**at122, "obstacle-4": 177.4}
-    at212 = {**at177, "obstacle-6": 212.0}
-    at276 = {**at212, "obstacle-10": 260.0, "obstacle-7": 276.0}
-    at553 = {**at276, "obstacle-5": 418.0}
-    w1, w12 = ("wind-1",), ("wind-1", "wind-2")
-    plans, records = replay(stored_program("teams_rows_nine15"), scene, kb, [
-        (64.0, "obstacles_revealed", {"obstacles": ["obstacle-8"]}, {"obstacle-8": 64.0}, ()),
-        (76.0, "obstacles_revealed", {"obstacles": ["obstacle-9"]}, seen, ()),
-        (122.0, "obstacles_revealed", {"obstacles": ["obstacle-2"]}, at122, ()),
-        (177.36, "obstacles_revealed", {"obstacles": ["obstacle-4"]}, at177, ()),
-        (212.0, "obstacles_revealed", {"obstacles": ["obstacle-6"]}, at212, ()),
-        (223.32, "wind_alert", {"zone": "wind-1"}, at212, w1),
-        (276.0, "obstacles_revealed", {"obstacles": ["obstacle-7"]}, at276, w1),
-        (553.8, "wind_alert", {"zone": "wind-2"}, at553, w12),
-    ])  # fmt: skip
+    plans, records = replay(stored_program("teams_rows_nine15"), scene, kb,
+                            [*_NINE15_BEFORE_WIND2, _NINE15_WIND2])  # fmt: skip
     changes = records[-1].changes
     # UAV7's scan ends 19 m from where it waited, outside the zone, and waits there
     assert "UAV7 scan from t=553.8 s: ends at (641, -767) outside wind-2, where the hover " \
@@ -218,3 +225,25 @@ def test_nine_scene15_wait_reached_too_late_to_leave_is_reached_outside_the_zone
         assert all(math.dist(w.p, zone.center) > zone.radius_m for w in wps)
     cover = [c for c in records[-1].report.coverage if c.sensor == "infrared"]
     assert cover and cover[0].achieved >= 0.95
+
+
+@pytest.mark.slow
+def test_nine_scene15_recall_at_the_wind2_alert_leaves_the_zone_and_verifies():
+    """The planner's answer had the refinement at 553.8 s been declined: the recall program
+    from the plan's state then. UAV1 starts inside wind-2's disc at 92 m (live from 602.3 s):
+    the router refused that start; the lowering now leaves the zone the shortest way first."""
+    kb = load_kb(fleet="nine")
+    scene = generate_scene(15, kb.fleet_ids())
+    text = stored_program("teams_rows_nine15")
+    plans, _records = replay(text, scene, kb, _NINE15_BEFORE_WIND2)
+    t_s, _kind, _details, found, alerted = _NINE15_WIND2
+    pos = {u: split_at(tr, t_s)[0][-1].p for u, tr in plans[-1].uavs.items()}
+    zone = next(w for w in scene.wind_zones if w.id == "wind-2")
+    limit = zone.radius_m + 20.0 + kb.limits.tracking_margin_m  # the program's 20 m margin
+    assert math.dist(pos["UAV1"], zone.center) < limit  # inside when it is announced
+    know = WorldKnowledge(t_s, plans[-1], pos, {}, found, alerted, _Ground())
+    up = {u for u, p in pos.items() if p[2] > AIRBORNE_M}
+    cont = lower_continuation(recall_program(text, up), "recall.crf", scene, kb, know)
+    assert cont.report.verdict == "valid"
+    late = [w for w in cont.plan.uavs["UAV1"].waypoints if w.t_s >= zone.active_s]
+    assert late and all(math.dist(w.p, zone.center) > limit for w in late)
