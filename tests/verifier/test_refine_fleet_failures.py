@@ -33,16 +33,16 @@ import math
 
 import pytest
 
+from crf_compiler.planning.recall import recall_program
 from knowledge_base.generator import generate_scene
 from knowledge_base.geometry import Circle
 from knowledge_base.kb import load_kb
-from crf_compiler.planning.recall import recall_program
 from runtime.replan import WorldKnowledge
 from tests.support.refine_replay import _Ground, replay, stored_program
 from verifier.checks.separation import separation_limit_m
 from verifier.geometry.keepout import wind_disc
-from verifier.inflight.hover_move import SLACK_M, move_hover
 from verifier.inflight.continuation import lower_continuation
+from verifier.inflight.hover_move import SLACK_M, move_hover
 from verifier.inflight.path import Piece, RefineError, split_at
 from verifier.inflight.relay_columns import crossing_columns
 from verifier.lowering.flyability import FlightLimits

@@ -88,8 +88,10 @@ def move_column(router, pts: list, k: int, bad: list[str], t_end: float) -> list
     except RefineError as exc:
         raise RefineError(f"{where}: {exc}") from None
     out = [*pts[: k + 1], (q[0], q[1], a[2]), *move_start(pts[k + 1 :], a, q)]
-    if any(conflicts(router.hz, u, v, t_end) for u, v in zip(out[k + 1 : m + 2],
-                                                            out[k + 2 : m + 2], strict=False)):
+    if any(
+        conflicts(router.hz, u, v, t_end)
+        for u, v in zip(out[k + 1 : m + 2], out[k + 2 : m + 2], strict=False)
+    ):
         raise RefineError(f"{where}: the column at ({q[0]:.0f}, {q[1]:.0f}) is not clear")
     return out
 

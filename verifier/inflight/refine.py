@@ -302,8 +302,10 @@ class _Refiner:
                     if not self._arrive_outside(router, pieces, i, bad, flight, speeds, v0):
                         raise RefineError(f"{uav} hovers in conflict with {', '.join(bad)}: "
                                           f"{exc}") from None  # fmt: skip
-                    changes.append(f"{uav} {pieces[i - 1].head.action} from "
-                                   f"t={pieces[i - 1].old_t0:.1f} s: {pieces[i - 1].notes[-1]}")
+                    changes.append(
+                        f"{uav} {pieces[i - 1].head.action} from "
+                        f"t={pieces[i - 1].old_t0:.1f} s: {pieces[i - 1].notes[-1]}"
+                    )
                     i -= 1  # the leg there is checked again (re-routed where it conflicts)
                     continue
                 changes.append(f"{uav} {piece.head.action} from t={piece.old_t0:.1f} s: "

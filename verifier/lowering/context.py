@@ -119,7 +119,7 @@ class FlightContext:
         if out is None:
             return routing.route(a, b, altitude_m, self.solids, avoid, self.clearance_m,
                                  self.bounds)  # fmt: skip
-        rest = [r for r in avoid if r[0] not in holding]
+        rest = [r for r in avoid if all(r[0] is not d for d in holding)]
         first = routing.route(a, out, altitude_m, self.solids, rest, self.clearance_m, self.bounds)
         if first.points is None:
             return first
