@@ -109,10 +109,14 @@ def _check_tactics(opts: BackendOptions) -> None:
 
 
 def _check_no_tactics_options(opts: BackendOptions) -> None:
-    if opts.coordinated_search is not None or opts.fleet_tiers:
-        flag = "--tiers" if opts.fleet_tiers else "--coordinated/--no-coordinated"
+    flags = []
+    if opts.coordinated_search is not None:
+        flags.append("--coordinated/--no-coordinated")
+    if opts.fleet_tiers:
+        flags.append("--tiers")
+    if flags:
         raise BackendError(
-            f"{flag} choose the tactics planner's forms; "
+            f"{' and '.join(flags)} choose the tactics planner's forms; "
             f"the {opts.name} backend writes its own program"
         )
 

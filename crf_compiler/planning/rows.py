@@ -235,9 +235,10 @@ def coordinated_rows(
     `relay_tail` lands the relay with the searcher (`relay_leaves`: when it heads home).
     `part` (first, end): only rows first..end - 1 (0-based, in the order flown), for one team
     of a fleet (planning.tiers), its tasks numbered from 1: its first row is flown out to as
-    row 1 is; a part short of the zone's last row ends with the mapper going home after its
-    last hold (the ground beyond is another team's) and the relay serving both until they
-    have landed."""
+    row 1 is; a part short of the zone's last row ends with the mapper waiting over its last
+    row's middle until the searcher has nearly covered that row's last scan, then home (it
+    does not map the searcher's way home: the ground beyond is another team's), and the relay
+    serving both until they have landed."""
     escort = not relay_leaves
     layout = _layout(scene, kb)
     if layout is None:

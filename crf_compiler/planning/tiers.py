@@ -8,8 +8,9 @@ its tier a team flies exactly as the three UAVs fly the zone: both fly out to th
 row, the mapper one row ahead and waiting at the row's far end for the searcher, one relay
 serving both. Against the `teams-rows` forms (one column per searcher, half the zone wide) the
 lanes are as long as the zone is wide, so a searcher turns about half as often for the same
-ground. A tier short of the zone's last row ends with its mapper home after its last hold and
-its relay serving both until they have landed; the last tier ends as the three-UAV forms do.
+ground. A tier short of the zone's last row ends with its mapper waiting over the last row's
+middle until the searcher ends it, and its relay serving both until they have landed; the last
+tier ends as the three-UAV forms do.
 Both mappers fly at the tactic's height: 8 m lower (as in `teams-rows`) one mapping lane no
 longer maps a row and its margins, and the searcher held about 400 s for a second lane (six seed
 0); the two mappers' ways out part from pads 20 m apart, and the verifier proves separation.
@@ -30,8 +31,8 @@ from crf_compiler.planning.tree import Decomposition, TaskNode, decompose_and_as
 LAST_TIER_ENDS = (("tiers", "home"), ("tiers-lands", "begun"))
 # The far tier has this many rows fewer than half of them: the far team flies further out
 # and home, and the rows near the zone's middle are the longest. Planned on six-UAV scenes 1-10,
-# one fewer was the fastest tier form on 8 (1,335-1,462 s); two fewer (1,565-1,692 s) and none
-# (1,525-1,564 s) never were.
+# one fewer was the fastest tier form on the 8 where it verified (1,335-1,462 s); on the other
+# two only two fewer verified (1,608-1,613 s); half the rows (1,525-1,564 s) never was.
 FEWER_FAR_ROWS = 1
 _TASK = re.compile(r"\b(mapping|searching)_(\d+)\b")
 
@@ -87,6 +88,7 @@ def _team_draft(planner, intent, scene, tactics, base, team: T.Team, k: int, par
     leaves = sequence(tree, kb)
     draft = sub._draft(intent, scene, d, leaves, dict(tactics, relay=tactics["moving_relay"]),
                        {}, "tiers")  # fmt: skip
+    draft.constraints = [_named(c, k) for c in draft.constraints]  # (none names a task today)
     for b in draft.tasks:
         b.name, b.after = _named(b.name, k), _named(b.after, k)
         b.actions = [_named(a, k) for a in b.actions]

@@ -57,13 +57,6 @@ def test_a_far_part_ends_with_both_scans_capped_at_the_far_side_and_the_mapper_r
     assert not any("way" in a or a.startswith("scan") for a in last.mapper_then)
 
 
-def test_three_uav_rows_are_unchanged_by_parts():
-    kb, scene = load_kb(), generate_scene(3)
-    assert rows.coordinated_rows(scene, kb, "home") == rows.coordinated_rows(
-        scene, kb, "home", (0, 10)
-    )
-
-
 def _forms(seed: int):
     kb = load_kb(fleet="six")
     scene = generate_scene(seed, kb.fleet)

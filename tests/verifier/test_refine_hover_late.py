@@ -88,3 +88,18 @@ def test_a_descent_to_the_ground_the_zone_covers_is_not_moved():
     landing = Piece([down], (0.0, 0.0, 0.0), 115.0, False)
     with pytest.raises(RefineError, match=r"a climb or descent at \(0, 0\) now conflicts with"):
         repair_points(_router(zone), landing)
+
+
+def test_a_wait_reached_by_a_descent_in_place_is_declined_not_moved():
+    """The leg into the wait is only a descent where the UAV already is (an alert during the
+    descent): its start cannot move, so the leg cannot end outside the zone (found in review:
+    the start jumped 45 m and the refinement failed later, blamed on the compiler)."""
+    top, bottom = (-20.0, 0.0, 63.0), (-20.0, 0.0, 30.0)
+    head = Waypoint(70.0, top, task="s", action="transit")
+    leg = retime(Piece([head], bottom, 0.0, False), [top, bottom], [head], 70.0, 0.0,
+                 FlightLimits(), None)  # fmt: skip
+    wait = Piece([Waypoint(leg.old_t1, bottom, task="s", action="wait")], bottom,
+                 leg.old_t1 + 60.0, True)  # fmt: skip
+    zone = WindZone("wind-2", (0.0, 0.0, 40.0), 40.0, (5.0, 0.0, 0.0), 0.0, wait.old_t0 + 2.0)
+    with pytest.raises(RefineError, match=r"reached by a climb or descent in place"):
+        arrive_outside(_router(zone), leg, wait, ["wind-2"], FlightLimits(), None)

@@ -52,6 +52,10 @@ def arrive_outside(router, before: Piece, piece: Piece, bad: list[str], flimits,
     # the old timing's ramp breaks dropped first: the last straight run then ends at q, never
     # past it and back
     pts, attrs = drop_collinear([w.p for w in before.wps] + [before.end_p], list(before.wps))
+    if all(math.dist(w[:2], p[:2]) < 1e-9 for w in pts):  # a leg straight up or down to the
+        # hover: its start is where the UAV is, which cannot move
+        raise RefineError(f"the hover at ({p[0]:.0f}, {p[1]:.0f}) is reached by a climb or "
+                          f"descent in place, so its leg cannot end outside {', '.join(bad)}")  # fmt: skip
     pts = move_start(pts[::-1], p, q)[::-1]
     leg = retime(before, pts, attrs, before.old_t0, v0, flimits, speed_mps)
     leg.notes.append(f"ends at ({q[0]:.0f}, {q[1]:.0f}) outside {', '.join(bad)}, where the "
