@@ -92,11 +92,16 @@ def put_first(planner, intent, scene, tactics: dict, variants: list, lists: tupl
     used[:0] = [u for _, _, _, _, u in extra]
 
 
-def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) -> list[tuple]:
-    """(name, program text, decomposition, task tree, tactics used) per team form, or none."""
+def fleet_teams(planner, scene, tactics: dict) -> tuple[list[T.Team], list[str]]:
+    """`teams.form_teams` for the planner's fleet at the mapping and relay tactics' heights."""
     m_alt = _first_altitude(tactics["mapping"].template, tactics["mapping"]) or 100.0
     r_alt = _first_altitude(tactics["moving_relay"].template, tactics["moving_relay"]) or 110.0
-    teams, spare = T.form_teams(planner.kb, scene, m_alt, r_alt)
+    return T.form_teams(planner.kb, scene, m_alt, r_alt)
+
+
+def team_programs(planner, intent, scene, tactics: dict, base: Decomposition) -> list[tuple]:
+    """(name, program text, decomposition, task tree, tactics used) per team form, or none."""
+    teams, spare = fleet_teams(planner, scene, tactics)
     if not teams:
         return []
     groups = T.relay_groups(teams, spare)

@@ -46,25 +46,18 @@ NOTES = {
 def tier_programs(planner, intent, scene, tactics: dict, base: Decomposition) -> list[tuple]:
     """(name, program text, decomposition, task tree, tactics used) per tier form; none unless
     every team is one inspector, one searcher and one relay (six UAVs)."""
-    m_alt = team_forms._first_altitude(tactics["mapping"].template, tactics["mapping"]) or 100.0
-    r_alt = (
-        team_forms._first_altitude(tactics["moving_relay"].template, tactics["moving_relay"])
-        or 110.0
-    )
-    teams, _ = T.form_teams(planner.kb, scene, m_alt, r_alt)
+    teams, _ = team_forms.fleet_teams(planner, scene, tactics)
     if len(teams) != 2 or any(len(t.searchers) != 1 for t in teams):
         return []
     n = len(rows.coordinated_rows(scene, planner.kb))
     cut = n // 2 - FEWER_FAR_ROWS
     used = sorted({tactics[k].name for k in ("mapping", "search", "moving_relay")})
+    far = _team_draft(planner, intent, scene, tactics, base, teams[0], 1, (0, cut, ""))
     out = []
-    for name, ends in LAST_TIER_ENDS:
-        parts = ((0, cut, ""), (cut, n, ends))
-        programs = [
-            _team_draft(planner, intent, scene, tactics, base, team, k, part)
-            for k, (team, part) in enumerate(zip(teams, parts, strict=True), start=1)
-        ]
-        if any(p is None for p in programs):
+    for name, ends in LAST_TIER_ENDS:  # the forms differ in the near tier's end only
+        near = _team_draft(planner, intent, scene, tactics, base, teams[1], 2, (cut, n, ends))
+        programs = [far, near]
+        if far is None or near is None:
             continue
         draft = _merged(planner._mission_name(intent, name), [d for d, _ in programs])
         subtasks = [t for _, t in programs]
