@@ -70,6 +70,40 @@ def _hull(points: np.ndarray) -> list[tuple[float, float]]:
     return lower[:-1] + upper[:-1]
 
 
+def clip_to_box(region, box: tuple[float, float, float, float]):
+    """The part of `region` inside the box (x0, y0, x1, y1): the region itself when it lies
+    inside, else its boundary polygon clipped to the box; the region itself when nothing of it
+    is inside (the caller's checks then say where it is)."""
+    x0, y0, x1, y1 = box
+    bx0, by0, bx1, by1 = region.bounds()
+    if bx0 >= x0 and by0 >= y0 and bx1 <= x1 and by1 <= y1:
+        return region
+    pts = [(float(p[0]), float(p[1])) for p in region.boundary()]
+    if pts[0] == pts[-1]:
+        pts = pts[:-1]
+    for a, b, c in ((1.0, 0.0, x1), (-1.0, 0.0, -x0), (0.0, 1.0, y1), (0.0, -1.0, -y0)):
+        pts = _clip_half_plane(pts, a, b, c)
+        if len(pts) < 3:
+            return region
+    try:
+        return Polygon(tuple(pts))
+    except ValueError:  # a sliver of no area inside
+        return region
+
+
+def _clip_half_plane(pts: list, a: float, b: float, c: float) -> list:
+    """Sutherland-Hodgman: the polygon `pts` cut to a * x + b * y <= c."""
+    out = []
+    for p, q in zip(pts, pts[1:] + pts[:1], strict=True):
+        fp, fq = a * p[0] + b * p[1] - c, a * q[0] + b * q[1] - c
+        if fp <= 0.0:
+            out.append(p)
+        if (fp < 0.0 < fq) or (fq < 0.0 < fp):
+            s = fp / (fp - fq)
+            out.append((p[0] + s * (q[0] - p[0]), p[1] + s * (q[1] - p[1])))
+    return out
+
+
 def out_of_disc(disc, p, slack_m: float) -> tuple[float, float]:
     """The point slack_m outside the disc, straight away from its centre (east from the centre)."""
     dx, dy = p[0] - disc.center[0], p[1] - disc.center[1]

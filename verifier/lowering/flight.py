@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 
 from dsl.diagnostics import Counterexample, Diagnostic
 from knowledge_base.geometry import rect
-from verifier.geometry.keepout import Intersection, grow
+from verifier.geometry.keepout import Intersection, clip_to_box, grow
 from verifier.geometry.raster import CELL_M
 from verifier.lowering import patterns
 from verifier.lowering.context import FlightContext
@@ -272,8 +272,10 @@ class Flight:
         if a.region is None or a.altitude_m is None:
             return []
         region = a.region
-        if a.sensor == "scene":  # a mapping scan maps its region grown by the mapping margin
-            region = grow(region, ctx.limits.mapping_margin_m)
+        if a.sensor == "scene":  # a mapping scan maps its region grown by the mapping margin,
+            # as far as the geofence: no UAV may fly over the ground beyond it (lanes laid
+            # there could not be clipped: avoid-northwest seed 22, CRF-E305)
+            region = clip_to_box(grow(region, ctx.limits.mapping_margin_m), ctx.bounds)
         footprint = ctx.limits.footprint_radius_m(a.sensor, a.altitude_m)
         spacing = a.spacing_m
         if spacing is None:

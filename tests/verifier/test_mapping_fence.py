@@ -1,0 +1,72 @@
+"""A mapping scan's region grown by the mapping margin is cut at the geofence: ground beyond it
+is flown over by no one, and a lane laid there could not be clipped (a lane wholly outside the
+fence: avoid-northwest seed 22 never verified, CRF-E305 18.6 m outside at 1,018.6 m)."""
+
+from __future__ import annotations
+
+import pytest
+
+from knowledge_base.generator import generate_scene
+from knowledge_base.geometry import Circle, Polygon
+from knowledge_base.kb import load_kb
+from verifier import verify
+from verifier.geometry.keepout import clip_to_box
+
+# Scene 22's zone reaches y = 998.6 m; the area ends at 1,000 m, 997 m with the tracking margin.
+SECTOR_A_AT_FENCE = """mission "map-sector-at-fence"
+
+fleet {
+  UAV1 as inspector
+  UAV3 as relay
+}
+
+task mapping by UAV1 {
+  takeoff 100 m
+  scan sector A with scene pattern lawnmower altitude 100 m
+  return
+}
+
+task relaying by UAV3 {
+  takeoff 110 m
+  relay UAV1 altitude 110 m
+  return
+}
+"""
+
+
+def test_region_inside_the_box_is_kept_as_it_is():
+    c = Circle((0.0, 0.0), 100.0)
+    assert clip_to_box(c, (-200.0, -200.0, 200.0, 200.0)) is c
+
+
+def test_region_crossing_the_box_is_cut_at_its_edges():
+    square = Polygon(((0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)))
+    cut = clip_to_box(square, (-10.0, -10.0, 60.0, 80.0))
+    assert sorted(cut.vertices) == sorted([(0.0, 0.0), (60.0, 0.0), (60.0, 80.0), (0.0, 80.0)])
+    assert cut.area() == pytest.approx(60.0 * 80.0)
+
+
+def test_region_wholly_outside_the_box_is_returned_unchanged():
+    square = Polygon(((0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)))
+    assert clip_to_box(square, (20.0, 20.0, 30.0, 30.0)) is square
+
+
+def test_circle_is_cut_along_its_own_boundary_polygon():
+    c = Circle((0.0, 0.0), 100.0)
+    cut = clip_to_box(c, (-200.0, -200.0, 200.0, 50.0))
+    ys = [p[1] for p in cut.vertices]
+    assert max(ys) == pytest.approx(50.0)
+    assert min(ys) == pytest.approx(-100.0)
+    inside = [p for p in c.boundary() if p[1] <= 50.0]
+    assert all(p in cut.vertices for p in inside)
+
+
+def test_mapping_a_sector_at_the_fence_verifies_with_every_point_inside():
+    scene, kb = generate_scene(22), load_kb()
+    res = verify(SECTOR_A_AT_FENCE, "m.crf", scene, kb)
+    assert res.verdict == "valid", [(d.code, d.message) for d in res.diagnostics]
+    top = scene.area.max[1] - kb.limits.tracking_margin_m
+    ys = [w.p[1] for w in res.plan.uavs["UAV1"].waypoints]
+    assert max(ys) <= top
+    # the lanes still reach the sector's far edge: its top lane within a spacing of the fence
+    assert max(ys) >= top - kb.limits.lane_spacing_m("scene", 100.0)
