@@ -273,9 +273,13 @@ class Flight:
             return []
         region = a.region
         if a.sensor == "scene":  # a mapping scan maps its region grown by the mapping margin,
-            # as far as the geofence: no UAV may fly over the ground beyond it (lanes laid
-            # there could not be clipped: avoid-northwest seed 22, CRF-E305)
-            region = clip_to_box(grow(region, ctx.limits.mapping_margin_m), ctx.bounds)
+            # the margin as far as the geofence: no UAV may fly beyond it, and a lane laid over
+            # the margin there could not be clipped (avoid-northwest seed 22, CRF-E305). The
+            # region itself is never cut: a region beyond the fence is the program's to fix.
+            x0, y0, x1, y1 = region.bounds()
+            b0, b1, b2, b3 = ctx.bounds
+            keep = (min(b0, x0), min(b1, y0), max(b2, x1), max(b3, y1))
+            region = clip_to_box(grow(region, ctx.limits.mapping_margin_m), keep)
         footprint = ctx.limits.footprint_radius_m(a.sensor, a.altitude_m)
         spacing = a.spacing_m
         if spacing is None:
