@@ -75,9 +75,7 @@ def test_mapping_a_sector_at_the_fence_verifies_with_every_point_inside():
 def test_a_mapped_region_beyond_the_fence_is_not_cut_the_check_reports_it():
     # the region itself crosses the fence (the area ends at 1,000 m): the margin may be cut,
     # the program's own region is not, and its lane outside the fence is CRF-E305 as before
-    text = SECTOR_A_AT_FENCE.replace(
-        "scan sector A", "scan rect (-400, 900) (-100, 1030)"
-    )
+    text = SECTOR_A_AT_FENCE.replace("scan sector A", "scan rect (-400, 900) (-100, 1030)")
     res = verify(text, "m.crf", generate_scene(22), load_kb())
     assert res.verdict == "invalid"
     e305 = [d for d in res.diagnostics if d.code == "CRF-E305"]
