@@ -4,13 +4,16 @@ fence: avoid-northwest seed 22 never verified, CRF-E305 18.6 m outside at 1,018.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from knowledge_base.generator import generate_scene
 from knowledge_base.geometry import Circle, Polygon
 from knowledge_base.kb import load_kb
 from verifier import verify
-from verifier.geometry.keepout import clip_to_box
+from verifier.geometry.keepout import clip_to_box, grow
 
 # Scene 22's zone reaches y = 998.6 m; the area ends at 1,000 m, 997 m with the tracking margin.
 SECTOR_A_AT_FENCE = """mission "map-sector-at-fence"
@@ -80,3 +83,33 @@ def test_a_mapped_region_beyond_the_fence_is_not_cut_the_check_reports_it():
     assert res.verdict == "invalid"
     e305 = [d for d in res.diagnostics if d.code == "CRF-E305"]
     assert e305 and e305[0].span.line == 10
+
+
+_coord = st.floats(-500.0, 500.0, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    centre=st.tuples(_coord, _coord),
+    radius=st.floats(5.0, 400.0),
+    box=st.tuples(_coord, _coord, st.floats(1.0, 800.0), st.floats(1.0, 800.0)),
+)
+def test_clip_keeps_exactly_the_points_in_both(centre, radius, box):
+    """Referee: on a grid of sample points, the cut region holds a point exactly when the
+    region's own polygon and the box both do (a band of 1 mm at the edges aside)."""
+    region = grow(Circle(centre, radius), 30.0)  # a mapping scan's grown region
+    x0, y0, w, h = box
+    b = (x0, y0, x0 + w, y0 + h)
+    cut = clip_to_box(region, b)
+    xs, ys = np.meshgrid(np.linspace(-1000, 1000, 81), np.linspace(-1000, 1000, 81))
+    xs, ys = xs.ravel(), ys.ravel()
+    in_box = (xs >= b[0]) & (xs <= b[2]) & (ys >= b[1]) & (ys <= b[3])
+    both = np.asarray(region.contains_array(xs, ys), dtype=bool) & in_box
+    if cut is region:  # kept whole: inside the box, or nothing of it inside
+        assert both.sum() in (0, np.asarray(region.contains_array(xs, ys)).sum())
+        return
+    got = np.asarray(cut.contains_array(xs, ys), dtype=bool)
+    edge = (np.minimum(np.abs(xs - b[0]), np.abs(xs - b[2])) < 1e-3) | (
+        np.minimum(np.abs(ys - b[1]), np.abs(ys - b[3])) < 1e-3
+    )
+    assert np.array_equal(got[~edge], both[~edge])
