@@ -16,10 +16,13 @@ from verifier.inflight.relay_columns import crossing_columns
 from verifier.lowering.flight import Flight, landed_s
 from verifier.lowering.margins import inside_margins
 from verifier.plan import UavTrack, Waypoint
-from verifier.relay.request import RelayRequest
+from verifier.relay.request import FINE_KNOT_S, RelayRequest
 from verifier.relay.synthesis import RelayResult, synthesise_track
 
-RELAY_KNOTS_S = (2.5, 5.0)  # knot periods tried, in order, for a relay track re-made in flight
+RELAY_KNOTS_S = (
+    FINE_KNOT_S,
+    5.0,
+)  # knot periods tried, in order, for a relay track re-made in flight
 
 
 def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, tracks: dict,

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 from dsl.diagnostics import Counterexample, Diagnostic
 from knowledge_base.geometry import rect
@@ -17,7 +18,7 @@ from verifier.lowering.kinematics import FlightLimits, time_polyline
 from verifier.lowering.margins import inside_margins
 from verifier.lowering.scheduling import FlightScheduler
 from verifier.plan import UavTrack, Waypoint
-from verifier.relay.request import RelayRequest
+from verifier.relay.request import FINE_KNOT_S, RelayRequest
 from verifier.relay.synthesis import synthesise_track
 from verifier.resolution.resolved import RAction, RTask
 
@@ -424,7 +425,12 @@ class Flight:
         if end <= self.t + 1e-6:
             return []
         served = [(u, sched.track(u)) for u in a.served]
-        res = synthesise_track(self.relay_request(a, served, end))
+        req = self.relay_request(a, served, end)
+        res = synthesise_track(req)
+        if res.status != "ok" and res.stats.get("proof") != "positions":
+            # not proved from positions alone: a follower at finer knots may still turn in time
+            finer = synthesise_track(replace(req, knot_period_s=FINE_KNOT_S, method="follow"))
+            res = finer if finer.status == "ok" else res
         if res.status == "ok":
             self._append(list(res.waypoints), "off", "relay", task, a.span)
             ctx.notes.append(

@@ -8,6 +8,10 @@ from dataclasses import dataclass
 from typing import Any
 
 DEFAULT_RLIMIT = 5_000_000  # z3 resource count per check (deterministic, not a timer)
+# A finer knot period: a track's velocity may change by the flyability bound at every knot, so
+# finer knots turn sharper (a follower track at 5 s knots cut into an avoided sector's margin
+# where one at 2.5 s keeps out: avoid-northwest seed 16)
+FINE_KNOT_S = 2.5
 
 
 @dataclass(frozen=True)
@@ -21,7 +25,8 @@ class RelayRequest:
     (radius + wind_margin_m, from active_s on). `start_velocity_mps` (vx, vy): the relay's
     velocity at `start` (a track re-made in flight continues from the relay's state).
     `knot_period_s`, `rlimit` and `method` ("auto": a follower candidate first, then z3; "z3":
-    straight to z3) steer the solver."""
+    straight to z3; "follow": the follower candidates, mended by z3 where they fail, and no
+    more) steer the solver."""
 
     served: Sequence[tuple[str, Any]]  # (uav, a UavTrack or [(t_s, (x, y, z)), ...])
     link_limits_m: Mapping[str, float]

@@ -118,9 +118,11 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
     """A relay track for `req` (verifier.relay.request.RelayRequest): "ok" with waypoints that
     passed the exact re-verification of verifier.relay.track_check, else "infeasible" (with the
     window where no track can serve) or "unknown". With method "auto" a follower candidate is
-    tried first (and mended by z3 where it fails), then z3's sliding windows."""
-    if req.method not in ("auto", "z3"):
-        raise ValueError(f"method: expected 'auto' or 'z3', got {req.method!r}")
+    tried first (and mended by z3 where it fails), then z3's sliding windows; with "follow" the
+    follower only. An "infeasible" found from positions alone (no relay position keeps every
+    link at some time, whatever the track's dynamics) says so in stats["proof"]."""
+    if req.method not in ("auto", "z3", "follow"):
+        raise ValueError(f"method: expected 'auto', 'z3' or 'follow', got {req.method!r}")
     if req.ceiling_m is not None and req.altitude_m > req.ceiling_m:
         return RelayResult(
             None,
@@ -141,16 +143,20 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
     knots = knot_times(prob, req.knot_period_s)
     trouble: list[float] = []  # where the follower's candidates first failed
     # the follower's usual look first, then a farther one, each mended by z3 where it fails
-    for look_s in (LOOK_S, FAR_LOOK_S) if req.method == "auto" else ():
+    for look_s in (LOOK_S, FAR_LOOK_S) if req.method in ("auto", "follow") else ():
         found = _followed(prob, knots, rlimit, look_s, trouble)
         if found is not None:
             return found
     stats = {"knots": len(knots), "method": "z3"}
     if trouble:  # for a refiner that may change the served tracks there (never a proof)
         stats["follow_failed_s"] = min(trouble)
+    if req.method == "follow":
+        stats["method"] = "follow"
+        return RelayResult(None, "unknown", None, "no follower track verified", stats=stats)
     window = static_window(prob, Encoding(prob, knots[:2], rlimit), merged_times(prob, knots))
     if window is not None:
         msg = f"no relay position at {prob.altitude_m:g} m keeps every link from t={window[0]:g} to {window[1]:g} s"
+        stats["proof"] = "positions"
         return RelayResult(None, "infeasible", window, msg, stats=stats)
     return _windowed(prob, knots, rlimit, stats)
 
