@@ -93,6 +93,18 @@ def test_too_slow_relay_is_infeasible_with_a_core_window():
     assert r.status == "infeasible" and r.window_s is not None
     assert track[0][0] <= r.window_s[0] <= r.window_s[1] <= track[-1][0]
     assert "fast enough" in r.message
+    assert "proof" not in r.stats  # a proof for these knots' dynamics only, not whatever them
+
+
+def test_proofs_that_hold_whatever_the_dynamics_say_so():
+    assert synth([("UAV1", out_and_back((990.0, 990.0, 50.0)))]).stats["proof"] == "positions"
+    high = synth([("UAV1", out_and_back((300.0, 0.0, 50.0)))], ceiling_m=100.0)
+    assert high.status == "infeasible" and high.stats["proof"] == "ceiling"
+
+
+def test_follow_method_stops_after_the_follower():
+    r = synth([("UAV1", out_and_back((600.0, 0.0, 50.0)))], max_speed_mps=1.0, method="follow")
+    assert r.status == "unknown" and r.stats["method"] == "follow" and "windows" not in r.stats
 
 
 def test_solver_bound_is_unknown_never_ok():

@@ -19,10 +19,8 @@ from verifier.plan import UavTrack, Waypoint
 from verifier.relay.request import FINE_KNOT_S, RelayRequest
 from verifier.relay.synthesis import RelayResult, synthesise_track
 
-RELAY_KNOTS_S = (
-    FINE_KNOT_S,
-    5.0,
-)  # knot periods tried, in order, for a relay track re-made in flight
+# knot periods tried, in order, for a relay track re-made in flight
+RELAY_KNOTS_S = (FINE_KNOT_S, 5.0)
 
 
 def relay_from(ctx, scene, track: UavTrack, past: list, v_xy, task, action, tracks: dict,

@@ -427,8 +427,8 @@ class Flight:
         served = [(u, sched.track(u)) for u in a.served]
         req = self.relay_request(a, served, end)
         res = synthesise_track(req)
-        if res.status != "ok" and res.stats.get("proof") != "positions":
-            # not proved from positions alone: a follower at finer knots may still turn in time
+        if res.status != "ok" and "proof" not in res.stats:
+            # no proof whatever the dynamics: a follower at finer knots may still turn in time
             finer = synthesise_track(replace(req, knot_period_s=FINE_KNOT_S, method="follow"))
             res = finer if finer.status == "ok" else res
         if res.status == "ok":

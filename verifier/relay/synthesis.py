@@ -119,8 +119,9 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
     passed the exact re-verification of verifier.relay.track_check, else "infeasible" (with the
     window where no track can serve) or "unknown". With method "auto" a follower candidate is
     tried first (and mended by z3 where it fails), then z3's sliding windows; with "follow" the
-    follower only. An "infeasible" found from positions alone (no relay position keeps every
-    link at some time, whatever the track's dynamics) says so in stats["proof"]."""
+    follower only. An "infeasible" that holds whatever the track's dynamics says why in
+    stats["proof"]: "positions" (no relay position keeps every link at some time) or
+    "ceiling"."""
     if req.method not in ("auto", "z3", "follow"):
         raise ValueError(f"method: expected 'auto', 'z3' or 'follow', got {req.method!r}")
     if req.ceiling_m is not None and req.altitude_m > req.ceiling_m:
@@ -129,6 +130,7 @@ def synthesise_track(req: RelayRequest) -> RelayResult:
             "infeasible",
             None,
             f"relay altitude {req.altitude_m:g} m is above the ceiling {req.ceiling_m:g} m",
+            stats={"proof": "ceiling"},
         )
     prob = relay_problem(req)
     rlimit = req.rlimit
