@@ -28,7 +28,10 @@ class RecordingClient:
         self.inner = inner
         self.path = Path(path)
         self.name = f"record({inner.name})"
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise LlmConfigError(f"record file {path}: {exc.strerror or exc}") from None
 
     def complete(self, request: LlmRequest) -> LlmReply:
         """Ask the wrapped client, then record the exchange (failures are not recorded)."""
@@ -39,8 +42,11 @@ class RecordingClient:
             "request": request.to_json(),
             "reply": reply.to_json(),
         }
-        with self.path.open("a", encoding="utf-8") as fh:
-            fh.write(canonical_json(line) + "\n")
+        try:
+            with self.path.open("a", encoding="utf-8") as fh:
+                fh.write(canonical_json(line) + "\n")
+        except OSError as exc:
+            raise LlmConfigError(f"record file {self.path}: {exc.strerror or exc}") from None
         return reply
 
 
@@ -80,14 +86,30 @@ class ReplayClient:
 def _read_records(path: Path) -> list[tuple[str, LlmReply]]:
     if not path.is_file():
         raise LlmConfigError(f"replay file {path} does not exist")
+    try:
+        data_bytes = path.read_bytes()
+    except OSError as exc:
+        raise LlmConfigError(f"replay file {path}: cannot read: {exc.strerror or exc}") from None
     out = []
-    for lineno, raw in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    # Split on the bytes \n and \r only: a recorded reply may hold U+2028 or U+0085, which
+    # str.splitlines would also split on (canonical_json writes them unescaped).
+    for lineno, line in enumerate(data_bytes.splitlines(), start=1):
+        try:
+            raw = line.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise LlmConfigError(
+                f"{path}:{lineno}:{exc.start + 1}: not UTF-8 text (byte 0x{line[exc.start]:02x})"
+            ) from None
         if not raw.strip():
             continue
         try:
             data = json.loads(raw)
+            if not isinstance(data, dict):
+                raise ValueError(f"expected a JSON object, got {type(data).__name__}")
             if data.get("format") != RECORD_FORMAT:
                 raise ValueError(f"format is {data.get('format')!r}, expected {RECORD_FORMAT!r}")
+            if not isinstance(data.get("reply"), dict):
+                raise ValueError("reply: expected an object")
             out.append((str(data["key"]), LlmReply.from_json(data["reply"])))
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise LlmConfigError(f"{path}:{lineno}: not a recorded exchange: {exc}") from exc
