@@ -188,11 +188,13 @@ def load_annotations(
     path: str | Path, bounds: tuple[float, float, float, float] | None = None
 ) -> tuple[Annotation, ...]:
     """Read and validate a marks JSON file (see annotations_from_json)."""
+    from knowledge_base.safe_input import InputError, read_text
+
     p = Path(path)
     try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise AnnotationError([f"{p}: cannot read: {exc.strerror}"]) from exc
+        data = json.loads(read_text(p))  # bounded and strictly UTF-8, as scene files are read
+    except InputError as exc:
+        raise AnnotationError([f"{p}: {q}" for q in exc.problems]) from None
     except json.JSONDecodeError as exc:
         raise AnnotationError([f"{p}:{exc.lineno}:{exc.colno}: not JSON: {exc.msg}"]) from exc
     try:

@@ -297,3 +297,14 @@ def test_an_llm_grounders_intent_is_checked_against_the_scene(scene, kb):
     assert "sector Q" in check_intent(bad_sector, facts).question
     good = ground("search sector B", scene, kb)
     assert check_intent(good, facts) is None
+
+
+def test_an_annotations_file_that_is_not_utf8_or_unbounded_is_an_annotation_error(tmp_path):
+    bad = tmp_path / "marks.json"
+    bad.write_bytes(b'{"marks": [\n  "\xff"]}')
+    with pytest.raises(AnnotationError) as err:
+        load_annotations(bad)
+    assert err.value.problems == [f"{bad}: line 2 column 4: not UTF-8 text (byte 0xff)"]
+    with pytest.raises(AnnotationError) as err:
+        load_annotations("/dev/zero")
+    assert err.value.problems == ["/dev/zero: the file is larger than the 16 MiB limit"]
