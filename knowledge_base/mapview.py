@@ -287,5 +287,5 @@ def render_scene_png(scene: Scene, path: str | Path, *, dpi: int = 150, **option
     )
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, dpi=dpi)
+    fig.savefig(out, dpi=dpi, format="png")  # the path given, whatever its suffix
     return out

@@ -65,5 +65,5 @@ def plan_png(plan, scene, path: str | Path, *, diagnostics=(), dpi: int = 140) -
     ax.legend(loc="lower right", fontsize=7, framealpha=0.9)
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, dpi=dpi)
+    fig.savefig(out, dpi=dpi, format="png")  # the path given, whatever its suffix
     return out

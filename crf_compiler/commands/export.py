@@ -16,15 +16,14 @@ _FILE = click.Path(exists=True, dir_okay=False, path_type=Path)
 
 def _reverified(mission: Path, scene, kb):
     """A proof made now: the mission verified again on this scene and KB."""
+    from dsl.source import SourceError, read_source
     from runtime.plan_io import PlanFileError, ProofRecord
     from verifier import verify
 
     try:
-        text = mission.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PlanFileError(
-            f"{mission}: cannot read: {getattr(exc, 'strerror', None) or exc}"
-        ) from None
+        text = read_source(mission)  # bounded: /dev/zero is refused, not read whole
+    except SourceError as exc:
+        raise PlanFileError(f"{mission}: cannot read: {exc}") from None
     v = verify(text, str(mission), scene, kb)
     digest = v.plan.digest() if v.plan is not None else "no plan"
     return ProofRecord("re-verification", v.verdict, digest, scene.digest(), kb.digest())

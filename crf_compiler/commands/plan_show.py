@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE
+from dsl.source import SourceError, read_source
 from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
 
 
@@ -31,8 +31,8 @@ from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or
 def plan_show(source: Path, scene_file: Path, output: Path | None, kb_dir: Path | None) -> None:
     """Draw PLAN.json (crf-plan/1), or a MISSION.crf after verifying it, on the scene map;
     violations are marked where they happen."""
+    from runtime.plan_io import PlanFileError, load_plan
     from runtime.planview import plan_png
-    from verifier.plan import Plan
 
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_file, kb)
@@ -40,7 +40,12 @@ def plan_show(source: Path, scene_file: Path, output: Path | None, kb_dir: Path 
     if source.suffix == ".crf":
         from verifier import verify
 
-        v = verify(source.read_text(encoding="utf-8"), str(source), scene, kb)
+        try:
+            text = read_source(source)
+        except SourceError as exc:
+            click.echo(f"error: cannot read {source}: {exc}", err=True)
+            sys.exit(EXIT_PROBLEMS)
+        v = verify(text, str(source), scene, kb)
         if v.plan is None:
             click.echo(
                 f"error: {source} has no plan: {v.verdict}; run `crf check` for details", err=True
@@ -49,11 +54,15 @@ def plan_show(source: Path, scene_file: Path, output: Path | None, kb_dir: Path 
         plan, diagnostics = v.plan, v.diagnostics
     else:
         try:
-            plan = Plan.from_json(json.loads(source.read_text(encoding="utf-8")))
-        except (ValueError, KeyError, TypeError) as exc:
-            click.echo(f"error: {source}: not a crf-plan/1 document: {exc}", err=True)
-            sys.exit(EXIT_USAGE)
+            plan = load_plan(source)  # bounded, strict JSON, errors name the field
+        except PlanFileError as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(EXIT_PROBLEMS)
     out = output or source.with_suffix(".png")
-    plan_png(plan, scene, out, diagnostics=diagnostics)
+    try:
+        plan_png(plan, scene, out, diagnostics=diagnostics)
+    except OSError as exc:
+        click.echo(f"error: cannot write {out}: {exc.strerror or exc}", err=True)
+        sys.exit(EXIT_USAGE)
     click.echo(f"wrote {out}")
     sys.exit(EXIT_OK)

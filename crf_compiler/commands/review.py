@@ -65,7 +65,9 @@ def _host_names(host: str) -> tuple[str, ...]:
     type=click.Path(file_okay=False, path_type=Path),
     help="Audit log, uploads and flight outputs.",
 )
-@click.option("--seed", default=0, show_default=True, type=int, help="Simulation seed.")
+@click.option(
+    "--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Simulation seed."
+)
 @click.option("-v", "--verbose", is_flag=True)
 @backend_options
 @kb_option

@@ -23,10 +23,12 @@ def _verified_plan(mission: Path, scene, kb, wind_alerts: bool = True):
             "error: verifier.verify is not available in this build; use --plan PLAN.json", err=True
         )
         raise click.exceptions.Exit(EXIT_USAGE) from None
+    from dsl.source import SourceError, read_source
+
     try:
-        text = mission.read_text(encoding="utf-8")
-    except OSError as exc:
-        click.echo(f"error: {mission}: cannot read: {exc.strerror}", err=True)
+        text = read_source(mission)  # bounded, UTF-8, not binary: as `crf check` reads it
+    except SourceError as exc:
+        click.echo(f"error: {mission}: cannot read: {exc}", err=True)
         raise click.exceptions.Exit(EXIT_PROBLEMS) from None
     res = verify(text, str(mission), scene, kb)
     if getattr(res, "plan", None) is None:
@@ -82,7 +84,7 @@ def _auto_approve_policy():
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
     help="With --plan: the verification record (JSON: verdict, plan_digest).",
 )
-@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
 @click.option("--no-replan", is_flag=True, help="Ignore wind alerts (the paper's B3).")
 @click.option(
     "--allow-invalid",
