@@ -50,9 +50,21 @@ def _usage_error(message: str) -> None:
     raise SystemExit(EXIT_USAGE)
 
 
+def _out_dir_or_exit(out_dir: str) -> None:
+    """Create --out before any work, so that an unwritable folder stops the bench at once."""
+    from pathlib import Path
+
+    try:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _usage_error(f"--out {out_dir}: cannot create the folder: {exc.strerror or exc}")
+
+
 @bench.command("mission")
 @click.option("--scenes", type=click.IntRange(min=1), default=10, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True, help="Scene i is seed + i.")
+@click.option(
+    "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Scene i is seed + i."
+)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @backend_options
 @click.option(
@@ -125,6 +137,7 @@ def mission_cmd(
     if any(not text.strip() for text in feedback):
         _usage_error("--feedback: an empty rejection; say what to change, e.g. 'avoid sector B'")
     kb = load_kb_or_exit(kb_dir)  # a bad --kb or --fleet stops here, not in every worker
+    _out_dir_or_exit(out_dir)
     try:
         pads(kb.fleet_ids())
     except ValueError as exc:
@@ -164,7 +177,9 @@ def mission_cmd(
 @bench.command("fleets")
 @click.option("--fleets", default="three,six,nine", show_default=True, help="Comma-separated.")
 @click.option("--scenes", type=click.IntRange(min=1), default=10, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True, help="Scene i is seed + i.")
+@click.option(
+    "--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Scene i is seed + i."
+)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @click.option("--workers", type=click.IntRange(min=1), default=2, show_default=True)
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
@@ -184,6 +199,7 @@ def fleets_cmd(fleets, scenes, seed, out_dir, workers, fmt, quiet, kb_dir) -> No
         _usage_error("--fleets: name at least one fleet")
     for name in names:
         load_kb_or_exit(kb_dir, fleet=name)  # a bad name stops here, not after an hour of flying
+    _out_dir_or_exit(out_dir)
     doc = run_fleet_scaling(
         out_dir,
         fleets=names,
@@ -202,7 +218,7 @@ def fleets_cmd(fleets, scenes, seed, out_dir, workers, fmt, quiet, kb_dir) -> No
 
 @bench.command("verifier")
 @click.option("--scenes", type=click.IntRange(min=1), default=1, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), help="Write results.json.")
 @click.option(
     "--no-fly", is_flag=True, help="Verifier only: skip the flights that tell real faults."
@@ -220,6 +236,8 @@ def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt, quiet) -> None:
     from crf_compiler.planning.factory import BackendOptions
 
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
+    if out_dir:
+        _out_dir_or_exit(out_dir)
     with _spinner("crf bench verifier", quiet) as say:
         say(
             "fault injection", f"{scenes} scene(s), {'verifier only' if no_fly else 'with flights'}"
@@ -227,7 +245,6 @@ def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt, quiet) -> None:
         doc = run_verifier_bench(scenes, seed, BackendOptions(), fly=not no_fly, workers=workers)
     if out_dir:
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
         (out / "results.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
         (out / "table.md").write_text(doc["table"], encoding="utf-8")
     if fmt == "json":
@@ -240,7 +257,7 @@ def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt, quiet) -> None:
 
 
 @bench.command("speed")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
 @click.option("--no-fly", is_flag=True, help="Skip the flight (no real-time factor).")
 @click.option("--format", "fmt", type=click.Choice(["human", "json"]), default="human")
