@@ -134,3 +134,54 @@ def test_scan_at_1000000000_m_is_e103_not_an_exabyte_raster(scene, kb):
     verdict, errs = _errors(text, scene, kb)
     assert ("CRF-E103", _line_of(text, "altitude 1000000000 m")) in [(c, ln) for c, ln, _ in errs]
     assert any("higher than the operating area is wide" in m for _, _, m in errs)
+
+
+def _kb_with_limit(tmp_path, key: str, value: str):
+    """The built-in KB with one line of limits.yaml changed, loaded as `--kb DIR` would."""
+    import shutil
+
+    from knowledge_base.kb import builtin_kb_dir, load_kb
+
+    d = tmp_path / "kb"
+    shutil.copytree(builtin_kb_dir(), d)
+    lines = (d / "limits.yaml").read_text(encoding="utf-8").splitlines()
+    lines = [f"{key}: {value}" if ln.startswith(f"{key}:") else ln for ln in lines]
+    (d / "limits.yaml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return load_kb(d)
+
+
+def test_a_kb_lane_overlap_of_99_percent_is_e103_at_each_scan_not_a_long_lowering(scene, tmp_path):
+    # The default spacing (the KB's overlap) bounds the lanes as a stated one does: 99 % took
+    # 26 s to lower and gave E203s; 99.9 % ran out of memory or time.
+    kb = _kb_with_limit(tmp_path, "lane_overlap", "99 %")
+    verdict, errs = _errors(UNIFIED, scene, kb)
+    assert verdict == "invalid"
+    assert [(c, ln) for c, ln, _ in errs] == [
+        ("CRF-E103", _line_of(UNIFIED, "scan zone with scene")),
+        ("CRF-E103", _line_of(UNIFIED, "scan zone with infrared")),
+    ]
+    assert errs[1][2] == (
+        "scanning this region at 30 m needs at least 654 km of lanes; UAV2 flies at most 36 km "
+        "on one charge"
+    )
+
+
+def test_the_mapped_raster_of_a_plan_flown_100_km_out_keeps_to_the_area(scene):
+    # A KB mapping margin of 100 km made the unified plan's mapping run 100 km out: its raster
+    # asked for 75.5 GiB. Cells beyond the area (grown by the ceiling and 10 m) are not needed.
+    from verifier.geometry.raster import MappedRaster
+    from verifier.plan import Plan, UavTrack, Waypoint
+
+    far = (
+        Waypoint(0.0, (0.0, -25.0, 0.0), "off"),
+        Waypoint(30.0, (0.0, -25.0, 100.0), "scene"),
+        Waypoint(10030.0, (-100000.0, -25.0, 100.0), "scene"),
+    )
+    plan = Plan("far", scene.name, {"UAV1": UavTrack("UAV1", "inspector", far)})
+    raster = MappedRaster.from_plan(plan, scene)
+    assert (raster.xmin, raster.nx, raster.ny) == (-1130.0, 620, 123)  # was 50_055 x 123
+    # the cell at x = -500 is wholly in the 100 m footprint once the UAV is past x = -400
+    assert raster.mapped_time(-500.0, -25.0) == pytest.approx(
+        30.0 + 10000.0 * 400 / 100000, abs=0.01
+    )
+    assert raster.mapped_time(-5000.0, -25.0) == float("inf")  # outside: never mapped

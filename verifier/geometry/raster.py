@@ -242,6 +242,14 @@ def _default_bounds(plan: Plan, scene) -> tuple[float, float, float, float]:
     base = getattr(scene, "base", (0.0, 0.0, 0.0)) if scene is not None else (0.0, 0.0, 0.0)
     xmin, xmax = min(min(xs), base[0]) - pad, max(max(xs), base[0]) + pad
     ymin, ymax = min(min(ys), base[1]) - pad, max(max(ys), base[1]) + pad
+    area = getattr(scene, "area", None)
+    if area is not None:
+        # No cell beyond the operating area grown by the highest lawful footprint is needed (a
+        # UAV there breaks the geofence, and is over unmapped ground): a plan flown 100 km out
+        # (a KB's huge mapping margin, an edited plan file) keeps the raster the area's size.
+        cap = area.ceiling_m + 10.0
+        xmin, xmax = max(xmin, area.min[0] - cap), min(xmax, area.max[0] + cap)
+        ymin, ymax = max(ymin, area.min[1] - cap), min(ymax, area.max[1] + cap)
     # align to the cell grid so that rasters of similar plans share cells
     return (
         math.floor(xmin / CELL_M) * CELL_M,

@@ -87,15 +87,17 @@ def orbit_problems(a: A.Orbit, spec, radius_m: float | None, laps: int, scene, k
 def scan_problems(
     sensor: str, span, spec, region, altitude_m: float | None, kb, spacing_m: float | None = None
 ) -> list:
-    """CRF-E103: a scan whose lanes alone are longer than one charge can fly. With a stated
-    spacing the lanes are at least area / (2 x spacing) long (half the area / spacing their
-    chords sum to, for slack at the region's edges)."""
+    """CRF-E103: a scan whose lanes alone are longer than one charge can fly. The lanes are at
+    least area / (2 x spacing) long (half the area / spacing their chords sum to, for slack at
+    the region's edges), with the stated spacing or the KB's default one (its lane overlap)."""
     lim = kb.limits
     if region is None or altitude_m is None or sensor not in lim.sensors:
         return []
     need = min_sweep_length_m(region, lim.footprint_radius_m(sensor, altitude_m))
     area = region_area_m2(region)
-    if spacing_m is not None and spacing_m > 0 and area is not None:
+    if spacing_m is None:
+        spacing_m = lim.lane_spacing_m(sensor, altitude_m)
+    if spacing_m > 0 and area is not None:
         need = max(need or 0.0, area / (2.0 * spacing_m))
     far = max_distance_m(lim.endurance_s, spec.max_speed_mps)
     if need is None or need <= far:
