@@ -3,6 +3,7 @@ tactics, exemplars) into the typed objects of kb_model, each problem named by it
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from dsl.codes import CODES
@@ -21,6 +22,9 @@ from knowledge_base.kb_model import (
     UavSpec,
 )
 from knowledge_base.units import UnitError, parse_quantity
+
+# A camera's footprint radius is altitude x tan(fov / 2): it grows without bound near 180 deg.
+MAX_FIELD_OF_VIEW_RAD = 3.1
 
 
 def listing(r: Reader, data: Any) -> list:
@@ -117,10 +121,11 @@ def _sensors_from(r: Reader, data: Any) -> dict[str, SensorSpec] | None:
         if s is None:
             continue
         fov = _quantity(r, s, "field_of_view", path, "angle")
-        if fov is not None and not 0 < fov < 3.1:
+        if fov is not None and not 0 < fov < MAX_FIELD_OF_VIEW_RAD:
             r.problem(
                 join(path, "field_of_view"),
-                f"must be between 0 and 180 deg, got {show(s['field_of_view'])}",
+                f"must be more than 0 and less than {math.degrees(MAX_FIELD_OF_VIEW_RAD):.1f} "
+                f"deg, got {show(s['field_of_view'])}",
             )
         maps = r.boolean(s, "maps", path, default=False)
         threshold = r.number(s, "detection_threshold", path, default=None)

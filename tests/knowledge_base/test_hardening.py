@@ -284,6 +284,18 @@ def test_kb_infrared_sensor_as_text_is_a_field_error(tmp_path):
     assert err.value.problems == ['limits.yaml: sensors.infrared: expected an object, got "maps"']
 
 
+def test_kb_field_of_view_message_gives_the_bound_it_enforces(tmp_path):
+    # it said "between 0 and 180 deg" while refusing 179 deg (the bound is 3.1 rad)
+    kb_dir = _kb_copy(tmp_path)
+    _edit(kb_dir / "limits.yaml", "field_of_view: 90 deg", "field_of_view: 179 deg")
+    with pytest.raises(KBError) as err:
+        load_kb(kb_dir)
+    assert err.value.problems == [
+        "limits.yaml: sensors.scene.field_of_view: must be more than 0 and less than 177.6 deg, "
+        'got "179 deg"'
+    ]
+
+
 def test_kb_file_larger_than_1_mib_is_refused(tmp_path):
     kb_dir = _kb_copy(tmp_path)
     with (kb_dir / "tactics.yaml").open("a") as f:
