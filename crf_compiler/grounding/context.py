@@ -9,6 +9,10 @@ from pathlib import Path
 from typing import Any
 
 ANNOTATION_KINDS = ("point", "circle", "polygon")
+# Marks are drawn by hand on the map. The bounds keep validation quick: the self-crossing test
+# compares every pair of edges (3,000 vertices took 4.6 s; a 16 MiB file would take days).
+MAX_MARKS = 50
+MAX_POLYGON_VERTICES = 500
 
 
 class AnnotationError(ValueError):
@@ -135,6 +139,12 @@ def _parse_mark(raw: Any, index: int, problems: list[str]) -> Annotation | None:
         if not isinstance(verts, list) or len(verts) < 3:
             problems.append(f"{where}.vertices: expected at least 3 [x, y] points")
             return None
+        if len(verts) > MAX_POLYGON_VERTICES:
+            problems.append(
+                f"{where}.vertices: {len(verts)} points, more than the "
+                f"{MAX_POLYGON_VERTICES} a mark may have"
+            )
+            return None
         pts = [_xy(v, f"{where}.vertices[{k}]", problems) for k, v in enumerate(verts)]
         if len(problems) > before:
             return None
@@ -166,6 +176,8 @@ def annotations_from_json(
     marks = data.get("marks") if isinstance(data, dict) else data
     if not isinstance(marks, list):
         raise AnnotationError(['expected {"marks": [...]} or a list of marks'])
+    if len(marks) > MAX_MARKS:
+        raise AnnotationError([f"marks: {len(marks)} marks, more than the {MAX_MARKS} allowed"])
     problems: list[str] = []
     out = [m for i, raw in enumerate(marks) if (m := _parse_mark(raw, i, problems)) is not None]
     ids = [m.id for m in out]

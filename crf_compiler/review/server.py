@@ -17,6 +17,7 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from crf_compiler.grounding.context import MAX_MARKS
 from crf_compiler.review.guards import host_check, inside, size_limit
 from crf_compiler.review.mapdata import scene_for_map
 from crf_compiler.review.state import ReviewError, ReviewSession
@@ -37,7 +38,7 @@ class ProposeBody(BaseModel):
     intent: str = Field(min_length=1, max_length=4000, description="The operator's request.")
     marks: list[dict] = Field(
         default_factory=list,
-        max_length=50,
+        max_length=MAX_MARKS,
         description="Marks drawn on the map (point, circle, polygon).",
     )
 
@@ -56,7 +57,9 @@ class ConfirmBody(BaseModel):
 
 class TimeBody(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    t_s: float = Field(ge=0, le=1e6, description="The playback time, seconds from start.")
+    t_s: float = Field(
+        ge=0, le=1e6, allow_inf_nan=False, description="The playback time, seconds from start."
+    )
 
 
 def _proposal_json(session: ReviewSession, prop) -> dict:
@@ -110,7 +113,14 @@ def create_app(
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, exc: RequestValidationError):
         problems = []
+        not_json = _not_json_type(request.headers.get("content-type"))
         for e in exc.errors():
+            if e.get("type") == "json_invalid":  # FastAPI's loc is (body, offset): say where
+                problems.append(_not_json(exc.body, e))
+                continue
+            if not_json and tuple(e.get("loc", ())) == ("body",):
+                problems.append(not_json)  # the body was never parsed: not "not an object"
+                continue
             where = ".".join(str(p) for p in e.get("loc", ()) if p != "body") or "body"
             problems.append(f"{where}: {e.get('msg', 'invalid')}")
         return JSONResponse(
@@ -225,6 +235,26 @@ def _wrap(app: FastAPI, hosts: tuple[str, ...]) -> FastAPI:
 
     app.build_middleware_stack = build
     return app
+
+
+def _not_json_type(content_type: str | None) -> str | None:
+    """Why FastAPI did not read the body as JSON, for a body it refused (None when it did)."""
+    media = (content_type or "").split(";")[0].strip().lower()
+    if media == "application/json" or media.endswith("+json"):
+        return None
+    got = f"Content-Type {content_type[:100]!r}" if content_type else "no Content-Type"
+    return f"body: send JSON with Content-Type: application/json (got {got})"
+
+
+def _not_json(doc, error: dict) -> str:
+    """`body: not JSON at line L column C: why` for FastAPI's json_invalid error."""
+    offset = error.get("loc", (None, None))[-1]
+    why = (error.get("ctx") or {}).get("error", "invalid")
+    if not isinstance(doc, str) or not isinstance(offset, int):
+        return f"body: not JSON: {why}"
+    line = doc.count("\n", 0, offset) + 1
+    column = offset - (doc.rfind("\n", 0, offset) + 1) + 1
+    return f"body: not JSON at line {line} column {column}: {why}"
 
 
 def _flight(session: ReviewSession):

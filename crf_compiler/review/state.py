@@ -284,7 +284,7 @@ class ReviewSession:
     def get(self, pid: str) -> Proposal:
         prop = self.proposals.get(pid)
         if prop is None:
-            raise ReviewError(404, f"no proposal {pid!r}")
+            raise ReviewError(404, f"no proposal {pid[:100]!r}")
         return prop
 
     def reject(self, pid: str, feedback: str) -> Proposal:

@@ -308,3 +308,19 @@ def test_an_annotations_file_that_is_not_utf8_or_unbounded_is_an_annotation_erro
     with pytest.raises(AnnotationError) as err:
         load_annotations("/dev/zero")
     assert err.value.problems == ["/dev/zero: the file is larger than the 16 MiB limit"]
+
+
+def test_marks_are_bounded_in_number_and_points_before_the_quadratic_crossing_test():
+    from crf_compiler.grounding.context import annotations_from_json
+
+    square = [[0, 0], [10, 0], [10, 10], [0, 10]]
+    many = [square[k % 4] if k < 4 else [10 - 10 * k / 600, 10] for k in range(601)]
+    with pytest.raises(AnnotationError) as err:
+        annotations_from_json([{"kind": "polygon", "vertices": many}])
+    assert err.value.problems == [
+        "marks[0].vertices: 601 points, more than the 500 a mark may have"
+    ]
+    with pytest.raises(AnnotationError) as err:
+        annotations_from_json([{"kind": "point", "center": [1, 2]}] * 51)
+    assert err.value.problems == ["marks: 51 marks, more than the 50 allowed"]
+    assert len(annotations_from_json([{"kind": "polygon", "vertices": square}] * 50)) == 50

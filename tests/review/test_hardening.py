@@ -306,3 +306,57 @@ def test_every_error_response_has_the_error_body(server):
     headers = {**AUTH, "Content-Type": "application/json"}
     r = client.post("/api/flight/pause", content=b'{"t_s": 1e400}', headers=headers)
     error_body(r, 422)
+
+
+def test_a_body_that_is_not_json_names_line_and_column(server):
+    client, _ = server
+    headers = {**AUTH, "Content-Type": "application/json"}
+    r = client.post("/api/propose", content=b'{"intent": "look",\n  oops}', headers=headers)
+    assert error_body(r, 422) == (
+        "bad request: body: not JSON at line 2 column 3: Expecting property name enclosed in "
+        "double quotes"
+    )
+
+
+def test_a_nan_time_is_not_called_too_large(server):
+    client, _ = server
+    headers = {**AUTH, "Content-Type": "application/json"}
+    r = client.post("/api/flight/pause", content=b'{"t_s": NaN}', headers=headers)
+    assert error_body(r, 422) == "bad request: t_s: Input should be a finite number"
+
+
+def test_a_polygon_mark_of_3000_points_is_refused_at_once(server):
+    # the self-crossing test compares every pair of edges: 3,000 points took 4.6 s, the
+    # 20,000 a 256 KiB body holds several minutes of a server thread
+    import math
+
+    client, session = server
+    n = 3000
+    ring = [
+        [round(900 * math.cos(2 * math.pi * k / n)), round(900 * math.sin(2 * math.pi * k / n))]
+        for k in range(n)
+    ]
+    body = {"intent": "look", "marks": [{"kind": "polygon", "vertices": ring}]}
+    before = len(session.proposals)
+    r = client.post("/api/propose", json=body, headers=AUTH)
+    assert error_body(r, 422) == (
+        "marks: marks[0].vertices: 3000 points, more than the 500 a mark may have"
+    )
+    assert r.elapsed.total_seconds() < 1.0 and len(session.proposals) == before
+
+
+def test_a_missing_proposal_id_is_echoed_at_most_100_characters(server):
+    client, _ = server
+    r = client.get("/api/proposals/" + "a" * 60_000)
+    assert error_body(r, 404) == f"no proposal {'a' * 100!r}"
+
+
+@pytest.mark.parametrize("content_type", [None, "text/plain"])
+def test_a_json_body_sent_without_the_json_content_type_says_so(server, content_type):
+    client, _ = server
+    headers = {**AUTH, **({"Content-Type": content_type} if content_type else {})}
+    r = client.post("/api/propose", content=b'{"intent": "look"}', headers=headers)
+    got = f"Content-Type {content_type!r}" if content_type else "no Content-Type"
+    assert error_body(r, 422) == (
+        f"bad request: body: send JSON with Content-Type: application/json (got {got})"
+    )
