@@ -3,6 +3,7 @@ the KB and of scenes."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +52,15 @@ def kb_option(f: Any) -> Any:
     return kb_dir_option(_fleet_option(f))
 
 
+def error_document(problems: list[str]) -> None:
+    """Under `--format json`, a failing command's one JSON document on stdout, for tools:
+    `{"error": the first problem, "problems": [every one]}` (the shape of the review API's
+    errors); people still read the lines on stderr. Nothing in human mode."""
+    ctx = click.get_current_context(silent=True)
+    if ctx is not None and ctx.params.get("fmt") == "json" and problems:
+        click.echo(json.dumps({"error": problems[0], "problems": list(problems)}))
+
+
 def selected_fleet() -> str | None:
     """The running command's `--fleet` value, None when not given (or outside a command)."""
     ctx = click.get_current_context(silent=True)
@@ -67,11 +77,13 @@ def load_kb_or_exit(kb_dir: str | Path | None, fleet: str | Path | None = None) 
         return load_kb(kb_dir, fleet=fleet)
     except FleetError as exc:
         click.echo(f"error: --fleet: {'; '.join(exc.problems)}", err=True)
+        error_document([f"--fleet: {p}" for p in exc.problems])
         raise click.exceptions.Exit(EXIT_USAGE) from None
     except KBError as exc:
         prefix = f"{kb_dir}/" if kb_dir is not None else "knowledge_base/data/"
         for problem in exc.problems:
             click.echo(f"error: {prefix}{problem}", err=True)
+        error_document([f"{prefix}{p}" for p in exc.problems])
         raise click.exceptions.Exit(EXIT_PROBLEMS) from None
 
 
@@ -84,6 +96,7 @@ def load_scene_or_exit(path: str | Path, kb: KnowledgeBase | None = None) -> Sce
     except SceneError as exc:
         for problem in exc.problems:
             click.echo(f"error: {exc.file}: {problem}", err=True)
+        error_document([f"{exc.file}: {p}" for p in exc.problems])
         if any("is not a fleet UAV" in p for p in exc.problems):
             click.echo(
                 "hint: the scene has UAVs the fleet lacks: choose its fleet with --fleet NAME|FILE",

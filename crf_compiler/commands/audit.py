@@ -24,10 +24,12 @@ def verify(workdir: Path, fmt: str) -> None:
     head kept in WORKDIR/state.json and the confirmation records (nothing cut off the end)."""
     from crf_compiler.review.audit import FILENAME, KEY_ENV, audit_key, verify_chain
     from crf_compiler.review.workstate import FILENAME as STATE
+    from knowledge_base.cli_support import error_document
 
     path = workdir / FILENAME
     if not path.is_file() and not (workdir / STATE).is_file():
         click.echo(f"error: {path}: no audit log there", err=True)
+        error_document([f"{path}: no audit log there"])
         raise click.exceptions.Exit(EXIT_USAGE)
     rep = verify_chain(path, audit_key())
     if fmt == "json":

@@ -7,7 +7,13 @@ import json
 import click
 
 from crf_compiler.commands.llm_options import backend_options, backend_options_from, quiet_option
-from knowledge_base.cli_support import kb_dir_option, kb_option, load_kb_or_exit, selected_fleet
+from knowledge_base.cli_support import (
+    error_document,
+    kb_dir_option,
+    kb_option,
+    load_kb_or_exit,
+    selected_fleet,
+)
 
 
 @click.group()
@@ -47,6 +53,7 @@ def _usage_error(message: str) -> None:
     from crf_compiler.cli import EXIT_USAGE
 
     click.echo(f"error: {message}", err=True)
+    error_document([message])
     raise SystemExit(EXIT_USAGE)
 
 

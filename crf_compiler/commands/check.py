@@ -10,7 +10,12 @@ import click
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_UNPROVEN, EXIT_USAGE
 from dsl.diagnostics import render_human, strict_json
 from dsl.source import SourceError, read_source
-from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
+from knowledge_base.cli_support import (
+    error_document,
+    kb_option,
+    load_kb_or_exit,
+    load_scene_or_exit,
+)
 
 _EXIT = {"valid": EXIT_OK, "invalid": EXIT_PROBLEMS, "unknown": EXIT_UNPROVEN}
 
@@ -21,6 +26,7 @@ def _read(path: Path) -> str:
         return read_source(path)
     except SourceError as exc:
         click.echo(f"error: cannot read {path}: {exc}", err=True)
+        error_document([f"cannot read {path}: {exc}"])
         sys.exit(EXIT_PROBLEMS)  # the input has a problem, as for a scene or KB file
 
 
@@ -120,6 +126,7 @@ def compile_cmd(
     """Verify a mission and write its plan when it is valid."""
     if scene_file is None:
         click.echo("error: compile needs --scene", err=True)
+        error_document(["compile needs --scene"])
         sys.exit(EXIT_USAGE)
     text, v = run_verification(mission, scene_file, kb_dir)
     report(v, text, fmt, verbose)

@@ -10,7 +10,7 @@ import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_UNPROVEN, EXIT_USAGE
 from crf_compiler.commands.llm_options import backend_options, backend_options_from, quiet_option
-from knowledge_base.cli_support import kb_option, selected_fleet
+from knowledge_base.cli_support import error_document, kb_option, selected_fleet
 
 EXIT_BY_STATUS = {
     "ok": EXIT_OK,
@@ -23,6 +23,7 @@ EXIT_BY_STATUS = {
 
 def _fail(message: str) -> None:
     click.echo(f"crf plan: {message}", err=True)
+    error_document([message])
     sys.exit(EXIT_USAGE)
 
 

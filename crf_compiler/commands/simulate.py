@@ -9,9 +9,21 @@ from pathlib import Path
 import click
 
 from crf_compiler.commands.llm_options import quiet_option
-from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
+from knowledge_base.cli_support import (
+    error_document,
+    kb_option,
+    load_kb_or_exit,
+    load_scene_or_exit,
+)
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
+
+
+def _error(message: str, code: int = EXIT_PROBLEMS):
+    """One line on stderr (and the error document under --format json), then exit `code`."""
+    click.echo(f"error: {message}", err=True)
+    error_document([message])
+    return click.exceptions.Exit(code)
 
 
 def _verified_plan(mission: Path, scene, kb, wind_alerts: bool = True):
@@ -28,16 +40,11 @@ def _verified_plan(mission: Path, scene, kb, wind_alerts: bool = True):
     try:
         text = read_source(mission)  # bounded, UTF-8, not binary: as `crf check` reads it
     except SourceError as exc:
-        click.echo(f"error: {mission}: cannot read: {exc}", err=True)
-        raise click.exceptions.Exit(EXIT_PROBLEMS) from None
+        raise _error(f"{mission}: cannot read: {exc}") from None
     res = verify(text, str(mission), scene, kb)
     if getattr(res, "plan", None) is None:
         verdict = getattr(getattr(res, "report", None), "verdict", "invalid")
-        click.echo(
-            f"error: {mission}: no plan to fly (verdict: {verdict}); run `crf check` for details",
-            err=True,
-        )
-        raise click.exceptions.Exit(EXIT_PROBLEMS)
+        raise _error(f"{mission}: no plan to fly (verdict: {verdict}); run `crf check` for details")
     return res.plan, res, _refiner(text, str(mission), scene, kb, wind_alerts)
 
 
@@ -126,9 +133,14 @@ def simulate(
     from runtime import write_outputs
 
     if (mission is None) == (plan_path is None):
-        raise click.UsageError("give either MISSION or --plan PLAN.json")
+        raise _error("give either MISSION or --plan PLAN.json", EXIT_USAGE)
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_path, kb)
+    try:  # before the flight, not after it
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        message = f"--out {out_dir}: cannot create the folder: {exc.strerror}"
+        raise _error(message, EXIT_USAGE) from None
     with reporter("crf simulate", quiet=quiet, total=3) as progress:
         res = _fly(
             progress,
@@ -196,8 +208,7 @@ def _fly(
             approve=_auto_approve_policy() if auto_approve else None,
         )
     except (PlanFileError, PlanRejected, ValueError) as exc:
-        click.echo(f"error: {exc}", err=True)
-        raise click.exceptions.Exit(EXIT_PROBLEMS) from None
+        raise _error(str(exc)) from None
 
 
 def _human(m: dict, files) -> None:

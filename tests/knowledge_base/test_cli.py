@@ -97,3 +97,94 @@ def test_kb_option(runner, tmp_path):
     result = runner.invoke(_probe, ["--kb", str(kb_dir)])
     assert result.exit_code == 1
     assert "fleet.yaml: UAV1.max_speed: expected a speed" in result.output
+
+
+# --- under --format json a failing command still prints one JSON document on stdout ---
+
+_BAD = DATA / "bad" / "height-not-number.json"
+_BAD_PROBLEM = f'{_BAD}: obstacles[2].height_m: expected a number, got "tall"'
+
+
+def _json_commands(scene: str, out: str) -> list[list[str]]:
+    from tests.support.paths import EXAMPLES
+
+    mission = str(EXAMPLES / "unified-sar.crf")
+    return [
+        ["check", mission, "--scene", scene],
+        ["compile", mission, "--scene", scene, "-o", f"{out}/p.json"],
+        ["scene", "check", scene],
+        ["simulate", mission, "--scene", scene, "--out", out, "-q"],
+        ["plan", "map the zone", "--scene", scene, "--out", out, "-q"],
+    ]
+
+
+def _error_document(result) -> dict:
+    assert result.exception is None or isinstance(result.exception, SystemExit), result.output
+    import json
+
+    doc = json.loads(result.stdout)  # one document, nothing else
+    assert set(doc) == {"error", "problems"} and doc["error"] == doc["problems"][0]
+    return doc
+
+
+@pytest.mark.parametrize("index", range(5))
+def test_a_bad_scene_under_format_json_is_an_error_document(runner, tmp_path, index):
+    args = _json_commands(str(_BAD), str(tmp_path))[index]
+    result = runner.invoke(cli, [*args, "--format", "json"])
+    doc = _error_document(result)
+    if args[0] == "plan":  # its own loader: every problem on one line, exit 2
+        assert result.exit_code == 2 and doc["error"].startswith("scene: ")
+        assert _BAD_PROBLEM.split(": ", 1)[1] in doc["error"]
+    else:
+        assert result.exit_code == 1 and _BAD_PROBLEM in doc["problems"]
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "error"),
+    [
+        (["--fleet", "seven"], 2, "--fleet: unknown fleet 'seven'"),
+        (["--kb", "KB"], 1, "KB/fleet.yaml: UAV1.max_speed: expected a speed"),
+    ],
+)
+def test_a_bad_kb_or_fleet_under_format_json_is_an_error_document(
+    runner, tmp_path, args, code, error
+):
+    kb_dir = tmp_path / "kb"
+    shutil.copytree(builtin_kb_dir(), kb_dir)
+    fleet = kb_dir / "fleet.yaml"
+    fleet.write_text(fleet.read_text().replace("max_speed: 10 m/s", "max_speed: fast", 1))
+    args = [str(kb_dir) if a == "KB" else a for a in args]
+    good = str(DATA / "good-example.json")
+    result = runner.invoke(cli, ["scene", "check", good, "--format", "json", *args])
+    assert result.exit_code == code
+    doc = _error_document(result)
+    assert doc["error"].replace(str(kb_dir), "KB").startswith(error), doc
+
+
+def test_unreadable_mission_and_missing_audit_log_under_format_json(runner, tmp_path):
+    mission = tmp_path / "m.crf"
+    mission.write_bytes(b"mission \xff")
+    good = str(DATA / "good-example.json")
+    result = runner.invoke(cli, ["check", str(mission), "--scene", good, "--format", "json"])
+    assert result.exit_code == 1
+    assert _error_document(result)["error"] == (
+        f"cannot read {mission}: not UTF-8 text (byte 0xff at offset 8)"
+    )
+    result = runner.invoke(cli, ["audit", "verify", str(tmp_path), "--format", "json"])
+    assert result.exit_code == 2
+    assert _error_document(result)["error"] == f"{tmp_path}/audit.jsonl: no audit log there"
+
+
+def test_simulate_creates_its_out_folder_before_flying(runner, tmp_path):
+    from tests.support.paths import EXAMPLES
+
+    (tmp_path / "file").write_text("")
+    out = tmp_path / "file" / "o"
+    mission = str(EXAMPLES / "unified-sar.crf")
+    args = ["simulate", mission, "--scene", str(DATA / "good-example.json"), "--out", str(out)]
+    result = runner.invoke(cli, [*args, "--format", "json", "-q"])
+    assert result.exit_code == 2
+    assert _error_document(result)["error"] == (
+        f"--out {out}: cannot create the folder: Not a directory"
+    )
