@@ -4,6 +4,7 @@ so `crf check` never pays for torch or the simulator."""
 from __future__ import annotations
 
 import importlib
+import json
 import sys
 
 import click
@@ -25,6 +26,9 @@ COMMANDS: dict[str, str] = {
     "audit": "crf_compiler.commands.audit:audit",
     "bench": "crf_compiler.commands.bench:bench",
 }
+
+# Where the group keeps the command line, for a usage error under --format json.
+ARGS_META = "crf.args"
 
 # Exit codes (spec/cli.md).
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_UNPROVEN = 0, 1, 2, 3
@@ -50,10 +54,32 @@ class LazyGroup(click.Group):
             ) from exc
         return getattr(module, attr)
 
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        ctx.meta[ARGS_META] = list(args)
+        return super().parse_args(ctx, args)
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except click.ClickException as exc:  # a usage error: a missing file, a bad value
+            if _wants_json(ctx.meta.get(ARGS_META, [])):
+                message = exc.format_message()
+                click.echo(json.dumps({"error": message, "problems": [message]}))
+            raise
+
     @staticmethod
     def _available(name: str) -> bool:
         module_name = COMMANDS[name].split(":")[0]
         return importlib.util.find_spec(module_name) is not None
+
+
+def _wants_json(args: list[str]) -> bool:
+    """`--format json` among the arguments: stdout must then hold one JSON document, even for
+    a usage error that click reports before the command runs (knowledge_base.cli_support's
+    error_document does it for the errors a command reports itself)."""
+    return "--format=json" in args or any(
+        a == "--format" and b == "json" for a, b in zip(args, args[1:], strict=False)
+    )
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -188,3 +188,16 @@ def test_simulate_creates_its_out_folder_before_flying(runner, tmp_path):
     assert _error_document(result)["error"] == (
         f"--out {out}: cannot create the folder: Not a directory"
     )
+
+
+@pytest.mark.parametrize("fmt", [["--format", "json"], ["--format=json"], []])
+def test_a_usage_error_under_format_json_is_an_error_document(runner, tmp_path, fmt):
+    missing = tmp_path / "none.crf"
+    result = runner.invoke(cli, ["check", str(missing), *fmt])
+    assert result.exit_code == 2
+    message = f"Invalid value for 'MISSION': File '{missing}' does not exist."
+    assert f"Error: {message}" in result.stderr
+    if not fmt:  # for people: nothing on stdout
+        assert result.stdout == ""
+        return
+    assert _error_document(result) == {"error": message, "problems": [message]}
