@@ -34,6 +34,7 @@ FRAME_MISSION, FRAME_GLOBAL_RELATIVE_ALT = 2, 3
 FIRMWARE_ARDUPILOT, VEHICLE_MULTIROTOR = 3, 2
 WGS84_A_M, WGS84_E2 = 6378137.0, 6.69437999014e-3
 EXPORT_TOL_M = 1.0  # legs stay within this of the plan: a third of the 3 m tracking margin
+PLACEMENT_TOL_M = 1.0  # the flat frame's placement on the Earth: another third
 MANY_ITEMS = 700  # about what an autopilot with a small mission store holds
 WARNINGS_FILE = "WARNINGS.txt"
 
@@ -50,12 +51,41 @@ def enu_to_geodetic(
     x_m: float, y_m: float, origin: tuple[float, float, float]
 ) -> tuple[float, float]:
     """Local east/north metres to (lat, lon) degrees around origin, with the WGS84 radii of
-    curvature at the origin's latitude (accurate to centimetres over a few km)."""
+    curvature at the origin's latitude (off by placement_error_m: a decimetre over a 2 km area
+    at mid latitudes; export refuses more than PLACEMENT_TOL_M); longitudes in [-180, 180)."""
     lat0 = math.radians(origin[0])
     s2 = math.sin(lat0) ** 2
     n = WGS84_A_M / math.sqrt(1 - WGS84_E2 * s2)  # prime vertical
     m = n * (1 - WGS84_E2) / (1 - WGS84_E2 * s2)  # meridian
-    return origin[0] + math.degrees(y_m / m), origin[1] + math.degrees(x_m / (n * math.cos(lat0)))
+    lon = origin[1] + math.degrees(x_m / (n * math.cos(lat0)))
+    return origin[0] + math.degrees(y_m / m), (lon + 180.0) % 360.0 - 180.0
+
+
+def _ecef(lat_deg: float, lon_deg: float) -> tuple[float, float, float]:
+    lat, lon = math.radians(lat_deg), math.radians(lon_deg)
+    n = WGS84_A_M / math.sqrt(1 - WGS84_E2 * math.sin(lat) ** 2)
+    return (
+        n * math.cos(lat) * math.cos(lon),
+        n * math.cos(lat) * math.sin(lon),
+        n * (1 - WGS84_E2) * math.sin(lat),
+    )
+
+
+def placement_error_m(x_m: float, y_m: float, origin: tuple[float, float, float]) -> float:
+    """How far enu_to_geodetic puts (x, y) from where it is on the exact local east/north plane
+    of the origin (m): 0.1 m at 1.4 km at latitude 34, 1 m at 80, 10 m at 89, unbounded at a
+    pole, where east is not defined."""
+    lat, lon = enu_to_geodetic(x_m, y_m, origin)
+    p, o = _ecef(lat, lon), _ecef(origin[0], origin[1])
+    d = [p[k] - o[k] for k in range(3)]
+    la, lo = math.radians(origin[0]), math.radians(origin[1])
+    east = -math.sin(lo) * d[0] + math.cos(lo) * d[1]
+    north = (
+        -math.sin(la) * math.cos(lo) * d[0]
+        - math.sin(la) * math.sin(lo) * d[1]
+        + math.cos(la) * d[2]
+    )
+    return math.hypot(east - x_m, north - y_m)
 
 
 def _nav(cmd: int, lat: float, lon: float, alt: float, p1: float = 0.0) -> dict:
@@ -199,6 +229,7 @@ def export_qgc(
             f"scene {view.name!r} has no geo_origin: it cannot be placed on the Earth "
             '(add "geo_origin": {"lat": ..., "lon": ..., "alt_m": ...})'
         )
+    _check_placement(view)
     limits = limits_from_kb(kb)
     check_proof(plan, record, _digest(scene, "scene"), _digest(kb, "kb") if kb else None, file_hash)
     check_flyable(plan, limits.max_speed_mps)
@@ -227,6 +258,20 @@ def export_qgc(
     except OSError as exc:
         raise ExportError(f"{out}: cannot write: {exc.strerror or exc}") from None
     return result
+
+
+def _check_placement(view) -> None:
+    """The flat frame must sit on the Earth within PLACEMENT_TOL_M over the whole operating area
+    (the inclusion fence's corners are the farthest points written): not so near a pole."""
+    lo, hi = view.area_min, view.area_max
+    corners = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
+    worst = max(placement_error_m(x, y, view.geo_origin) for x, y in corners)
+    if not worst <= PLACEMENT_TOL_M:  # NaN too
+        raise ExportError(
+            f"geo_origin.lat {view.geo_origin[0]:g}: this near a pole the scene's flat frame is "
+            f"{worst:.3g} m off the Earth at the area's corners (at most {PLACEMENT_TOL_M:g} m "
+            "is exported)"
+        )
 
 
 def _digest(obj: Any, what: str) -> str:

@@ -81,6 +81,40 @@ def test_export_needs_geo_origin(plan, tmp_path):
         export_qgc(plan, scene(geo_origin=None), tmp_path, verified(plan))
 
 
+@pytest.mark.parametrize("lat", [90.0, -90.0, 89.9999, 85.0])
+def test_export_refuses_a_geo_origin_so_near_a_pole_that_the_flat_frame_fails(plan, tmp_path, lat):
+    # at 90 the longitudes were -1.4e14 deg and the latitudes below -90; at 85 the flat frame
+    # is 2 m off the Earth at the area's corners
+    sc = scene(geo_origin={"lat": lat, "lon": 0.0, "alt_m": 0.0})
+    with pytest.raises(
+        ExportError,
+        match=rf"^geo_origin.lat {lat:g}: this near a pole the scene's flat frame is [0-9.e+]+ m off the Earth at the area's corners \(at most 1 m is exported\)$",
+    ):
+        export_qgc(on_scene(plan, sc), sc, tmp_path, verified(on_scene(plan, sc)))
+    assert not any(tmp_path.iterdir())
+
+
+def test_placement_error_of_the_flat_frame():
+    from runtime.qgc import placement_error_m
+
+    assert placement_error_m(1000.0, 1000.0, (34.259, 108.942, 0.0)) == pytest.approx(
+        0.12, abs=0.01
+    )
+    assert placement_error_m(1000.0, 1000.0, (80.0, 10.0, 0.0)) == pytest.approx(0.99, abs=0.01)
+    assert placement_error_m(1000.0, 1000.0, (0.0, 0.0, 0.0)) < 1e-3
+
+
+def test_export_across_the_antimeridian_writes_longitudes_in_range(plan, tmp_path):
+    sc = scene(geo_origin={"lat": 0.0, "lon": 180.0, "alt_m": 0.0})
+    stamped = on_scene(plan, sc)
+    files = export_qgc(stamped, sc, tmp_path, verified(stamped)).files
+    doc = json.loads(files[0].read_text())
+    lons = [i["params"][5] for i in doc["mission"]["items"] if i["params"][5] is not None]
+    lons += [q[1] for q in doc["geoFence"]["polygons"][0]["polygon"]]
+    assert all(-180.0 <= lon < 180.0 for lon in lons)  # 180.009 before
+    assert max(lons) > 179.99 and min(lons) < -179.99
+
+
 def _files(tmp_path, plan, sc):
     p, s = tmp_path / "plan.json", tmp_path / "scene.json"
     p.write_text(plan.dumps())
