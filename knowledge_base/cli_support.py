@@ -61,6 +61,20 @@ def error_document(problems: list[str]) -> None:
         click.echo(json.dumps({"error": problems[0], "problems": list(problems)}))
 
 
+def out_dir_or_exit(out_dir: str | Path, option: str = "--out") -> Path:
+    """Create a command's output folder before any work (planning, flying), so that one that
+    cannot be created stops the command at once: one line, exit 2."""
+    path = Path(out_dir)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        message = f"{option} {out_dir}: cannot create the folder: {exc.strerror or exc}"
+        click.echo(f"error: {message}", err=True)
+        error_document([message])
+        raise click.exceptions.Exit(EXIT_USAGE) from None
+    return path
+
+
 def selected_fleet() -> str | None:
     """The running command's `--fleet` value, None when not given (or outside a command)."""
     ctx = click.get_current_context(silent=True)

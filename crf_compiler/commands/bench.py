@@ -12,6 +12,7 @@ from knowledge_base.cli_support import (
     kb_dir_option,
     kb_option,
     load_kb_or_exit,
+    out_dir_or_exit,
     selected_fleet,
 )
 
@@ -55,16 +56,6 @@ def _usage_error(message: str) -> None:
     click.echo(f"error: {message}", err=True)
     error_document([message])
     raise SystemExit(EXIT_USAGE)
-
-
-def _out_dir_or_exit(out_dir: str) -> None:
-    """Create --out before any work, so that an unwritable folder stops the bench at once."""
-    from pathlib import Path
-
-    try:
-        Path(out_dir).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        _usage_error(f"--out {out_dir}: cannot create the folder: {exc.strerror or exc}")
 
 
 @bench.command("mission")
@@ -144,7 +135,7 @@ def mission_cmd(
     if any(not text.strip() for text in feedback):
         _usage_error("--feedback: an empty rejection; say what to change, e.g. 'avoid sector B'")
     kb = load_kb_or_exit(kb_dir)  # a bad --kb or --fleet stops here, not in every worker
-    _out_dir_or_exit(out_dir)
+    out_dir_or_exit(out_dir)
     try:
         pads(kb.fleet_ids())
     except ValueError as exc:
@@ -206,7 +197,7 @@ def fleets_cmd(fleets, scenes, seed, out_dir, workers, fmt, quiet, kb_dir) -> No
         _usage_error("--fleets: name at least one fleet")
     for name in names:
         load_kb_or_exit(kb_dir, fleet=name)  # a bad name stops here, not after an hour of flying
-    _out_dir_or_exit(out_dir)
+    out_dir_or_exit(out_dir)
     doc = run_fleet_scaling(
         out_dir,
         fleets=names,
@@ -244,7 +235,7 @@ def verifier_cmd(scenes, seed, out_dir, no_fly, workers, fmt, quiet) -> None:
 
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     if out_dir:
-        _out_dir_or_exit(out_dir)
+        out_dir_or_exit(out_dir)
     with _spinner("crf bench verifier", quiet) as say:
         say(
             "fault injection", f"{scenes} scene(s), {'verifier only' if no_fly else 'with flights'}"

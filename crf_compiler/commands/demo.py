@@ -9,7 +9,7 @@ import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE
 from crf_compiler.commands.llm_options import quiet_option
-from knowledge_base.cli_support import kb_option, load_kb_or_exit
+from knowledge_base.cli_support import kb_option, load_kb_or_exit, out_dir_or_exit
 
 
 @click.command()
@@ -38,6 +38,7 @@ def demo(out_dir: Path, seed: int, no_fly: bool, quiet: bool, kb_dir: Path | Non
     from knowledge_base.generator import pads
 
     kb = load_kb_or_exit(kb_dir)
+    out_dir_or_exit(out_dir)
     try:
         pads(kb.fleet_ids())  # the generated scene needs a pad per fleet UAV
     except ValueError as exc:

@@ -17,7 +17,12 @@ from crf_compiler.commands.llm_options import (
     build_or_exit,
     quiet_option,
 )
-from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
+from knowledge_base.cli_support import (
+    kb_option,
+    load_kb_or_exit,
+    load_scene_or_exit,
+    out_dir_or_exit,
+)
 
 
 def _show(pkg) -> None:
@@ -93,6 +98,7 @@ def run(
 
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_file, kb)
+    out_dir_or_exit(out_dir)  # before planning and flying, not after
     notes = list(feedback)
     context = ContextPackage(intent, world_state_from_scene(scene, kb), ())
     opts = backend_options_from(backend_opts)

@@ -14,6 +14,7 @@ from knowledge_base.cli_support import (
     kb_option,
     load_kb_or_exit,
     load_scene_or_exit,
+    out_dir_or_exit,
 )
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
@@ -136,11 +137,7 @@ def simulate(
         raise _error("give either MISSION or --plan PLAN.json", EXIT_USAGE)
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_path, kb)
-    try:  # before the flight, not after it
-        Path(out_dir).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        message = f"--out {out_dir}: cannot create the folder: {exc.strerror}"
-        raise _error(message, EXIT_USAGE) from None
+    out_dir_or_exit(out_dir)  # before the flight, not after it
     with reporter("crf simulate", quiet=quiet, total=3) as progress:
         res = _fly(
             progress,

@@ -176,18 +176,28 @@ def test_unreadable_mission_and_missing_audit_log_under_format_json(runner, tmp_
     assert _error_document(result)["error"] == f"{tmp_path}/audit.jsonl: no audit log there"
 
 
-def test_simulate_creates_its_out_folder_before_flying(runner, tmp_path):
+@pytest.mark.parametrize("command", ["simulate", "run", "demo"])
+def test_an_out_folder_that_cannot_be_created_stops_before_planning_or_flying(
+    runner, tmp_path, command
+):
+    # it was a traceback from the first write: after the flight (simulate), after planning
+    # (run --yes), at once (demo)
     from tests.support.paths import EXAMPLES
 
     (tmp_path / "file").write_text("")
     out = tmp_path / "file" / "o"
-    mission = str(EXAMPLES / "unified-sar.crf")
-    args = ["simulate", mission, "--scene", str(DATA / "good-example.json"), "--out", str(out)]
-    result = runner.invoke(cli, [*args, "--format", "json", "-q"])
+    scene = ["--scene", str(DATA / "good-example.json")]
+    args = {
+        "simulate": ["simulate", str(EXAMPLES / "unified-sar.crf"), *scene, "--format", "json"],
+        "run": ["run", "map the zone", *scene, "--yes"],
+        "demo": ["demo", "--no-fly"],
+    }[command]
+    result = runner.invoke(cli, [*args, "--out", str(out), "-q"])
     assert result.exit_code == 2
-    assert _error_document(result)["error"] == (
-        f"--out {out}: cannot create the folder: Not a directory"
-    )
+    message = f"--out {out}: cannot create the folder: Not a directory"
+    assert result.stderr == f"error: {message}\n"
+    if command == "simulate":
+        assert _error_document(result)["error"] == message
 
 
 @pytest.mark.parametrize("fmt", [["--format", "json"], ["--format=json"], []])
