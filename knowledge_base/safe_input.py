@@ -85,10 +85,35 @@ def _json_int(text: str) -> int | OversizedInt:
     return OversizedInt(digits) if digits > MAX_INT_DIGITS else int(text)
 
 
+class _DuplicateKey(Exception):
+    pass
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
+    """An object whose keys are unique: json.loads would keep the last value of a repeated key
+    and drop the others without a word."""
+    out: dict = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(
+                f"the document: the key {json.dumps(key)} is given twice in one object "
+                f"({_brief(out[key])}, then {_brief(value)})"
+            )
+        out[key] = value
+    return out
+
+
+def _brief(value: Any) -> str:
+    text = json.dumps(value) if isinstance(value, _SCALARS + (float,)) else type(value).__name__
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def load_json(text: str) -> Any:
     """Parse JSON text into plain data that `check_plain` accepts; raises InputError."""
     try:
-        data = json.loads(text, parse_int=_json_int)
+        data = json.loads(text, parse_int=_json_int, object_pairs_hook=_unique_keys)
+    except _DuplicateKey as exc:
+        raise InputError([str(exc)]) from None
     except json.JSONDecodeError as exc:
         raise InputError(
             [f"line {exc.lineno} column {exc.colno}: not valid JSON: {exc.msg}"]
@@ -107,6 +132,24 @@ class _PlainLoader(yaml.SafeLoader):
         if sum(c.isdigit() for c in value) > MAX_INT_DIGITS:
             return OversizedInt(sum(c.isdigit() for c in value))
         return super().construct_yaml_int(node)
+
+    def construct_mapping(self, node: yaml.Node, deep: bool = False) -> Any:
+        # PyYAML keeps the last value of a repeated key and drops the others without a word.
+        if isinstance(node, yaml.MappingNode):
+            first: dict[str, int] = {}
+            for key_node, _ in node.value:
+                if not isinstance(key_node, yaml.ScalarNode):
+                    continue
+                if key_node.value in first:
+                    raise yaml.constructor.ConstructorError(
+                        None,
+                        None,
+                        f"the key {key_node.value!r} is given twice (first at line "
+                        f"{first[key_node.value]})",
+                        key_node.start_mark,
+                    )
+                first[key_node.value] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep)
 
     def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
         # PyYAML lets ValueError escape for values it resolves but cannot build (`2020-13-45`

@@ -376,3 +376,32 @@ def test_fuzz_kb_files(case):
 @given(mutated_kb())
 def test_fuzz_kb_files_long(case):
     _fuzz_kb(*case)
+
+
+def test_a_scene_key_given_twice_is_an_error_not_the_last_value(runner, tmp_path):
+    # json.loads kept the last "name" and dropped the first without a word
+    text = GOOD.replace('"name": "scene-0007",', '"name": "scene-0007", "name": "other",', 1)
+    assert text != GOOD
+    error = _only_error(runner, ["scene", "check", str(_scene(tmp_path, text))])
+    assert error.endswith(
+        'the document: the key "name" is given twice in one object ("scene-0007", then "other")'
+    )
+
+
+def test_a_kb_key_given_twice_names_both_lines(tmp_path):
+    # yaml.safe_load kept the last cruise_speed (5 m/s, appended at the end) without a word
+    kb_dir = _kb_copy(tmp_path)
+    limits = kb_dir / "limits.yaml"
+    first = next(
+        n
+        for n, ln in enumerate(limits.read_text().splitlines(), 1)
+        if ln.startswith("cruise_speed")
+    )
+    limits.write_text(limits.read_text() + "cruise_speed: 5 m/s\n")
+    last = len(limits.read_text().splitlines())
+    with pytest.raises(KBError) as err:
+        load_kb(kb_dir)
+    assert err.value.problems == [
+        f"limits.yaml: line {last} column 1: not valid YAML: the key 'cruise_speed' is given "
+        f"twice (first at line {first})"
+    ]
