@@ -99,4 +99,10 @@ def review(scene_path, port, host, workdir, seed, verbose, backend_opts, kb_dir)
     shown = "(from CRF_REVIEW_TOKEN)" if os.environ.get("CRF_REVIEW_TOKEN") else token
     click.echo(f"crf review: http://{host}:{port}/#token={token}", err=True)
     click.echo(f"token: {shown}; work dir: {workdir}", err=True)
-    uvicorn.run(app, host=host, port=port, log_level="info" if verbose else "warning")
+    try:
+        uvicorn.run(app, host=host, port=port, log_level="info" if verbose else "warning")
+    except SystemExit as exc:  # uvicorn exits 3 when it cannot bind: a configuration error
+        if exc.code in (0, None):
+            raise
+        click.echo(f"error: cannot serve on {host}:{port} (uvicorn's reason is above)", err=True)
+        raise click.exceptions.Exit(EXIT_USAGE) from None

@@ -360,3 +360,21 @@ def test_a_json_body_sent_without_the_json_content_type_says_so(server, content_
     assert error_body(r, 422) == (
         f"bad request: body: send JSON with Content-Type: application/json (got {got})"
     )
+
+
+def test_a_port_in_use_is_exit_2_naming_the_address(tmp_path):
+    # uvicorn exits 3 when it cannot bind, the code `crf` gives "not proven"
+    import socket
+
+    scene_file = tmp_path / "scene.json"
+    scene_file.write_text(json.dumps(tiny_scene().to_dict()))
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        args = ["--scene", str(scene_file), "--workdir", str(tmp_path / "w"), "--port", str(port)]
+        r = CliRunner().invoke(review, args, env={"CRF_REVIEW_TOKEN": TOKEN})
+    assert r.exit_code == 2, r.output
+    assert r.stderr.endswith(
+        f"error: cannot serve on 127.0.0.1:{port} (uvicorn's reason is above)\n"
+    )
