@@ -129,6 +129,8 @@ class _Read:
 
 
 def _read(path: Path, key: bytes | None) -> _Read:
+    if path.exists() and not path.is_file():  # a device or a pipe would be read without end
+        return _Read([], 1, "cannot read: not a regular file")
     try:
         data = path.read_bytes() if path.exists() else b""
     except OSError as exc:

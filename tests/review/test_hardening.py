@@ -378,3 +378,14 @@ def test_a_port_in_use_is_exit_2_naming_the_address(tmp_path):
     assert r.stderr.endswith(
         f"error: cannot serve on 127.0.0.1:{port} (uvicorn's reason is above)\n"
     )
+
+
+def test_audit_log_that_is_a_device_is_refused_without_reading_it(tmp_path):
+    # a symlink to /dev/zero was read whole: a MemoryError traceback at `crf review` start
+    (tmp_path / "audit.jsonl").symlink_to("/dev/zero")
+    report = verify_chain(tmp_path / "audit.jsonl")
+    assert (report.ok, report.line, report.message) == (False, 1, "cannot read: not a regular file")
+    with pytest.raises(
+        AuditError, match=r"audit.jsonl:1: broken audit chain: cannot read: not a regular file"
+    ):
+        AuditLog(tmp_path)
