@@ -61,6 +61,10 @@ def _dask(jobs: list[SceneJob], workers: int, scheduler: str | None) -> Iterator
             client = Client(cluster)
     except OSError as exc:
         raise ExecutorError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
+    except ValueError as exc:  # distributed parses the address itself: `host:xx`, `a:b:c`
+        raise ExecutorError(
+            f"--scheduler {scheduler!r} is not a Dask scheduler address (host:port): {exc}"
+        ) from None
     try:
         # pure=False: two jobs with equal fields are still two runs to make
         futures = [client.submit(run_scene, job, pure=False) for job in jobs]

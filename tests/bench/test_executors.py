@@ -53,3 +53,14 @@ def test_an_unreachable_scheduler_is_one_line(monkeypatch):
     monkeypatch.setattr("crf_compiler.bench.executors.CONNECT_TIMEOUT_S", 2)
     with pytest.raises(ExecutorError, match="cannot reach the Dask scheduler"):
         list(run_jobs([None], executor="dask", scheduler="tcp://127.0.0.1:9"))
+
+
+def test_a_scheduler_address_that_does_not_parse_is_one_line():
+    # distributed's ValueError from int("xx") was a traceback
+    pytest.importorskip("distributed")
+    with pytest.raises(ExecutorError) as err:
+        list(run_jobs([None], executor="dask", scheduler="garbage:xx"))
+    assert str(err.value) == (
+        "--scheduler 'garbage:xx' is not a Dask scheduler address (host:port): "
+        "invalid literal for int() with base 10: 'xx'"
+    )
