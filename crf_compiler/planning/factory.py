@@ -24,6 +24,7 @@ log = logging.getLogger(__name__)
 BACKENDS = ("tactics", "openai", "hf")
 GROUNDERS = ("auto", "rules", "llm")
 DEFAULT_TIMEOUT_S = 120.0
+MAX_TIMEOUT_S = 86400.0  # a day: more is no timeout, and a socket refuses inf or 1e300
 DEFAULT_MAX_TOKENS = 2048  # the program's budget: a 3-UAV unified mission is ~700 tokens
 Progress = Callable[[str, str], None]
 
@@ -80,8 +81,11 @@ def check_options(opts: BackendOptions) -> None:
         raise BackendError(f"--grammar-mode {opts.grammar_mode!r}: expected one of {GRAMMAR_MODES}")
     if opts.record and opts.replay:
         raise BackendError("give --record or --replay, not both")
-    if not opts.timeout_s > 0:
-        raise BackendError(f"--timeout {opts.timeout_s}: expected a number of seconds > 0")
+    if not 0 < opts.timeout_s <= MAX_TIMEOUT_S:  # NaN too; a socket refuses inf or 1e300
+        raise BackendError(
+            f"--timeout {opts.timeout_s}: expected a number of seconds > 0 and at most "
+            f"{MAX_TIMEOUT_S:g} (a day)"
+        )
     if opts.max_tokens < 1:
         raise BackendError(f"--max-tokens {opts.max_tokens}: expected at least 1")
     if opts.max_retries < 0:

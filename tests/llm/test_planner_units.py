@@ -100,3 +100,13 @@ def test_record_wraps_the_openai_client(kb, tmp_path):
 def test_options_that_do_not_fit_are_named(opts, message):
     with pytest.raises(BackendError, match=message):
         check_options(opts)
+
+
+@pytest.mark.parametrize("timeout_s", [float("nan"), float("inf"), 1e300, 0.0])
+def test_a_timeout_that_no_socket_takes_is_named(timeout_s):
+    # inf and 1e300 passed click's FloatRange and ended in an OverflowError from settimeout
+    with pytest.raises(BackendError) as err:
+        check_options(BackendOptions("openai", "m", "http://x", timeout_s=timeout_s))
+    assert str(err.value) == (
+        f"--timeout {timeout_s}: expected a number of seconds > 0 and at most 86400 (a day)"
+    )
