@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -25,6 +26,13 @@ def _error(message: str, code: int = EXIT_PROBLEMS):
     click.echo(f"error: {message}", err=True)
     error_document([message])
     return click.exceptions.Exit(code)
+
+
+def _finite(param: click.Parameter, value: float | None) -> float | None:
+    """A time that can be reached: FloatRange lets NaN (never reached: no abort) and inf by."""
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"{value} is not a finite number of seconds", param=param)
+    return value
 
 
 def _verified_plan(mission: Path, scene, kb, wind_alerts: bool = True):
@@ -100,7 +108,12 @@ def _auto_approve_policy():
     help="Fly a plan without a valid verification, for experiments; every output says so.",
 )
 @click.option(
-    "--abort-at", "abort_s", type=float, default=None, help="Send every UAV home at this time [s]."
+    "--abort-at",
+    "abort_s",
+    type=click.FloatRange(min=0),
+    default=None,
+    callback=lambda _ctx, param, value: _finite(param, value),
+    help="Send every UAV home at this time [s].",
 )
 @click.option(
     "--auto-approve",

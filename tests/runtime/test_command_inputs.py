@@ -129,3 +129,21 @@ def test_a_negative_simulation_seed_is_a_usage_error_before_any_work(files, comm
     result = _run([*command, "--scene", files / "s.json", "--seed", "-1"])
     assert result.exit_code == 2
     assert "Invalid value for '--seed': -1 is not in the range x>=0." in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("value", "why"),
+    [
+        ("nan", "nan is not a finite number of seconds"),
+        ("inf", "inf is not a finite number of seconds"),
+        ("-5", "-5.0 is not in the range x>=0."),
+    ],
+)
+def test_an_abort_time_that_is_never_reached_is_a_usage_error(files, tmp_path, value, why):
+    # NaN was taken and never reached: the flight went on without the abort asked for
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    args = ["simulate", "--plan", bad, "--scene", files / "s.json", "--out", tmp_path / "o"]
+    result = _run([*args, "--abort-at", value])
+    assert result.exit_code == 2
+    assert f"Invalid value for '--abort-at': {why}" in result.stderr
