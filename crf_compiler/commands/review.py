@@ -65,7 +65,9 @@ def _host_names(host: str) -> tuple[str, ...]:
     type=click.Path(file_okay=False, path_type=Path),
     help="Audit log, uploads and flight outputs.",
 )
-@click.option("--seed", default=0, show_default=True, type=int, help="Simulation seed.")
+@click.option(
+    "--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Simulation seed."
+)
 @click.option("-v", "--verbose", is_flag=True)
 @backend_options
 @kb_option
@@ -97,4 +99,10 @@ def review(scene_path, port, host, workdir, seed, verbose, backend_opts, kb_dir)
     shown = "(from CRF_REVIEW_TOKEN)" if os.environ.get("CRF_REVIEW_TOKEN") else token
     click.echo(f"crf review: http://{host}:{port}/#token={token}", err=True)
     click.echo(f"token: {shown}; work dir: {workdir}", err=True)
-    uvicorn.run(app, host=host, port=port, log_level="info" if verbose else "warning")
+    try:
+        uvicorn.run(app, host=host, port=port, log_level="info" if verbose else "warning")
+    except SystemExit as exc:  # uvicorn exits 3 when it cannot bind: a configuration error
+        if exc.code in (0, None):
+            raise
+        click.echo(f"error: cannot serve on {host}:{port} (uvicorn's reason is above)", err=True)
+        raise click.exceptions.Exit(EXIT_USAGE) from None

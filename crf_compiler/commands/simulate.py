@@ -3,15 +3,36 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
 import click
 
 from crf_compiler.commands.llm_options import quiet_option
-from knowledge_base.cli_support import kb_option, load_kb_or_exit, load_scene_or_exit
+from knowledge_base.cli_support import (
+    error_document,
+    kb_option,
+    load_kb_or_exit,
+    load_scene_or_exit,
+    out_dir_or_exit,
+)
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE = 0, 1, 2
+
+
+def _error(message: str, code: int = EXIT_PROBLEMS):
+    """One line on stderr (and the error document under --format json), then exit `code`."""
+    click.echo(f"error: {message}", err=True)
+    error_document([message])
+    return click.exceptions.Exit(code)
+
+
+def _finite(param: click.Parameter, value: float | None) -> float | None:
+    """A time that can be reached: FloatRange lets NaN (never reached: no abort) and inf by."""
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"{value} is not a finite number of seconds", param=param)
+    return value
 
 
 def _verified_plan(mission: Path, scene, kb, wind_alerts: bool = True):
@@ -23,19 +44,16 @@ def _verified_plan(mission: Path, scene, kb, wind_alerts: bool = True):
             "error: verifier.verify is not available in this build; use --plan PLAN.json", err=True
         )
         raise click.exceptions.Exit(EXIT_USAGE) from None
+    from dsl.source import SourceError, read_source
+
     try:
-        text = mission.read_text(encoding="utf-8")
-    except OSError as exc:
-        click.echo(f"error: {mission}: cannot read: {exc.strerror}", err=True)
-        raise click.exceptions.Exit(EXIT_PROBLEMS) from None
+        text = read_source(mission)  # bounded, UTF-8, not binary: as `crf check` reads it
+    except SourceError as exc:
+        raise _error(f"{mission}: cannot read: {exc}") from None
     res = verify(text, str(mission), scene, kb)
     if getattr(res, "plan", None) is None:
         verdict = getattr(getattr(res, "report", None), "verdict", "invalid")
-        click.echo(
-            f"error: {mission}: no plan to fly (verdict: {verdict}); run `crf check` for details",
-            err=True,
-        )
-        raise click.exceptions.Exit(EXIT_PROBLEMS)
+        raise _error(f"{mission}: no plan to fly (verdict: {verdict}); run `crf check` for details")
     return res.plan, res, _refiner(text, str(mission), scene, kb, wind_alerts)
 
 
@@ -82,7 +100,7 @@ def _auto_approve_policy():
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
     help="With --plan: the verification record (JSON: verdict, plan_digest).",
 )
-@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
 @click.option("--no-replan", is_flag=True, help="Ignore wind alerts (the paper's B3).")
 @click.option(
     "--allow-invalid",
@@ -90,7 +108,12 @@ def _auto_approve_policy():
     help="Fly a plan without a valid verification, for experiments; every output says so.",
 )
 @click.option(
-    "--abort-at", "abort_s", type=float, default=None, help="Send every UAV home at this time [s]."
+    "--abort-at",
+    "abort_s",
+    type=click.FloatRange(min=0),
+    default=None,
+    callback=lambda _ctx, param, value: _finite(param, value),
+    help="Send every UAV home at this time [s].",
 )
 @click.option(
     "--auto-approve",
@@ -124,9 +147,10 @@ def simulate(
     from runtime import write_outputs
 
     if (mission is None) == (plan_path is None):
-        raise click.UsageError("give either MISSION or --plan PLAN.json")
+        raise _error("give either MISSION or --plan PLAN.json", EXIT_USAGE)
     kb = load_kb_or_exit(kb_dir)
     scene = load_scene_or_exit(scene_path, kb)
+    out_dir_or_exit(out_dir)  # before the flight, not after it
     with reporter("crf simulate", quiet=quiet, total=3) as progress:
         res = _fly(
             progress,
@@ -194,8 +218,7 @@ def _fly(
             approve=_auto_approve_policy() if auto_approve else None,
         )
     except (PlanFileError, PlanRejected, ValueError) as exc:
-        click.echo(f"error: {exc}", err=True)
-        raise click.exceptions.Exit(EXIT_PROBLEMS) from None
+        raise _error(str(exc)) from None
 
 
 def _human(m: dict, files) -> None:

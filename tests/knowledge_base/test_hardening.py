@@ -284,6 +284,18 @@ def test_kb_infrared_sensor_as_text_is_a_field_error(tmp_path):
     assert err.value.problems == ['limits.yaml: sensors.infrared: expected an object, got "maps"']
 
 
+def test_kb_field_of_view_message_gives_the_bound_it_enforces(tmp_path):
+    # it said "between 0 and 180 deg" while refusing 179 deg (the bound is 3.1 rad)
+    kb_dir = _kb_copy(tmp_path)
+    _edit(kb_dir / "limits.yaml", "field_of_view: 90 deg", "field_of_view: 179 deg")
+    with pytest.raises(KBError) as err:
+        load_kb(kb_dir)
+    assert err.value.problems == [
+        "limits.yaml: sensors.scene.field_of_view: must be more than 0 and less than 177.6 deg, "
+        'got "179 deg"'
+    ]
+
+
 def test_kb_file_larger_than_1_mib_is_refused(tmp_path):
     kb_dir = _kb_copy(tmp_path)
     with (kb_dir / "tactics.yaml").open("a") as f:
@@ -364,3 +376,32 @@ def test_fuzz_kb_files(case):
 @given(mutated_kb())
 def test_fuzz_kb_files_long(case):
     _fuzz_kb(*case)
+
+
+def test_a_scene_key_given_twice_is_an_error_not_the_last_value(runner, tmp_path):
+    # json.loads kept the last "name" and dropped the first without a word
+    text = GOOD.replace('"name": "scene-0007",', '"name": "scene-0007", "name": "other",', 1)
+    assert text != GOOD
+    error = _only_error(runner, ["scene", "check", str(_scene(tmp_path, text))])
+    assert error.endswith(
+        'the document: the key "name" is given twice in one object ("scene-0007", then "other")'
+    )
+
+
+def test_a_kb_key_given_twice_names_both_lines(tmp_path):
+    # yaml.safe_load kept the last cruise_speed (5 m/s, appended at the end) without a word
+    kb_dir = _kb_copy(tmp_path)
+    limits = kb_dir / "limits.yaml"
+    first = next(
+        n
+        for n, ln in enumerate(limits.read_text().splitlines(), 1)
+        if ln.startswith("cruise_speed")
+    )
+    limits.write_text(limits.read_text() + "cruise_speed: 5 m/s\n")
+    last = len(limits.read_text().splitlines())
+    with pytest.raises(KBError) as err:
+        load_kb(kb_dir)
+    assert err.value.problems == [
+        f"limits.yaml: line {last} column 1: not valid YAML: the key 'cruise_speed' is given "
+        f"twice (first at line {first})"
+    ]
