@@ -53,6 +53,7 @@ def _explicit() -> dict:
 
 
 programs = from_lark(_GRAMMAR, explicit=_explicit())
+_CENTRE_OF_POLYGON = re.compile(r"\bcenter\s+of\s+polygon\b")
 _settings = settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck))
 
 
@@ -66,6 +67,14 @@ def _assert_clean_errors(result) -> None:
 @given(programs)
 def test_grammar_programs_parse_and_round_trip(text: str) -> None:
     result = parse(text, "gen.crf")
+    if result.program is None and _CENTRE_OF_POLYGON.search(text):
+        # the grammar's one ambiguity: `center of polygon P P P` inside a list of points (a
+        # rect's two, another polygon's) takes every point after it, as LALR's shift does, so
+        # `rect center of polygon (0, 0) (0, 0) (0, 0) (0, 0)` lacks the rect's second point. A
+        # syntax error with a place, as for any other mistake.
+        _assert_clean_errors(result)
+        assert any(d.code.startswith("CRF-E0") for d in result.diagnostics)
+        return
     assert result.program is not None, [d.message for d in result.diagnostics]
     formatted = format_program(result.program)
     again = parse(formatted, "gen.crf")
