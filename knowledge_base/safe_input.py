@@ -85,17 +85,17 @@ def _json_int(text: str) -> int | OversizedInt:
     return OversizedInt(digits) if digits > MAX_INT_DIGITS else int(text)
 
 
-class _DuplicateKey(Exception):
-    pass
+class DuplicateKeyError(ValueError):
+    """A JSON object gives one key twice."""
 
 
-def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
-    """An object whose keys are unique: json.loads would keep the last value of a repeated key
-    and drop the others without a word."""
+def unique_keys(pairs: list[tuple[str, Any]]) -> dict:
+    """json.loads' object_pairs_hook for an object whose keys are unique: json.loads would keep
+    the last value of a repeated key and drop the others without a word (DuplicateKeyError)."""
     out: dict = {}
     for key, value in pairs:
         if key in out:
-            raise _DuplicateKey(
+            raise DuplicateKeyError(
                 f"the document: the key {json.dumps(key)} is given twice in one object "
                 f"({_brief(out[key])}, then {_brief(value)})"
             )
@@ -111,8 +111,8 @@ def _brief(value: Any) -> str:
 def load_json(text: str) -> Any:
     """Parse JSON text into plain data that `check_plain` accepts; raises InputError."""
     try:
-        data = json.loads(text, parse_int=_json_int, object_pairs_hook=_unique_keys)
-    except _DuplicateKey as exc:
+        data = json.loads(text, parse_int=_json_int, object_pairs_hook=unique_keys)
+    except DuplicateKeyError as exc:
         raise InputError([str(exc)]) from None
     except json.JSONDecodeError as exc:
         raise InputError(

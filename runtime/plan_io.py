@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from knowledge_base.safe_input import unique_keys
 from runtime.gate import Verification
 from verifier.plan import Plan, PlanFormatError, sha256_text
 
@@ -50,10 +51,12 @@ def read_json(path: str | Path, what: str) -> tuple[Any, str]:
     except UnicodeDecodeError as exc:
         raise PlanFileError(f"{p}: not {what}: not UTF-8 text (byte {exc.start})") from None
     try:
-        return json.loads(text, parse_constant=_reject_constant), text
+        return json.loads(
+            text, parse_constant=_reject_constant, object_pairs_hook=unique_keys
+        ), text
     except json.JSONDecodeError as exc:
         raise PlanFileError(f"{p}:{exc.lineno}:{exc.colno}: not JSON: {exc.msg}") from None
-    except ValueError as exc:  # NaN/Infinity, or an integer past Python's digit limit
+    except ValueError as exc:  # NaN/Infinity, a key given twice, an integer past the digit limit
         raise PlanFileError(f"{p}: not {what}: {exc}") from None
     except RecursionError:
         raise PlanFileError(f"{p}: not {what}: nested too deeply") from None

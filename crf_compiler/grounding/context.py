@@ -200,15 +200,17 @@ def load_annotations(
     path: str | Path, bounds: tuple[float, float, float, float] | None = None
 ) -> tuple[Annotation, ...]:
     """Read and validate a marks JSON file (see annotations_from_json)."""
-    from knowledge_base.safe_input import InputError, read_text
+    from knowledge_base.safe_input import DuplicateKeyError, InputError, read_text, unique_keys
 
     p = Path(path)
-    try:
-        data = json.loads(read_text(p))  # bounded and strictly UTF-8, as scene files are read
+    try:  # bounded and strictly UTF-8, as scene files are read; every key once
+        data = json.loads(read_text(p), object_pairs_hook=unique_keys)
     except InputError as exc:
         raise AnnotationError([f"{p}: {q}" for q in exc.problems]) from None
     except json.JSONDecodeError as exc:
         raise AnnotationError([f"{p}:{exc.lineno}:{exc.colno}: not JSON: {exc.msg}"]) from exc
+    except DuplicateKeyError as exc:
+        raise AnnotationError([f"{p}: {exc}"]) from None
     try:
         return annotations_from_json(data, bounds)
     except AnnotationError as exc:

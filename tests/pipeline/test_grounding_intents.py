@@ -308,6 +308,12 @@ def test_an_annotations_file_that_is_not_utf8_or_unbounded_is_an_annotation_erro
     with pytest.raises(AnnotationError) as err:
         load_annotations("/dev/zero")
     assert err.value.problems == ["/dev/zero: the file is larger than the 16 MiB limit"]
+    bad.write_text('{"marks": [], "marks": [{"kind": "point"}]}')  # the last would win
+    with pytest.raises(AnnotationError) as err:
+        load_annotations(bad)
+    assert err.value.problems == [
+        f'{bad}: the document: the key "marks" is given twice in one object (list, then list)'
+    ]
 
 
 def test_marks_are_bounded_in_number_and_points_before_the_quadratic_crossing_test():

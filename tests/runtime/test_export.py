@@ -196,6 +196,13 @@ def test_bad_inputs_give_clear_errors(tmp_path):
     bad.write_text("{not json")
     with pytest.raises(PlanFileError, match=r"p.json:1:2: not JSON"):
         load_plan(bad)
+    bad.write_text('{"format": "crf-plan/1", "uavs": {}, "uavs": []}')  # the last would win
+    with pytest.raises(PlanFileError) as err:
+        load_plan(bad)
+    assert str(err.value) == (
+        f'{bad}: not a plan: the document: the key "uavs" is given twice in one object '
+        "(dict, then list)"
+    )
     stray = plan_of(track("UAV7", "searcher", (0, 0), 10.0, []))
     with pytest.raises(ValueError, match=r"UAV7.*no pad"):
         simulate(stray, scene(), allow_invalid=True)
