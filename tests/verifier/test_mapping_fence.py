@@ -98,15 +98,16 @@ def test_clip_keeps_exactly_the_points_in_both(centre, radius, box):
     """Referee: on a grid of sample points, the cut region holds a point exactly when the
     region's own polygon and the box both do (a band of 1 mm at the edges aside)."""
     region = grow(Circle(centre, radius), 30.0)  # a mapping scan's grown region
+    own = Polygon(tuple(region.boundary()))  # the polygon the lanes are laid on, and cut
     x0, y0, w, h = box
     b = (x0, y0, x0 + w, y0 + h)
     cut = clip_to_box(region, b)
     xs, ys = np.meshgrid(np.linspace(-1000, 1000, 81), np.linspace(-1000, 1000, 81))
     xs, ys = xs.ravel(), ys.ravel()
     in_box = (xs >= b[0]) & (xs <= b[2]) & (ys >= b[1]) & (ys <= b[3])
-    both = np.asarray(region.contains_array(xs, ys), dtype=bool) & in_box
+    both = np.asarray(own.contains_array(xs, ys), dtype=bool) & in_box
     if cut is region:  # kept whole: inside the box, or nothing of it inside
-        assert both.sum() in (0, np.asarray(region.contains_array(xs, ys)).sum())
+        assert both.sum() in (0, np.asarray(own.contains_array(xs, ys)).sum())
         return
     got = np.asarray(cut.contains_array(xs, ys), dtype=bool)
     edge = (np.minimum(np.abs(xs - b[0]), np.abs(xs - b[2])) < 1e-3) | (
