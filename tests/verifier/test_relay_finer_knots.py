@@ -74,3 +74,12 @@ def test_avoid_northwest_whole_zone_seed_16_verifies():
     cut into the sector's margin and z3 ran out of resources (CRF-U901): the form was lost."""
     res = verify(SEED16.read_text(), SEED16.name, generate_scene(16), load_kb())
     assert res.verdict == "valid", [d.message for d in res.diagnostics]
+
+
+def test_the_avoid_northwest_example_verifies_on_scene_19():
+    """Its relay track at 5 s knots ran out of z3's resources (CRF-U901); at 2.5 s knots the
+    follower serves."""
+    text = (ROOT / "examples" / "avoid-northwest.crf").read_text()
+    res = verify(text, "avoid-northwest.crf", generate_scene(19), load_kb())
+    assert res.verdict == "valid", [d.message for d in res.diagnostics]
+    assert "at 110 m, smallest link slack" in " ".join(res.plan.notes)

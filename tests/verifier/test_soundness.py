@@ -12,7 +12,9 @@ from tests.support.paths import EXAMPLES
 from tests.verifier.referee import referee
 from verifier import verify
 from verifier.checks.run import check
+from verifier.lowering import flight
 from verifier.plan import Plan, UavTrack, Waypoint
+from verifier.relay.synthesis import RelayResult
 from verifier.resolution.rules import Rules
 
 
@@ -147,10 +149,13 @@ def test_case5_ceiling_has_the_tracking_margin(kb):
     assert not any(d.code == "CRF-E303" for d in v.diagnostics)
 
 
-def test_case6_a_missing_relay_track_is_said_once_at_the_relay_action(kb):
+def test_case6_a_missing_relay_track_is_said_once_at_the_relay_action(kb, monkeypatch):
     text = (EXAMPLES / "avoid-northwest.crf").read_text()
-    # scene 19: z3's windows run out of their resource count (scene 4 verifies since the
-    # avoided sector is scanned in cells and its relay track found, issue 15)
+    # scene 19: z3's windows ran out of their resource count until the lowering tried a
+    # follower at finer knots (ninth session); every synthesis now answers so, both the
+    # default attempt and the finer one
+    out_of_resources = RelayResult(None, "unknown", None, "relay synthesis: z3: canceled")
+    monkeypatch.setattr(flight, "synthesise_track", lambda req: out_of_resources)
     v = _verify(text, 19, kb)
     errs = _errors(v)
     relay_line = _line_of(text, "relay UAV1")
