@@ -82,7 +82,7 @@ def clip_to_box(region, box: tuple[float, float, float, float]):
     if pts[0] == pts[-1]:
         pts = pts[:-1]
     for a, b, c in ((1.0, 0.0, x1), (-1.0, 0.0, -x0), (0.0, 1.0, y1), (0.0, -1.0, -y0)):
-        pts = _clip_half_plane(pts, a, b, c)
+        pts = clip_half_plane(pts, a, b, c)
         if len(pts) < 3:
             return region
     try:
@@ -91,8 +91,8 @@ def clip_to_box(region, box: tuple[float, float, float, float]):
         return region
 
 
-def _clip_half_plane(pts: list, a: float, b: float, c: float) -> list:
-    """Sutherland-Hodgman: the polygon `pts` cut to a * x + b * y <= c."""
+def clip_half_plane(pts: list, a: float, b: float, c: float) -> list:
+    """Sutherland-Hodgman: the polygon `pts` (vertices in order) cut to a * x + b * y <= c."""
     out = []
     for p, q in zip(pts, pts[1:] + pts[:1], strict=True):
         fp, fq = a * p[0] + b * p[1] - c, a * q[0] + b * q[1] - c

@@ -10,6 +10,7 @@ from fractions import Fraction
 import z3
 
 from knowledge_base.distance import closest_point, point_segment_distance
+from verifier.geometry.keepout import clip_half_plane
 from verifier.relay.cuts import bad_runs, region_cut, run_cuts
 from verifier.relay.track_check import (
     RelayProblem,
@@ -360,17 +361,7 @@ def _witness(box: tuple[int, int, int, int], rows: list[tuple]) -> tuple[int, in
         return None
     poly = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
     for nx, ny, rhs in rows:
-        out = []
-        n = len(poly)
-        for i in range(n):
-            a, b = poly[i], poly[(i + 1) % n]
-            fa, fb = nx * a[0] + ny * a[1] - rhs, nx * b[0] + ny * b[1] - rhs
-            if fa <= 0:
-                out.append(a)
-            if (fa < 0 < fb) or (fb < 0 < fa):
-                s = fa / (fa - fb)
-                out.append((a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])))
-        poly = out
+        poly = clip_half_plane(poly, nx, ny, rhs)
         if len(poly) < 3:
             return None
     x = round(sum(v[0] for v in poly) / len(poly))
