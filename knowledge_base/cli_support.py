@@ -4,8 +4,9 @@ the KB and of scenes."""
 from __future__ import annotations
 
 import json
+import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import click
 
@@ -63,16 +64,23 @@ def error_document(problems: list[str]) -> None:
 
 def out_dir_or_exit(out_dir: str | Path, option: str = "--out") -> Path:
     """Create a command's output folder before any work (planning, flying), so that one that
-    cannot be created stops the command at once: one line, exit 2."""
+    cannot be created or written stops the command at once: one line, exit 2."""
     path = Path(out_dir)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        message = f"{option} {out_dir}: cannot create the folder: {exc.strerror or exc}"
-        click.echo(f"error: {message}", err=True)
-        error_document([message])
-        raise click.exceptions.Exit(EXIT_USAGE) from None
+        _out_dir_error(f"{option} {out_dir}: cannot create the folder: {exc.strerror or exc}")
+    try:  # an existing folder may still refuse files: try one, as the command's writes would
+        tempfile.TemporaryFile(dir=path).close()
+    except OSError as exc:
+        _out_dir_error(f"{option} {out_dir}: cannot write in the folder: {exc.strerror or exc}")
     return path
+
+
+def _out_dir_error(message: str) -> NoReturn:
+    click.echo(f"error: {message}", err=True)
+    error_document([message])
+    raise click.exceptions.Exit(EXIT_USAGE) from None
 
 
 def selected_fleet() -> str | None:

@@ -10,7 +10,12 @@ import click
 
 from crf_compiler.cli import EXIT_OK, EXIT_PROBLEMS, EXIT_UNPROVEN, EXIT_USAGE
 from crf_compiler.commands.llm_options import backend_options, backend_options_from, quiet_option
-from knowledge_base.cli_support import error_document, kb_option, selected_fleet
+from knowledge_base.cli_support import (
+    error_document,
+    kb_option,
+    out_dir_or_exit,
+    selected_fleet,
+)
 
 EXIT_BY_STATUS = {
     "ok": EXIT_OK,
@@ -217,6 +222,7 @@ def plan(
         backend_opts, record=record, replay=replay, use_kb=not no_kb, grounder=grounder_name
     )
     kb, scene, marks = _load_inputs(scene_path, kb_dir, annotations)
+    out_dir_or_exit(out_dir)  # before planning (an LLM's answers cost), not after
     progress = reporter("crf plan", quiet=quiet)
     chosen = _backend(opts, kb, progress)
     utterance, heard = _utterance(intent, audio, fmt)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import click
 import pytest
@@ -176,28 +177,44 @@ def test_unreadable_mission_and_missing_audit_log_under_format_json(runner, tmp_
     assert _error_document(result)["error"] == f"{tmp_path}/audit.jsonl: no audit log there"
 
 
-@pytest.mark.parametrize("command", ["simulate", "run", "demo"])
+def _out_folder_args(command: str) -> list[str]:
+    from tests.support.paths import EXAMPLES
+
+    scene = ["--scene", str(DATA / "good-example.json")]
+    return {
+        "simulate": ["simulate", str(EXAMPLES / "unified-sar.crf"), *scene, "--format", "json"],
+        "run": ["run", "map the zone", *scene, "--yes"],
+        "plan": ["plan", "map the zone", *scene, "--format", "json"],
+        "demo": ["demo", "--no-fly"],
+    }[command]
+
+
+@pytest.mark.parametrize("command", ["simulate", "run", "plan", "demo"])
 def test_an_out_folder_that_cannot_be_created_stops_before_planning_or_flying(
     runner, tmp_path, command
 ):
     # it was a traceback from the first write: after the flight (simulate), after planning
-    # (run --yes), at once (demo)
-    from tests.support.paths import EXAMPLES
-
+    # (run --yes, plan), at once (demo)
     (tmp_path / "file").write_text("")
     out = tmp_path / "file" / "o"
-    scene = ["--scene", str(DATA / "good-example.json")]
-    args = {
-        "simulate": ["simulate", str(EXAMPLES / "unified-sar.crf"), *scene, "--format", "json"],
-        "run": ["run", "map the zone", *scene, "--yes"],
-        "demo": ["demo", "--no-fly"],
-    }[command]
-    result = runner.invoke(cli, [*args, "--out", str(out), "-q"])
+    result = runner.invoke(cli, [*_out_folder_args(command), "--out", str(out), "-q"])
     assert result.exit_code == 2
     message = f"--out {out}: cannot create the folder: Not a directory"
     assert result.stderr == f"error: {message}\n"
-    if command == "simulate":
-        assert _error_document(result)["error"] == message
+    if command in ("simulate", "plan"):
+        assert _error_document(result) == {"error": message, "problems": [message]}
+
+
+@pytest.mark.skipif(not Path("/sys/kernel").is_dir(), reason="needs Linux's /sys")
+@pytest.mark.parametrize("command", ["simulate", "plan"])
+def test_an_out_folder_that_refuses_files_stops_before_planning_or_flying(runner, command):
+    # /sys/kernel exists and refuses new files even to root; mkdir alone let it through and
+    # the plan was lost at its first write
+    result = runner.invoke(cli, [*_out_folder_args(command), "--out", "/sys/kernel", "-q"])
+    assert result.exit_code == 2
+    message = "--out /sys/kernel: cannot write in the folder: Permission denied"
+    assert result.stderr == f"error: {message}\n"
+    assert _error_document(result) == {"error": message, "problems": [message]}
 
 
 @pytest.mark.parametrize("fmt", [["--format", "json"], ["--format=json"], []])
