@@ -13,8 +13,9 @@ from crf_compiler.commands.llm_options import backend_options, backend_options_f
 from knowledge_base.cli_support import (
     error_document,
     kb_option,
+    load_kb_or_exit,
+    load_scene_or_exit,
     out_dir_or_exit,
-    selected_fleet,
 )
 
 EXIT_BY_STATUS = {
@@ -33,29 +34,21 @@ def _fail(message: str) -> None:
 
 
 def _load_inputs(scene_path: str, kb_dir: str | None, annotations: str | None):
+    """The KB, the scene and the marks, as every command loads them: a bad file prints each
+    problem on a line of its own and exits 1 (a bad --fleet, 2)."""
     from crf_compiler.grounding.context import AnnotationError, load_annotations
-    from knowledge_base import SceneError, load_scene
-    from knowledge_base.kb import FleetError, KBError, load_kb
 
-    try:
-        kb = load_kb(kb_dir, fleet=selected_fleet())
-    except FleetError as exc:
-        _fail("--fleet: " + "; ".join(exc.problems))
-    except KBError as exc:
-        _fail("knowledge base: " + "; ".join(getattr(exc, "problems", [str(exc)])))
-    try:
-        scene = load_scene(scene_path, kb.fleet_ids())
-    except SceneError as exc:
-        _fail("scene: " + "; ".join(getattr(exc, "problems", [str(exc)])))
-    except OSError as exc:
-        _fail(f"scene: cannot read {scene_path}: {exc.strerror}")
+    kb = load_kb_or_exit(kb_dir)
+    scene = load_scene_or_exit(scene_path, kb)
     marks = ()
     if annotations:
         try:
-            area = scene.area
-            marks = load_annotations(annotations, (*area.min, *area.max))
+            marks = load_annotations(annotations, (*scene.area.min, *scene.area.max))
         except AnnotationError as exc:
-            _fail("annotations: " + "; ".join(exc.problems))
+            for problem in exc.problems:
+                click.echo(f"error: {problem}", err=True)
+            error_document(exc.problems)
+            sys.exit(EXIT_PROBLEMS)
     return kb, scene, marks
 
 
@@ -142,7 +135,7 @@ def _utterance(intent: str | None, audio: str | None, fmt: str):
     "--scene",
     "scene_path",
     required=True,
-    type=click.Path(dir_okay=False),
+    type=click.Path(exists=True, dir_okay=False),
     help="The scene (crf-scene/1 JSON).",
 )
 @click.option(
@@ -153,7 +146,11 @@ def _utterance(intent: str | None, audio: str | None, fmt: str):
     help="Folder for mission.crf, report.json and package.json.",
 )
 @click.option("--feedback", multiple=True, help="Operator rejection, in order (repeatable).")
-@click.option("--annotations", type=click.Path(dir_okay=False), help="Marks on the map (JSON).")
+@click.option(
+    "--annotations",
+    type=click.Path(exists=True, dir_okay=False),
+    help="Marks on the map (JSON).",
+)
 @click.option("--audio", type=click.Path(dir_okay=False), help="Spoken intent (speech to text).")
 @click.option("--no-kb", is_flag=True, help="LLM backends: plan without the knowledge base.")
 @kb_option

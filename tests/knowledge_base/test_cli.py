@@ -133,12 +133,25 @@ def test_a_bad_scene_under_format_json_is_an_error_document(runner, tmp_path, in
     args = _json_commands(str(_BAD), str(tmp_path))[index]
     result = runner.invoke(cli, [*args, "--format", "json"])
     doc = _error_document(result)
-    if args[0] == "plan":  # its own loader: every problem on one line, exit 2
-        assert result.exit_code == 2 and doc["error"].startswith("scene: ")
-        assert _BAD_PROBLEM.split(": ", 1)[1] in doc["error"]
-    else:
-        assert result.exit_code == 1 and _BAD_PROBLEM in doc["problems"]
+    assert result.exit_code == 1 and _BAD_PROBLEM in doc["problems"]
+    assert f"error: {_BAD_PROBLEM}\n" in result.stderr
     assert "Traceback" not in result.output
+
+
+def test_a_bad_marks_file_for_plan_is_each_problem_named_and_exit_1(runner, tmp_path):
+    marks = tmp_path / "marks.json"
+    marks.write_text('{"marks": [{"kind": "avoid", "kind": "avoid"}]}')
+    scene = str(DATA / "good-example.json")
+    args = ["plan", "map the zone", "--scene", scene, "--annotations", str(marks)]
+    result = runner.invoke(cli, [*args, "--out", str(tmp_path / "o"), "--format", "json"])
+    problem = (
+        f'{marks}: the document: the key "kind" is given twice in one object ("avoid", then '
+        '"avoid")'
+    )
+    assert result.exit_code == 1
+    assert result.stderr == f"error: {problem}\n"
+    assert _error_document(result) == {"error": problem, "problems": [problem]}
+    assert not (tmp_path / "o").exists()  # nothing planned, nothing written
 
 
 @pytest.mark.parametrize(
