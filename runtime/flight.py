@@ -129,7 +129,7 @@ def _setup(plan, scene, kb, seed, replan, refine, allow_invalid, settings, rules
         roles=roles,
         uavs={u: _Uav(u, ref) for u, (ref, _) in compile_schedules(plan).items()},
         ground=ground,
-        cam=MappingCamera(world, ground, st.mapping_rays_per_side, lim.footprint_ratio, rng),
+        cam=MappingCamera(ground, lim.footprint_ratio),
         ir=InfraredCamera(world, view, lim.detection_threshold, lim.footprint_ratio),
         cov=CoverageTracker(view, st.coverage_cell_m, lim.footprint_ratio),
         monitor=Monitor(view, lim, roles, ground, rules),

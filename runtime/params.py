@@ -44,7 +44,6 @@ class SimSettings:
     mapping_rate_hz: float = 1.0
     coverage_rate_hz: float = 1.0  # footprints swept as capsules between samples
     state_trace_rate_hz: float = 1.0
-    mapping_rays_per_side: int = 24
     map_cell_m: float = 2.0
     coverage_cell_m: float = 2.0
     link_grace_s: float = 3.0

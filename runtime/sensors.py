@@ -1,5 +1,6 @@
-"""Sensors: the mapping camera (mj_multiRay over the footprint disc, building the runtime's own
-map of mapped cells and obstacle heights) and the infrared camera (survivor detection)."""
+"""Sensors: the mapping camera (its footprint swept over the ground, building the runtime's own
+map of mapped cells and obstacle heights) and the infrared camera (survivor detection, in MuJoCo
+line of sight)."""
 
 from __future__ import annotations
 
@@ -31,9 +32,9 @@ class GroundMap:
         self.solids = {s.obstacle_id: s for s in view.solids}
 
     def reveal(self, oid: str) -> tuple[float, float, float, float]:
-        """Raise every cell touching obstacle `oid`'s footprint to its top; its bounding box.
-        The rays' own hit heights under-report thin solids (oblique rays from 100 m meet a
-        1.6 m wall's sides, up to 10 m below its top): never smaller than what was seen."""
+        """Raise every cell touching obstacle `oid`'s footprint to its top; its bounding box. A
+        found obstacle is known in full, as the monitor and the refinement take it (heights
+        from what a camera ray met under-reported a thin wall by up to 10 m)."""
         s, r = self.solids[oid], self.raster
         reach = math.hypot(s.half_extents[0], s.half_extents[1])
         box = (s.center[0] - reach, s.center[1] - reach, s.center[0] + reach, s.center[1] + reach)
@@ -82,28 +83,18 @@ class GroundMap:
         return float(h[jj[near], ii[near]].max()) if near.any() else 0.0
 
 
-class MappingCamera:
-    """Downward rays over the footprint disc (radius = altitude x footprint ratio)."""
+DISCOVERY_STEP_M = 1.0  # a frame's path is sampled this finely for the obstacles on its ground
 
-    def __init__(
-        self,
-        world: World,
-        ground: GroundMap,
-        rays_per_side: int,
-        footprint_ratio: float,
-        rng: np.random.Generator,
-    ) -> None:
-        self.w, self.map, self.ratio, self.rng = world, ground, footprint_ratio, rng
-        u = (np.arange(rays_per_side) + 0.5) / rays_per_side * 2 - 1
-        gx, gy = np.meshgrid(u, u)
-        keep = gx**2 + gy**2 <= 1.0
-        self.unit = np.stack([gx[keep], gy[keep]], axis=1)
-        self.jitter = 1.0 / rays_per_side
-        self.n = len(self.unit)
-        self.vec = np.zeros(3 * self.n)
-        self.geomid = np.zeros(self.n, dtype=np.int32)
-        self.dist = np.zeros(self.n)
-        self.group = np.array([1 if g == GROUP_WORLD else 0 for g in range(6)], dtype=np.uint8)
+
+class MappingCamera:
+    """The mapping camera: the footprint disc (radius = altitude x footprint ratio) swept
+    between frames maps the ground, and every obstacle standing on that ground is found. Rule 2
+    lets a UAV fly low over mapped ground because mapping has found what stands there; a camera
+    of MuJoCo rays, 8 m apart at the mapping altitude, missed thin walls for many frames while
+    their ground counted mapped, and low legs flew beside walls nobody knew of."""
+
+    def __init__(self, ground: GroundMap, footprint_ratio: float) -> None:
+        self.map, self.ratio = ground, footprint_ratio
         self.last: dict[str, tuple[float, float]] = {}
         self.raised: tuple | None = None
 
@@ -112,49 +103,35 @@ class MappingCamera:
         `self.raised` is then the (xmin, ymin, xmax, ymax, obstacle ids) where known heights
         grew in this frame, or None."""
         self.raised = None
-        alt = p[2]
-        r = alt * self.ratio
+        r = p[2] * self.ratio
         prev = self.last.get(uav, (p[0], p[1]))
         self.last[uav] = (p[0], p[1])
         if r <= 0.5:
             return []
         self.map.raster.mark_capsule(prev, (p[0], p[1]), r, t_s, whole_cell=True)
-        pts = (self.unit + self.rng.uniform(-self.jitter, self.jitter, self.unit.shape)) * r
-        d = np.empty((self.n, 3))
-        d[:, 0], d[:, 1], d[:, 2] = pts[:, 0], pts[:, 1], -alt
-        d /= np.linalg.norm(d, axis=1)[:, None]
-        self.vec[:] = d.ravel()
-        w = self.w
-        pnt = np.array([p[0], p[1], p[2] + w.rest_height_m])
-        mujoco.mj_multiRay(
-            w.model,
-            w.data,
-            pnt,
-            self.vec,
-            self.group,
-            1,
-            -1,
-            self.geomid,
-            self.dist,
-            None,
-            self.n,
-            10.0 * alt + 10.0,
-        )
-        return self._record(t_s)
+        return self._record(t_s, self._standing_on(prev, (p[0], p[1]), r))
 
-    def _record(self, t_s: float) -> list[str]:
-        hits = np.nonzero(self.geomid >= 0)[0]
+    def _standing_on(self, a, b, r: float) -> list[str]:
+        """The obstacles not yet found within r of the segment ab (a superset of those on the
+        cells this frame marks mapped), in the scene's order."""
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        n = max(1, math.ceil(length / DISCOVERY_STEP_M))
+        samples = [
+            (a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n) for k in range(n + 1)
+        ]
+        reach = r + 0.5 * length / n  # a sample is this near the segment's closest point
+        return [
+            oid
+            for oid, solid in self.map.solids.items()
+            if oid not in self.map.discovered
+            and any(solid.distance_2d(x, y) <= reach for x, y in samples)
+        ]
+
+    def _record(self, t_s: float, seen: list[str]) -> list[str]:
         new: list[str] = []
-        obst = self.w.obstacle_geoms
         box = [math.inf, math.inf, -math.inf, -math.inf]
         grew: set[str] = set()
-        for k in hits:
-            gid = int(self.geomid[k])
-            if gid not in obst:
-                continue
-            oid = obst[gid]
-            if oid in self.map.discovered:
-                continue
+        for oid in seen:
             self.map.discovered[oid] = t_s
             new.append(oid)
             if oid in self.map.known_before:

@@ -15,9 +15,7 @@ WALL_CLOCK = ("plan_s", "verify_s", "sim_s")  # how long a run took, not what it
 def _fast():
     from runtime.params import SimSettings
 
-    return SimSettings(
-        physics_dt_s=0.02, monitor_rate_hz=5.0, sensor_rate_hz=5.0, mapping_rays_per_side=12
-    )
+    return SimSettings(physics_dt_s=0.02, monitor_rate_hz=5.0, sensor_rate_hz=5.0)
 
 
 def _findings(doc: dict) -> list[dict]:

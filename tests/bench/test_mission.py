@@ -128,9 +128,7 @@ def test_two_scene_run_writes_results_table_and_plots(tmp_path):
     from crf_compiler.bench.runner import run_mission_bench
     from runtime.params import SimSettings
 
-    fast = SimSettings(
-        physics_dt_s=0.02, monitor_rate_hz=5.0, sensor_rate_hz=5.0, mapping_rays_per_side=12
-    )
+    fast = SimSettings(physics_dt_s=0.02, monitor_rate_hz=5.0, sensor_rate_hz=5.0)
     doc = run_mission_bench(
         tmp_path,
         scenes=2,

@@ -1,6 +1,7 @@
-"""The runtime's map is never smaller than what the camera saw: a thin wall seen only by oblique
-rays (its sides) is mapped at its top over its whole footprint (seed 20: a 1.6 m wall mapped
-~10 m low, no conflict raised, CRF-E301), and a scan maps ground up to where it ends."""
+"""The runtime's map is never smaller than what the camera saw: a thin wall is mapped at its top
+over its whole footprint (seed 20: a 1.6 m wall mapped ~10 m low from oblique rays, no conflict
+raised, CRF-E301), every obstacle on ground the camera maps is found in that frame (rays 8 m
+apart missed thin walls), and a scan maps ground up to where it ends."""
 
 from __future__ import annotations
 
@@ -8,12 +9,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from runtime import simulate
-from runtime.params import SimSettings, limits_from_kb
+from runtime.params import limits_from_kb
 from runtime.scene_view import scene_view
 from runtime.sensors import GroundMap, MappingCamera
-from runtime.world import build_world
 from tests.support.runtime_plans import plan_of, scene, track, verified
 
 # As seed 20's obstacle-4: 23.6 m long, 1.6 m thick, 25 m high, at about 34 deg.
@@ -21,13 +23,10 @@ WALL = {"id": "wall", "kind": "wall", "start": [600, -12], "end": [619.4, 1.4],
         "thickness_m": 1.6, "height_m": 25}  # fmt: skip
 
 
-def _camera():
-    view = scene_view(scene(obstacles=[WALL]))
-    world = build_world(view, SimSettings(), ["UAV1", "UAV2", "UAV3"])
+def _camera(obstacles=(WALL,)):
+    view = scene_view(scene(obstacles=list(obstacles)))
     ground = GroundMap(view, 2.0, 50.0)
-    lim = limits_from_kb(None)
-    cam = MappingCamera(world, ground, 24, lim.footprint_ratio, np.random.default_rng(20))
-    return cam, ground
+    return MappingCamera(ground, limits_from_kb(None).footprint_ratio), ground
 
 
 def _axis(k: int, n: int) -> tuple[float, float]:
@@ -87,3 +86,63 @@ def test_the_camera_maps_up_to_where_it_is_switched_off():
     assert not res.metrics["violations"]
     covered = res.ground.raster.covered_at
     assert covered(396.0, 25.0) <= t_off + 0.1 and covered(402.0, 25.0) == math.inf
+
+
+# A wall thinner than any ray grid, east-west at y = 0 from x = 690 to 710 (in the zone).
+THIN = {"id": "thin", "kind": "wall", "start": [690, 0], "end": [710, 0],
+        "thickness_m": 0.2, "height_m": 30}  # fmt: skip
+
+
+def test_an_obstacle_is_found_by_the_first_frame_whose_footprint_reaches_it():
+    cam, ground = _camera([THIN])
+    r = 100.0 * limits_from_kb(None).footprint_ratio
+    assert cam.frame("UAV1", (700.0, r + 0.2, 100.0), 1.0) == []  # 0.1 m beyond its face
+    assert cam.frame("UAV1", (700.0, r + 0.05, 100.0), 2.0) == ["thin"]
+    assert ground.discovered == {"thin": 2.0}
+    reach = math.hypot(10.0, 0.1)  # its bounding disc's box
+    assert cam.raised[:4] == pytest.approx((700 - reach, -reach, 700 + reach, reach))
+    assert cam.raised[4] == ("thin",)
+
+
+def test_the_path_between_two_frames_finds_what_it_passes():
+    """Frames come once a second; the footprint swept between two frames 60 m apart maps a
+    capsule, and the wall beside its middle is found though neither frame's disc reaches it."""
+    cam, ground = _camera([THIN])
+    r = 100.0 * limits_from_kb(None).footprint_ratio
+    y = r + 0.1 + 0.5  # the wall's face is 0.5 m inside the capsule's side
+    assert cam.frame("UAV1", (650.0, y, 100.0), 1.0) == []
+    assert math.hypot(40.0, y - 0.1) > r  # neither end's disc reaches the wall
+    assert cam.frame("UAV1", (750.0, y, 100.0), 2.0) == ["thin"]
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(500, 900), st.floats(-200, 200), st.floats(5, 120)),
+        min_size=1,
+        max_size=6,
+    )
+)
+@settings(max_examples=60, deadline=None)
+def test_every_obstacle_on_mapped_ground_is_found(frames):
+    """The referee reads the raster, not the camera's geometry: any cell counted mapped that
+    touches an obstacle's footprint means that obstacle was found by then."""
+    obstacles = [
+        THIN,
+        {"id": "post", "kind": "cylinder", "center": [820, -80], "radius_m": 0.4, "height_m": 20},
+        {"id": "hut", "kind": "box", "center": [600, 90], "size_m": [3, 1], "height_m": 4,
+         "yaw_deg": 30},
+    ]  # fmt: skip
+    cam, ground = _camera(obstacles)
+    for k, (x, y, z) in enumerate(frames):
+        cam.frame("UAV1", (x, y, z), float(k))
+    raster = ground.raster
+    half_diag = raster.cell * math.sqrt(0.5)
+    jj, ii = np.nonzero(np.isfinite(raster.first_s))
+    for oid, solid in ground.solids.items():
+        touching = [
+            float(raster.first_s[j, i])
+            for j, i in zip(jj, ii, strict=True)
+            if solid.distance_2d(float(raster.xc[i]), float(raster.yc[j])) <= half_diag
+        ]
+        if touching:
+            assert oid in ground.discovered and ground.discovered[oid] <= min(touching), oid
