@@ -128,7 +128,8 @@ def _swap(sim, new_plan: Plan, ev: RefineEvent, digest: str) -> None:
 
 
 def check_provisional(sim, t: float, raised: tuple) -> None:
-    """Do the obstacle heights just found rise into a provisional leg not yet flown?"""
+    """Do the obstacle heights just found rise into a provisional leg not yet flown (or into
+    the rest of the one being flown)?"""
     known = {s.obstacle_id for s in sim.view.solids if s.known}
     if all(o in known for o in raised[4]):
         return  # obstacles known before flight: the plan was verified against them
@@ -151,9 +152,12 @@ def check_provisional(sim, t: float, raised: tuple) -> None:
         if U.mode != "plan" or not isinstance(ref, TrackReference):
             continue
         for k in range(len(ref.t) - 1):
-            if not ref.provisional[k] or ref.t[k] <= t:
+            if not ref.provisional[k] or ref.t[k + 1] <= t:
                 continue
-            a, b = ref.p[k], ref.p[k + 1]
+            # a leg being flown counts from where the UAV is meant to be now: a lane is one
+            # segment, and an obstacle found ahead on it was skipped
+            a = ref.p[k] if ref.t[k] >= t else ref.at(t)[0]
+            b = ref.p[k + 1]
             if (
                 max(a[0], b[0]) < x0
                 or min(a[0], b[0]) > x1
@@ -162,7 +166,7 @@ def check_provisional(sim, t: float, raised: tuple) -> None:
             ):
                 continue
             top = sim.ground.max_height_near(a, b, reach)
-            if top > 0 and top + clear_m + lim.tracking_margin_m > min(a[2], b[2]):
+            if top > 0 and top + reach > min(a[2], b[2]):  # the check's E301 bound
                 k0 = k
                 while k0 > 0 and ref.provisional[k0 - 1]:
                     k0 -= 1  # the leg starts where its run of provisional segments does

@@ -172,6 +172,62 @@ def test_mapping_reveals_obstacle_under_provisional_leg():
     assert "CRF-E301" not in {v["code"] for v in res.metrics["violations"]}
 
 
+@pytest.mark.parametrize(("slack_m", "raised"), [(-0.25, True), (0.25, False)])
+def test_a_provisional_leg_over_a_revealed_top_keeps_the_airframe_radius_too(slack_m, raised):
+    """The check's E301 bound over an obstacle's top is clearance + airframe + tracking margin
+    (8.5 m with the KB's 5 m clearance); the conflict test left the airframe out. The default mission's seed 5 flew its
+    searcher's lane at 30 m over a 17 m wall found 196 s before, 13.0 m above it, and every
+    refinement after called that a violation already flown."""
+    mapper = track("UAV1", "inspector", (0, -25), 100.0, [(700, 0)], sensor="scene")
+    lim = limits_from_kb(None)
+    bound = lim.default_clearance_m + lim.airframe_radius_m + lim.tracking_margin_m
+    alt = BOX["height_m"] + bound + slack_m
+    low = track(
+        "UAV3", "relay", (0, 25), alt, [(400, 0), (800, 0)], hover_s=60.0, provisional_legs=(1,)
+    )
+    plan = plan_of(mapper, low)
+    seen = []
+    simulate(
+        plan,
+        scene(obstacles=[BOX]),
+        None,
+        verification=verified(plan),
+        refine=lambda e, k: seen.append(e),
+    )
+    assert bool(seen) == raised
+    if raised:
+        assert seen[0].kind == "obstacles_revealed" and seen[0].uavs == ("UAV3",)
+
+
+def test_an_obstacle_found_ahead_on_the_provisional_leg_being_flown_is_a_conflict():
+    """A lowered lane is one segment; the conflict test skipped every segment begun before the
+    obstacle was found, so an obstacle revealed ahead on the lane being flown was never raised.
+    Here UAV3's low leg is one 400 m segment, begun 2 s before the mapper finds the block."""
+    mapper = track("UAV1", "inspector", (0, -25), 100.0, [(700, 0)], sensor="scene")
+    low = track(
+        "UAV3", "relay", (0, 25), 20.0, [(400, 0), (800, 0)], hover_s=30.0, provisional_legs=(1,)
+    )
+    legs = [k for k, w in enumerate(low.waypoints) if w.provisional]
+    # the provisional leg as one segment: its first waypoint, then where it ends
+    wps = low.waypoints[: legs[0] + 1] + low.waypoints[legs[-1] + 1 :]
+    low = UavTrack(low.uav, low.role, wps)
+    start, end = low.waypoints[legs[0]].t_s, low.waypoints[legs[0] + 1].t_s
+    plan = plan_of(mapper, low)
+    seen = []
+    res = simulate(
+        plan,
+        scene(obstacles=[BOX]),
+        None,
+        verification=verified(plan),
+        refine=lambda e, k: seen.append(e),
+    )
+    found = res.ground.discovered["o1"]
+    assert start < found < end  # found while UAV3 flies the leg, before it gets there
+    assert seen and seen[0].kind == "obstacles_revealed" and seen[0].uavs == ("UAV3",)
+    assert seen[0].t_s == pytest.approx(found)
+    assert "CRF-E301" not in {v["code"] for v in res.metrics["violations"]}
+
+
 def test_failsafe_return_goes_around_an_announced_wind_zone():
     """No refined plan for an alert: the way home bends around the zone, which lies between
     the UAVs and the base, instead of crossing it once it is live."""
