@@ -121,7 +121,8 @@ def test_cli_clarification_writes_the_package(tmp_path, scene, capsys):
     assert "question:" in capsys.readouterr().out
 
 
-def test_cli_bad_inputs_exit_2_without_traceback(tmp_path, scene, capsys):
+def test_cli_bad_inputs_exit_without_traceback(tmp_path, scene, capsys):
+    # a bad marks file is input with problems (1), a missing scene a usage error (2)
     sp = _write_scene(tmp_path, scene)
     marks = tmp_path / "marks.json"
     marks.write_text('{"marks": [{"kind": "circle", "center": [0, 0], "radius_m": "big"}]}')
@@ -138,7 +139,7 @@ def test_cli_bad_inputs_exit_2_without_traceback(tmp_path, scene, capsys):
         ]
     )
     err = capsys.readouterr().err
-    assert code == 2 and "marks[0].radius_m: expected a number" in err
+    assert code == 1 and "marks[0].radius_m: expected a number" in err
     assert "Traceback" not in err
     code = main(
         [
