@@ -146,12 +146,19 @@ def test_no_replan_ignores_alert_and_flies_into_the_zone():
     assert "CRF-E307" in {v["code"] for v in res.metrics["violations"]}
 
 
-def test_mapping_reveals_obstacle_under_provisional_leg():
-    # UAV1 maps over the block at 100 m; UAV3 waits, then a provisional leg at 20 m crosses it
+def _fly_over_block(alt_m: float, hover_s: float, one_segment: bool = False):
+    """UAV1 maps over the block at 100 m; UAV3 hovers hover_s, then flies a provisional leg at
+    alt_m across it (one_segment: that leg as one segment, as a lowered lane is). The result,
+    the refinements asked for as (event, knowledge), and UAV3's track."""
     mapper = track("UAV1", "inspector", (0, -25), 100.0, [(700, 0)], sensor="scene")
     low = track(
-        "UAV3", "relay", (0, 25), 20.0, [(400, 0), (800, 0)], hover_s=60.0, provisional_legs=(1,)
-    )
+        "UAV3", "relay", (0, 25), alt_m, [(400, 0), (800, 0)], hover_s=hover_s,
+        provisional_legs=(1,),
+    )  # fmt: skip
+    if one_segment:  # the leg's first waypoint, then where it ends
+        legs = [k for k, w in enumerate(low.waypoints) if w.provisional]
+        wps = low.waypoints[: legs[0] + 1] + low.waypoints[legs[-1] + 1 :]
+        low = UavTrack(low.uav, low.role, wps)
     plan = plan_of(mapper, low)
     seen = []
     res = simulate(
@@ -161,6 +168,12 @@ def test_mapping_reveals_obstacle_under_provisional_leg():
         verification=verified(plan),
         refine=lambda e, k: seen.append((e, k)),
     )
+    return res, seen, low
+
+
+def test_mapping_reveals_obstacle_under_provisional_leg():
+    # UAV3 waits, then its provisional leg at 20 m crosses the block UAV1 maps
+    res, seen, _ = _fly_over_block(20.0, 60.0)
     assert "o1" in res.metrics["discovered_obstacles"]
     ev, wk = seen[0]
     assert (
@@ -175,56 +188,30 @@ def test_mapping_reveals_obstacle_under_provisional_leg():
 @pytest.mark.parametrize(("slack_m", "raised"), [(-0.25, True), (0.25, False)])
 def test_a_provisional_leg_over_a_revealed_top_keeps_the_airframe_radius_too(slack_m, raised):
     """The check's E301 bound over an obstacle's top is clearance + airframe + tracking margin
-    (8.5 m with the KB's 5 m clearance); the conflict test left the airframe out. The default mission's seed 5 flew its
-    searcher's lane at 30 m over a 17 m wall found 196 s before, 13.0 m above it, and every
-    refinement after called that a violation already flown."""
-    mapper = track("UAV1", "inspector", (0, -25), 100.0, [(700, 0)], sensor="scene")
+    (8.5 m with the KB's 5 m clearance); the conflict test left the airframe out. The default
+    mission's seed 5 flew its searcher's lane at 30 m over a 17 m wall found 196 s before,
+    13.0 m above it (bound 13.5 m), and every refinement after called that a violation already
+    flown."""
     lim = limits_from_kb(None)
     bound = lim.default_clearance_m + lim.airframe_radius_m + lim.tracking_margin_m
-    alt = BOX["height_m"] + bound + slack_m
-    low = track(
-        "UAV3", "relay", (0, 25), alt, [(400, 0), (800, 0)], hover_s=60.0, provisional_legs=(1,)
-    )
-    plan = plan_of(mapper, low)
-    seen = []
-    simulate(
-        plan,
-        scene(obstacles=[BOX]),
-        None,
-        verification=verified(plan),
-        refine=lambda e, k: seen.append(e),
-    )
+    _, seen, _ = _fly_over_block(BOX["height_m"] + bound + slack_m, 60.0)
     assert bool(seen) == raised
     if raised:
-        assert seen[0].kind == "obstacles_revealed" and seen[0].uavs == ("UAV3",)
+        assert seen[0][0].kind == "obstacles_revealed" and seen[0][0].uavs == ("UAV3",)
 
 
 def test_an_obstacle_found_ahead_on_the_provisional_leg_being_flown_is_a_conflict():
     """A lowered lane is one segment; the conflict test skipped every segment begun before the
     obstacle was found, so an obstacle revealed ahead on the lane being flown was never raised.
     Here UAV3's low leg is one 400 m segment, begun 2 s before the mapper finds the block."""
-    mapper = track("UAV1", "inspector", (0, -25), 100.0, [(700, 0)], sensor="scene")
-    low = track(
-        "UAV3", "relay", (0, 25), 20.0, [(400, 0), (800, 0)], hover_s=30.0, provisional_legs=(1,)
-    )
-    legs = [k for k, w in enumerate(low.waypoints) if w.provisional]
-    # the provisional leg as one segment: its first waypoint, then where it ends
-    wps = low.waypoints[: legs[0] + 1] + low.waypoints[legs[-1] + 1 :]
-    low = UavTrack(low.uav, low.role, wps)
-    start, end = low.waypoints[legs[0]].t_s, low.waypoints[legs[0] + 1].t_s
-    plan = plan_of(mapper, low)
-    seen = []
-    res = simulate(
-        plan,
-        scene(obstacles=[BOX]),
-        None,
-        verification=verified(plan),
-        refine=lambda e, k: seen.append(e),
-    )
+    res, seen, low = _fly_over_block(20.0, 30.0, one_segment=True)
+    k = next(k for k, w in enumerate(low.waypoints) if w.provisional)
+    start, end = low.waypoints[k].t_s, low.waypoints[k + 1].t_s
     found = res.ground.discovered["o1"]
     assert start < found < end  # found while UAV3 flies the leg, before it gets there
-    assert seen and seen[0].kind == "obstacles_revealed" and seen[0].uavs == ("UAV3",)
-    assert seen[0].t_s == pytest.approx(found)
+    ev = seen[0][0]
+    assert ev.kind == "obstacles_revealed" and ev.uavs == ("UAV3",)
+    assert ev.t_s == pytest.approx(found)
     assert "CRF-E301" not in {v["code"] for v in res.metrics["violations"]}
 
 
